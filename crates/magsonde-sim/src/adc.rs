@@ -63,6 +63,51 @@ pub(crate) fn floor_fast(x: f64) -> f64 {
     t - f64::from(u8::from(t > x))
 }
 
+/// `1.5·2^52`: for `|x| ≤ 2^51`, `(x + MAGIC) − MAGIC` is `x` rounded to the
+/// nearest integer, ties to even (IEEE 754 round-to-nearest at unit spacing).
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Codes up to this magnitude use the branch-free block path (`2^50`).
+const BLOCK_CODE_LIMIT: f64 = 1_125_899_906_842_624.0;
+
+#[inline(always)]
+fn flag(c: bool) -> f64 {
+    // A select (an AND with 1.0 when vectorized), not an integer conversion.
+    if c { 1.0 } else { 0.0 }
+}
+
+/// Round half to even for `|x| ≤ 2^51` (NaN passes through); `+0.0` for
+/// zero results, like the cast-based forms.
+#[inline(always)]
+fn rne_small(x: f64) -> f64 {
+    (x + MAGIC) - MAGIC
+}
+
+/// Floor for `|x| ≤ 2^51`; bit for bit [`floor_fast`].
+#[inline(always)]
+fn floor_small(x: f64) -> f64 {
+    let r = rne_small(x);
+    r - flag(r > x)
+}
+
+/// Truncation for `|x| ≤ 2^51`; bit for bit `trunc_fast`.
+#[inline(always)]
+fn trunc_small(x: f64) -> f64 {
+    let r = rne_small(x);
+    r - flag(r > x && x > 0.0) + flag(r < x && x < 0.0)
+}
+
+/// Nearest, ties away from zero, for `|x| ≤ 2^51`; bit for bit
+/// [`Rounding::Nearest`]. Round half to even differs from it only at an
+/// exact tie `x = k + ½` (where `x − rne(x) = ±½`), and there `x ± ½` is exact.
+#[inline(always)]
+fn round_small(x: f64) -> f64 {
+    let r = rne_small(x);
+    let tie = (x - r).abs() == 0.5;
+    let away = if x < 0.0 { x - 0.5 } else { x + 0.5 };
+    if tie { away } else { r }
+}
+
 impl Rounding {
     /// Rounds `x` to an integer value (returned as `f64`). Exact for all finite
     /// `x`; NaN is returned unchanged.
@@ -240,6 +285,159 @@ impl Adc {
     /// Lowest and highest code (may be infinite).
     pub fn code_range(&self) -> (f64, f64) {
         (self.code_min, self.code_max)
+    }
+
+    /// Quantizes a block: `out[i]`, `clipped[i]` are [`Adc::quantize`]`(x[i])`'s
+    /// `value` and `clipped` (bit for bit, NaN and infinities included);
+    /// returns the number clipped.
+    ///
+    /// With a saturating range of at most ±2^50 codes the input is first
+    /// clamped to one code beyond the range (which changes neither the
+    /// output nor the clipped flag: rounding is monotone and fixes integers),
+    /// so `|r| ≤ 2^51` and rounding is done with the `1.5·2^52` addition
+    /// trick, branch-free; the rounding mode and the LSB form are matched once
+    /// per block, and the compiler vectorizes each of the loops. Other
+    /// converters quantize sample by sample.
+    pub fn quantize_block(&self, x: &[f64], out: &mut [f64], clipped: &mut [bool]) -> usize {
+        let small =
+            self.code_min.abs() <= BLOCK_CODE_LIMIT && self.code_max.abs() <= BLOCK_CODE_LIMIT;
+        if !small {
+            let mut n = 0;
+            for ((&xi, o), cl) in x.iter().zip(out.iter_mut()).zip(clipped.iter_mut()) {
+                let q = self.quantize(xi);
+                *o = q.value;
+                *cl = q.clipped;
+                n += usize::from(q.clipped);
+            }
+            return n;
+        }
+        let exact = self.inv_lsb_exact != 0.0;
+        match (self.rounding, exact) {
+            (Rounding::Nearest, true) => self.q_loop::<0, true>(x, out, clipped),
+            (Rounding::Nearest, false) => self.q_loop::<0, false>(x, out, clipped),
+            (Rounding::NearestEven, true) => self.q_loop::<1, true>(x, out, clipped),
+            (Rounding::NearestEven, false) => self.q_loop::<1, false>(x, out, clipped),
+            (Rounding::Floor, true) => self.q_loop::<2, true>(x, out, clipped),
+            (Rounding::Floor, false) => self.q_loop::<2, false>(x, out, clipped),
+            (Rounding::TowardZero, true) => self.q_loop::<3, true>(x, out, clipped),
+            (Rounding::TowardZero, false) => self.q_loop::<3, false>(x, out, clipped),
+        }
+    }
+
+    /// [`Adc::quantize_block`] without the clipped flags: `out[i]` is
+    /// [`Adc::quantize`]`(x[i]).value` bit for bit; returns the number
+    /// clipped. One branch-free pass.
+    pub fn quantize_values(&self, x: &[f64], out: &mut [f64]) -> usize {
+        if !self.block_path() {
+            let mut n = 0;
+            for (&xi, o) in x.iter().zip(out.iter_mut()) {
+                let q = self.quantize(xi);
+                *o = q.value;
+                n += usize::from(q.clipped);
+            }
+            return n;
+        }
+        // Without offset and origin the shift `+ offset − origin` is skipped:
+        // it only turns a −0 input into +0, which rounds to the same code.
+        let shift = self.offset != 0.0 || self.origin != 0.0;
+        let exact = self.inv_lsb_exact != 0.0;
+        let mode = match self.rounding {
+            Rounding::Nearest => 0,
+            Rounding::NearestEven => 1,
+            Rounding::Floor => 2,
+            Rounding::TowardZero => 3,
+        };
+        match (mode, exact, shift) {
+            (0, true, true) => self.v_loop::<0, true, true>(x, out),
+            (0, true, false) => self.v_loop::<0, true, false>(x, out),
+            (0, false, true) => self.v_loop::<0, false, true>(x, out),
+            (0, false, false) => self.v_loop::<0, false, false>(x, out),
+            (1, true, true) => self.v_loop::<1, true, true>(x, out),
+            (1, true, false) => self.v_loop::<1, true, false>(x, out),
+            (1, false, true) => self.v_loop::<1, false, true>(x, out),
+            (1, false, false) => self.v_loop::<1, false, false>(x, out),
+            (2, true, true) => self.v_loop::<2, true, true>(x, out),
+            (2, true, false) => self.v_loop::<2, true, false>(x, out),
+            (2, false, true) => self.v_loop::<2, false, true>(x, out),
+            (2, false, false) => self.v_loop::<2, false, false>(x, out),
+            (_, true, true) => self.v_loop::<3, true, true>(x, out),
+            (_, true, false) => self.v_loop::<3, true, false>(x, out),
+            (_, false, true) => self.v_loop::<3, false, true>(x, out),
+            (_, false, false) => self.v_loop::<3, false, false>(x, out),
+        }
+    }
+
+    fn block_path(&self) -> bool {
+        self.code_min.abs() <= BLOCK_CODE_LIMIT && self.code_max.abs() <= BLOCK_CODE_LIMIT
+    }
+
+    /// The unclamped code of one sample on the block path (`MODE`: 0
+    /// nearest, 1 nearest-even, 2 floor, 3 toward zero).
+    #[inline(always)]
+    fn code_small<const MODE: u8, const EXACT_INV: bool, const SHIFT: bool>(&self, xi: f64) -> f64 {
+        let v = if SHIFT {
+            xi + self.offset - self.origin
+        } else {
+            xi
+        };
+        let r = if EXACT_INV {
+            v * self.inv_lsb_exact
+        } else {
+            v / self.lsb
+        };
+        // Two selects (NaN passes through both unchanged).
+        let (lo1, hi1) = (self.code_min - 1.0, self.code_max + 1.0);
+        let r = if r < lo1 { lo1 } else { r };
+        let r = if r > hi1 { hi1 } else { r };
+        match MODE {
+            0 => round_small(r),
+            1 => rne_small(r),
+            2 => floor_small(r),
+            _ => trunc_small(r),
+        }
+    }
+
+    #[inline(always)]
+    fn v_loop<const MODE: u8, const EXACT_INV: bool, const SHIFT: bool>(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+    ) -> usize {
+        let (origin, lsb, cmin, cmax) = (self.origin, self.lsb, self.code_min, self.code_max);
+        let mut n = 0usize;
+        for (&xi, o) in x.iter().zip(out.iter_mut()) {
+            let c = self.code_small::<MODE, EXACT_INV, SHIFT>(xi);
+            let lo_clamped = if c < cmin { cmin } else { c };
+            let cc = if lo_clamped > cmax { cmax } else { lo_clamped };
+            *o = origin + cc * lsb;
+            n += usize::from(cc != c);
+        }
+        n
+    }
+
+    #[inline(always)]
+    fn q_loop<const MODE: u8, const EXACT_INV: bool>(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        clipped: &mut [bool],
+    ) -> usize {
+        let (origin, lsb, cmin, cmax) = (self.origin, self.lsb, self.code_min, self.code_max);
+        // Pass 1, f64 only (vectorized): the unclamped code c into `out`.
+        for (&xi, o) in x.iter().zip(out.iter_mut()) {
+            *o = self.code_small::<MODE, EXACT_INV, true>(xi);
+        }
+        // Pass 2: saturation, flags and the output value.
+        let mut n = 0usize;
+        for (o, cl) in out.iter_mut().zip(clipped.iter_mut()) {
+            let c = *o;
+            let lo_clamped = if c < cmin { cmin } else { c };
+            let cc = if lo_clamped > cmax { cmax } else { lo_clamped };
+            *o = origin + cc * lsb;
+            *cl = cc != c;
+            n += usize::from(cc != c);
+        }
+        n
     }
 
     /// Quantizes one value.

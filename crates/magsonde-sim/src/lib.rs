@@ -101,6 +101,6 @@ pub use filter::{
 pub use geometry::{Components, Geometry};
 pub use noise::{Noise, NoisePlacement, WhiteNoise, density_to_sigma};
 pub use rng::{RecordKey, record_rng};
-pub use sim::{Record, RecordSummary, Sample, Simulator};
+pub use sim::{Record, RecordSummary, Sample, SampleBlock, Simulator};
 pub use spec::{ExperimentSpec, RecordLength, RecordSpec, RollPhase, SensorModel};
 pub use transfer::Transfer;

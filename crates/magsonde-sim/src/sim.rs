@@ -32,14 +32,31 @@
 //!
 //! # Speed
 //!
-//! Generation streams sample by sample with no allocation. The inner loop is
-//! monomorphized once per record over (signal source, filter order, ADC
-//! presence): constant-rate records without jitter or random walk use a
-//! tabulated phasor (an exact `sin_cos` every 128 internal steps, a
-//! per-simulator table of `cos jδ`, `sin jδ` in between: no loop-carried
-//! dependency, error of a few ulps), others evaluate `sin_cos` per step; filters
-//! run as fixed-size state-space recursions `Ss<N>`; without an ADC no
-//! quantization code runs. Disabled noise costs one predictable branch.
+//! Generation streams with no allocation. Two kernels, both monomorphized
+//! per record over the filter order `Ss<N>` and the ADC presence, compute
+//! the same chain and give bit-identical output with the same random draws
+//! (tested in `tests/block_kernel.rs`):
+//!
+//! - the **block kernel**, for constant spin rate, no jitter, no random walk,
+//!   no oversampling and no before-filter noise (every report-like record).
+//!   Per block of [`BLOCK`] steps: the inputs from a tabulated phasor (an
+//!   exact `sin_cos` per block, then `S c_j + C s_j` with the table
+//!   `(cos jδ, sin jδ)`: no loop-carried dependency, a few ulps, vectorized),
+//!   the filter recursion — fused, for kept samples, with the after-filter
+//!   deviates so that the recursion's latency overlaps the generator's work
+//!   — then the quantizer over the block ([`Adc::quantize_block`], branch-free
+//!   and vectorized), and one `emit`. Warm-up and settling steps run the
+//!   input and the filter only: no deviate, no quantizer, no `emit`.
+//! - the **general kernel**, sample by sample, for everything else: `sin_cos`
+//!   per step when the spin rate changes or with jitter or random walk, `k`
+//!   internal filter steps per sample, deviates per step. It fills the same
+//!   blocks.
+//!
+//! So the general features cost nothing when they are off: the choice is made
+//! once per record ([`Simulator::uses_block_kernel`]), and
+//! [`Simulator::with_general_kernel`] forces the general kernel to measure it
+//! (`magsonde bench`, docs/performance.md). [`Simulator::stream_outputs`]
+//! skips the clipped flags for a caller that needs the output only.
 //!
 //! # Random draws
 //!
@@ -82,6 +99,36 @@ pub struct Sample {
     pub output: f64,
     /// Whether the ADC saturated.
     pub clipped: bool,
+}
+
+/// Consecutive kept samples of one record, every stage as a slice of the
+/// same length ([`Simulator::stream_blocks`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleBlock<'a> {
+    /// Index of the first sample of the block (from 0).
+    pub start: usize,
+    /// Stage: ideal.
+    pub ideal: &'a [f64],
+    /// Stage: filtered.
+    pub filtered: &'a [f64],
+    /// Stage: noisy.
+    pub noisy: &'a [f64],
+    /// Stage: ADC output.
+    pub output: &'a [f64],
+    /// Clipped flags.
+    pub clipped: &'a [bool],
+}
+
+impl SampleBlock<'_> {
+    /// Number of samples in the block (1..=[`BLOCK`]).
+    pub fn len(&self) -> usize {
+        self.output.len()
+    }
+
+    /// Always `false`: an emitted block has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        self.output.is_empty()
+    }
 }
 
 /// What [`Simulator::stream`] returns besides the samples.
@@ -145,6 +192,7 @@ pub struct Simulator {
     warnings: Vec<SimWarning>,
     cos_table: Vec<f64>,
     sin_table: Vec<f64>,
+    general_only: bool,
 }
 
 /// Per-record constants.
@@ -156,7 +204,6 @@ struct Plan {
     drift: f64,
     phase: PhaseFn,
     dt: f64,
-    dt_out: f64,
     k: usize,
     n_pre: usize,
     n_keep: usize,
@@ -193,8 +240,8 @@ trait Source {
     fn next<R: Rng + ?Sized>(&mut self, m_rel: i64, rng: &mut R) -> (f64, f64);
 }
 
-/// Block length of the tabulated phasor.
-const BLOCK: usize = 128;
+/// Block length of the tabulated phasor and of [`SampleBlock`]s.
+pub const BLOCK: usize = 128;
 
 /// Constant spin rate, no jitter, no random walk: tabulated phasor.
 ///
@@ -271,42 +318,135 @@ impl Source for GeneralSource {
 }
 
 trait Quant {
-    fn q(&self, x: f64) -> (f64, bool);
+    /// Quantizes a block (see `Adc::quantize_block`); returns the number clipped.
+    fn q_block(&self, x: &[f64], out: &mut [f64], clipped: &mut [bool]) -> usize;
+    /// Quantizes a block without flags; returns the number clipped.
+    fn q_values(&self, x: &[f64], out: &mut [f64]) -> usize;
 }
 
 struct NoAdc;
 
 impl Quant for NoAdc {
     #[inline(always)]
-    fn q(&self, x: f64) -> (f64, bool) {
-        (x, false)
+    fn q_block(&self, x: &[f64], out: &mut [f64], clipped: &mut [bool]) -> usize {
+        out.copy_from_slice(x);
+        clipped.fill(false);
+        0
+    }
+    #[inline(always)]
+    fn q_values(&self, x: &[f64], out: &mut [f64]) -> usize {
+        out.copy_from_slice(x);
+        0
     }
 }
 
 impl Quant for Adc {
     #[inline(always)]
-    fn q(&self, x: f64) -> (f64, bool) {
-        let r = self.quantize(x);
-        (r.value, r.clipped)
+    fn q_block(&self, x: &[f64], out: &mut [f64], clipped: &mut [bool]) -> usize {
+        self.quantize_block(x, out, clipped)
+    }
+    #[inline(always)]
+    fn q_values(&self, x: &[f64], out: &mut [f64]) -> usize {
+        self.quantize_values(x, out)
     }
 }
 
-#[inline(always)]
-fn run<R, S, F, Q, E>(p: &Plan, mut src: S, mut filt: F, q: &Q, rng: &mut R, mut emit: E) -> usize
+/// The stage buffers of one block of kept samples.
+struct Stage {
+    ideal: [f64; BLOCK],
+    filtered: [f64; BLOCK],
+    noisy: [f64; BLOCK],
+    output: [f64; BLOCK],
+    clipped: [bool; BLOCK],
+    /// Index of the kept sample in slot 0.
+    start: usize,
+    /// Whether the clipped flags are wanted (else `clipped` stays empty in
+    /// the emitted blocks).
+    flags: bool,
+}
+
+impl Stage {
+    fn new(flags: bool) -> Self {
+        Stage {
+            flags,
+            ideal: [0.0; BLOCK],
+            filtered: [0.0; BLOCK],
+            noisy: [0.0; BLOCK],
+            output: [0.0; BLOCK],
+            clipped: [false; BLOCK],
+            start: 0,
+        }
+    }
+
+    /// Quantizes slots `lo..hi` (whose `noisy` is set), emits them as kept
+    /// samples `start..start + hi − lo`, and advances `start`.
+    #[inline(always)]
+    fn flush<Q, E>(&mut self, lo: usize, hi: usize, q: &Q, phase: &PhaseFn, emit: &mut E) -> usize
+    where
+        Q: Quant,
+        E: FnMut(&PhaseFn, &SampleBlock<'_>),
+    {
+        if lo >= hi {
+            return 0;
+        }
+        let (c, clipped) = if self.flags {
+            let c = q.q_block(
+                &self.noisy[lo..hi],
+                &mut self.output[lo..hi],
+                &mut self.clipped[lo..hi],
+            );
+            (c, &self.clipped[lo..hi])
+        } else {
+            (
+                q.q_values(&self.noisy[lo..hi], &mut self.output[lo..hi]),
+                &[][..],
+            )
+        };
+        emit(
+            phase,
+            &SampleBlock {
+                start: self.start,
+                ideal: &self.ideal[lo..hi],
+                filtered: &self.filtered[lo..hi],
+                noisy: &self.noisy[lo..hi],
+                output: &self.output[lo..hi],
+                clipped,
+            },
+        );
+        self.start += hi - lo;
+        c
+    }
+}
+
+/// The general per-sample kernel: any source, any oversampling factor, noise
+/// before or after the filter. Draws in the documented order (per internal
+/// step: source deviates, before-filter deviate; per kept sample: the
+/// after-filter deviate).
+// One function per instantiation (not inlined into the dispatch): each
+// kernel gets its own register allocation.
+#[inline(never)]
+fn run_general<R, S, F, Q, E>(
+    p: &Plan,
+    mut src: S,
+    mut filt: F,
+    q: &Q,
+    rng: &mut R,
+    flags: bool,
+    mut emit: E,
+) -> usize
 where
     R: Rng + ?Sized,
     S: Source,
     F: Step,
     Q: Quant,
-    E: FnMut(Sample),
+    E: FnMut(&PhaseFn, &SampleBlock<'_>),
 {
     let mut m_rel = p.m_rel_start;
-    let mut clipped = 0usize;
-    for n in 0..p.n_pre + p.n_keep {
+    let mut step = |m_rel: &mut i64, rng: &mut R| {
         let mut y = 0.0;
         let mut ideal = 0.0;
         for _ in 0..p.k {
-            let (u, id) = src.next(m_rel, rng);
+            let (u, id) = src.next(*m_rel, rng);
             let u = if p.sigma_before > 0.0 {
                 u + p.sigma_before * normal(rng)
             } else {
@@ -314,29 +454,108 @@ where
             };
             y = filt.step(u);
             ideal = id;
-            m_rel += 1;
+            *m_rel += 1;
         }
-        if n >= p.n_pre {
-            let index = n - p.n_pre;
-            let noisy = if p.sigma_after > 0.0 {
-                y + p.sigma_after * normal(rng)
+        (y, ideal)
+    };
+    for _ in 0..p.n_pre {
+        step(&mut m_rel, rng);
+    }
+    let mut st = Stage::new(flags);
+    let mut clipped = 0usize;
+    let mut len = 0usize;
+    for _ in 0..p.n_keep {
+        let (y, ideal) = step(&mut m_rel, rng);
+        st.ideal[len] = ideal;
+        st.filtered[len] = y;
+        st.noisy[len] = if p.sigma_after > 0.0 {
+            y + p.sigma_after * normal(rng)
+        } else {
+            y
+        };
+        len += 1;
+        if len == BLOCK {
+            clipped += st.flush(0, len, q, &p.phase, &mut emit);
+            len = 0;
+        }
+    }
+    clipped + st.flush(0, len, q, &p.phase, &mut emit)
+}
+
+/// The block kernel: constant spin rate, no jitter, no random walk, `k = 1`,
+/// no before-filter noise. Per phasor block of `BLOCK` steps: the inputs
+/// (no loop-carried dependency), then the filter recursion, then for the
+/// kept steps the after-filter deviates (in sample order, as the general
+/// kernel draws them), the quantizer and one `emit`. Warm-up steps run the
+/// input and the filter only. Bit for bit the general kernel's output.
+#[inline(never)]
+fn run_phasor<R, F, Q, E>(
+    p: &Plan,
+    (cos_t, sin_t): (&[f64], &[f64]),
+    mut filt: F,
+    q: &Q,
+    rng: &mut R,
+    flags: bool,
+    mut emit: E,
+) -> usize
+where
+    R: Rng + ?Sized,
+    F: Step,
+    Q: Quant,
+    E: FnMut(&PhaseFn, &SampleBlock<'_>),
+{
+    let total = p.n_pre + p.n_keep;
+    let (cos_t, sin_t) = (&cos_t[..BLOCK], &sin_t[..BLOCK]);
+    let mut st = Stage::new(flags);
+    let mut clipped = 0usize;
+    let mut n = 0usize;
+    while n < total {
+        let len = BLOCK.min(total - n);
+        let m0 = p.m_rel_start + n as i64;
+        let (s, c) = p.phase.roll(m0 as f64 * p.dt).sin_cos();
+        let pc = p.a_s * s + p.a_c * c;
+        let qs = p.a_s * c - p.a_c * s;
+        let u = &mut st.ideal[..len];
+        if p.drift == 0.0 {
+            // `a_dc + 0·t` is `a_dc` bit for bit: the same values, without
+            // the (unvectorizable) integer-to-float conversion of t.
+            for (j, uj) in u.iter_mut().enumerate() {
+                *uj = p.a_dc + pc * cos_t[j] + qs * sin_t[j];
+            }
+        } else {
+            for (j, uj) in u.iter_mut().enumerate() {
+                let t = (m0 + j as i64) as f64 * p.dt;
+                *uj = p.a_dc + p.drift * t + pc * cos_t[j] + qs * sin_t[j];
+            }
+        }
+        let lo = p.n_pre.saturating_sub(n).min(len);
+        for (y, &u) in st.filtered[..lo].iter_mut().zip(st.ideal[..lo].iter()) {
+            *y = filt.step(u);
+        }
+        if lo < len {
+            // One loop for the recursion and the deviates: the filter's
+            // latency chain overlaps with the generator's work.
+            let (u, f, z) = (
+                &st.ideal[lo..len],
+                &mut st.filtered[lo..len],
+                &mut st.noisy[lo..len],
+            );
+            if p.sigma_after > 0.0 {
+                for ((fj, zj), &uj) in f.iter_mut().zip(z.iter_mut()).zip(u) {
+                    let y = filt.step(uj);
+                    *fj = y;
+                    *zj = y + p.sigma_after * normal(rng);
+                }
             } else {
-                y
-            };
-            let (output, c) = q.q(noisy);
-            clipped += usize::from(c);
-            let t_s = index as f64 * p.dt_out;
-            emit(Sample {
-                index,
-                t_s,
-                roll_rad: p.phase.roll(t_s),
-                ideal,
-                filtered: y,
-                noisy,
-                output,
-                clipped: c,
-            });
+                for ((fj, zj), &uj) in f.iter_mut().zip(z.iter_mut()).zip(u) {
+                    let y = filt.step(uj);
+                    *fj = y;
+                    *zj = y;
+                }
+            }
+            clipped += st.flush(lo, len, q, &p.phase, &mut emit);
         }
+        n += len;
     }
     clipped
 }
@@ -362,7 +581,17 @@ impl Simulator {
             warnings,
             cos_table,
             sin_table,
+            general_only: false,
         })
+    }
+
+    /// The same simulator restricted to the general per-sample kernel (see
+    /// [`Simulator::uses_block_kernel`]). The output is bit for bit the
+    /// same; this exists to measure what the block kernel gains and to test
+    /// that the two agree.
+    pub fn with_general_kernel(mut self) -> Self {
+        self.general_only = true;
+        self
     }
 
     /// Warnings about the configuration (aliasing, spin reversal, cut-off).
@@ -466,7 +695,6 @@ impl Simulator {
                 half_fdot: 0.5 * self.spec.spin_rate_change_hz_per_s(),
             },
             dt,
-            dt_out: 1.0 / fs,
             k,
             n_pre,
             n_keep: self.spec.kept_samples(),
@@ -481,28 +709,106 @@ impl Simulator {
 
     /// Streams one record at angle θm = `angle_deg` (degrees, finite), calling
     /// `emit` for every kept sample. No allocation per sample.
+    ///
+    /// A thin wrapper over [`Simulator::stream_blocks`] (which is faster when
+    /// only some stages are used).
     pub fn stream<R, E>(
         &self,
         angle_deg: f64,
         rng: &mut R,
-        emit: E,
+        mut emit: E,
     ) -> Result<RecordSummary, SimError>
     where
         R: Rng + ?Sized,
         E: FnMut(Sample),
     {
+        let dt_out = 1.0 / self.spec.fs_hz();
+        self.stream_impl(angle_deg, rng, true, |phase, b| {
+            for i in 0..b.len() {
+                let index = b.start + i;
+                let t_s = index as f64 * dt_out;
+                emit(Sample {
+                    index,
+                    t_s,
+                    roll_rad: phase.roll(t_s),
+                    ideal: b.ideal[i],
+                    filtered: b.filtered[i],
+                    noisy: b.noisy[i],
+                    output: b.output[i],
+                    clipped: b.clipped[i],
+                });
+            }
+        })
+    }
+
+    /// Streams one record at angle θm = `angle_deg` (degrees, finite) in
+    /// blocks of at most [`BLOCK`] consecutive kept samples, each stage as a
+    /// slice. The values and the random draws are exactly those of
+    /// [`Simulator::stream`]; no allocation.
+    pub fn stream_blocks<R, E>(
+        &self,
+        angle_deg: f64,
+        rng: &mut R,
+        mut emit: E,
+    ) -> Result<RecordSummary, SimError>
+    where
+        R: Rng + ?Sized,
+        E: FnMut(&SampleBlock<'_>),
+    {
+        self.stream_impl(angle_deg, rng, true, |_, b| emit(b))
+    }
+
+    /// [`Simulator::stream_blocks`] for a caller that needs the ADC output
+    /// only (a Monte Carlo reduction): `emit` gets the `output` slice of
+    /// each block, and no clipped flags are formed (the summary still
+    /// counts them). The values are exactly those of `stream_blocks`.
+    pub fn stream_outputs<R, E>(
+        &self,
+        angle_deg: f64,
+        rng: &mut R,
+        mut emit: E,
+    ) -> Result<RecordSummary, SimError>
+    where
+        R: Rng + ?Sized,
+        E: FnMut(&[f64]),
+    {
+        self.stream_impl(angle_deg, rng, false, |_, b| emit(b.output))
+    }
+
+    /// Which kernel [`Simulator::stream_blocks`] runs for this configuration:
+    /// `true` for the block kernel (constant spin rate, no jitter, no random
+    /// walk, no oversampling, no before-filter noise), `false` for the
+    /// general per-sample kernel.
+    pub fn uses_block_kernel(&self) -> bool {
+        !self.general_only
+            && !self.is_general()
+            && self.spec.oversampling() == 1
+            && (self.sensor.noise.placement() == NoisePlacement::AfterFilter
+                || self.sensor.noise.sigma_at_rate(self.spec.fs_internal_hz()) == 0.0)
+    }
+
+    fn is_general(&self) -> bool {
+        self.spec.jitter_s() > 0.0
+            || self.sensor.noise.bias_random_walk() > 0.0
+            || self.spec.spin_rate_change_hz_per_s() != 0.0
+    }
+
+    fn stream_impl<R, E>(
+        &self,
+        angle_deg: f64,
+        rng: &mut R,
+        flags: bool,
+        emit: E,
+    ) -> Result<RecordSummary, SimError>
+    where
+        R: Rng + ?Sized,
+        E: FnMut(&PhaseFn, &SampleBlock<'_>),
+    {
         finite("angle_deg", angle_deg)?;
         let (p, phi0) = self.plan(angle_deg, rng);
-        let general = p.jitter > 0.0 || p.rw_step > 0.0 || p.phase.half_fdot != 0.0;
-        let clipped = if general {
-            self.dispatch_adc(&p, GeneralSource { p, rw: 0.0 }, rng, emit)
-        } else {
-            self.dispatch_adc(
-                &p,
-                PhasorSource::new(p, &self.cos_table, &self.sin_table),
-                rng,
-                emit,
-            )
+        let clipped = match &self.sensor.adc {
+            Some(adc) => self.dispatch_filter(&p, adc, rng, flags, emit),
+            None => self.dispatch_filter(&p, &NoAdc, rng, flags, emit),
         };
         Ok(RecordSummary {
             angle_deg,
@@ -512,37 +818,50 @@ impl Simulator {
         })
     }
 
-    fn dispatch_adc<R, S, E>(&self, p: &Plan, src: S, rng: &mut R, emit: E) -> usize
+    fn dispatch_filter<R, Q, E>(&self, p: &Plan, q: &Q, rng: &mut R, flags: bool, emit: E) -> usize
     where
         R: Rng + ?Sized,
-        S: Source,
-        E: FnMut(Sample),
-    {
-        match &self.sensor.adc {
-            Some(adc) => self.dispatch_filter(p, src, adc, rng, emit),
-            None => self.dispatch_filter(p, src, &NoAdc, rng, emit),
-        }
-    }
-
-    fn dispatch_filter<R, S, Q, E>(&self, p: &Plan, src: S, q: &Q, rng: &mut R, emit: E) -> usize
-    where
-        R: Rng + ?Sized,
-        S: Source,
         Q: Quant,
-        E: FnMut(Sample),
+        E: FnMut(&PhaseFn, &SampleBlock<'_>),
     {
         // DC level of the input at the start of the simulation.
         let dc = p.a_dc + p.drift * (p.m_rel_start as f64 * p.dt);
         match self.filter.runner(self.spec.initial_state(), dc) {
-            FilterRunner::Pass(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S1(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S2(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S3(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S4(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S5(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S6(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S7(f) => run(p, src, f, q, rng, emit),
-            FilterRunner::S8(f) => run(p, src, f, q, rng, emit),
+            FilterRunner::Pass(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S1(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S2(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S3(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S4(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S5(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S6(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S7(f) => self.kernel(p, f, q, rng, flags, emit),
+            FilterRunner::S8(f) => self.kernel(p, f, q, rng, flags, emit),
+        }
+    }
+
+    #[inline(always)]
+    fn kernel<R, F, Q, E>(&self, p: &Plan, f: F, q: &Q, rng: &mut R, flags: bool, emit: E) -> usize
+    where
+        R: Rng + ?Sized,
+        F: Step,
+        Q: Quant,
+        E: FnMut(&PhaseFn, &SampleBlock<'_>),
+    {
+        if p.jitter > 0.0 || p.rw_step > 0.0 || p.phase.half_fdot != 0.0 {
+            run_general(p, GeneralSource { p: *p, rw: 0.0 }, f, q, rng, flags, emit)
+        } else if p.k == 1 && p.sigma_before == 0.0 && !self.general_only {
+            run_phasor(
+                p,
+                (&self.cos_table, &self.sin_table),
+                f,
+                q,
+                rng,
+                flags,
+                emit,
+            )
+        } else {
+            let src = PhasorSource::new(*p, &self.cos_table, &self.sin_table);
+            run_general(p, src, f, q, rng, flags, emit)
         }
     }
 
