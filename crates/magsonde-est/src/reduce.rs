@@ -16,6 +16,10 @@
 //! | [`Reduction::Sine3`] | `sine3` | both | IEEE 1057 three-parameter fit at `f_spin` ([`sine_fit_3`]) |
 //! | [`Reduction::Sine4`] | `sine4` | both | IEEE 1057 four-parameter fit near `f_spin` ([`sine_fit_4`]) |
 //!
+//! [`StreamingReducer`] computes `mean` (whole-cycle windows without a fractional end), `mean_all`,
+//! `midrange` and `p2p` from a record pushed in pieces, bit for bit as [`reduce_record`] does, without
+//! storing it (the Monte Carlo engine feeds it the simulator's blocks).
+//!
 //! Midrange, peak-to-peak and `mean_all` use all samples of the record and do not need `f_spin`;
 //! mean and RMS use the whole-cycle window; the sine fits use all samples.
 //!
@@ -76,11 +80,13 @@
 
 mod qr;
 mod sine;
+mod stream;
 mod window;
 
 pub use sine::{
     FrequencyStart, SineFit, SineFit4Config, dft_peak_frequency, sine_fit_3, sine_fit_4,
 };
+pub use stream::StreamingReducer;
 pub use window::CycleWindow;
 
 use serde::{Deserialize, Serialize};
