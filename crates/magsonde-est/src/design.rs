@@ -76,10 +76,25 @@
 //! # Eq 4 against Eq 5
 //!
 //! If Eq 5 holds with R = Sf₂/Sf₁ ≠ 1, the ratio test of [`crate::calib`]
-//! rejects R = 1 with power (normal approximation of the ratio's sampling
-//! distribution, se evaluated at the alternative)
-//! `Φ(d − z) + Φ(−d − z)`, `d = (R − 1)/se(R)`, `z = z_{1−α/2}`, with
-//! `se(R)² = R² (Var ŝ_amp/s_amp² + Var ŝ_avg/s_avg²)`.
+//! (t = (R̂ − 1)/se(R̂), delta-method se, Welch–Satterthwaite df ν) rejects
+//! R = 1 with power `P(|T'_{ν,δ}| > t_{1−α/2,ν})`, T' noncentral t with
+//! `δ = (R − 1)/se(R)` and
+//! `se(R)² = R² (Var ŝ_amp/s_amp² + Var ŝ_avg/s_avg²)` at the truth
+//! ([`ratio_test_power`], [`nct_cdf`]). The normal approximation
+//! `Φ(δ − z) + Φ(−δ − z)` is kept as [`ratio_power_normal`]; it ignores that
+//! se(R̂) is estimated and is a little optimistic for small N.
+//!
+//! # Records with their own errors
+//!
+//! When the record errors come from a time-series model (a scenario's
+//! per-sample noise, ADC, filter and reductions) they differ between the two
+//! lines and with the angle: (max − min)/2 has a noise bias that is largest
+//! at θm = 0°/180° and a spread that depends on the amplitude.
+//! [`record_sd_theory`] gives the record σ where a closed form exists (the
+//! mean of N samples: (σ² + Δ²/12)/N); [`predict_records`] predicts the se
+//! and the bias of every estimate from per-record sd and mean errors (the
+//! sandwich covariance of least squares), with the uncertainty a pilot
+//! simulation leaves in them.
 //!
 //! # Frequency plan
 //!
@@ -101,6 +116,7 @@
 //!     field: 0.46,
 //!     sigma: 0.5,
 //!     lsb: 1.0,
+//!     amplitude_sigma: None,
 //! };
 //! let table2 = [180.0, 0.0, 180.0, 0.0, 343.7, 17.4, 238.8, 256.6, 190.1, 196.8, 214.1, 14.6];
 //! let report = predict(&cfg, &table2)?;
@@ -123,7 +139,7 @@
 //!   Distributions*, vol. 2, Wiley.
 
 use serde::Serialize;
-use statrs::distribution::{ChiSquared, ContinuousCDF, FisherSnedecor, Normal};
+use statrs::distribution::{ChiSquared, ContinuousCDF, FisherSnedecor, Normal, StudentsT};
 use statrs::function::beta::beta_reg;
 use statrs::function::gamma::{gamma_ur, ln_gamma};
 use thiserror::Error;
@@ -152,10 +168,17 @@ pub struct DesignConfig {
     pub geometry: SensorGeometry,
     /// Field magnitude |M| (field units, > 0).
     pub field: f64,
-    /// Record-level noise standard deviation σ of the average and amplitude (output units, ≥ 0).
+    /// Record-level noise standard deviation σ of the average, and of the
+    /// amplitude unless `amplitude_sigma` is given (output units, ≥ 0).
     pub sigma: f64,
-    /// Quantization step Δ of the recorded values (output units, ≥ 0).
+    /// Quantization step Δ of the recorded values (output units, ≥ 0; 0 when
+    /// the quantization is already in `sigma`, as for a per-sample ADC mapped
+    /// by [`record_sd_theory`]).
     pub lsb: f64,
+    /// Record-level σ of the amplitude when it differs from the average's
+    /// (e.g. (max − min)/2 of a time series, see [`record_sd_theory`]);
+    /// `None`: the same as `sigma`.
+    pub amplitude_sigma: Option<f64>,
 }
 
 impl DesignConfig {
@@ -171,14 +194,18 @@ impl DesignConfig {
                 self.field
             )));
         }
-        for (what, v) in [("sigma", self.sigma), ("lsb", self.lsb)] {
+        for (what, v) in [
+            ("sigma", self.sigma),
+            ("lsb", self.lsb),
+            ("amplitude sigma", self.amplitude_sigma.unwrap_or(0.0)),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(DesignError::InvalidInput(format!(
                     "{what} is {v}; expected a finite number >= 0"
                 )));
             }
         }
-        if self.variance() <= 0.0 {
+        if self.variance() <= 0.0 || self.variance_amplitude() <= 0.0 {
             return Err(DesignError::InvalidInput(
                 "sigma and lsb are both 0: the predicted errors are all zero".into(),
             ));
@@ -194,9 +221,23 @@ impl DesignConfig {
         Ok(())
     }
 
-    /// Effective record variance σ² + Δ²/12 (Sheppard's correction).
+    /// Effective record variance of the average, σ² + Δ²/12 (Sheppard's correction).
     pub fn variance(&self) -> f64 {
         self.sigma * self.sigma + self.lsb * self.lsb / 12.0
+    }
+
+    /// Effective record variance of the amplitude, σ_amp² + Δ²/12.
+    pub fn variance_amplitude(&self) -> f64 {
+        let s = self.amplitude_sigma.unwrap_or(self.sigma);
+        s * s + self.lsb * self.lsb / 12.0
+    }
+
+    /// Record variance of `line`.
+    pub fn variance_of(&self, line: Line) -> f64 {
+        match line {
+            Line::Average => self.variance(),
+            Line::Amplitude => self.variance_amplitude(),
+        }
     }
 
     fn mount_sin_cos(&self) -> (f64, f64) {
@@ -281,6 +322,7 @@ pub struct Prediction {
 
 fn predict_sums(cfg: &DesignConfig, s: &Sums) -> Result<Prediction, DesignError> {
     let var = cfg.variance();
+    let var_amp = cfg.variance_amplitude();
     let n = s.n;
     if n < 3.0 {
         return Err(DesignError::Singular(format!(
@@ -295,7 +337,7 @@ fn predict_sums(cfg: &DesignConfig, s: &Sums) -> Result<Prediction, DesignError>
         ));
     }
     let (sin2, cos2) = cfg.mount_sin_cos();
-    let var_s_amp = var / szz;
+    let var_s_amp = var_amp / szz;
     let se_sf_amp = var_s_amp.sqrt() / (cfg.field * sin2);
     match cfg.geometry {
         SensorGeometry::Orthogonal => {
@@ -308,7 +350,7 @@ fn predict_sums(cfg: &DesignConfig, s: &Sums) -> Result<Prediction, DesignError>
                 se_sf_avg: None,
                 se_sf_amp,
                 // det of M_avg = n/σ² and of M_amp = n Szz/σ⁴.
-                log_det: (n / var).ln() + (n * szz / (var * var)).ln(),
+                log_det: (n / var).ln() + (n * szz / (var_amp * var_amp)).ln(),
                 a_value: var_b + var_s_amp / (sin2 * sin2),
             })
         }
@@ -327,7 +369,7 @@ fn predict_sums(cfg: &DesignConfig, s: &Sums) -> Result<Prediction, DesignError>
                 se_slope_amp: var_s_amp.sqrt(),
                 se_sf_avg: Some(var_s_avg.sqrt() / (cfg.field * cos2.abs())),
                 se_sf_amp,
-                log_det: (n * sxx / (var * var)).ln() + (n * szz / (var * var)).ln(),
+                log_det: (n * sxx / (var * var)).ln() + (n * szz / (var_amp * var_amp)).ln(),
                 a_value: var_b + var_s_avg / (cos2 * cos2) + var_s_amp / (sin2 * sin2),
             })
         }
@@ -594,7 +636,7 @@ pub fn curvature_noncentrality(
     if rss <= SINGULAR_RTOL * qq.max(1.0) {
         return Ok(None);
     }
-    Ok(Some((delta * delta * rss / cfg.variance(), n - 3.0)))
+    Ok(Some((delta * delta * rss / cfg.variance_of(line), n - 3.0)))
 }
 
 /// Power of the level-α t-test of a quadratic term δ·x² in `line`; `None`
@@ -728,7 +770,9 @@ pub fn ratio_se(cfg: &DesignConfig, angles_deg: &[f64], truth: &Truth) -> Result
 }
 
 /// Power of the two-sided level-α ratio test of R = 1 (Eq 4) when Eq 5 holds
-/// with ratio `truth.ratio` (normal approximation, module docs).
+/// with ratio `truth.ratio`: the noncentral-t calculation of
+/// [`ratio_test_power`] with the design's predicted standard errors and
+/// n − 2 residual degrees of freedom in each line.
 ///
 /// # Errors
 /// As [`ratio_se`], and α outside (0, 1).
@@ -739,8 +783,216 @@ pub fn ratio_power(
     alpha: f64,
 ) -> Result<f64, DesignError> {
     check_alpha(alpha)?;
+    ratio_se(cfg, angles_deg, truth)?;
+    let p = predict(cfg, angles_deg)?;
+    let df = p.n as f64 - 2.0;
+    let se_avg = p.se_sf_avg.unwrap_or(0.0);
+    Ok(ratio_test_power(truth, se_avg, p.se_sf_amp, (df, df), alpha)?.power)
+}
+
+/// The normal approximation `Φ(d − z) + Φ(−d − z)`, `d = (R − 1)/se(R)`, of
+/// the ratio-test power (kept for comparison with [`ratio_power`]; it ignores
+/// that se(R) is estimated, and is optimistic for small N).
+///
+/// # Errors
+/// As [`ratio_se`], and α outside (0, 1).
+pub fn ratio_power_normal(
+    cfg: &DesignConfig,
+    angles_deg: &[f64],
+    truth: &Truth,
+    alpha: f64,
+) -> Result<f64, DesignError> {
+    check_alpha(alpha)?;
     let se = ratio_se(cfg, angles_deg, truth)?;
     Ok(normal_two_sided_power((truth.ratio - 1.0) / se, alpha))
+}
+
+/// The power of the ratio test and the quantities it is computed from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RatioPower {
+    /// Power P(|T| > t_{1−α/2, ν}).
+    pub power: f64,
+    /// se(R̂) at the truth (delta method).
+    pub se: f64,
+    /// Welch–Satterthwaite degrees of freedom ν at the truth.
+    pub df: f64,
+    /// Noncentrality δ = (R − 1)/se(R̂).
+    pub noncentrality: f64,
+}
+
+/// Power of the ratio test that [`crate::calib`] performs (t = (R̂ − 1)/se(R̂),
+/// Welch–Satterthwaite df, two-sided level α), when the true ratio is
+/// `truth.ratio` and the scale factors have standard errors `se_sf_avg`,
+/// `se_sf_amp` with residual degrees of freedom `df = (ν_avg, ν_amp)`:
+///
+/// ```text
+/// u₁ = R² (se(Sf_amp)/Sf₂)²,  u₂ = R² (se(Sf_avg)/Sf₁)²,   se(R̂) = √(u₁ + u₂)
+/// ν  = (u₁ + u₂)² / (u₁²/ν_amp + u₂²/ν_avg),               δ = (R − 1)/se(R̂)
+/// power = P(|T'_{ν,δ}| > t_{1−α/2,ν}) = 1 − F(t; ν, δ) + F(−t; ν, δ)
+/// ```
+///
+/// with F the noncentral t distribution function ([`nct_cdf`]). The
+/// statistic is (Z + δ)/√(χ²_ν/ν) when R̂ is normal (delta method) and the
+/// variance estimate is a scaled χ²_ν (the Welch–Satterthwaite
+/// approximation), i.e. noncentral t. It is exact when only the amplitude
+/// line is noisy (u₂ = 0: the t-test of one slope), and, unlike the normal
+/// approximation, it has the right critical value and the extra spread from
+/// the estimated se for small N. It still linearizes R̂ (no skew of the
+/// ratio); the Monte Carlo of `magsonde design` checks it.
+///
+/// # Errors
+/// [`DesignError::InvalidInput`] for α outside (0, 1), non-positive df,
+/// negative or non-finite standard errors, or an invalid truth.
+pub fn ratio_test_power(
+    truth: &Truth,
+    se_sf_avg: f64,
+    se_sf_amp: f64,
+    df: (f64, f64),
+    alpha: f64,
+) -> Result<RatioPower, DesignError> {
+    ratio_test_power_inflated(truth, se_sf_avg, se_sf_amp, df, alpha, (1.0, 1.0))
+}
+
+/// [`ratio_test_power`] when the least-squares variance estimates are biased:
+/// E[estimated Var Sf_avg] = k_avg·se(Sf_avg)², E[estimated Var Sf_amp] =
+/// k_amp·se(Sf_amp)² with `inflation = (k_avg, k_amp)` (see
+/// [`RecordPrediction::se_inflation_amplitude`]). With û₁ = k_amp u₁,
+/// û₂ = k_avg u₂ and ν from the û's, t = (R̂ − 1)/√(û₁ + û₂) is
+/// √((u₁ + u₂)/(û₁ + û₂)) times a noncentral t, so
+/// `power = P(|T'_{ν,δ}| > t_{1−α/2,ν} √((û₁ + û₂)/(u₁ + u₂)))`.
+///
+/// # Errors
+/// As [`ratio_test_power`], and non-positive or non-finite inflation factors.
+pub fn ratio_test_power_inflated(
+    truth: &Truth,
+    se_sf_avg: f64,
+    se_sf_amp: f64,
+    df: (f64, f64),
+    alpha: f64,
+    inflation: (f64, f64),
+) -> Result<RatioPower, DesignError> {
+    check_alpha(alpha)?;
+    let (k_avg, k_amp) = inflation;
+    if !(k_avg.is_finite() && k_avg > 0.0 && k_amp.is_finite() && k_amp > 0.0) {
+        return Err(DesignError::InvalidInput(format!(
+            "variance inflation factors must be finite and > 0 (got {inflation:?})"
+        )));
+    }
+    let valid = truth.sf_axial.is_finite()
+        && truth.sf_axial != 0.0
+        && truth.ratio.is_finite()
+        && truth.ratio > 0.0;
+    if !valid {
+        return Err(DesignError::InvalidInput(format!(
+            "true Sf1 = {} and ratio = {}; expected Sf1 != 0 and ratio > 0",
+            truth.sf_axial, truth.ratio
+        )));
+    }
+    let ok = |v: f64| v.is_finite() && v >= 0.0;
+    if !(ok(se_sf_avg) && ok(se_sf_amp) && df.0 > 0.0 && df.1 > 0.0) {
+        return Err(DesignError::InvalidInput(format!(
+            "ratio power needs standard errors >= 0 and df > 0 (got {se_sf_avg}, {se_sf_amp}, \
+             {df:?})"
+        )));
+    }
+    let r = truth.ratio;
+    let sf1 = truth.sf_axial.abs();
+    let sf2 = r * sf1;
+    let u1 = (r * se_sf_amp / sf2).powi(2);
+    let u2 = (r * se_sf_avg / sf1).powi(2);
+    let se = (u1 + u2).sqrt();
+    if se == 0.0 {
+        return Err(DesignError::InvalidInput(
+            "both standard errors are 0: the ratio test has no power calculation".into(),
+        ));
+    }
+    let (h1, h2) = (k_amp * u1, k_avg * u2);
+    let nu = (h1 + h2).powi(2) / (h1 * h1 / df.1 + h2 * h2 / df.0);
+    let delta = (r - 1.0) / se;
+    let t = StudentsT::new(0.0, 1.0, nu)
+        .map_err(|e| DesignError::InvalidInput(e.to_string()))?
+        .inverse_cdf(1.0 - alpha / 2.0)
+        * ((h1 + h2) / (u1 + u2)).sqrt();
+    let power = (1.0 - nct_cdf(t, nu, delta)? + nct_cdf(-t, nu, delta)?).clamp(0.0, 1.0);
+    Ok(RatioPower {
+        power,
+        se,
+        df: nu,
+        noncentrality: delta,
+    })
+}
+
+/// Distribution function F(t; ν, δ) = P(T' ≤ t) of the noncentral t
+/// distribution, T' = (Z + δ)/√(χ²_ν/ν).
+///
+/// Computed by the series of Lenth (1989, algorithm AS 243) in regularized
+/// incomplete beta functions, for t ≥ 0:
+///
+/// ```text
+/// F(t; ν, δ) = Φ(−δ) + ½ Σⱼ [ pⱼ I_x(j + ½, ν/2) + qⱼ I_x(j + 1, ν/2) ],   x = t²/(t² + ν)
+/// pⱼ = e^{−δ²/2} (δ²/2)ʲ / j!,   qⱼ = δ e^{−δ²/2} (δ²/2)ʲ / (√2 Γ(j + 3/2))
+/// ```
+///
+/// and F(t; ν, δ) = 1 − F(−t; ν, −δ) for t < 0. The sum runs over every j
+/// from 0 to δ²/2 + 12·√(δ²/2) + 40 (the Poisson tail beyond is below 1e-16).
+/// It is hand-written because statrs has no noncentral t; it agrees with
+/// `scipy.stats.nct.cdf` to 1e-10 (`crates/magsonde-est/tests/reference/nct_reference.py`,
+/// values in `crates/magsonde-est/tests/design_power.rs`).
+///
+/// # References
+/// - R. V. Lenth (1989), "Algorithm AS 243: Cumulative distribution function
+///   of the non-central t distribution", *Applied Statistics* 38, 185–189.
+/// - N. L. Johnson, S. Kotz, N. Balakrishnan (1995), *Continuous Univariate
+///   Distributions*, vol. 2, ch. 31.
+///
+/// # Errors
+/// [`DesignError::InvalidInput`] for ν ≤ 0 or a non-finite t or δ.
+pub fn nct_cdf(t: f64, df: f64, delta: f64) -> Result<f64, DesignError> {
+    if !(df > 0.0 && df.is_finite() && t.is_finite() && delta.is_finite()) {
+        return Err(DesignError::InvalidInput(format!(
+            "noncentral t needs df > 0 and finite t, delta (got {t}, {df}, {delta})"
+        )));
+    }
+    if t < 0.0 {
+        return Ok((1.0 - nct_cdf_nonneg(-t, df, -delta)).clamp(0.0, 1.0));
+    }
+    Ok(nct_cdf_nonneg(t, df, delta).clamp(0.0, 1.0))
+}
+
+fn nct_cdf_nonneg(t: f64, df: f64, delta: f64) -> f64 {
+    let phi = std_normal().cdf(-delta);
+    if t == 0.0 {
+        return phi;
+    }
+    let x = t * t / (t * t + df);
+    let lam = delta * delta / 2.0;
+    let hi = (lam + 12.0 * lam.sqrt() + 40.0).ceil() as usize;
+    let mut sum = 0.0;
+    for j in 0..=hi {
+        let jf = j as f64;
+        let lpow = if lam > 0.0 {
+            jf * lam.ln()
+        } else if j == 0 {
+            0.0
+        } else {
+            f64::NEG_INFINITY
+        };
+        let p = (-lam + lpow - ln_gamma(jf + 1.0)).exp();
+        let q = if delta == 0.0 {
+            0.0
+        } else {
+            delta.signum()
+                * (-lam + lpow + delta.abs().ln()
+                    - 0.5 * std::f64::consts::LN_2
+                    - ln_gamma(jf + 1.5))
+                .exp()
+        };
+        if p == 0.0 && q == 0.0 && jf > lam {
+            break;
+        }
+        sum += p * beta_reg(jf + 0.5, df / 2.0, x) + q * beta_reg(jf + 1.0, df / 2.0, x);
+    }
+    phi + 0.5 * sum
 }
 
 fn std_normal() -> Normal {
@@ -809,6 +1061,25 @@ pub fn plan_power(
     rates_hz: &[f64],
     repeats: usize,
 ) -> Result<FrequencyPlan, DesignError> {
+    plan_power_at(&mut |_| Ok(*cfg), fcfg, rates_hz, repeats)
+}
+
+/// The record noise model at a spin rate: `cfg_at(f)` gives the
+/// [`DesignConfig`] of one record spinning at f Hz (with a fixed number of
+/// cycles and a fixed sample rate, a record at a higher rate has fewer
+/// samples and so a larger record-level σ).
+pub type ConfigAtRate<'a> = dyn FnMut(f64) -> Result<DesignConfig, DesignError> + 'a;
+
+/// [`plan_power`] with a record noise model that depends on the spin rate.
+///
+/// # Errors
+/// As [`plan_power`], and any error of `cfg_at`.
+pub fn plan_power_at(
+    cfg_at: &mut ConfigAtRate<'_>,
+    fcfg: &FrequencyConfig,
+    rates_hz: &[f64],
+    repeats: usize,
+) -> Result<FrequencyPlan, DesignError> {
     check_alpha(fcfg.alpha)?;
     if rates_hz.len() < 2 || repeats == 0 {
         return Err(DesignError::InvalidInput(
@@ -838,7 +1109,7 @@ pub fn plan_power(
             ratio: r,
         };
         ratio.push(r);
-        se.push(ratio_se(cfg, &angles, &truth)?);
+        se.push(ratio_se(&cfg_at(f)?, &angles, &truth)?);
     }
     let w: Vec<f64> = se.iter().map(|s| 1.0 / (s * s)).collect();
     let sw: f64 = w.iter().sum();
@@ -885,6 +1156,18 @@ pub fn frequency_plan(
     cfg: &DesignConfig,
     fcfg: &FrequencyConfig,
 ) -> Result<Option<FrequencyPlan>, DesignError> {
+    frequency_plan_at(&mut |_| Ok(*cfg), fcfg)
+}
+
+/// [`frequency_plan`] with a record noise model that depends on the spin
+/// rate ([`plan_power_at`]).
+///
+/// # Errors
+/// As [`frequency_plan`], and any error of `cfg_at`.
+pub fn frequency_plan_at(
+    cfg_at: &mut ConfigAtRate<'_>,
+    fcfg: &FrequencyConfig,
+) -> Result<Option<FrequencyPlan>, DesignError> {
     let (lo, hi) = fcfg.range;
     if !(lo > 0.0 && hi > lo && hi.is_finite()) {
         return Err(DesignError::InvalidInput(format!(
@@ -906,7 +1189,7 @@ pub fn frequency_plan(
         }
         let rates = geometric_rates(fcfg.cutoff_hz, k, fcfg.range);
         for rep in 1..=fcfg.max_repeats {
-            let p = plan_power(cfg, fcfg, &rates, rep)?;
+            let p = plan_power_at(cfg_at, fcfg, &rates, rep)?;
             if p.power >= fcfg.power {
                 let better = best.as_ref().is_none_or(|b| {
                     (p.total_records, p.rates_hz.len()) < (b.total_records, b.rates_hz.len())
@@ -963,4 +1246,358 @@ pub fn chi2_critical(k: f64, alpha: f64) -> Result<f64, DesignError> {
     Ok(ChiSquared::new(k)
         .map_err(|e| DesignError::InvalidInput(e.to_string()))?
         .inverse_cdf(1.0 - alpha))
+}
+
+/// A prediction with the uncertainty it inherits from estimated inputs (a
+/// pilot simulation); `error` is 0 for a closed form.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Predicted {
+    /// The predicted value.
+    pub value: f64,
+    /// Its standard error from the estimated inputs.
+    pub error: f64,
+}
+
+/// The error of one record's reduced values: standard deviations and mean
+/// errors (against the noise-free, unfiltered values of the linear model) of
+/// the average and the amplitude, e.g. from a pilot simulation of `pilot_n`
+/// records.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RecordError {
+    /// sd of the average (output units).
+    pub sd_average: f64,
+    /// sd of the amplitude (output units).
+    pub sd_amplitude: f64,
+    /// Mean error of the average (output units).
+    pub mean_error_average: f64,
+    /// Mean error of the amplitude (output units; e.g. the filter's
+    /// (|H| − 1)·A plus the noise bias of (max − min)/2).
+    pub mean_error_amplitude: f64,
+    /// Records the values were estimated from (0: exact values).
+    pub pilot_n: usize,
+}
+
+/// Predicted standard errors and biases of a design whose records have their
+/// own error model ([`predict_records`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RecordPrediction {
+    /// se of b̂.
+    pub se_bias: Predicted,
+    /// se of Sf_avg (inclined only).
+    pub se_sf_avg: Option<Predicted>,
+    /// se of Sf_amp.
+    pub se_sf_amp: Predicted,
+    /// Expected b̂ − b.
+    pub bias_bias: Predicted,
+    /// Expected Sf_avg − Sf₁ (inclined only).
+    pub bias_sf_avg: Option<Predicted>,
+    /// Expected Sf_amp − Sf₂.
+    pub bias_sf_amp: Predicted,
+    /// E[estimated Var ŝ_avg]/Var ŝ_avg: how much the least-squares se of the
+    /// average slope (from the residual scatter, s²/Sxx) over- or understates
+    /// its true sd, from heteroscedasticity and a mean error that is not linear
+    /// in cos θm (inclined only).
+    pub se_inflation_average: Option<f64>,
+    /// The same for the amplitude slope (e.g. the noise bias of (max − min)/2,
+    /// which is largest at θm = 0°/180°, is lack of fit and inflates s²).
+    pub se_inflation_amplitude: f64,
+    /// Satterthwaite degrees of freedom of the average line's residual
+    /// variance, 2 (E RSS)²/Var RSS (n − 2 for equal σ and no lack of fit;
+    /// inclined only).
+    pub df_average: Option<f64>,
+    /// The same for the amplitude line.
+    pub df_amplitude: f64,
+}
+
+/// Predicted standard errors and biases of the ordinary least-squares
+/// estimates when record i has its own error sd σᵢ and mean error mᵢ
+/// (heteroscedastic records, e.g. (max − min)/2 whose noise depends on the
+/// amplitude). Each estimate is linear in the records, θ̂ = Σ wᵢ yᵢ, so
+///
+/// ```text
+/// Var θ̂ = Σ wᵢ² (σᵢ² + Δ²/12),   E θ̂ − θ = Σ wᵢ mᵢ
+/// slope:     wᵢ = (xᵢ − x̄)/Sxx          intercept: wᵢ = 1/n − x̄ (xᵢ − x̄)/Sxx
+/// ```
+///
+/// (the sandwich covariance (XᵀX)⁻¹ XᵀΣX (XᵀX)⁻¹ of a line; White 1980),
+/// scaled to Sf_avg and Sf_amp as in [`predict`]. `records` gives, for each
+/// record, its angle and the index of its error model in `errors`. When the
+/// error models come from a pilot of P records, the uncertainty of the
+/// prediction is propagated with Var σ̂² = 2σ⁴/(P − 1) and Var m̂ = σ²/P per
+/// error model (records that share a model share its estimation error).
+///
+/// # Errors
+/// [`DesignError`] for invalid input or a singular design.
+pub fn predict_records(
+    cfg: &DesignConfig,
+    records: &[(f64, usize)],
+    errors: &[RecordError],
+) -> Result<RecordPrediction, DesignError> {
+    cfg.validate()?;
+    let angles: Vec<f64> = records.iter().map(|r| r.0).collect();
+    check_angles(&angles)?;
+    let _ = predict(cfg, &angles)?; // identifiability
+    if let Some(&(_, k)) = records.iter().find(|r| r.1 >= errors.len()) {
+        return Err(DesignError::InvalidInput(format!(
+            "record error model {k} does not exist ({} models)",
+            errors.len()
+        )));
+    }
+    let bad = |v: f64| !v.is_finite();
+    if errors.iter().any(|e| {
+        bad(e.sd_average)
+            || bad(e.sd_amplitude)
+            || e.sd_average < 0.0
+            || e.sd_amplitude < 0.0
+            || bad(e.mean_error_average)
+            || bad(e.mean_error_amplitude)
+    }) {
+        return Err(DesignError::InvalidInput(
+            "record error models need finite sd >= 0 and finite mean errors".into(),
+        ));
+    }
+    let n = records.len() as f64;
+    let x: Vec<f64> = angles.iter().map(|a| a.to_radians().cos()).collect();
+    let z: Vec<f64> = angles.iter().map(|a| a.to_radians().sin().abs()).collect();
+    let q = cfg.lsb * cfg.lsb / 12.0;
+    let (sin2, cos2) = cfg.mount_sin_cos();
+    let slope_w = |v: &[f64]| -> Vec<f64> {
+        let m = v.iter().sum::<f64>() / n;
+        let sxx: f64 = v.iter().map(|a| (a - m).powi(2)).sum();
+        v.iter().map(|a| (a - m) / sxx).collect()
+    };
+    let intercept_w = |v: &[f64], w: &[f64]| -> Vec<f64> {
+        let m = v.iter().sum::<f64>() / n;
+        w.iter().map(|c| 1.0 / n - m * c).collect()
+    };
+    // Linear combination Σ wᵢ yᵢ of the averages (avg = true) or amplitudes.
+    let combine = |w: &[f64], avg: bool, scale: f64| -> (Predicted, Predicted) {
+        let k = errors.len();
+        let (mut var, mut mean) = (0.0, 0.0);
+        let (mut w2g, mut wg) = (vec![0.0; k], vec![0.0; k]);
+        for (wi, &(_, g)) in w.iter().zip(records) {
+            let e = &errors[g];
+            let (sd, m) = if avg {
+                (e.sd_average, e.mean_error_average)
+            } else {
+                (e.sd_amplitude, e.mean_error_amplitude)
+            };
+            var += wi * wi * (sd * sd + q);
+            mean += wi * m;
+            w2g[g] += wi * wi;
+            wg[g] += wi;
+        }
+        let (mut var_var, mut var_mean) = (0.0, 0.0);
+        for (g, e) in errors.iter().enumerate() {
+            if e.pilot_n < 2 {
+                continue;
+            }
+            let sd = if avg { e.sd_average } else { e.sd_amplitude };
+            let p = e.pilot_n as f64;
+            var_var += w2g[g].powi(2) * 2.0 * sd.powi(4) / (p - 1.0);
+            var_mean += wg[g].powi(2) * sd * sd / p;
+        }
+        let se = var.sqrt();
+        let se_err = if se > 0.0 {
+            var_var.sqrt() / (2.0 * se)
+        } else {
+            0.0
+        };
+        (
+            Predicted {
+                value: se / scale,
+                error: se_err / scale,
+            },
+            Predicted {
+                value: mean / scale,
+                error: var_mean.sqrt() / scale,
+            },
+        )
+    };
+    // The residual sum of squares of a line on regressor v is the quadratic
+    // form RSS = yᵀPy, P = I − H, y ~ N(m, diag σ²):
+    //   E RSS = Σ Pᵢᵢσᵢ² + mᵀPm,  Var RSS = 2 Σᵢⱼ Pᵢⱼ²σᵢ²σⱼ² + 4 Σᵢ (Pm)ᵢ² σᵢ².
+    // Returns (E[s²]/Sxx over the true Var of the slope Σ wᵢ²σᵢ², and the
+    // Satterthwaite df 2 (E RSS)²/Var RSS of s²).
+    let inflation = |v: &[f64], avg: bool| -> (f64, f64) {
+        let m = v.iter().sum::<f64>() / n;
+        let sxx: f64 = v.iter().map(|a| (a - m).powi(2)).sum();
+        let (sd, me): (Vec<f64>, Vec<f64>) = records
+            .iter()
+            .map(|&(_, g)| {
+                let e = &errors[g];
+                if avg {
+                    ((e.sd_average.powi(2) + q).sqrt(), e.mean_error_average)
+                } else {
+                    ((e.sd_amplitude.powi(2) + q).sqrt(), e.mean_error_amplitude)
+                }
+            })
+            .unzip();
+        let mm = me.iter().sum::<f64>() / n;
+        let beta: f64 = v
+            .iter()
+            .zip(&me)
+            .map(|(a, b)| (a - m) * (b - mm))
+            .sum::<f64>()
+            / sxx;
+        let lof: f64 = v
+            .iter()
+            .zip(&me)
+            .map(|(a, b)| (b - mm - beta * (a - m)).powi(2))
+            .sum();
+        let noise: f64 = v
+            .iter()
+            .zip(&sd)
+            .map(|(a, s)| s * s * (1.0 - 1.0 / n - (a - m).powi(2) / sxx))
+            .sum();
+        let e_rss = noise + lof;
+        let s2 = e_rss / (n - 2.0);
+        let true_var: f64 = v
+            .iter()
+            .zip(&sd)
+            .map(|(a, s)| ((a - m) / sxx).powi(2) * s * s)
+            .sum();
+        let k = if true_var > 0.0 {
+            s2 / sxx / true_var
+        } else {
+            1.0
+        };
+        // (Pm)ᵢ is the lack-of-fit residual of the mean errors.
+        let pm: Vec<f64> = v
+            .iter()
+            .zip(&me)
+            .map(|(a, b)| b - mm - beta * (a - m))
+            .collect();
+        let mut var_rss = 0.0;
+        for i in 0..v.len() {
+            let (ci, si2) = (v[i] - m, sd[i] * sd[i]);
+            for j in 0..v.len() {
+                let pij = f64::from(u8::from(i == j)) - 1.0 / n - ci * (v[j] - m) / sxx;
+                var_rss += 2.0 * pij * pij * si2 * sd[j] * sd[j];
+            }
+            var_rss += 4.0 * pm[i] * pm[i] * si2;
+        }
+        let df = if var_rss > 0.0 {
+            2.0 * e_rss * e_rss / var_rss
+        } else {
+            n - 2.0
+        };
+        (k, df)
+    };
+    let wz = slope_w(&z);
+    let (se_sf_amp, bias_sf_amp) = combine(&wz, false, cfg.field * sin2);
+    let (se_inflation_amplitude, df_amplitude) = inflation(&z, false);
+    match cfg.geometry {
+        SensorGeometry::Orthogonal => {
+            let w = vec![1.0 / n; records.len()];
+            let (se_bias, bias_bias) = combine(&w, true, 1.0);
+            Ok(RecordPrediction {
+                se_bias,
+                se_sf_avg: None,
+                se_sf_amp,
+                bias_bias,
+                bias_sf_avg: None,
+                bias_sf_amp,
+                se_inflation_average: None,
+                se_inflation_amplitude,
+                df_average: None,
+                df_amplitude,
+            })
+        }
+        SensorGeometry::Inclined { .. } => {
+            let infl_avg = inflation(&x, true);
+            let wx = slope_w(&x);
+            let (se_b, bias_b) = combine(&intercept_w(&x, &wx), true, 1.0);
+            let (se_a, bias_a) = combine(&wx, true, cfg.field * cos2);
+            Ok(RecordPrediction {
+                se_bias: se_b,
+                se_sf_avg: Some(Predicted {
+                    value: se_a.value.abs(),
+                    error: se_a.error.abs(),
+                }),
+                se_sf_amp,
+                bias_bias: bias_b,
+                bias_sf_avg: Some(bias_a),
+                bias_sf_amp,
+                se_inflation_average: Some(infl_avg.0),
+                se_inflation_amplitude,
+                df_average: Some(infl_avg.1),
+                df_amplitude,
+            })
+        }
+    }
+}
+
+/// Per-sample noise of a time-series record, for [`record_sd_theory`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SampleNoise {
+    /// White-noise standard deviation per sample σ (output units).
+    pub sigma: f64,
+    /// ADC step Δ (output units, 0 = none).
+    pub lsb: f64,
+    /// |H(0)| applied to the noise (1 for noise added after the filter, the
+    /// filter's DC gain for noise before it).
+    pub noise_gain_dc: f64,
+    /// |H(f_spin)| applied to the noise (1 after the filter).
+    pub noise_gain_spin: f64,
+}
+
+/// Record-level standard deviations that follow from a per-sample noise
+/// model, where a closed form exists (`None` otherwise).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RecordTheory {
+    /// sd of the level reduction.
+    pub average: Option<f64>,
+    /// sd of the amplitude reduction.
+    pub amplitude: Option<f64>,
+}
+
+/// The record-level sd of a reduced record from the per-sample noise: white
+/// noise σ per sample and quantization Δ treated as independent uniform
+/// errors (Widrow's model: valid when noise or signal dithers the quantizer,
+/// σ ≳ Δ/2), over `n_samples` samples of which a whole-cycle window uses
+/// `window_samples` effective samples ((Σw)²/Σw², see
+/// [`crate::reduce::CycleWindow`]):
+///
+/// ```text
+/// mean, rms window:  σ_avg² = (σ² g₀² + Δ²/12) / N_w
+/// mean_all:          σ_avg² = (σ² g₀² + Δ²/12) / N
+/// sine3/4 level:     σ_avg² = (σ² g₀² + Δ²/12) / N            (IEEE 1057, large N)
+/// sine3/4 amplitude: σ_amp² = 2 (σ² g_f² + Δ²/12) / N         (A ≫ σ)
+/// rms amplitude:     σ_amp² = 2 (σ² g_f² + Δ²/12) / N_w       (A ≫ σ)
+/// midrange, p2p:     no closed form (extreme values of the record)
+/// ```
+///
+/// g₀ = |H(0)| and g_f = |H(f_spin)| are the noise gains (1 for noise after
+/// the filter). Filtered (before-filter) noise is correlated from sample to
+/// sample; its mean over a record much longer than the filter time constant
+/// has the variance of its spectral density at 0, σ²g₀²/N, and the sine fit
+/// sees the density at f_spin. A bias random walk is not included.
+pub fn record_sd_theory(
+    level: crate::reduce::Reduction,
+    amplitude: crate::reduce::Reduction,
+    noise: &SampleNoise,
+    n_samples: usize,
+    window_samples: f64,
+) -> RecordTheory {
+    use crate::reduce::Reduction as R;
+    let q = noise.lsb * noise.lsb / 12.0;
+    let v0 = noise.sigma.powi(2) * noise.noise_gain_dc.powi(2) + q;
+    let vf = noise.sigma.powi(2) * noise.noise_gain_spin.powi(2) + q;
+    let n = n_samples as f64;
+    let average = match level {
+        R::Mean => Some((v0 / window_samples).sqrt()),
+        R::MeanAll | R::Sine3 | R::Sine4 => Some((v0 / n).sqrt()),
+        _ => None,
+    };
+    let amplitude = match amplitude {
+        R::Sine3 | R::Sine4 => Some((2.0 * vf / n).sqrt()),
+        R::Rms => Some((2.0 * vf / window_samples).sqrt()),
+        _ => None,
+    };
+    let fin = |v: Option<f64>| v.filter(|x| x.is_finite());
+    RecordTheory {
+        average: fin(average),
+        amplitude: fin(amplitude),
+    }
 }

@@ -47,6 +47,7 @@ fn inclined() -> DesignConfig {
         field: 0.46,
         sigma: 0.5,
         lsb: 1.0,
+        amplitude_sigma: None,
     }
 }
 
