@@ -32,6 +32,8 @@ enum Command {
     Calibrate(cmd::calibrate::CalibrateArgs),
     /// Run the Monte Carlo study of a scenario: summary.json, summary.csv, figures.
     Run(cmd::run::RunArgs),
+    /// Combine the shards of `magsonde run --shard K/N` into the single run's summary.
+    Merge(cmd::merge::MergeArgs),
     /// Redraw the Monte Carlo figures of a run directory without rerunning it.
     Plot(cmd::plot::PlotArgs),
     /// The discrepancy study: reproduce ARL-MR-524, invert the observed ratio
@@ -41,6 +43,9 @@ enum Command {
     /// Experiment design: D-/A-optimal angle sets, predicted and Monte Carlo standard
     /// errors, curvature and Eq 4-vs-Eq 5 power, and the frequency plan (docs/design.md).
     Design(cmd::design::DesignArgs),
+    /// Time the reference workload report-mc: the hand loop, the generator and
+    /// the engine on 1 and all threads, against the targets (docs/performance.md).
+    Bench(cmd::bench::BenchArgs),
 }
 
 fn main() {
@@ -56,9 +61,11 @@ fn main() {
         Some(Command::Simulate(args)) => cmd::simulate::run(&args),
         Some(Command::Calibrate(args)) => cmd::calibrate::run(&args),
         Some(Command::Run(args)) => cmd::run::run(&args),
+        Some(Command::Merge(args)) => cmd::merge::run(&args),
         Some(Command::Plot(args)) => cmd::plot::run(&args),
         Some(Command::Study(args)) => cmd::study::run(&args),
         Some(Command::Design(args)) => cmd::design::run(&args),
+        Some(Command::Bench(args)) => cmd::bench::run(&args),
         None => cmd::default_job(),
     };
     if let Err(err) = result {

@@ -697,9 +697,70 @@ pub struct HistogramFile {
 /// first [`MC_MAX_POINTS`] sweep points, only [`MC_QUANTITIES`], at most
 /// [`MC_HIST_CAP`] values each. Memory is therefore bounded independently of
 /// the number of trials.
-#[derive(Debug, Default)]
+///
+/// Serializable (for `magsonde run`'s checkpoint): one entry per series with
+/// its count and its values as IEEE-754 bit patterns, so that a resumed run
+/// bins exactly the same values.
+#[derive(Debug, Default, Deserialize)]
+#[serde(from = "CollectorState")]
 pub struct HistogramCollector {
     samples: BTreeMap<(usize, String, String), (Vec<f64>, u64)>,
+}
+
+/// One collected series, as serialized.
+#[derive(Serialize, Deserialize)]
+struct CollectedSeries<V> {
+    sweep_point: usize,
+    estimator: String,
+    quantity: String,
+    n: u64,
+    values: V,
+}
+
+/// The serialized form of a [`HistogramCollector`].
+#[derive(Deserialize)]
+struct CollectorState {
+    series: Vec<CollectedSeries<Bits>>,
+}
+
+/// Values read back from their bit patterns.
+#[derive(Deserialize)]
+struct Bits(#[serde(with = "magsonde_mc::stats::bits::vec")] Vec<f64>);
+
+/// Values written as their bit patterns.
+#[derive(Serialize)]
+struct BitsRef<'a>(#[serde(with = "magsonde_mc::stats::bits::vec")] &'a [f64]);
+
+impl From<CollectorState> for HistogramCollector {
+    fn from(s: CollectorState) -> Self {
+        HistogramCollector {
+            samples: s
+                .series
+                .into_iter()
+                .map(|c| ((c.sweep_point, c.estimator, c.quantity), (c.values.0, c.n)))
+                .collect(),
+        }
+    }
+}
+
+impl Serialize for HistogramCollector {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let series: Vec<CollectedSeries<BitsRef<'_>>> = self
+            .samples
+            .iter()
+            .map(|((p, e, q), (v, n))| CollectedSeries {
+                sweep_point: *p,
+                estimator: e.clone(),
+                quantity: q.clone(),
+                n: *n,
+                values: BitsRef(v),
+            })
+            .collect();
+        let mut st = s.serialize_struct("CollectorState", 1)?;
+        st.serialize_field("series", &series)?;
+        st.end()
+    }
 }
 
 impl HistogramCollector {

@@ -283,6 +283,48 @@ const CASES: &[Case] = &[
         &["invalid value '-3' for '--trials <TRIALS>'"],
     ),
     c("scn_ok.toml", &["run", "{f}", "--bogus"], 2, &["--bogus"]),
+    // --- Shards, merge and resume (more in tests/shard_cli.rs, tests/resume_cli.rs) ---
+    c(
+        "scn_ok.toml",
+        &["run", "{f}", "--out", "{out}", "--quiet", "--shard", "3/2"],
+        2,
+        &["--shard", "3/2", "expected K/N", "0 <= K < N"],
+    ),
+    c(
+        "scn_ok.toml",
+        &["run", "{f}", "--out", "{out}", "--quiet", "--shard", "x"],
+        2,
+        &["--shard", "`x`", "expected K/N"],
+    ),
+    c(
+        "scn_ok.toml",
+        &["run", "{f}", "--out", "{out}", "--quiet", "--shard", "0/0"],
+        2,
+        &["--shard", "0/0", "N >= 1"],
+    ),
+    c(
+        "scn_ok.toml",
+        &["run", "{f}", "--resume", "{out}"],
+        2,
+        &["--resume", "cannot be used with"],
+    ),
+    c(
+        "",
+        &["run", "--resume", "{out}"],
+        2,
+        &[
+            "checkpoint.json",
+            "no checkpoint",
+            "interrupted `magsonde run`",
+        ],
+    ),
+    c(
+        "",
+        &["merge", "{out}"],
+        2,
+        &["shard.json", "missing", "magsonde run --shard K/N"],
+    ),
+    c("", &["merge"], 2, &["<DIRS>"]),
     c(
         "",
         &["simulate", "{f}/no-such-file.toml"],

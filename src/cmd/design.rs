@@ -5,12 +5,17 @@
 //! predicts the standard errors of b, Sf_avg and Sf_amp for these and for the
 //! report's four angle sets, the power to detect a quadratic term and Eq 5
 //! against Eq 4, and the cheapest frequency plan that tells a bandwidth
-//! roll-off from a mount error. Every prediction is checked by a record-level
-//! Monte Carlo simulation (seeded, reproducible): the linear model of the
-//! design theory with Gaussian noise, then the recorded values rounded to the
-//! LSB, fitted by `magsonde_est::ols`. Outputs: a table on stdout (or `--json`),
-//! and with `--out DIR` the files `design.json`, `design_se.<ext>` and
-//! `frequency_power.<ext>`.
+//! roll-off from a mount error.
+//!
+//! The record noise is given at record level (`--sigma`, `--lsb`) or derived
+//! from a scenario's per-sample model (`--scenario`: theory where it exists
+//! and a pilot time-series simulation, `design_mc.rs`). Every prediction is
+//! checked by a seeded Monte Carlo simulation: record-level (`--verify
+//! record`: the linear model with Gaussian errors, rounded to the LSB, fitted
+//! by `magsonde_est::ols`) or through the time-series engine (`--verify
+//! engine`, the default with a scenario). Outputs: a table on stdout (or
+//! `--json`), and with `--out DIR` the files `design.json`, `design_se.<ext>`
+//! and `frequency_power.<ext>`.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -32,12 +37,32 @@ use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::FigureFormat;
 
+#[path = "design_mc.rs"]
+mod design_mc;
+
+pub use design_mc::{EngineCheck, EngineSe, PlanEngineCheck, RateNoise, RecordNoise};
+
 /// Significance level of every test.
 pub const ALPHA: f64 = 0.05;
 /// Power wanted of the frequency plan.
 pub const TARGET_POWER: f64 = 0.95;
 /// |z| of (MC − predicted)/MC error above which a prediction is flagged as failing.
 pub const Z_FAIL: f64 = 3.0;
+
+/// How the predictions are checked by Monte Carlo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VerifyMode {
+    /// Record-level: the design's linear model, Gaussian record errors, rounding.
+    Record,
+    /// Time series through `magsonde_mc::engine` (needs --scenario).
+    Engine,
+}
+
+/// Default Monte Carlo trials of the record-level check.
+pub const DEFAULT_RECORD_TRIALS: usize = 2000;
+/// Default Monte Carlo trials of the engine check.
+pub const DEFAULT_ENGINE_TRIALS: usize = 1000;
 
 /// Which sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -51,6 +76,18 @@ pub enum SensorArg {
 /// Arguments of `magsonde design`.
 #[derive(Debug, clap::Args)]
 pub struct DesignArgs {
+    /// Scenario TOML (as for `magsonde run`): sensor, noise, ADC, filter,
+    /// record settings and the first estimator's reductions; the record-level
+    /// σ is derived from its per-sample model.
+    #[arg(long, conflicts_with_all = ["sensor", "mount_deg", "field", "sigma", "lsb", "scale_factor", "bias"])]
+    pub scenario: Option<PathBuf>,
+    /// Monte Carlo check: `record` (fast, record-level) or `engine` (time series;
+    /// default with --scenario).
+    #[arg(long, value_enum)]
+    pub verify: Option<VerifyMode>,
+    /// Pilot records per angle for the record σ of a scenario.
+    #[arg(long, default_value_t = 1000)]
+    pub pilot_records: usize,
     /// Sensor model.
     #[arg(long, value_enum, default_value_t = SensorArg::Inclined)]
     pub sensor: SensorArg,
@@ -60,9 +97,9 @@ pub struct DesignArgs {
     /// Field magnitude |M| (field units).
     #[arg(long, default_value_t = 0.46)]
     pub field: f64,
-    /// Budget N of records per calibration.
-    #[arg(long, default_value_t = 12)]
-    pub records: usize,
+    /// Budget N of records per calibration (default: the scenario's, else 12).
+    #[arg(long)]
+    pub records: Option<usize>,
     /// Record-level noise σ of the average and the amplitude (bits).
     #[arg(long, default_value_t = 0.5)]
     pub sigma: f64,
@@ -96,12 +133,13 @@ pub struct DesignArgs {
     /// Highest spin rate of the frequency plans, as a multiple of the cutoff.
     #[arg(long, default_value_t = 2.0)]
     pub rate_hi: f64,
-    /// Spin rate of the calibration (Hz).
-    #[arg(long, default_value_t = 10.0)]
-    pub spin_hz: f64,
-    /// Monte Carlo trials per check (0 = no Monte Carlo).
-    #[arg(long, default_value_t = 2000)]
-    pub verify_trials: usize,
+    /// Spin rate of the calibration, the reference rate of --mount-error-deg
+    /// (Hz; default: the scenario's, else 10).
+    #[arg(long)]
+    pub spin_hz: Option<f64>,
+    /// Monte Carlo trials per check (0 = no Monte Carlo; default 2000 record-level, 1000 engine).
+    #[arg(long)]
+    pub verify_trials: Option<usize>,
     /// Seed of the Monte Carlo checks.
     #[arg(long, default_value_t = 524)]
     pub seed: u64,
@@ -162,10 +200,24 @@ pub struct DesignRow {
     pub curvature_power_average: Option<f64>,
     /// Power of the quadratic-term test in the amplitude line.
     pub curvature_power_amplitude: Option<f64>,
-    /// Power of the ratio test R = 1 when R = --sf-ratio (inclined only).
+    /// Power of the ratio test R = 1 when R = --sf-ratio (inclined only;
+    /// noncentral t, `magsonde_est::design::ratio_test_power`). With
+    /// --scenario: at the ratio the filter and the noise bias give, with the
+    /// pilot's se's.
     pub eq4_vs_eq5_power: Option<f64>,
-    /// Monte Carlo checks (None without Monte Carlo).
+    /// The same power by the normal approximation (for comparison).
+    pub eq4_vs_eq5_power_normal: Option<f64>,
+    /// With --scenario: the rejection rate of the ratio test when Eq 4 holds
+    /// (α unless the filter or the noise bias moves R̂ from 1).
+    pub eq4_rejection: Option<f64>,
+    /// With --scenario: the factor E[R̂]/R from the filter and noise bias (pilot).
+    pub ratio_factor: Option<f64>,
+    /// With --scenario: se and bias predicted from the pilot's per-angle record errors.
+    pub record_model: Option<design::RecordPrediction>,
+    /// Record-level Monte Carlo checks (None without them).
     pub mc: Option<DesignMc>,
+    /// Time-series engine checks (None without them).
+    pub engine: Option<EngineCheck>,
 }
 
 /// Monte Carlo checks of one design.
@@ -200,6 +252,12 @@ pub struct PlanReport {
     pub mc_power: Option<McRate>,
     /// MC rejection rate under a constant ratio (size; predicted = α).
     pub mc_size: Option<McRate>,
+    /// Reference rate (Hz) at which the mount error matches the roll-off.
+    pub reference_hz: f64,
+    /// With --scenario: the record σ at each rate the plan search used.
+    pub rate_noise: Vec<RateNoise>,
+    /// Time-series engine check of the plan (power and size).
+    pub engine: Option<PlanEngineCheck>,
 }
 
 /// Everything `magsonde design` computes.
@@ -217,6 +275,10 @@ pub struct DesignReport {
     pub curvature: f64,
     /// Seed.
     pub seed: u64,
+    /// The Monte Carlo check that was run (None: no Monte Carlo).
+    pub verify: Option<VerifyMode>,
+    /// With --scenario: how the record σ was derived (theory and pilot).
+    pub record_noise: Option<RecordNoise>,
     /// The designs.
     pub designs: Vec<DesignRow>,
     /// The frequency plan (inclined sensor only).
@@ -254,7 +316,7 @@ fn check_args(args: &DesignArgs) -> CliResult {
         ("--scale-factor", args.scale_factor),
         ("--bias", args.bias),
         ("--curvature", args.curvature),
-        ("--spin-hz", args.spin_hz),
+        ("--spin-hz", args.spin_hz.unwrap_or(10.0)),
     ] {
         if !v.is_finite() {
             return Err(inp(format!("{what} is {v}; expected a finite number")));
@@ -269,45 +331,114 @@ fn check_args(args: &DesignArgs) -> CliResult {
             args.sf_ratio
         )));
     }
-    if args.spin_hz <= 0.0 {
-        return Err(inp(format!("--spin-hz is {}; expected > 0", args.spin_hz)));
+    if let Some(f) = args.spin_hz.filter(|f| *f <= 0.0) {
+        return Err(inp(format!("--spin-hz is {f}; expected > 0")));
     }
-    if args.records < 3 {
-        return Err(inp(format!(
-            "--records is {}; a calibration needs at least 3",
-            args.records
-        )));
+    if let Some(n) = args.records {
+        if n < 3 {
+            return Err(inp(format!(
+                "--records is {n}; a calibration needs at least 3"
+            )));
+        }
+        if n > 10_000 {
+            return Err(inp(format!(
+                "--records is {n}; at most 10000 are supported"
+            )));
+        }
     }
-    if args.records > 10_000 {
-        return Err(inp(format!(
-            "--records is {}; at most 10000 are supported",
-            args.records
-        )));
-    }
-    if args.verify_trials > 1_000_000 {
+    if args.verify_trials.is_some_and(|t| t > 1_000_000) {
         return Err(inp("--verify-trials is above 1000000"));
+    }
+    if args.pilot_records < 10 || args.pilot_records > 1_000_000 {
+        return Err(inp(format!(
+            "--pilot-records is {}; expected 10 to 1000000",
+            args.pilot_records
+        )));
+    }
+    if args.verify == Some(VerifyMode::Engine) && args.scenario.is_none() {
+        return Err(inp(
+            "--verify engine needs --scenario FILE (the time-series model to simulate)",
+        ));
     }
     Ok(())
 }
 
-/// Compute the report (no file or terminal output).
-pub fn compute(args: &DesignArgs) -> CliResult<DesignReport> {
-    check_args(args)?;
+/// The sensor, truth and record noise of the problem.
+struct Problem {
+    cfg: DesignConfig,
+    n: usize,
+    sf_axial: f64,
+    bias: f64,
+    spin_hz: f64,
+    model: Option<design_mc::ScenarioModel>,
+}
+
+fn problem(args: &DesignArgs) -> CliResult<Problem> {
+    if let Some(path) = &args.scenario {
+        let m = design_mc::load(path, args)?;
+        let cfg = DesignConfig {
+            geometry: m.geometry,
+            field: m.field,
+            sigma: m.noise.sigma_average,
+            lsb: 0.0,
+            amplitude_sigma: Some(m.noise.sigma_amplitude),
+        };
+        if args.records.is_none() && m.records < 3 {
+            return Err(inp(format!(
+                "the scenario has {} records; give --records (at least 3)",
+                m.records
+            )));
+        }
+        return Ok(Problem {
+            cfg,
+            n: args.records.unwrap_or(m.records),
+            sf_axial: m.sf_axial,
+            bias: m.bias,
+            spin_hz: args.spin_hz.unwrap_or(m.spin_hz),
+            model: Some(m),
+        });
+    }
     let geometry = match args.sensor {
         SensorArg::Orthogonal => SensorGeometry::Orthogonal,
         SensorArg::Inclined => SensorGeometry::Inclined {
             mount_deg: args.mount_deg,
         },
     };
-    let cfg = DesignConfig {
-        geometry,
-        field: args.field,
-        sigma: args.sigma,
-        lsb: args.lsb,
-    };
+    Ok(Problem {
+        cfg: DesignConfig {
+            geometry,
+            field: args.field,
+            sigma: args.sigma,
+            lsb: args.lsb,
+            amplitude_sigma: None,
+        },
+        n: args.records.unwrap_or(12),
+        sf_axial: args.scale_factor,
+        bias: args.bias,
+        spin_hz: args.spin_hz.unwrap_or(10.0),
+        model: None,
+    })
+}
+
+/// Compute the report (no file or terminal output).
+pub fn compute(args: &DesignArgs) -> CliResult<DesignReport> {
+    check_args(args)?;
+    let pb = problem(args)?;
+    let cfg = pb.cfg;
+    let geometry = cfg.geometry;
     cfg.validate().map_err(inp)?;
+    let verify = match args.verify {
+        Some(v) => Some(v),
+        None if pb.model.is_some() => Some(VerifyMode::Engine),
+        None => Some(VerifyMode::Record),
+    };
+    let trials = args.verify_trials.unwrap_or(match verify {
+        Some(VerifyMode::Engine) => DEFAULT_ENGINE_TRIALS,
+        _ => DEFAULT_RECORD_TRIALS,
+    });
+    let verify = verify.filter(|_| trials > 1);
     let grid = design::angle_grid(args.grid_step).map_err(inp)?;
-    let n = args.records;
+    let n = pb.n;
     let mut named: Vec<(String, Vec<f64>)> = ANGLE_SETS
         .iter()
         .map(|(name, a)| (name.to_string(), a.to_vec()))
@@ -324,45 +455,72 @@ pub fn compute(args: &DesignArgs) -> CliResult<DesignReport> {
         ));
     }
     let truth = Truth {
-        sf_axial: args.scale_factor,
+        sf_axial: pb.sf_axial,
         ratio: args.sf_ratio,
+    };
+    let record_models = match &pb.model {
+        Some(m) => Some(design_mc::record_predictions(m, args, &cfg, &named)?.0),
+        None => None,
     };
     let mut designs = Vec::new();
     for (k, (name, angles)) in named.into_iter().enumerate() {
         let prediction = design::predict(&cfg, &angles).map_err(inp)?;
         let cp =
             |line| design::curvature_power(&cfg, &angles, line, args.curvature, ALPHA).map_err(inp);
-        let eq = match geometry {
-            SensorGeometry::Orthogonal => None,
-            SensorGeometry::Inclined { .. } => {
-                Some(design::ratio_power(&cfg, &angles, &truth, ALPHA).map_err(inp)?)
+        let rm = record_models.as_ref().map(|v| v[k]);
+        let (mut eq, mut eqn, mut eq4, mut factor) = (None, None, None, None);
+        if let SensorGeometry::Inclined { .. } = geometry {
+            eqn = Some(design::ratio_power_normal(&cfg, &angles, &truth, ALPHA).map_err(inp)?);
+            match (&pb.model, &rm) {
+                (Some(m), Some(rp)) => {
+                    let sf2 = m.scenario.sensor.transfer.sf_transverse();
+                    eq = design_mc::ratio_rejection(m, rp, args.sf_ratio)?;
+                    eq4 = design_mc::ratio_rejection(m, rp, sf2 / pb.sf_axial.abs())?;
+                    factor = Some(design_mc::ratio_factor(m, rp));
+                }
+                _ => eq = Some(design::ratio_power(&cfg, &angles, &truth, ALPHA).map_err(inp)?),
             }
-        };
+        }
         let mut row = DesignRow {
             name,
             prediction,
             curvature_power_average: cp(Line::Average)?,
             curvature_power_amplitude: cp(Line::Amplitude)?,
             eq4_vs_eq5_power: eq,
+            eq4_vs_eq5_power_normal: eqn,
+            eq4_rejection: eq4,
+            ratio_factor: factor,
+            record_model: rm,
             mc: None,
+            engine: None,
             angles_deg: angles,
         };
-        if args.verify_trials > 1 {
-            row.mc = Some(verify_design(args, &cfg, &row, k as u64)?);
+        if verify == Some(VerifyMode::Record) {
+            row.mc = Some(verify_design(args, &pb, &cfg, &row, k as u64, trials)?);
         }
         designs.push(row);
     }
+    if let (Some(VerifyMode::Engine), Some(m)) = (verify, &pb.model) {
+        let checks = design_mc::verify_designs(m, args, &designs, trials)?;
+        for (row, c) in designs.iter_mut().zip(checks) {
+            row.engine = Some(c);
+        }
+    }
     let frequency = match geometry {
         SensorGeometry::Orthogonal => None,
-        SensorGeometry::Inclined { mount_deg } => Some(plan(args, &cfg, mount_deg, &designs)?),
+        SensorGeometry::Inclined { mount_deg } => {
+            Some(plan(args, &pb, &cfg, mount_deg, &designs, verify, trials)?)
+        }
     };
     Ok(DesignReport {
         version: env!("CARGO_PKG_VERSION"),
         config: cfg,
         records: n,
-        truth: (args.scale_factor, args.bias, args.sf_ratio),
+        truth: (pb.sf_axial, pb.bias, args.sf_ratio),
         curvature: args.curvature,
         seed: args.seed,
+        verify,
+        record_noise: pb.model.map(|m| m.noise),
         designs,
         frequency,
     })
@@ -394,7 +552,9 @@ fn quantize(y: f64, lsb: f64) -> f64 {
 
 /// The record-level model: averages and amplitudes of one simulated calibration.
 struct Sim<'a> {
-    args: &'a DesignArgs,
+    bias: f64,
+    sf: f64,
+    seed: u64,
     cfg: &'a DesignConfig,
 }
 
@@ -417,11 +577,9 @@ impl Sim<'_> {
         let mut amp = Vec::with_capacity(angles.len());
         for &a in angles {
             let (s, c) = a.to_radians().sin_cos();
-            let ya = self.args.bias
-                + self.args.scale_factor * m * c2 * c
-                + curv * c * c
-                + self.cfg.sigma * normal(rng);
-            let yp = sf2 * m * s2.abs() * s.abs() + self.cfg.sigma * normal(rng);
+            let ya = self.bias + self.sf * m * c2 * c + curv * c * c + self.cfg.sigma * normal(rng);
+            let sa = self.cfg.amplitude_sigma.unwrap_or(self.cfg.sigma);
+            let yp = sf2 * m * s2.abs() * s.abs() + sa * normal(rng);
             avg.push(quantize(ya, self.cfg.lsb));
             amp.push(quantize(yp, self.cfg.lsb));
         }
@@ -491,15 +649,21 @@ fn mc_rate(hits: usize, trials: usize, predicted: f64) -> McRate {
 
 fn verify_design(
     args: &DesignArgs,
+    pb: &Problem,
     cfg: &DesignConfig,
     row: &DesignRow,
     stream: u64,
+    trials: usize,
 ) -> CliResult<DesignMc> {
-    let sim = Sim { args, cfg };
+    let sim = Sim {
+        bias: pb.bias,
+        sf: pb.sf_axial,
+        seed: args.seed,
+        cfg,
+    };
     let angles = &row.angles_deg;
     let x: Vec<f64> = angles.iter().map(|a| a.to_radians().cos()).collect();
     let z: Vec<f64> = angles.iter().map(|a| a.to_radians().sin().abs()).collect();
-    let trials = args.verify_trials;
     let (s2, c2) = match cfg.geometry {
         SensorGeometry::Orthogonal => (1.0, 0.0),
         SensorGeometry::Inclined { mount_deg } => mount_deg.to_radians().sin_cos(),
@@ -510,7 +674,7 @@ fn verify_design(
     let mut ratio_hits = 0;
     for _ in 0..trials {
         // se check under Eq 4 (Sf₂ = Sf₁), no curvature.
-        let (avg, amp) = sim.draw(&mut rng, angles, args.scale_factor, 0.0);
+        let (avg, amp) = sim.draw(&mut rng, angles, pb.sf_axial, 0.0);
         let fa = fit_line(&z, &amp)?;
         sfp.push(fa.params[1] / (cfg.field * s2.abs()));
         match cfg.geometry {
@@ -523,7 +687,7 @@ fn verify_design(
         }
         // Curvature power: δ cos²θm in the averages.
         if row.curvature_power_average.is_some() {
-            let (avg, _) = sim.draw(&mut rng, angles, args.scale_factor, args.curvature);
+            let (avg, _) = sim.draw(&mut rng, angles, pb.sf_axial, args.curvature);
             let (_, pv) = design::quadratic_term_test(&x, &avg)
                 .map_err(|e| CliError::runtime(anyhow!("{e}")))?;
             if pv < ALPHA {
@@ -532,7 +696,7 @@ fn verify_design(
         }
         // Eq 4 vs Eq 5: Sf₂ = ratio·Sf₁.
         if let SensorGeometry::Inclined { mount_deg } = cfg.geometry {
-            let (avg, amp) = sim.draw(&mut rng, angles, args.sf_ratio * args.scale_factor, 0.0);
+            let (avg, amp) = sim.draw(&mut rng, angles, args.sf_ratio * pb.sf_axial, 0.0);
             let (r, se, df) = ratio_of(&fit_line(&x, &avg)?, &fit_line(&z, &amp)?, mount_deg);
             // A zero estimated se (both lines fitted exactly after
             // rounding) rejects whenever R̂ ≠ 1.
@@ -549,9 +713,9 @@ fn verify_design(
     let p = &row.prediction;
     Ok(DesignMc {
         trials,
-        se_bias: mc_se(&b, p.se_bias, args.bias),
-        se_sf_avg: p.se_sf_avg.map(|s| mc_se(&sfa, s, args.scale_factor)),
-        se_sf_amp: mc_se(&sfp, p.se_sf_amp, args.scale_factor),
+        se_bias: mc_se(&b, p.se_bias, pb.bias),
+        se_sf_avg: p.se_sf_avg.map(|s| mc_se(&sfa, s, pb.sf_axial)),
+        se_sf_amp: mc_se(&sfp, p.se_sf_amp, pb.sf_axial),
         curvature_average: row
             .curvature_power_average
             .map(|pw| mc_rate(curv_hits, trials, pw)),
@@ -563,9 +727,12 @@ fn verify_design(
 
 fn plan(
     args: &DesignArgs,
+    pb: &Problem,
     cfg: &DesignConfig,
     mount_deg: f64,
     designs: &[DesignRow],
+    verify: Option<VerifyMode>,
+    trials: usize,
 ) -> CliResult<PlanReport> {
     let cutoff_hz = match (args.cutoff_hz, args.mount_error_deg) {
         (Some(fc), _) => {
@@ -574,7 +741,7 @@ fn plan(
             }
             fc
         }
-        (None, Some(e)) => design::cutoff_matching_mount_error(mount_deg, e, args.spin_hz)
+        (None, Some(e)) => design::cutoff_matching_mount_error(mount_deg, e, pb.spin_hz)
             .ok_or_else(|| {
                 inp(format!(
                     "a mount error of {e}° at θ₂ = {mount_deg}° gives a ratio >= 1; \
@@ -591,28 +758,51 @@ fn plan(
     let fcfg = FrequencyConfig {
         cutoff_hz,
         angles_deg: set.angles_deg.clone(),
-        sf_axial: args.scale_factor,
+        sf_axial: pb.sf_axial,
         alpha: ALPHA,
         power: TARGET_POWER,
         rate_counts: vec![2, 3, 4, 5],
         range: (args.rate_lo, args.rate_hi),
         max_repeats: 20,
     };
-    let found = design::frequency_plan(cfg, &fcfg).map_err(inp)?;
+    // With a scenario, the record σ depends on the spin rate (records of a
+    // fixed number of cycles get shorter at higher rates): per-rate model.
+    let mut rate_model = pb
+        .model
+        .as_ref()
+        .map(|m| design_mc::RateModel::new(m, args, cutoff_hz, *cfg));
+    let mut cfg_at = |f: f64| match rate_model.as_mut() {
+        Some(rm) => rm.at(f),
+        None => Ok(*cfg),
+    };
+    let found = design::frequency_plan_at(&mut cfg_at, &fcfg).map_err(inp)?;
     let k = found.as_ref().map_or(3, |p| p.rates_hz.len());
     let rates = design::geometric_rates(cutoff_hz, k, fcfg.range);
     let mut power_curve = Vec::new();
     for rep in 1..=fcfg.max_repeats {
         power_curve.push((
             rep,
-            design::plan_power(cfg, &fcfg, &rates, rep)
+            design::plan_power_at(&mut cfg_at, &fcfg, &rates, rep)
                 .map_err(inp)?
                 .power,
         ));
     }
-    let (mut mc_power, mut mc_size) = (None, None);
-    if let (Some(p), true) = (&found, args.verify_trials > 1) {
-        let trials = args.verify_trials;
+    let rate_noise: Vec<RateNoise> = rate_model
+        .map(|rm| rm.cache.into_values().collect())
+        .unwrap_or_default();
+    let (mut mc_power, mut mc_size, mut engine) = (None, None, None);
+    if let (Some(p), Some(VerifyMode::Engine), Some(m)) = (&found, verify, &pb.model) {
+        engine = Some(design_mc::verify_plan(
+            m,
+            args,
+            p,
+            &fcfg.angles_deg,
+            cutoff_hz,
+            pb.spin_hz,
+            trials,
+        )?);
+    }
+    if let (Some(p), Some(VerifyMode::Record)) = (&found, verify) {
         // Roll-off truth, then a constant ratio (the ratio at the mean rate).
         let roll: Vec<f64> = p.ratio.clone();
         let mean_rate = p.rates_hz.iter().sum::<f64>() / p.rates_hz.len() as f64;
@@ -620,7 +810,12 @@ fn plan(
         let angles: Vec<f64> = (0..p.repeats)
             .flat_map(|_| fcfg.angles_deg.iter().copied())
             .collect();
-        let sim = Sim { args, cfg };
+        let sim = Sim {
+            bias: pb.bias,
+            sf: pb.sf_axial,
+            seed: args.seed,
+            cfg,
+        };
         let hits_roll = plan_rejections(&sim, mount_deg, p, &angles, &roll, trials, 101)?;
         let hits_flat = plan_rejections(&sim, mount_deg, p, &angles, &flat, trials, 202)?;
         mc_power = Some(mc_rate(hits_roll, trials, p.power));
@@ -633,6 +828,9 @@ fn plan(
         power_curve,
         mc_power,
         mc_size,
+        reference_hz: pb.spin_hz,
+        rate_noise,
+        engine,
     })
 }
 
@@ -649,13 +847,13 @@ fn plan_rejections(
     let x: Vec<f64> = angles.iter().map(|a| a.to_radians().cos()).collect();
     let z: Vec<f64> = angles.iter().map(|a| a.to_radians().sin().abs()).collect();
     let crit = design::chi2_critical((p.rates_hz.len() - 1) as f64, ALPHA).map_err(inp)?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(sim.args.seed.wrapping_add(stream));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(sim.seed.wrapping_add(stream));
     let mut hits = 0;
     for _ in 0..trials {
         let mut rs = Vec::new();
         let mut ws = Vec::new();
         for &r in ratio {
-            let (avg, amp) = sim.draw(&mut rng, angles, r * sim.args.scale_factor, 0.0);
+            let (avg, amp) = sim.draw(&mut rng, angles, r * sim.sf, 0.0);
             let (rh, se, _) = ratio_of(&fit_line(&x, &avg)?, &fit_line(&z, &amp)?, mount_deg);
             rs.push(rh);
             ws.push(se);
@@ -697,24 +895,153 @@ fn mc_cell(m: Option<&McSe>) -> String {
     })
 }
 
+fn format_record_noise(n: &RecordNoise) -> String {
+    let mut s = format!(
+        "Record noise from {} ({} + {}): per-sample sigma {}, ADC step {}, noise gains {:.4} (DC) / \
+         {:.4} (spin), {} samples per record\n",
+        n.scenario,
+        n.reductions.0,
+        n.reductions.1,
+        n.sample.sigma,
+        n.sample.lsb,
+        n.sample.noise_gain_dc,
+        n.sample.noise_gain_spin,
+        n.samples_per_record
+    );
+    s.push_str(&format!(
+        "  sigma of the average:   theory {}, pilot {:.4} (pooled over 0..180 deg, {} records/angle) -> used {:.4} ({})\n",
+        opt(n.theory.average, 4),
+        n.pilot_sigma_average,
+        n.pilot_records,
+        n.sigma_average,
+        n.source.0
+    ));
+    s.push_str(&format!(
+        "  sigma of the amplitude: theory {}, pilot {:.4} -> used {:.4} ({})\n",
+        opt(n.theory.amplitude, 4),
+        n.pilot_sigma_amplitude,
+        n.sigma_amplitude,
+        n.source.1
+    ));
+    s.push_str("  pilot by angle (deg: sd avg, sd amp, noise bias of amp):");
+    for p in &n.pilot_grid {
+        s.push_str(&format!(
+            " {}: {:.3}, {:.3}, {:+.3};",
+            p.angle_deg, p.sd_average, p.sd_amplitude, p.noise_bias_amplitude
+        ));
+    }
+    s.push_str("\n\n");
+    s
+}
+
+fn engine_cell(e: Option<&EngineSe>) -> String {
+    e.map_or("-".into(), |e| {
+        format!(
+            "{:.4}±{:.4} z={:+.1}/{:+.1}{}",
+            e.mc,
+            e.mc_error,
+            e.z,
+            e.z_pilot,
+            match (e.holds, e.holds_pilot) {
+                (true, true) => "",
+                (false, true) => " FAILS(theory)",
+                (true, false) => " FAILS(pilot)",
+                (false, false) => " FAILS",
+            }
+        )
+    })
+}
+
+fn bias_cell(e: Option<&EngineSe>) -> String {
+    e.map_or("-".into(), |e| {
+        format!(
+            "{:+.3}±{:.3} ({:+.3}) z={:+.1}",
+            e.bias, e.bias_error, e.predicted_bias.value, e.z_bias
+        )
+    })
+}
+
+fn format_engine(r: &DesignReport) -> String {
+    let mut s = String::from(
+        "\nEngine check (time series through magsonde_mc::engine; sd of the estimates ± MC error; \
+         z against the design theory / against the pilot prediction; FAILS: |z| > 3)\n",
+    );
+    s.push_str(&format!(
+        "{:<30} {:>6} {:>32} {:>32} {:>32}\n",
+        "design", "trials", "se(b)", "se(Sf_avg)", "se(Sf_amp)"
+    ));
+    for d in &r.designs {
+        if let Some(e) = &d.engine {
+            s.push_str(&format!(
+                "{:<30} {:>6} {:>32} {:>32} {:>32}\n",
+                d.name,
+                e.trials,
+                engine_cell(Some(&e.se_bias)),
+                engine_cell(e.se_sf_avg.as_ref()),
+                engine_cell(Some(&e.se_sf_amp)),
+            ));
+        }
+    }
+    s.push_str(&format!(
+        "{:<30} {:>6} {:>33} {:>33} {:>33} {:>19} {:>19}\n",
+        "bias: MC ± err (pilot pred.)",
+        "failed",
+        "b",
+        "Sf_avg",
+        "Sf_amp",
+        "P(rej|Eq4)",
+        "P(rej|Eq5)"
+    ));
+    for d in &r.designs {
+        if let Some(e) = &d.engine {
+            let rate = |x: Option<&McRate>| {
+                x.map_or("-".into(), |x| {
+                    format!("{:.3}±{:.3} ({:.3})", x.mc, x.mc_error, x.predicted)
+                })
+            };
+            s.push_str(&format!(
+                "{:<30} {:>6} {:>33} {:>33} {:>33} {:>19} {:>19}\n",
+                d.name,
+                e.failed,
+                bias_cell(Some(&e.se_bias)),
+                bias_cell(e.se_sf_avg.as_ref()),
+                bias_cell(Some(&e.se_sf_amp)),
+                rate(e.ratio_test_eq4.as_ref()),
+                rate(e.ratio_test_eq5.as_ref()),
+            ));
+        }
+    }
+    s.push_str(
+        "  bias: MC mean - sensor truth (predicted from the pilot's mean record errors), z of the difference; \
+         P(rej|.): rejection rate of the ratio test R = 1 at 5 % (predicted: noncentral t with the pilot's \
+         se, bias and lack-of-fit inflation)\n",
+    );
+    s
+}
+
 /// The stdout table.
 pub fn format_report(r: &DesignReport) -> String {
     let mut s = String::new();
     let c = &r.config;
     s.push_str(&format!(
-        "magsonde design: {:?}, |M| = {}, sigma = {}, LSB = {} (sigma_eff = {:.4}), N = {}, \
+        "magsonde design: {:?}, |M| = {}, sigma = {}{}, LSB = {} (sigma_eff = {:.4}), N = {}, \
          curvature delta = {}, Sf2/Sf1 = {}\n\n",
         c.geometry,
         c.field,
         c.sigma,
+        c.amplitude_sigma
+            .map_or(String::new(), |a| format!(" (amplitude {a:.4})")),
         c.lsb,
         c.variance().sqrt(),
         r.records,
         r.curvature,
         r.truth.2
     ));
+    if let Some(n) = &r.record_noise {
+        s.push_str(&format_record_noise(n));
+    }
     s.push_str(&format!(
-        "{:<30} {:>3} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7}\n",
+        "{:<30} {:>3} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>8}\n",
         "design",
         "n",
         "se(b)",
@@ -724,12 +1051,13 @@ pub fn format_report(r: &DesignReport) -> String {
         "A [bit²]",
         "P(curv)",
         "P(amp²)",
-        "P(Eq5)"
+        "P(Eq5)",
+        "normal"
     ));
     for d in &r.designs {
         let p = &d.prediction;
         s.push_str(&format!(
-            "{:<30} {:>3} {:>8.4} {:>8} {:>8.4} {:>8.3} {:>9.4} {:>7} {:>7} {:>7}\n",
+            "{:<30} {:>3} {:>8.4} {:>8} {:>8.4} {:>8.3} {:>9.4} {:>7} {:>7} {:>7} {:>8}\n",
             d.name,
             p.n,
             p.se_bias,
@@ -740,7 +1068,11 @@ pub fn format_report(r: &DesignReport) -> String {
             opt(d.curvature_power_average, 3),
             opt(d.curvature_power_amplitude, 3),
             opt(d.eq4_vs_eq5_power, 3),
+            opt(d.eq4_vs_eq5_power_normal, 3),
         ));
+    }
+    if r.designs.iter().any(|d| d.engine.is_some()) {
+        s.push_str(&format_engine(r));
     }
     if r.designs.iter().any(|d| d.mc.is_some()) {
         s.push_str("\nMonte Carlo check (sd of the estimates ± MC error; FAILS: |z| > 3)\n");
@@ -790,6 +1122,41 @@ pub fn format_report(r: &DesignReport) -> String {
                 ));
             }
         }
+        for rn in &f.rate_noise {
+            s.push_str(&format!(
+                "  record sigma at {:.3} Hz ({} samples): average {:.4}, amplitude {:.4}\n",
+                rn.rate_hz, rn.samples, rn.sigma_average, rn.sigma_amplitude
+            ));
+        }
+        if let Some(e) = &f.engine {
+            let v = |x: &[f64]| {
+                x.iter()
+                    .map(|r| format!("{r:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            s.push_str(&format!(
+                "  Engine check ({} trials per hypothesis): (i) roll-off fc = {:.3} Hz: power {:.3} ± {:.3} \
+                 (predicted {:.3}); (ii) mount error {:+.3}° (same ratio at {} Hz): size {:.3} ± {:.3} \
+                 (nominal {ALPHA})\n",
+                e.trials,
+                f.cutoff_hz,
+                e.power.mc,
+                e.power.mc_error,
+                e.power.predicted,
+                e.mount_error_deg,
+                e.reference_hz,
+                e.size.mc,
+                e.size.mc_error
+            ));
+            s.push_str(&format!(
+                "    mean R at the rates: roll-off {} (theory {}); mount {} (theory {:.4})\n",
+                v(&e.ratio_mean_rolloff),
+                v(&e.ratio_theory_rolloff),
+                v(&e.ratio_mean_mount),
+                e.ratio_theory_mount
+            ));
+        }
         if let (Some(pw), Some(sz)) = (&f.mc_power, &f.mc_size) {
             s.push_str(&format!(
                 "  Monte Carlo: power {:.3} ± {:.3} (predicted {:.3}); size {:.3} ± {:.3} (nominal {ALPHA})\n",
@@ -800,52 +1167,99 @@ pub fn format_report(r: &DesignReport) -> String {
     s
 }
 
-/// Picks (predicted se, MC check) of one scale factor from a design row.
-type SePick = fn(&DesignRow) -> Option<(f64, Option<McSe>)>;
+/// One scale factor's values in a design row: (design-theory se, pilot se,
+/// Monte Carlo (sd, MC error)).
+type SeValues = (f64, Option<f64>, Option<(f64, f64)>);
+
+/// Picks the [`SeValues`] of one scale factor from a design row.
+type SePick = fn(&DesignRow) -> Option<SeValues>;
 
 fn write_figures(dir: &Path, r: &DesignReport, format: FigureFormat) -> CliResult {
     let fc = FigureConfig::with_format(format.into());
-    // Predicted vs MC se(Sf_amp) (and se(Sf_avg)) per design number.
+    // Predicted (design theory and, with a scenario, the pilot) and Monte
+    // Carlo se of Sf_amp and Sf_avg per design number.
     let mut series = Vec::new();
     let mut analytic = Vec::new();
     let pick: [(&str, SePick); 2] = [
         ("Sf_amp", |d| {
-            Some((d.prediction.se_sf_amp, d.mc.as_ref().map(|m| m.se_sf_amp)))
+            let mc = d
+                .engine
+                .as_ref()
+                .map(|e| (e.se_sf_amp.mc, e.se_sf_amp.mc_error))
+                .or(d
+                    .mc
+                    .as_ref()
+                    .map(|m| (m.se_sf_amp.mc, m.se_sf_amp.mc_error)));
+            Some((
+                d.prediction.se_sf_amp,
+                d.record_model.map(|m| m.se_sf_amp.value),
+                mc,
+            ))
         }),
         ("Sf_avg", |d| {
-            d.prediction
-                .se_sf_avg
-                .map(|p| (p, d.mc.as_ref().and_then(|m| m.se_sf_avg)))
+            let mc = d
+                .engine
+                .as_ref()
+                .and_then(|e| e.se_sf_avg.map(|x| (x.mc, x.mc_error)))
+                .or(d
+                    .mc
+                    .as_ref()
+                    .and_then(|m| m.se_sf_avg.map(|x| (x.mc, x.mc_error))));
+            d.prediction.se_sf_avg.map(|p| {
+                (
+                    p,
+                    d.record_model.and_then(|m| m.se_sf_avg.map(|x| x.value)),
+                    mc,
+                )
+            })
         }),
     ];
+    let engine = r.designs.iter().any(|d| d.engine.is_some());
     for (label, f) in pick {
-        let vals: Vec<(f64, f64, Option<McSe>)> = r
+        let vals: Vec<(f64, SeValues)> = r
             .designs
             .iter()
             .enumerate()
-            .filter_map(|(i, d)| f(d).map(|(p, m)| ((i + 1) as f64, p, m)))
+            .filter_map(|(i, d)| f(d).map(|v| ((i + 1) as f64, v)))
             .collect();
         if vals.is_empty() {
             continue;
         }
         analytic.push(Curve {
-            label: format!("Predicted se({label})"),
-            points: vals.iter().map(|(x, p, _)| (*x, *p)).collect(),
+            label: format!("Design theory se({label})"),
+            points: vals.iter().map(|(x, v)| (*x, v.0)).collect(),
         });
+        let pilot: Vec<(f64, f64)> = vals
+            .iter()
+            .filter_map(|(x, v)| v.1.map(|p| (*x, p)))
+            .collect();
+        if !pilot.is_empty() {
+            analytic.push(Curve {
+                label: format!("Pilot (per-angle record sd) se({label})"),
+                points: pilot,
+            });
+        }
         let pts: Vec<SweepPoint> = vals
             .iter()
-            .filter_map(|(x, _, m)| {
-                m.map(|m| SweepPoint {
+            .filter_map(|(x, v)| {
+                v.2.map(|(mc, err)| SweepPoint {
                     x: *x,
-                    mean: m.mc,
-                    mean_error: m.mc_error,
+                    mean: mc,
+                    mean_error: err,
                     band: None,
                 })
             })
             .collect();
         if !pts.is_empty() {
             series.push(SweepSeries {
-                label: format!("Monte Carlo sd of {label} (± MC error)"),
+                label: format!(
+                    "{} sd of {label} (± MC error)",
+                    if engine {
+                        "Engine Monte Carlo"
+                    } else {
+                        "Record-level Monte Carlo"
+                    }
+                ),
                 points: pts,
             });
         }
@@ -897,7 +1311,8 @@ fn write_figures(dir: &Path, r: &DesignReport, format: FigureFormat) -> CliResul
                 })
                 .collect(),
         }];
-        if let (Some(p), Some(m)) = (&f.plan, &f.mc_power) {
+        let mc = f.mc_power.as_ref().or(f.engine.as_ref().map(|e| &e.power));
+        if let (Some(p), Some(m)) = (&f.plan, mc) {
             series.push(SweepSeries {
                 label: "Monte Carlo power (± MC error)".into(),
                 points: vec![SweepPoint {

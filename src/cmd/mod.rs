@@ -1,7 +1,9 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod calibrate;
 pub mod design;
+pub mod merge;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -15,6 +15,15 @@
 //!   scenario document.
 //! - [`summary`]: result rows and their CSV, JSON and text-table exporters
 //!   from one column list.
+//! - [`analysis`]: the `[[analysis.estimator]]` entries and the quantities
+//!   each yields.
+//! - [`engine`]: the rayon engine (chunks merged in chunk order), with
+//!   checkpoint/resume and shard/merge.
+//! - [`checkpoint`]: the identity (version, scenario hash, seed, chunk size)
+//!   of a run's checkpoint or shard.
+//! - [`design_check`]: pilot simulations and engine runs that check the
+//!   predictions of `magsonde_est::design` on time series.
+//! - [`bench`](mod@bench): the reference hand-written loop of the report-mc benchmark.
 //!
 //! # Reported statistics
 //!
@@ -103,6 +112,9 @@
 
 pub mod adaptive;
 pub mod analysis;
+pub mod bench;
+pub mod checkpoint;
+pub mod design_check;
 pub mod engine;
 pub mod scenario;
 pub mod stats;

@@ -3,11 +3,32 @@
 //!
 //! [`PointPlan`] holds everything fixed for one sweep point;
 //! [`PointPlan::run_chunk`] runs a range of trials into fresh accumulators.
+//!
+//! # Speed
+//!
+//! Per record, the simulator streams blocks of kept samples
+//! ([`Simulator::stream_outputs`]) straight into a
+//! [`StreamingReducer`] for every estimator whose reductions allow it (mean
+//! over whole cycles, `mean_all` or midrange, with p2p); the record is
+//! buffered only for an estimator that needs the whole record (RMS, sine
+//! fits, a fractional-cycle window). Per trial, an estimator without outlier
+//! removal or joint fits is calibrated by the closed forms of
+//! [`lines`] (estimates and intervals only), falling back to
+//! [`calibrate`](magsonde_est::calib::calibrate) for anything unusual; every
+//! other estimator calls `calibrate`. Both paths give the same results as
+//! buffering every record and calling `reduce_record` and `calibrate` (the
+//! reductions bit for bit, the lean calibration to rounding), see
+//! `tests/engine_lean_calibration.rs`. The buffers, reducers and record
+//! lists are allocated once per chunk.
+
+mod lines;
 
 use std::ops::Range;
 
 use magsonde_est::calib::{CalRecord, CalibrationConfig};
-use magsonde_est::reduce::{ReductionConfig, Series, reduce_record};
+use magsonde_est::reduce::{
+    RecordReduction, ReduceError, ReductionConfig, Series, StreamingReducer, reduce_record,
+};
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
 
@@ -33,6 +54,10 @@ pub(super) struct PointPlan<'a> {
     pub(super) slots: Vec<(usize, Quantity)>,
     truths: Vec<Option<f64>>,
     quantiles: QuantileConfig,
+    /// Per estimator: a streaming reducer template, or `None` (buffered).
+    streaming: Vec<Option<StreamingReducer>>,
+    /// Per estimator: the lean calibration, or `None` (`calibrate`).
+    lean: Vec<Option<lines::LeanCalibration>>,
 }
 
 pub(super) struct ChunkOut {
@@ -61,19 +86,36 @@ impl<'a> PointPlan<'a> {
             slots.extend(est.quantities().into_iter().map(|q| (e, q)));
         }
         let truths = slots.iter().map(|(_, q)| q.truth(&sc.sensor)).collect();
+        let reductions: Vec<ReductionConfig> =
+            ests.iter().map(|e| e.reduction_config(spin)).collect();
+        let calibrations: Vec<CalibrationConfig> =
+            ests.iter().map(|e| e.calibration_config(field)).collect();
+        let fs = sc.experiment.record.fs_hz();
+        let streaming = reductions
+            .iter()
+            .map(|r| StreamingReducer::new(sim.kept_samples(), fs, r))
+            .collect();
+        let angles = sc.experiment.record_angles();
+        let lean = ests
+            .iter()
+            .zip(&calibrations)
+            .map(|(e, c)| lines::LeanCalibration::new(e, c, &angles))
+            .collect();
         Ok(PointPlan {
             index,
             seed: sc.monte_carlo.seed,
-            fs: sc.experiment.record.fs_hz(),
-            angles: sc.experiment.record_angles(),
+            fs,
+            angles,
             angle_offset_deg: sc.experiment.angle_offset_deg,
             sim,
             scenario: sc,
-            reductions: ests.iter().map(|e| e.reduction_config(spin)).collect(),
-            calibrations: ests.iter().map(|e| e.calibration_config(field)).collect(),
+            reductions,
+            calibrations,
             slots,
             truths,
             quantiles,
+            streaming,
+            lean,
         })
     }
 
@@ -102,49 +144,81 @@ impl<'a> PointPlan<'a> {
         let ests = &self.scenario.analysis.estimators;
         let mut accs = self.empty_accs()?;
         let mut rows = Vec::new();
-        let mut buf: Vec<f64> = Vec::with_capacity(self.sim.kept_samples());
+        let buffered = self.streaming.iter().any(Option::is_none);
+        let mut buf: Vec<f64> =
+            Vec::with_capacity(if buffered { self.sim.kept_samples() } else { 0 });
+        let mut reducers: Vec<Option<StreamingReducer>> = self.streaming.clone();
         let mut records: Vec<Vec<CalRecord>> =
             vec![Vec::with_capacity(self.angles.len()); ests.len()];
         let mut ok = vec![true; ests.len()];
-        let mut results: Vec<Option<magsonde_est::calib::Calibration>> = vec![None; ests.len()];
+        let mut results: Vec<Option<Estimates>> = vec![None; ests.len()];
         for trial in range {
             records.iter_mut().for_each(Vec::clear);
             ok.iter_mut().for_each(|o| *o = true);
             for (r, &angle) in self.angles.iter().enumerate() {
                 let mut rng = RecordKey::new(self.seed, self.index as u64, trial, r as u64).rng();
                 buf.clear();
+                reducers
+                    .iter_mut()
+                    .flatten()
+                    .for_each(StreamingReducer::reset);
                 self.sim
-                    .stream(angle + self.angle_offset_deg, &mut rng, |s| {
-                        buf.push(s.output);
+                    .stream_outputs(angle + self.angle_offset_deg, &mut rng, |out| {
+                        for red in reducers.iter_mut().flatten() {
+                            red.push(out);
+                        }
+                        if buffered {
+                            buf.extend_from_slice(out);
+                        }
                     })
                     .map_err(|error| EngineError::Simulator {
                         point: self.index,
                         error,
                     })?;
-                let series = Series::new(&buf, self.fs);
+                let series = if buffered {
+                    Some(Series::new(&buf, self.fs))
+                } else {
+                    None
+                };
                 for (e, red) in self.reductions.iter().enumerate() {
                     if !ok[e] {
                         continue;
                     }
-                    match series.as_ref().ok().map(|s| reduce_record(s, red)) {
-                        Some(Ok(rr)) => records[e].push(CalRecord {
+                    let reduced: Result<RecordReduction, ReduceError> =
+                        match (&reducers[e], &series) {
+                            (Some(s), _) => s.finish(),
+                            (None, Some(Ok(series))) => reduce_record(series, red),
+                            (None, Some(Err(err))) => Err(err.clone()),
+                            (None, None) => unreachable!("buffered when any reducer is missing"),
+                        };
+                    match reduced {
+                        Ok(rr) => records[e].push(CalRecord {
                             angle_deg: angle,
                             average: rr.average.value,
                             amplitude: rr.amplitude.value,
                         }),
-                        _ => ok[e] = false,
+                        Err(_) => ok[e] = false,
                     }
                 }
             }
             for (e, est) in ests.iter().enumerate() {
                 results[e] = if ok[e] {
-                    est.calibrate(&records[e], &self.calibrations[e]).ok()
+                    match self.lean[e].as_ref().and_then(|l| l.calibrate(&records[e])) {
+                        Some(lean) => Some(Estimates::Lean(lean)),
+                        None => est
+                            .calibrate(&records[e], &self.calibrations[e])
+                            .ok()
+                            .map(|c| Estimates::Full(Box::new(c))),
+                    }
                 } else {
                     None
                 };
             }
             for (slot, &(e, q)) in self.slots.iter().enumerate() {
-                let estimate = results[e].as_ref().and_then(|c| analysis::extract(c, q));
+                let estimate = results[e].as_ref().and_then(|c| match c {
+                    Estimates::Lean(l) => l.extract(q),
+                    Estimates::Full(c) => analysis::extract(c, q),
+                });
                 match estimate {
                     Some(x) => accs[slot].push(x.value, Some(x.interval)),
                     None => accs[slot].push_failed(),
@@ -162,4 +236,11 @@ impl<'a> PointPlan<'a> {
         }
         Ok(ChunkOut { accs, rows })
     }
+}
+
+/// One estimator's calibration of one trial.
+#[derive(Debug, Clone)]
+enum Estimates {
+    Lean(lines::LeanResult),
+    Full(Box<magsonde_est::calib::Calibration>),
 }

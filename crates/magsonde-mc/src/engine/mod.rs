@@ -34,6 +34,21 @@
 //! reduced-record list per estimator for all its trials; no allocation per
 //! sample.
 //!
+//! # Checkpoints, resume and shards
+//!
+//! A fixed-count run hands [`Observer::checkpoint`] a [`ResumeState`] after
+//! every wave: the summaries of the finished sweep points and, for the point
+//! in progress, the number of chunks merged and the prefix-merged totals
+//! ((c₀ ⊕ c₁) ⊕ …). [`run_with`] with [`RunOptions::resume`] continues from
+//! it with the next chunk, so the fold order — and hence every bit of the
+//! result — is that of the uninterrupted run. [`run_shard`] runs only the
+//! chunks i with i mod N = K ([`Shard`]) and hands back each chunk's own
+//! accumulators ([`ShardResult`]); [`merge_shards`] folds the chunks of all N
+//! shards in chunk order exactly as [`run`] does. All of these types are
+//! serde-serializable without loss (floats as bit patterns,
+//! [`crate::stats::bits`]). Adaptive runs can neither be resumed nor sharded
+//! ([`EngineError::Config`]): the stopping rule needs the blocks in order.
+//!
 //! # Failures
 //!
 //! A reduction or calibration error (a rank-deficient design, a sine fit that
@@ -72,14 +87,15 @@
 
 use magsonde_sim::error::SimError;
 use std::ops::Range;
+use std::str::FromStr;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{AdaptiveConfig, AdaptiveError, AdaptiveStopper, Decision, StopReason};
 use crate::analysis::{Quantity, QuantityEstimate};
 use crate::scenario::Scenario;
-use crate::stats::{QuantileConfig, QuantityAccumulator, StatsError};
+use crate::stats::{QuantileConfig, QuantityAccumulator, QuantitySummary, StatsError};
 use crate::summary::SummaryRow;
 use crate::sweep::SweepPoint;
 
@@ -156,6 +172,15 @@ pub trait Observer {
     /// The rows of consecutive trials, in (point, trial, estimator,
     /// quantity) order, as they complete. An error stops the run.
     fn trial_rows(&mut self, _rows: &[TrialRow]) -> Result<(), String> {
+        Ok(())
+    }
+    /// Called after each wave of a fixed-count run (not an adaptive or a
+    /// sharded one), after [`trial_rows`](Self::trial_rows) and
+    /// [`progress`](Self::progress) of that wave, with the state to resume
+    /// from: everything the engine has merged so far, and exactly the chunks
+    /// whose rows have been handed over. Pass it to [`run_with`]
+    /// ([`RunOptions::resume`]) to continue. An error stops the run.
+    fn checkpoint(&mut self, _state: &ResumeState) -> Result<(), String> {
         Ok(())
     }
 }
@@ -241,11 +266,59 @@ pub enum EngineError {
     /// The observer's sink failed.
     #[error("writing per-trial rows failed: {0}")]
     Sink(String),
+    /// The observer failed to save a checkpoint.
+    #[error("writing the checkpoint failed: {0}")]
+    Checkpoint(String),
+    /// A [`ResumeState`] or shard results that do not fit the scenario.
+    #[error("cannot resume or merge: {0}")]
+    Resume(String),
+}
+
+/// The trials of chunk `c` of a point with `trials` trials.
+fn chunk_range(c: u64, chunk_size: usize, trials: u64) -> Range<u64> {
+    let size = chunk_size as u64;
+    let start = c.saturating_mul(size).min(trials);
+    start..start.saturating_add(size).min(trials)
+}
+
+/// Number of chunks of a point with `trials` trials.
+fn chunk_count(trials: u64, chunk_size: usize) -> u64 {
+    trials.div_ceil(chunk_size as u64)
+}
+
+/// Fold chunk results into totals in the order given (the determinism
+/// contract: chunk order).
+fn fold_into(
+    totals: &mut [QuantityAccumulator],
+    accs: &[QuantityAccumulator],
+) -> Result<(), EngineError> {
+    for (total, acc) in totals.iter_mut().zip(accs) {
+        total.merge(acc)?;
+    }
+    Ok(())
 }
 
 impl PointPlan<'_> {
+    /// Run the chunks `wave` in parallel; results in the order of `wave`.
+    fn run_wave(
+        &self,
+        wave: &[Range<u64>],
+        want_rows: bool,
+        pool: Option<&rayon::ThreadPool>,
+    ) -> Vec<Result<ChunkOut, EngineError>> {
+        let work = || -> Vec<Result<ChunkOut, EngineError>> {
+            wave.par_iter()
+                .map(|r| self.run_chunk(r.clone(), want_rows))
+                .collect()
+        };
+        match pool {
+            Some(p) => p.install(work),
+            None => work(),
+        }
+    }
+
     /// Run trials `range` in chunks (parallel) and waves, merging in chunk
-    /// order into `into`.
+    /// order into `into` (the blocks of an adaptive run).
     fn run_range(
         &self,
         range: Range<u64>,
@@ -262,20 +335,10 @@ impl PointPlan<'_> {
             .map(|s| s..(s + chunk).min(range.end))
             .collect();
         for wave in chunks.chunks(cfg.wave_chunks) {
-            let work = || -> Vec<Result<ChunkOut, EngineError>> {
-                wave.par_iter()
-                    .map(|r| self.run_chunk(r.clone(), want_rows))
-                    .collect()
-            };
-            let outs = match pool {
-                Some(p) => p.install(work),
-                None => work(),
-            };
+            let outs = self.run_wave(wave, want_rows, pool);
             for (out, r) in outs.into_iter().zip(wave) {
                 let out = out?;
-                for (total, acc) in into.iter_mut().zip(&out.accs) {
-                    total.merge(acc)?;
-                }
+                fold_into(into, &out.accs)?;
                 if want_rows {
                     obs.trial_rows(&out.rows).map_err(EngineError::Sink)?;
                 }
@@ -285,6 +348,229 @@ impl PointPlan<'_> {
         }
         Ok(())
     }
+
+    /// Check that `accs` has one accumulator per slot, each with the slot's
+    /// truth (bit for bit).
+    fn check_accs(
+        &self,
+        point: usize,
+        accs: &[QuantityAccumulator],
+        what: &str,
+    ) -> Result<(), EngineError> {
+        if accs.len() != self.slots.len() {
+            return Err(EngineError::Resume(format!(
+                "{what} of sweep point {point} holds {} accumulators, the scenario has {} (estimator, quantity) pairs",
+                accs.len(),
+                self.slots.len()
+            )));
+        }
+        for (acc, want) in accs.iter().zip(self.empty_accs()?) {
+            if acc.truth().map(f64::to_bits) != want.truth().map(f64::to_bits) {
+                return Err(EngineError::Resume(format!(
+                    "{what} of sweep point {point}: an accumulator's truth {:?} differs from the scenario's {:?}",
+                    acc.truth(),
+                    want.truth()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The summary rows of a finished point.
+    fn rows(
+        &self,
+        point: &SweepPoint,
+        sc: &Scenario,
+        summaries: &[QuantitySummary],
+    ) -> Vec<SummaryRow> {
+        let ests = &sc.analysis.estimators;
+        self.slots
+            .iter()
+            .zip(summaries)
+            .map(|(&(e, q), s)| SummaryRow::from_summary(point, &ests[e].name, q.name(), s))
+            .collect()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Resume, shards and merging.
+// ---------------------------------------------------------------------------
+
+/// A sweep point that a checkpointed run has finished.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinishedPoint {
+    /// 0-based sweep point.
+    pub index: usize,
+    /// Trials run.
+    pub trials: u64,
+    /// The final summary of every (estimator, quantity), in output order
+    /// (floats as exact bit patterns).
+    pub summaries: Vec<QuantitySummary>,
+}
+
+/// The sweep point a checkpointed run was working on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointProgress {
+    /// 0-based sweep point.
+    pub index: usize,
+    /// Chunks 0 … `chunks_done` − 1 are merged into `totals`.
+    pub chunks_done: u64,
+    /// The prefix-merged accumulators ((c₀ ⊕ c₁) ⊕ …), one per (estimator,
+    /// quantity) in output order.
+    pub totals: Vec<QuantityAccumulator>,
+}
+
+/// Everything a fixed-count run needs to continue where it stopped: the
+/// summaries of the finished sweep points and the prefix-merged accumulators
+/// of the point in progress. Given to [`Observer::checkpoint`] after every
+/// wave; passed back through [`RunOptions::resume`], the run skips the
+/// finished points and chunks and ends with results bit-identical to an
+/// uninterrupted run (the merge order is the same).
+///
+/// Serializable losslessly (serde; floats as bit patterns).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ResumeState {
+    /// Finished sweep points, in order from point 0.
+    pub finished: Vec<FinishedPoint>,
+    /// The next point, if it has started.
+    pub current: Option<PointProgress>,
+}
+
+impl ResumeState {
+    /// Trials already run, given the chunk size of the run.
+    pub fn trials_done(&self, points: &[(SweepPoint, Scenario)], chunk_size: usize) -> u64 {
+        let finished: u64 = self.finished.iter().map(|f| f.trials).sum();
+        let current = self.current.as_ref().map_or(0, |c| {
+            points.get(c.index).map_or(0, |(_, sc)| {
+                let r = chunk_range(c.chunks_done, chunk_size, sc.monte_carlo.trials);
+                r.start
+            })
+        });
+        finished + current
+    }
+
+    /// Whether every sweep point of `points` is finished.
+    pub fn is_complete(&self, points: &[(SweepPoint, Scenario)]) -> bool {
+        self.finished.len() == points.len()
+    }
+}
+
+/// One shard of a run: the chunks i with i mod N = K of every sweep point
+/// (`K/N`, 0 ≤ K < N). The chunk grid is the single run's, so every trial
+/// keeps its random streams and its chunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "RawShard")]
+pub struct Shard {
+    index: u64,
+    count: u64,
+}
+
+#[derive(Deserialize)]
+struct RawShard {
+    index: u64,
+    count: u64,
+}
+
+impl TryFrom<RawShard> for Shard {
+    type Error = EngineError;
+
+    fn try_from(r: RawShard) -> Result<Self, EngineError> {
+        Shard::new(r.index, r.count)
+    }
+}
+
+impl Shard {
+    /// Shard `index` of `count`; fails unless 0 ≤ index < count.
+    ///
+    /// # Errors
+    /// [`EngineError::Config`] for count = 0 or index ≥ count.
+    pub fn new(index: u64, count: u64) -> Result<Self, EngineError> {
+        if count == 0 || index >= count {
+            return Err(EngineError::Config(format!(
+                "shard {index}/{count}: expected K/N with N >= 1 and 0 <= K < N, such as 0/4"
+            )));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// K.
+    pub fn index(&self) -> u64 {
+        self.index
+    }
+
+    /// N.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// Whether chunk `chunk` belongs to this shard (chunk mod N = K).
+    pub fn contains(&self, chunk: u64) -> bool {
+        chunk % self.count == self.index
+    }
+}
+
+impl FromStr for Shard {
+    type Err = EngineError;
+
+    /// Parse `K/N`.
+    fn from_str(s: &str) -> Result<Self, EngineError> {
+        let bad = || {
+            EngineError::Config(format!(
+                "shard `{s}`: expected K/N with N >= 1 and 0 <= K < N, such as 0/4"
+            ))
+        };
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let k: u64 = k.trim().parse().map_err(|_| bad())?;
+        let n: u64 = n.trim().parse().map_err(|_| bad())?;
+        Shard::new(k, n)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// The accumulators of one chunk (fresh accumulators fed with the chunk's
+/// trials, not merged with anything).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChunkState {
+    /// 0-based chunk index within its sweep point.
+    pub chunk: u64,
+    /// One accumulator per (estimator, quantity), in output order.
+    pub accs: Vec<QuantityAccumulator>,
+}
+
+/// The chunks one shard ran at one sweep point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardPoint {
+    /// 0-based sweep point.
+    pub index: usize,
+    /// Chunks of the whole point (all shards).
+    pub chunks: u64,
+    /// This shard's chunks, in increasing chunk order.
+    pub states: Vec<ChunkState>,
+}
+
+/// What [`run_shard`] hands back: per sweep point the accumulators of every
+/// chunk of the shard. Serializable losslessly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardResult {
+    /// The shard.
+    pub shard: Shard,
+    /// One entry per sweep point, in order.
+    pub points: Vec<ShardPoint>,
+}
+
+/// How [`run_with`] runs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions<'a> {
+    /// Run the parallel work in this pool (`None`: the current rayon pool).
+    pub pool: Option<&'a rayon::ThreadPool>,
+    /// Continue from this state (from [`Observer::checkpoint`]) instead of
+    /// from the start. Fixed-count runs only.
+    pub resume: Option<&'a ResumeState>,
 }
 
 /// Run every sweep point (as [`Scenario::points`] gives them) in the current
@@ -298,7 +584,7 @@ pub fn run(
     cfg: &EngineConfig,
     obs: &mut dyn Observer,
 ) -> Result<RunResult, EngineError> {
-    run_impl(points, cfg, None, obs)
+    run_with(points, cfg, &RunOptions::default(), obs)
 }
 
 /// [`run`] with the parallel work in `pool` (the observer is called from the
@@ -312,33 +598,233 @@ pub fn run_in_pool(
     cfg: &EngineConfig,
     obs: &mut dyn Observer,
 ) -> Result<RunResult, EngineError> {
-    run_impl(points, cfg, Some(pool), obs)
+    let opts = RunOptions {
+        pool: Some(pool),
+        resume: None,
+    };
+    run_with(points, cfg, &opts, obs)
 }
 
-fn run_impl(
+/// [`run`] with options: a thread pool and/or a state to resume from.
+///
+/// A resumed run skips the finished sweep points and the finished chunks of
+/// the current one, hands [`Observer::trial_rows`] only the rows of the
+/// chunks it runs, and returns a result bit-identical to the uninterrupted
+/// run's.
+///
+/// # Errors
+/// As [`run`]; [`EngineError::Config`] when resuming an adaptive scenario,
+/// [`EngineError::Resume`] when the state does not fit `points`,
+/// [`EngineError::Checkpoint`] when the observer's checkpoint fails.
+pub fn run_with(
     points: &[(SweepPoint, Scenario)],
     cfg: &EngineConfig,
-    pool: Option<&rayon::ThreadPool>,
+    opts: &RunOptions<'_>,
     obs: &mut dyn Observer,
 ) -> Result<RunResult, EngineError> {
+    check_config(cfg)?;
+    if points
+        .iter()
+        .any(|(_, sc)| sc.monte_carlo.adaptive.is_some())
+    {
+        if opts.resume.is_some() {
+            return Err(EngineError::Config(
+                "an adaptive run (`[monte_carlo.adaptive]`) cannot be resumed; rerun it".into(),
+            ));
+        }
+        return run_adaptive(points, cfg, opts.pool, obs);
+    }
+    run_fixed(points, cfg, opts, obs)
+}
+
+fn check_config(cfg: &EngineConfig) -> Result<(), EngineError> {
     if cfg.chunk_size == 0 || cfg.wave_chunks == 0 {
         return Err(EngineError::Config(
             "chunk_size and wave_chunks must be at least 1".into(),
         ));
     }
     cfg.quantiles.validate()?;
-    let trials_total = points
+    Ok(())
+}
+
+fn trials_total(points: &[(SweepPoint, Scenario)]) -> u64 {
+    points
         .iter()
         .map(|(_, sc)| match &sc.monte_carlo.adaptive {
             Some(a) => a.max_trials,
             None => sc.monte_carlo.trials,
         })
-        .sum();
+        .sum()
+}
+
+/// Check a resume state against the points before any work.
+fn check_resume(
+    points: &[(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    state: &ResumeState,
+) -> Result<(), EngineError> {
+    let bad = |m: String| Err(EngineError::Resume(m));
+    let started = state.finished.len() + usize::from(state.current.is_some());
+    if started > points.len() {
+        return bad(format!(
+            "the state covers {started} sweep points, the scenario has {}",
+            points.len()
+        ));
+    }
+    for (i, f) in state.finished.iter().enumerate() {
+        let (point, sc) = &points[i];
+        if f.index != point.index || f.trials != sc.monte_carlo.trials {
+            return bad(format!(
+                "finished entry {i} is sweep point {} with {} trials, expected point {} with {} trials",
+                f.index, f.trials, point.index, sc.monte_carlo.trials
+            ));
+        }
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        if f.summaries.len() != plan.slots.len() {
+            return bad(format!(
+                "sweep point {} holds {} summaries, the scenario has {} (estimator, quantity) pairs",
+                f.index,
+                f.summaries.len(),
+                plan.slots.len()
+            ));
+        }
+    }
+    if let Some(c) = &state.current {
+        let i = state.finished.len();
+        let (point, sc) = &points[i];
+        let n_chunks = chunk_count(sc.monte_carlo.trials, cfg.chunk_size);
+        if c.index != point.index || c.chunks_done > n_chunks {
+            return bad(format!(
+                "the point in progress is sweep point {} with {} chunks done, expected point {} with at most {n_chunks} chunks",
+                c.index, c.chunks_done, point.index
+            ));
+        }
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        plan.check_accs(point.index, &c.totals, "the state")?;
+        let done = chunk_range(c.chunks_done, cfg.chunk_size, sc.monte_carlo.trials).start;
+        if let Some(t) = c.totals.iter().find(|t| t.trials() != done) {
+            return bad(format!(
+                "sweep point {}: an accumulator holds {} trials, but {} chunks are {done} trials",
+                c.index,
+                t.trials(),
+                c.chunks_done
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A fixed-count run (optionally resumed), checkpointing after each wave.
+fn run_fixed(
+    points: &[(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    opts: &RunOptions<'_>,
+    obs: &mut dyn Observer,
+) -> Result<RunResult, EngineError> {
+    let mut state = match opts.resume {
+        Some(s) => {
+            check_resume(points, cfg, s)?;
+            s.clone()
+        }
+        None => ResumeState::default(),
+    };
+    let mut progress = Progress {
+        point: 0,
+        points: points.len(),
+        trials_done: state.trials_done(points, cfg.chunk_size),
+        trials_total: trials_total(points),
+    };
+    let want_rows = obs.wants_trial_rows();
+    let mut out = Vec::with_capacity(points.len());
+    for (i, (point, sc)) in points.iter().enumerate() {
+        progress.point = i;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let trials = sc.monte_carlo.trials;
+        if i >= state.finished.len() {
+            let n_chunks = chunk_count(trials, cfg.chunk_size);
+            let mut cur = match state.current.take() {
+                Some(c) => c,
+                None => PointProgress {
+                    index: point.index,
+                    chunks_done: 0,
+                    totals: plan.empty_accs()?,
+                },
+            };
+            while cur.chunks_done < n_chunks {
+                let end = cur
+                    .chunks_done
+                    .saturating_add(cfg.wave_chunks as u64)
+                    .min(n_chunks);
+                let wave: Vec<Range<u64>> = (cur.chunks_done..end)
+                    .map(|c| chunk_range(c, cfg.chunk_size, trials))
+                    .collect();
+                let outs = plan.run_wave(&wave, want_rows, opts.pool);
+                for (res, r) in outs.into_iter().zip(&wave) {
+                    let chunk_out = res?;
+                    fold_into(&mut cur.totals, &chunk_out.accs)?;
+                    if want_rows {
+                        obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
+                    }
+                    cur.chunks_done += 1;
+                    progress.trials_done += r.end - r.start;
+                }
+                obs.progress(&progress);
+                if cur.chunks_done == n_chunks {
+                    state.finished.push(FinishedPoint {
+                        index: point.index,
+                        trials,
+                        summaries: cur
+                            .totals
+                            .iter()
+                            .map(QuantityAccumulator::summary)
+                            .collect(),
+                    });
+                    obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+                    break;
+                }
+                state.current = Some(cur);
+                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+                cur = state.current.take().ok_or_else(|| {
+                    EngineError::Resume("internal: the point in progress vanished".into())
+                })?;
+            }
+            if cur.chunks_done == n_chunks && state.finished.len() == i {
+                // A point with no chunks left at the start (zero trials, or
+                // resumed exactly at its end).
+                state.finished.push(FinishedPoint {
+                    index: point.index,
+                    trials,
+                    summaries: cur
+                        .totals
+                        .iter()
+                        .map(QuantityAccumulator::summary)
+                        .collect(),
+                });
+            }
+        }
+        let fin = &state.finished[i];
+        out.push(PointResult {
+            point: point.clone(),
+            trials,
+            filter: plan.filter_truth(),
+            adaptive: None,
+            rows: plan.rows(point, sc, &fin.summaries),
+        });
+    }
+    Ok(RunResult { points: out })
+}
+
+fn run_adaptive(
+    points: &[(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    pool: Option<&rayon::ThreadPool>,
+    obs: &mut dyn Observer,
+) -> Result<RunResult, EngineError> {
     let mut progress = Progress {
         point: 0,
         points: points.len(),
         trials_done: 0,
-        trials_total,
+        trials_total: trials_total(points),
     };
     let mut out = Vec::with_capacity(points.len());
     for (i, (point, sc)) in points.iter().enumerate() {
@@ -383,9 +869,7 @@ fn run_impl(
                         &mut progress,
                     )?;
                     h += 1;
-                    for (total, acc) in totals.iter_mut().zip(&block) {
-                        total.merge(acc)?;
-                    }
+                    fold_into(&mut totals, &block)?;
                     let watched: Vec<QuantityAccumulator> =
                         monitored.iter().map(|&s| block[s].clone()).collect();
                     match stopper.push_block(&watched)? {
@@ -403,19 +887,238 @@ fn run_impl(
                 )
             }
         };
-        let ests = &sc.analysis.estimators;
-        let rows = plan
-            .slots
-            .iter()
-            .zip(&totals)
-            .map(|(&(e, q), acc)| SummaryRow::from_accumulator(point, &ests[e].name, q.name(), acc))
-            .collect();
+        let summaries: Vec<QuantitySummary> =
+            totals.iter().map(QuantityAccumulator::summary).collect();
         out.push(PointResult {
             point: point.clone(),
             trials,
             filter: plan.filter_truth(),
             adaptive,
-            rows,
+            rows: plan.rows(point, sc, &summaries),
+        });
+    }
+    Ok(RunResult { points: out })
+}
+
+/// Run one shard of a fixed-count run: at every sweep point the chunks i with
+/// i mod N = K ([`Shard`]), each into fresh accumulators, handed back per
+/// chunk (nothing is merged: the moment merge is not associative to the last
+/// bit, so only [`merge_shards`] may fold, in chunk order). Per-trial rows go
+/// to [`Observer::trial_rows`] chunk by chunk in chunk order; no checkpoints.
+///
+/// # Errors
+/// As [`run`]; [`EngineError::Config`] for an adaptive scenario (its blocks
+/// must run in order to decide when to stop).
+pub fn run_shard(
+    points: &[(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    shard: Shard,
+    pool: Option<&rayon::ThreadPool>,
+    obs: &mut dyn Observer,
+) -> Result<ShardResult, EngineError> {
+    check_config(cfg)?;
+    if points
+        .iter()
+        .any(|(_, sc)| sc.monte_carlo.adaptive.is_some())
+    {
+        return Err(EngineError::Config(
+            "an adaptive run (`[monte_carlo.adaptive]`) cannot be sharded: its blocks must run in order to decide when to stop; use `monte_carlo.trials`".into(),
+        ));
+    }
+    let mut progress = Progress {
+        point: 0,
+        points: points.len(),
+        trials_done: 0,
+        trials_total: points
+            .iter()
+            .map(|(_, sc)| {
+                let t = sc.monte_carlo.trials;
+                (0..chunk_count(t, cfg.chunk_size))
+                    .filter(|&c| shard.contains(c))
+                    .map(|c| {
+                        let r = chunk_range(c, cfg.chunk_size, t);
+                        r.end - r.start
+                    })
+                    .sum::<u64>()
+            })
+            .sum(),
+    };
+    let want_rows = obs.wants_trial_rows();
+    let mut out = Vec::with_capacity(points.len());
+    for (i, (point, sc)) in points.iter().enumerate() {
+        progress.point = i;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let trials = sc.monte_carlo.trials;
+        let n_chunks = chunk_count(trials, cfg.chunk_size);
+        let mine: Vec<u64> = (shard.index..n_chunks)
+            .step_by(usize::try_from(shard.count).unwrap_or(usize::MAX))
+            .collect();
+        let mut states = Vec::with_capacity(mine.len());
+        for wave_ids in mine.chunks(cfg.wave_chunks) {
+            let wave: Vec<Range<u64>> = wave_ids
+                .iter()
+                .map(|&c| chunk_range(c, cfg.chunk_size, trials))
+                .collect();
+            let outs = plan.run_wave(&wave, want_rows, pool);
+            for ((res, r), &c) in outs.into_iter().zip(&wave).zip(wave_ids) {
+                let chunk_out = res?;
+                if want_rows {
+                    obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
+                }
+                states.push(ChunkState {
+                    chunk: c,
+                    accs: chunk_out.accs,
+                });
+                progress.trials_done += r.end - r.start;
+            }
+            obs.progress(&progress);
+        }
+        out.push(ShardPoint {
+            index: point.index,
+            chunks: n_chunks,
+            states,
+        });
+    }
+    Ok(ShardResult { shard, points: out })
+}
+
+/// Merge the shards of a run into the result of the single run: checks that
+/// the shards are 0/N … (N−1)/N exactly once and hold every chunk of every
+/// point, then folds each point's chunk states in chunk order 0, 1, 2, …
+/// exactly as [`run`] does, so the result is bit-identical to
+/// [`run`]`(points, cfg, …)`.
+///
+/// # Errors
+/// [`EngineError::Resume`] for a missing or duplicate shard, differing N, a
+/// missing or foreign chunk, or accumulators that do not fit the scenario;
+/// [`EngineError::Config`] for an adaptive scenario.
+pub fn merge_shards(
+    points: &[(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    shards: &[ShardResult],
+) -> Result<RunResult, EngineError> {
+    check_config(cfg)?;
+    if points
+        .iter()
+        .any(|(_, sc)| sc.monte_carlo.adaptive.is_some())
+    {
+        return Err(EngineError::Config(
+            "an adaptive run (`[monte_carlo.adaptive]`) cannot be sharded or merged".into(),
+        ));
+    }
+    let bad = |m: String| EngineError::Resume(m);
+    let n = shards
+        .first()
+        .map(|s| s.shard.count)
+        .ok_or_else(|| bad("no shards to merge".into()))?;
+    let mut seen = std::collections::BTreeSet::new();
+    for s in shards {
+        if s.shard.count != n {
+            return Err(bad(format!(
+                "shard {} is one of {}, another one of {n}",
+                s.shard, s.shard.count
+            )));
+        }
+        if !seen.insert(s.shard.index) {
+            return Err(bad(format!("shard {} is given twice", s.shard)));
+        }
+        if s.points.len() != points.len() {
+            return Err(bad(format!(
+                "shard {} has {} sweep points, the scenario {}",
+                s.shard,
+                s.points.len(),
+                points.len()
+            )));
+        }
+    }
+    if seen.len() as u64 != n {
+        let missing: Vec<String> = (0..n)
+            .filter(|k| !seen.contains(k))
+            .take(8)
+            .map(|k| format!("{k}/{n}"))
+            .collect();
+        return Err(bad(format!(
+            "{} of {n} shards missing: {}{}",
+            n - seen.len() as u64,
+            missing.join(", "),
+            if n - (seen.len() as u64) > 8 {
+                ", …"
+            } else {
+                ""
+            }
+        )));
+    }
+    let mut out = Vec::with_capacity(points.len());
+    for (i, (point, sc)) in points.iter().enumerate() {
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let trials = sc.monte_carlo.trials;
+        let n_chunks = chunk_count(trials, cfg.chunk_size);
+        let mut totals = plan.empty_accs()?;
+        // Each shard's chunks are in increasing order, so chunk c is the
+        // (c div N)-th state of shard c mod N.
+        for c in 0..n_chunks {
+            let s = &shards
+                .iter()
+                .find(|s| s.shard.contains(c))
+                .ok_or_else(|| bad(format!("no shard holds chunk {c}")))?;
+            let sp = &s.points[i];
+            if sp.index != point.index || sp.chunks != n_chunks {
+                return Err(bad(format!(
+                    "shard {}: sweep point entry {i} is point {} with {} chunks, expected point {} with {n_chunks}",
+                    s.shard, sp.index, sp.chunks, point.index
+                )));
+            }
+            let state = usize::try_from(c / n)
+                .ok()
+                .and_then(|j| sp.states.get(j))
+                .filter(|st| st.chunk == c)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "shard {}: chunk {c} of sweep point {} is missing",
+                        s.shard, point.index
+                    ))
+                })?;
+            plan.check_accs(
+                point.index,
+                &state.accs,
+                &format!("shard {} chunk {c}", s.shard),
+            )?;
+            let want = chunk_range(c, cfg.chunk_size, trials);
+            if let Some(a) = state
+                .accs
+                .iter()
+                .find(|a| a.trials() != want.end - want.start)
+            {
+                return Err(bad(format!(
+                    "shard {}: chunk {c} of sweep point {} holds {} trials, expected {}",
+                    s.shard,
+                    point.index,
+                    a.trials(),
+                    want.end - want.start
+                )));
+            }
+            fold_into(&mut totals, &state.accs)?;
+        }
+        for s in shards {
+            let sp = &s.points[i];
+            let expected = (0..n_chunks).filter(|&c| s.shard.contains(c)).count();
+            if sp.states.len() != expected {
+                return Err(bad(format!(
+                    "shard {}: sweep point {} holds {} chunks, expected {expected}",
+                    s.shard,
+                    point.index,
+                    sp.states.len()
+                )));
+            }
+        }
+        let summaries: Vec<QuantitySummary> =
+            totals.iter().map(QuantityAccumulator::summary).collect();
+        out.push(PointResult {
+            point: point.clone(),
+            trials,
+            filter: plan.filter_truth(),
+            adaptive: None,
+            rows: plan.rows(point, sc, &summaries),
         });
     }
     Ok(RunResult { points: out })

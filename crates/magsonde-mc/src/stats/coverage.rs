@@ -1,6 +1,6 @@
 //! Coverage of confidence intervals.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A confidence interval `[low, high]` reported by an estimator for one trial.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -41,7 +41,7 @@ impl Interval {
 /// when ĉ is within about 2 se of 0.95.
 ///
 /// Integer counts only, so merging is exactly order-independent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Coverage {
     trials: u64,
     hits: u64,

@@ -11,7 +11,12 @@
 //! returns `None` rather than NaN or ∞ for an undefined statistic.
 //!
 //! The determinism contract is in the [crate docs](crate#determinism-contract).
+//!
+//! Every accumulator is `Serialize + Deserialize` and round-trips exactly
+//! (floats as bit patterns, [`bits`]): checkpoints and shard files restore
+//! them bit for bit.
 
+pub mod bits;
 mod coverage;
 mod moments;
 mod quantile;

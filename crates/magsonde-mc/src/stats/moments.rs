@@ -1,6 +1,8 @@
 //! Streaming mean and variance (Welford 1962; Chan, Golub & LeVeque 1983).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+
+use super::bits;
 
 /// Count, mean and sum of squared deviations of a stream of finite values.
 ///
@@ -41,6 +43,12 @@ use serde::Serialize;
 ///
 /// A NaN or ±∞ value is not added; it is counted in [`Moments::rejected`].
 ///
+/// # Serialization
+///
+/// serde writes n, the mean, M₂ (as IEEE-754 bit patterns, see
+/// [`bits`](super::bits)) and the rejected count, so a deserialized value is
+/// bit-identical to the original and merges identically.
+///
 /// # References
 ///
 /// - B. P. Welford, "Note on a method for calculating corrected sums of
@@ -48,10 +56,12 @@ use serde::Serialize;
 /// - T. F. Chan, G. H. Golub, R. J. LeVeque, "Algorithms for computing the
 ///   sample variance: analysis and recommendations", *The American
 ///   Statistician* 37(3), 242–247, 1983.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Moments {
     n: u64,
+    #[serde(with = "bits::scalar")]
     mean: f64,
+    #[serde(with = "bits::scalar")]
     m2: f64,
     rejected: u64,
 }

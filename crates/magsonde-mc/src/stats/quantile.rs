@@ -1,7 +1,9 @@
 //! Quantiles: exact Hyndman–Fan type 7 and a bounded-memory deterministic
 //! compactor sketch.
 
-use super::StatsError;
+use serde::{Deserialize, Serialize};
+
+use super::{StatsError, bits};
 
 /// Default capacity k of a [`QuantileSketch`] level: 2¹⁵ = 32 768 values.
 ///
@@ -65,7 +67,7 @@ pub fn quantile_type7(sorted: &[f64], p: f64) -> Result<Option<f64>, StatsError>
 }
 
 /// Configuration of a [`QuantileSketch`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct QuantileConfig {
     /// Level capacity k: values stored per level before a compaction.
     /// Must be even and ≥ 2. Default [`DEFAULT_CAPACITY`].
@@ -160,6 +162,16 @@ impl QuantileConfig {
 /// Non-finite values are not stored; they are counted in
 /// [`rejected`](Self::rejected).
 ///
+/// # Serialization
+///
+/// serde writes the whole state — capacity, every level's values in stored
+/// order (as IEEE-754 bit patterns, see [`bits`](super::bits)), the
+/// per-level compaction toggles, n, the rank-error bound and the rejected
+/// count — so a deserialized sketch merges and answers exactly like the
+/// original. Deserialization checks the state's invariants (valid capacity,
+/// one toggle per level, at most k finite values per level, Σ weights = n)
+/// and fails otherwise.
+///
 /// # References
 ///
 /// - G. S. Manku, S. Rajagopalan, B. G. Lindsay, "Approximate medians and
@@ -171,14 +183,84 @@ impl QuantileConfig {
 /// - R. Jain, I. Chlamtac, "The P² algorithm for dynamic calculation of
 ///   quantiles and histograms without storing observations", *CACM* 28(10),
 ///   1076–1085, 1985.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawSketch")]
 pub struct QuantileSketch {
     capacity: usize,
+    #[serde(with = "bits::vec_vec")]
     levels: Vec<Vec<f64>>,
     parity: Vec<bool>,
     n: u64,
     rank_error: u64,
     rejected: u64,
+}
+
+/// The serialized form of a [`QuantileSketch`], checked before use.
+#[derive(Deserialize)]
+struct RawSketch {
+    capacity: usize,
+    #[serde(with = "bits::vec_vec")]
+    levels: Vec<Vec<f64>>,
+    parity: Vec<bool>,
+    n: u64,
+    rank_error: u64,
+    rejected: u64,
+}
+
+impl TryFrom<RawSketch> for QuantileSketch {
+    type Error = String;
+
+    fn try_from(r: RawSketch) -> Result<Self, String> {
+        QuantileConfig {
+            capacity: r.capacity,
+        }
+        .validate()
+        .map_err(|e| e.to_string())?;
+        if r.levels.len() != r.parity.len() {
+            return Err(format!(
+                "quantile sketch: {} levels but {} compaction toggles",
+                r.levels.len(),
+                r.parity.len()
+            ));
+        }
+        let mut weight: u64 = 0;
+        for (h, level) in r.levels.iter().enumerate() {
+            if level.len() > r.capacity {
+                return Err(format!(
+                    "quantile sketch: level {h} holds {} values, more than the capacity {}",
+                    level.len(),
+                    r.capacity
+                ));
+            }
+            if level.iter().any(|x| !x.is_finite()) {
+                return Err(format!(
+                    "quantile sketch: level {h} holds a non-finite value"
+                ));
+            }
+            let w = u32::try_from(h)
+                .ok()
+                .and_then(|h| 1u64.checked_shl(h))
+                .and_then(|w| w.checked_mul(level.len() as u64))
+                .ok_or_else(|| format!("quantile sketch: level {h} is out of range"))?;
+            weight = weight
+                .checked_add(w)
+                .ok_or("quantile sketch: total weight overflows")?;
+        }
+        if weight != r.n {
+            return Err(format!(
+                "quantile sketch: stored weight {weight} differs from the count {}",
+                r.n
+            ));
+        }
+        Ok(QuantileSketch {
+            capacity: r.capacity,
+            levels: r.levels,
+            parity: r.parity,
+            n: r.n,
+            rank_error: r.rank_error,
+            rejected: r.rejected,
+        })
+    }
 }
 
 impl Default for QuantileSketch {
@@ -251,6 +333,24 @@ impl QuantileSketch {
     /// Number of levels in use.
     pub fn levels(&self) -> usize {
         self.levels.len()
+    }
+
+    /// While the sketch is exact (no compaction yet): every value, in the
+    /// order it was pushed or merged in. `None` once a compaction dropped
+    /// values.
+    ///
+    /// A chunk of at most k trials never compacts, so its sketch holds the
+    /// chunk's finite estimates in trial order (`magsonde merge` rebuilds the
+    /// histogram data of a sharded run from them).
+    pub fn exact_values(&self) -> Option<&[f64]> {
+        if !self.is_exact() {
+            return None;
+        }
+        match self.levels.as_slice() {
+            [] => Some(&[]),
+            [level0] => Some(level0),
+            _ => None,
+        }
     }
 
     /// Add one value; non-finite values are counted and skipped.

@@ -1,6 +1,8 @@
 //! Everything reported about one estimated quantity.
 
-use super::{Coverage, Interval, Moments, QuantileConfig, QuantileSketch, StatsError};
+use serde::{Deserialize, Serialize};
+
+use super::{Coverage, Interval, Moments, QuantileConfig, QuantileSketch, StatsError, bits};
 
 /// Probabilities of the reported quantiles: 2.5 %, 50 %, 97.5 %.
 pub const REPORTED_PROBABILITIES: [f64; 3] = [0.025, 0.5, 0.975];
@@ -17,13 +19,57 @@ pub const REPORTED_PROBABILITIES: [f64; 3] = [0.025, 0.5, 0.975];
 ///
 /// Memory is bounded: a [`Moments`], a [`Coverage`] and a
 /// [`QuantileSketch`] (≤ 1.25 MiB at 10⁶ trials with the default capacity).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// # Serialization
+///
+/// serde writes the truth and the moments with their exact bit patterns and
+/// the whole sketch state (see [`QuantileSketch`]), so that a checkpointed
+/// or sharded accumulator, read back, merges bit-identically to the
+/// original. A deserialized non-finite truth is an error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawAccumulator")]
 pub struct QuantityAccumulator {
+    #[serde(with = "bits::option")]
     truth: Option<f64>,
     moments: Moments,
     quantiles: QuantileSketch,
     coverage: Coverage,
     failed: u64,
+}
+
+/// The serialized form of a [`QuantityAccumulator`], checked before use.
+#[derive(Deserialize)]
+struct RawAccumulator {
+    #[serde(with = "bits::option")]
+    truth: Option<f64>,
+    moments: Moments,
+    quantiles: QuantileSketch,
+    coverage: Coverage,
+    failed: u64,
+}
+
+impl TryFrom<RawAccumulator> for QuantityAccumulator {
+    type Error = String;
+
+    fn try_from(r: RawAccumulator) -> Result<Self, String> {
+        if let Some(t) = r.truth.filter(|t| !t.is_finite()) {
+            return Err(StatsError::NonFiniteTruth(t).to_string());
+        }
+        if r.moments.count() != r.quantiles.count() {
+            return Err(format!(
+                "accumulator: {} values in the moments but {} in the quantile sketch",
+                r.moments.count(),
+                r.quantiles.count()
+            ));
+        }
+        Ok(QuantityAccumulator {
+            truth: r.truth,
+            moments: r.moments,
+            quantiles: r.quantiles,
+            coverage: r.coverage,
+            failed: r.failed,
+        })
+    }
 }
 
 /// Summary statistics of a [`QuantityAccumulator`]. Every float is finite or
@@ -39,38 +85,53 @@ pub struct QuantityAccumulator {
 /// ```
 ///
 /// Legend: `xᵢ` the finite estimates, `n` their number, `θ` the truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// serde writes every float as its IEEE-754 bit pattern
+/// ([`bits`](super::bits)), so a checkpointed summary reads back exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct QuantitySummary {
     /// Truth θ, if known.
+    #[serde(with = "bits::option")]
     pub truth: Option<f64>,
     /// n: trials with a finite estimate.
     pub n: u64,
     /// Trials that failed or gave a non-finite estimate.
     pub n_failed: u64,
     /// Mean x̄.
+    #[serde(with = "bits::option")]
     pub mean: Option<f64>,
     /// Sample standard deviation s (n ≥ 2).
+    #[serde(with = "bits::option")]
     pub sd: Option<f64>,
     /// x̄ − θ.
+    #[serde(with = "bits::option")]
     pub bias: Option<f64>,
     /// Root-mean-square error against θ.
+    #[serde(with = "bits::option")]
     pub rmse: Option<f64>,
     /// s / √n.
+    #[serde(with = "bits::option")]
     pub mc_se_mean: Option<f64>,
     /// 2.5 % quantile.
+    #[serde(with = "bits::option")]
     pub q025: Option<f64>,
     /// Median.
+    #[serde(with = "bits::option")]
     pub q50: Option<f64>,
     /// 97.5 % quantile.
+    #[serde(with = "bits::option")]
     pub q975: Option<f64>,
     /// Guaranteed rank-error bound of the quantiles as a fraction of n
     /// (0 when exact); see [`QuantileSketch`].
+    #[serde(with = "bits::option")]
     pub quantile_rank_error: Option<f64>,
     /// Fraction of valid intervals containing θ.
+    #[serde(with = "bits::option")]
     pub coverage: Option<f64>,
     /// Number of trials with a valid interval.
     pub coverage_n: u64,
     /// Binomial standard error of the coverage.
+    #[serde(with = "bits::option")]
     pub coverage_se: Option<f64>,
 }
 

@@ -1,0 +1,69 @@
+//! The hand-written reference loop of `magsonde bench` computes the same
+//! thing as the engine: over a few hundred trials (different streams: the
+//! engine's seed vs another seed of the loop) the means and spreads of
+//! Sf_avg, Sf_p2p and their ratio agree within the Monte Carlo standard
+//! error, and the ratio sits just below the filter's |H(f_spin)| (the
+//! engine's own closed-form checks are in engine_truth.rs).
+
+use magsonde_mc::bench::ReferenceWorkload;
+use magsonde_mc::engine::{EngineConfig, NoObserver, run};
+use magsonde_mc::scenario::Scenario;
+
+mod tol {
+    /// Allowed |difference of means| in combined MC standard errors.
+    pub const SE: f64 = 4.5;
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s2 = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, s2.sqrt())
+}
+
+#[test]
+fn reference_loop_agrees_with_the_engine() {
+    let trials = 400u64;
+    let text = include_str!("../../../scenarios/bench/report-mc.toml")
+        .replace("trials = 200000", &format!("trials = {trials}"));
+    let sc = Scenario::parse("report-mc.toml", &text).unwrap();
+    let res = run(
+        &sc.points().unwrap(),
+        &EngineConfig::default(),
+        &mut NoObserver,
+    )
+    .unwrap();
+    let rows = &res.points[0].rows;
+    let get = |q: &str| rows.iter().find(|r| r.quantity == q).unwrap();
+
+    let w = ReferenceWorkload::report_mc();
+    let t: Vec<_> = (0..trials).map(|i| w.trial(12_345, i)).collect();
+    let cols: [(&str, Vec<f64>); 3] = [
+        ("sf_average", t.iter().map(|x| x.sf_average).collect()),
+        ("sf_amplitude", t.iter().map(|x| x.sf_amplitude).collect()),
+        ("ratio", t.iter().map(|x| x.ratio).collect()),
+    ];
+    for (q, v) in cols {
+        let (m, sd) = mean_sd(&v);
+        let e = get(q);
+        assert_eq!(e.n, trials);
+        let (em, esd) = (e.mean.unwrap(), e.sd.unwrap());
+        let se = ((sd * sd + esd * esd) / trials as f64).sqrt();
+        assert!(
+            (m - em).abs() <= tol::SE * se,
+            "{q}: loop {m} ± {sd}, engine {em} ± {esd}, se {se}"
+        );
+        // Same spread too (within 25 %: 400 trials give sd to about ±7 %).
+        assert!((sd / esd - 1.0).abs() < 0.25, "{q}: sd {sd} vs {esd}");
+    }
+    // The ratio is the filter's discrete gain |H| = 0.848 less a little: the
+    // noise bias of (max − min)/2 is largest for the smallest amplitudes
+    // (more samples near the crest compete), so it tilts the amplitude line
+    // down rather than shifting it.
+    let gain = res.points[0].filter.spin_gain;
+    let ratio = get("ratio").mean.unwrap();
+    assert!(
+        ratio < gain && ratio > gain - 0.05,
+        "ratio {ratio}, gain {gain}"
+    );
+}
