@@ -266,7 +266,7 @@ pub struct JointMountFit {
     pub scale_factor: Estimate,
     /// Mount angle θ₂ = atan2(q, p), in degrees.
     pub mount_deg: Estimate,
-    /// Covariance of (b, Sf, θ₂ [rad]).
+    /// Covariance of (b, Sf, θ₂ in radians).
     pub cov: [[f64; 3]; 3],
     /// The stacked weighted least-squares fit in (b, p, q).
     pub fit: LinearFit,

@@ -82,7 +82,7 @@ pub enum RawDiscretization {
     Exact,
     /// Bilinear transform prewarped at the cutoff.
     Bilinear,
-    /// First order only: y[n] = a·y[n−1] + (1−a)·x[n], a = exp(−2π fc/fs).
+    /// First order only: `y[n] = a·y[n−1] + (1−a)·x[n]`, `a = exp(−2π fc/fs)`.
     Matched,
 }
 
