@@ -244,7 +244,7 @@ impl Draw for SweepPlot {
             fr.legend.push(LegendEntry::new(label.clone(), glyphs));
         }
         let n_series = series.len();
-        let curve_colors = [palette::INK, palette::PURPLE, palette::GREY];
+        let curve_colors = [palette::INK, palette::PURPLE, palette::SKY, palette::GREY];
         for (i, (label, _)) in curves.iter().enumerate() {
             fr.legend.push(LegendEntry::line(
                 label.clone(),
