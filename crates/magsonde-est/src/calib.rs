@@ -584,19 +584,54 @@ fn bias_mean(
     Ok((est, outcome))
 }
 
-fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<RatioTest, CalibError> {
+/// The delta-method scale-factor ratio of [`RatioTest::ratio`], from the two
+/// slopes alone:
+///
+/// ```text
+/// R  = s_amp / |s_avg| · cot θ₂
+/// u₁ = cot²θ₂ · se(s_amp)² / s_avg²,   u₂ = cot²θ₂ · s_amp² · se(s_avg)² / s_avg⁴
+/// se(R) = √(u₁ + u₂),   ν = (u₁ + u₂)² / (u₁²/ν_amp + u₂²/ν_avg)   (Welch–Satterthwaite)
+/// ```
+///
+/// Legend: `s_avg`, `s_amp` the slopes of the average and amplitude lines,
+/// `se(·)` their standard errors, `ν_avg`, `ν_amp` their residual degrees of
+/// freedom, θ₂ the mount angle. When u₁ = u₂ = 0 (both lines exact) ν is
+/// min(ν_amp, ν_avg). Each slope is `(value, std_error, df)`.
+///
+/// Returns `(R, se(R), ν)` without checking them for finiteness (the caller
+/// decides what an overflow means), or `None` when `s_avg = 0`, where R is
+/// undefined.
+///
+/// # Example
+/// Hand-computed: s_avg = −2 ± 0.1 (ν 10), s_amp = 1 ± 0.2 (ν 8), θ₂ = 45°,
+/// so R = 0.5, u₁ = 0.01, u₂ = 0.000625.
+/// ```
+/// use magsonde_est::calib::ratio_delta;
+/// let (r, se, nu) = ratio_delta((-2.0, 0.1, 10.0), (1.0, 0.2, 8.0), 45f64.to_radians()).unwrap();
+/// let (u1, u2): (f64, f64) = (0.01, 0.000625);
+/// assert!((r - 0.5).abs() < 1e-15);
+/// assert!((se - (u1 + u2).sqrt()).abs() < 1e-15);
+/// let nu_expected = (u1 + u2) * (u1 + u2) / (u1 * u1 / 8.0 + u2 * u2 / 10.0);
+/// assert!((nu / nu_expected - 1.0).abs() < 1e-13);
+/// assert_eq!(ratio_delta((0.0, 0.1, 10.0), (1.0, 0.2, 8.0), 1.0), None);
+/// ```
+///
+/// # References
+/// - A. A. Thompson, *A Procedure for Calibrating Magnetic Sensors*,
+///   ARL-MR-524, 2002 (Eq 4 vs Eq 5).
+/// - F. E. Satterthwaite, "An approximate distribution of estimates of
+///   variance components", *Biometrics Bulletin* 2, 110–114, 1946.
+pub fn ratio_delta(
+    avg: (f64, f64, f64),
+    amp: (f64, f64, f64),
+    th2: f64,
+) -> Option<(f64, f64, f64)> {
     // The amplitude carries no sign, so the ratio compares magnitudes: a
     // sensor of reversed polarity has Sf_avg < 0 and Sf_amp > 0.
-    let (sv, va, nu_v) = (
-        avg.slope.value.abs(),
-        avg.slope.std_error.powi(2),
-        avg.slope.df,
-    );
-    let (sa, vaa, nu_a) = (amp.slope.value, amp.slope.std_error.powi(2), amp.slope.df);
+    let (sv, va, nu_v) = (avg.0.abs(), avg.1.powi(2), avg.2);
+    let (sa, vaa, nu_a) = (amp.0, amp.1.powi(2), amp.2);
     if sv == 0.0 {
-        return Err(CalibError::Undefined(
-            "the average slope is exactly zero: the scale-factor ratio is undefined".into(),
-        ));
+        return None;
     }
     let k = 1.0 / th2.tan();
     let r = sa / sv * k;
@@ -610,6 +645,19 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
     } else {
         nu_a.min(nu_v)
     };
+    Some((r, se, nu))
+}
+
+fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<RatioTest, CalibError> {
+    let slope = |l: &CalLine| (l.slope.value, l.slope.std_error, l.slope.df);
+    let (r, se, nu) = ratio_delta(slope(avg), slope(amp), th2).ok_or_else(|| {
+        CalibError::Undefined(
+            "the average slope is exactly zero: the scale-factor ratio is undefined".into(),
+        )
+    })?;
+    let (sv, va) = (avg.slope.value.abs(), avg.slope.std_error.powi(2));
+    let (sa, vaa) = (amp.slope.value, amp.slope.std_error.powi(2));
+    let k = 1.0 / th2.tan();
     if !(r.is_finite() && se.is_finite() && nu.is_finite() && nu > 0.0) {
         return Err(CalibError::Undefined(format!(
             "the scale-factor ratio overflows (R = {r}, std error {se}, df {nu}); expected slopes \

@@ -29,7 +29,7 @@
 //! non-finite result. A lean calibration therefore never fails a trial that
 //! `calibrate` would not.
 
-use magsonde_est::calib::{CalRecord, CalibrationConfig, SensorGeometry};
+use magsonde_est::calib::{self, CalRecord, CalibrationConfig, SensorGeometry};
 use magsonde_est::ols::{self, PERFECT_FIT_RTOL};
 use magsonde_est::outliers::OutlierPolicy;
 
@@ -294,22 +294,11 @@ impl LeanCalibration {
     /// standard error, Welch–Satterthwaite df, t interval.
     fn ratio(&self, avg: &Line, amp: &Line, th2: f64) -> Option<Est> {
         let df = (self.n - 2) as f64;
-        let (sv, va, nu_v) = (avg.slope.abs(), avg.se_slope.powi(2), df);
-        let (sa, vaa, nu_a) = (amp.slope, amp.se_slope.powi(2), df);
-        if sv == 0.0 {
-            return None;
-        }
-        let k = 1.0 / th2.tan();
-        let r = sa / sv * k;
-        let u1 = k * k * vaa / (sv * sv);
-        let u2 = k * k * sa * sa * va / sv.powi(4);
-        let se = (u1 + u2).sqrt();
-        let denom = u1 * u1 / nu_a + u2 * u2 / nu_v;
-        let nu = if denom > 0.0 {
-            (u1 + u2).powi(2) / denom
-        } else {
-            nu_a.min(nu_v)
-        };
+        let (r, se, nu) = calib::ratio_delta(
+            (avg.slope, avg.se_slope, df),
+            (amp.slope, amp.se_slope, df),
+            th2,
+        )?;
         if !(r.is_finite() && se.is_finite() && se > 0.0 && nu.is_finite() && nu > 0.0) {
             return None;
         }
