@@ -10,7 +10,6 @@ mod cmd;
 mod error;
 mod io;
 mod plots;
-mod table;
 
 use clap::{Parser, Subcommand};
 

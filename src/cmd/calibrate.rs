@@ -27,7 +27,7 @@ use serde::Serialize;
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{CalFigureConfig, FigureFormat, write_calibration_figures};
-use crate::table::{self, Data};
+use magsonde_study::input::{self as table, Data};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

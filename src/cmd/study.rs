@@ -56,7 +56,7 @@ use crate::cmd::run::{RunSettings, run_scenario};
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{CalFigureConfig, FigureFormat, sanitize_name, write_calibration_figures};
-use crate::table::{self, Data};
+use magsonde_study::input::{self as table, Data};
 
 /// Trials per scenario of the quick study (capped at the scenario's own count).
 pub const QUICK_TRIALS: u64 = 200;

@@ -1,4 +1,4 @@
-//! Reading calibration data from CSV: a reduced table (the report's columns
+//! Reading calibration data from CSV text: a reduced table (the report's columns
 //! `angle_deg, average, amplitude`) or a time series as written by
 //! `magsonde simulate` (`record, angle_deg, t_s, output`, optionally
 //! `spin_hz`).
@@ -9,8 +9,24 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::{anyhow, bail};
 use magsonde_est::calib::CalRecord;
+
+/// A data file that cannot be read as calibration data. The message names the
+/// file, the line (and column where it helps) and the form that was expected.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct InputError {
+    /// The whole message, starting with `file:line:`.
+    pub message: String,
+}
+
+macro_rules! err {
+    ($($t:tt)*) => { InputError { message: format!($($t)*) } };
+}
+
+macro_rules! bail {
+    ($($t:tt)*) => { return Err(err!($($t)*)) };
+}
 
 /// The columns of a reduced table.
 pub const TABLE_COLUMNS: [&str; 3] = ["angle_deg", "average", "amplitude"];
@@ -44,7 +60,7 @@ pub enum Data {
 }
 
 /// Read a CSV file's text and decide from its header what it holds.
-pub fn parse(path: &Path, text: &str) -> anyhow::Result<Data> {
+pub fn parse(path: &Path, text: &str) -> Result<Data, InputError> {
     let file = path.display();
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     if text.trim().is_empty() {
@@ -59,7 +75,7 @@ pub fn parse(path: &Path, text: &str) -> anyhow::Result<Data> {
         .from_reader(text.as_bytes());
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| anyhow!("{file}:1: cannot read the header: {e}"))?
+        .map_err(|e| err!("{file}:1: cannot read the header: {e}"))?
         .iter()
         .map(str::to_owned)
         .collect();
@@ -86,8 +102,8 @@ pub fn parse(path: &Path, text: &str) -> anyhow::Result<Data> {
     let mut rows = Vec::new();
     for result in rdr.records() {
         let rec = result.map_err(|e| match e.position() {
-            Some(p) => anyhow!("{file}:{}: {}", p.line(), csv_kind(&e)),
-            None => anyhow!("{file}: {e}"),
+            Some(p) => err!("{file}:{}: {}", p.line(), csv_kind(&e)),
+            None => err!("{file}: {e}"),
         })?;
         let line = rec.position().map_or(0, |p| p.line());
         rows.push((line, rec));
@@ -95,11 +111,11 @@ pub fn parse(path: &Path, text: &str) -> anyhow::Result<Data> {
     if rows.is_empty() {
         bail!("{file}: the header has no data rows below it");
     }
-    let num = |line: u64, rec: &csv::StringRecord, name: &str| -> anyhow::Result<f64> {
+    let num = |line: u64, rec: &csv::StringRecord, name: &str| -> Result<f64, InputError> {
         let i = col(name).expect("column checked");
         let cell = rec.get(i).unwrap_or("");
         let v: f64 = cell.parse().map_err(|_| {
-            anyhow!(
+            err!(
                 "{file}:{line}: column `{name}` (column {}): `{cell}` is not a number",
                 i + 1
             )
@@ -201,7 +217,7 @@ fn csv_kind(e: &csv::Error) -> String {
 
 /// The sample rate of a record from its time column: 1/Δt, which must be
 /// uniform (to 1e-6 relative) and positive.
-pub fn sample_rate(file: &Path, r: &SeriesRecord) -> anyhow::Result<f64> {
+pub fn sample_rate(file: &Path, r: &SeriesRecord) -> Result<f64, InputError> {
     let file = file.display();
     if r.t_s.len() < 2 {
         bail!(
