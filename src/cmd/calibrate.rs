@@ -26,7 +26,8 @@ use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{CalFigureConfig, FigureFormat, write_calibration_figures};
+use crate::plots::{FigureFormat, render_into};
+use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_study::input::{self as table, Data};
 
 /// Which of the report's sensors the data come from.
@@ -316,7 +317,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
                 amplitude_name,
                 ..CalFigureConfig::default()
             };
-            write_calibration_figures(&cal, &name, dir, &fig_cfg)?
+            render_into(dir, || calibration_figures(&cal, &name, &fig_cfg))?
         }
         None => Vec::new(),
     };

@@ -30,7 +30,8 @@ use crate::cmd::run::{
 };
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, HistogramCollector, MC_MAX_POINTS};
+use crate::plots::FigureFormat;
+use magsonde_mc::files::{HistogramCollector, MC_MAX_POINTS};
 
 /// Arguments of `magsonde merge`.
 #[derive(Debug, clap::Args)]

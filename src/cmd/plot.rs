@@ -18,16 +18,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use magsonde_mc::scenario::Scenario;
-use magsonde_mc::scenario::raw::RawFilterModel;
-use magsonde_mc::sweep::{RawSweepScale, SweepMode};
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{
-    FigureFormat, HISTOGRAMS_FORMAT, HISTOGRAMS_VERSION, HistogramCollector, HistogramFile,
-    MC_HIST_CAP, MC_MAX_POINTS, McFigureConfig, McInputs, RunSummary, SweepAxis, SweepMeta,
-    write_mc_figures,
+use crate::plots::{FigureFormat, render_into};
+use magsonde_mc::files::{
+    HISTOGRAMS_FORMAT, HISTOGRAMS_VERSION, HistogramCollector, HistogramFile, MC_HIST_CAP,
+    MC_MAX_POINTS, RunSummary,
 };
+use magsonde_report::figures::{McFigureConfig, McInputs, SweepMeta, mc_figures};
 
 /// Name of the histogram file inside the figure folder of a run.
 pub const HISTOGRAMS_FILE: &str = "histograms.json";
@@ -72,51 +71,6 @@ fn read_required(path: &Path, what: &str) -> CliResult<String> {
         )));
     }
     io::read_text(path)
-}
-
-/// The sweep of the resolved scenario, `None` without a sweep.
-fn sweep_meta(sc: &Scenario) -> Option<SweepMeta> {
-    let sweep = sc.sweep.as_ref()?;
-    let raw = sc.resolved();
-    let scales: Vec<bool> = raw
-        .sweep
-        .as_ref()
-        .map(|s| {
-            s.param
-                .iter()
-                .map(|p| p.scale == Some(RawSweepScale::Log))
-                .collect()
-        })
-        .unwrap_or_default();
-    let axes = sweep
-        .params()
-        .iter()
-        .enumerate()
-        .map(|(i, p)| SweepAxis {
-            path: p.path.clone(),
-            log: scales.get(i).copied().unwrap_or(false),
-        })
-        .collect();
-    let values = sweep
-        .points()
-        .into_iter()
-        .map(|p| p.assignments.into_iter().map(|(_, v)| v).collect())
-        .collect();
-    let bw = raw.sensor.bandwidth.as_ref();
-    let model = bw.map_or(RawFilterModel::None, |b| b.model);
-    let first_order = match model {
-        RawFilterModel::FirstOrder => true,
-        RawFilterModel::Butterworth => bw.and_then(|b| b.order) == Some(1),
-        _ => false,
-    };
-    Some(SweepMeta {
-        axes,
-        zip: sweep.mode() == SweepMode::Zip,
-        values,
-        first_order_cutoff_hz: bw.and_then(|b| b.cutoff_hz).filter(|_| first_order),
-        has_filter: model != RawFilterModel::None,
-        spin_hz: raw.experiment.spin_hz,
-    })
 }
 
 /// Rebuild the histograms from trials.csv (same cap, points and bins as `run`).
@@ -238,7 +192,7 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
     };
     Ok(McInputs {
         summary,
-        sweep: sweep_meta(&sc),
+        sweep: SweepMeta::from_scenario(&sc),
         histograms,
     })
 }
@@ -246,10 +200,10 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
 /// Draw the Monte Carlo figures of `run_dir` into `out`; returns the paths.
 ///
 /// # Errors
-/// As [`load`] and [`write_mc_figures`].
+/// As [`load`] and [`mc_figures`].
 pub fn draw(run_dir: &Path, out: &Path, cfg: &McFigureConfig) -> CliResult<Vec<PathBuf>> {
     let inputs = load(run_dir)?;
-    write_mc_figures(&inputs, out, cfg)
+    render_into(out, || mc_figures(&inputs, cfg))
 }
 
 /// Run `magsonde plot`.

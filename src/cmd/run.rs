@@ -14,13 +14,13 @@
 //!   default filled in and the seed and trials as run, to repeat the run
 //!   exactly;
 //! - `figures/` (unless `--no-plots`): the Monte Carlo distribution and sweep
-//!   figures (see [`crate::plots::write_mc_figures`]) and `histograms.json`,
+//!   figures (see [`magsonde_report::figures::mc_figures`]) and `histograms.json`,
 //!   their histogram data. The figures are drawn by the same code as
 //!   `magsonde plot`, from the files just written, so `magsonde plot DIR`
 //!   reproduces them exactly. The per-trial estimates for the histograms are
 //!   collected whether or not trials.csv is written, bounded to the first
-//!   [`crate::plots::MC_HIST_CAP`] finite estimates of each (point, estimator, quantity)
-//!   of the first [`crate::plots::MC_MAX_POINTS`] sweep points.
+//!   [`magsonde_mc::files::MC_HIST_CAP`] finite estimates of each (point, estimator, quantity)
+//!   of the first [`magsonde_mc::files::MC_MAX_POINTS`] sweep points.
 //!
 //! # Checkpoints and `--resume DIR`
 //!
@@ -68,7 +68,9 @@ use serde::{Deserialize, Serialize};
 use crate::cmd::plot::{FIGURES_DIR, HISTOGRAMS_FILE};
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, HistogramCollector, McFigureConfig, write_mc_figures};
+use crate::plots::{FigureFormat, render_into};
+use magsonde_mc::files::HistogramCollector;
+use magsonde_report::figures::{McFigureConfig, McInputs, mc_figures};
 
 /// Columns of `trials.csv`, in order.
 pub const TRIAL_COLUMNS: &[&str] = &[
@@ -519,7 +521,8 @@ pub fn write_outputs(
     if let (Some(h), Some(format)) = (hist, settings.figures) {
         let fig_dir = out.join(FIGURES_DIR);
         io::ensure_dir(&fig_dir)?;
-        let mut text = serde_json::to_string(&h.finish())
+        let histograms = h.finish();
+        let mut text = serde_json::to_string(&histograms)
             .context("cannot serialize the histograms")
             .map_err(CliError::runtime)?;
         text.push('\n');
@@ -528,11 +531,8 @@ pub fn write_outputs(
             format: format.into(),
             ..McFigureConfig::default()
         };
-        let mut inputs = crate::cmd::plot::load(out)?;
-        if !settings.distributions {
-            inputs.histograms = None;
-        }
-        figures = write_mc_figures(&inputs, &fig_dir, &cfg)?;
+        let inputs = McInputs::from_run(sc, result, settings.distributions.then_some(histograms));
+        figures = render_into(&fig_dir, || mc_figures(&inputs, &cfg))?;
     }
     Ok(figures)
 }

@@ -16,7 +16,7 @@
 //! [`MAX_RECORD_FIGURES`] records, `DIR/record-{i:03}.png` (or `.svg`), `i` the
 //! 0-based record number of `records.csv`: the ideal, filtered, noisy and
 //! quantized output over the first three spin cycles with the record's
-//! reductions (see [`crate::plots::write_record_figure`]). The figure's data are
+//! reductions (see [`magsonde_report::figures::record_figure`]). The figure's data are
 //! the written data: each record is simulated again with the same
 //! [`RecordKey`] stream, which `Simulator::simulate_record` consumes exactly as
 //! `Simulator::stream` does.
@@ -31,7 +31,8 @@ use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, RecordFigureConfig, write_record_figure};
+use crate::plots::{FigureFormat, render_into};
+use magsonde_report::figures::{RecordFigureConfig, record_figure};
 
 /// Records with a figure under `--plots` (the first ones).
 pub const MAX_RECORD_FIGURES: usize = 12;
@@ -264,7 +265,10 @@ fn simulate(
                 "scenario {} (seed {seed}, trial {trial}), record {i}",
                 scenario.name
             );
-            write_record_figure(&record, &label, &req.dir, &format!("record-{i:03}"), &cfg)?;
+            let stem = format!("record-{i:03}");
+            render_into(&req.dir, || {
+                Ok(vec![record_figure(&record, &label, &stem, &cfg)?])
+            })?;
         }
         let more = if angles.len() > shown {
             format!(" (the first {shown} of {} records)", angles.len())

@@ -55,7 +55,8 @@ use magsonde_sim::{Bandwidth, Discretization, Noise, RecordKey, Simulator};
 use crate::cmd::run::{RunSettings, run_scenario};
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{CalFigureConfig, FigureFormat, sanitize_name, write_calibration_figures};
+use crate::plots::{FigureFormat, render_into};
+use magsonde_report::figures::{CalFigureConfig, calibration_figures, sanitize_name};
 use magsonde_study::input::{self as table, Data};
 
 /// Trials per scenario of the quick study (capped at the scenario's own count).
@@ -1082,7 +1083,7 @@ pub fn run(args: &StudyArgs) -> CliResult {
     for case in &rep.report {
         write_cal_table(&mut md, case);
         let name = format!("{} {}", case.label, case.choice);
-        let figs = write_calibration_figures(&case.cal, &name, &fig_dir, &cal_cfg)?;
+        let figs = render_into(&fig_dir, || calibration_figures(&case.cal, &name, &cal_cfg))?;
         let prefix = format!("{}-", sanitize_name(&name));
         let _ = write!(md, "\nFigures:");
         for (k, p) in figs.iter().enumerate() {

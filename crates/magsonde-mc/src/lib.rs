@@ -116,6 +116,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod design_check;
 pub mod engine;
+pub mod files;
 pub mod scenario;
 pub mod stats;
 pub mod summary;

@@ -1,0 +1,363 @@
+//! The serde types of the files a Monte Carlo run writes and `magsonde plot`
+//! reads back: `figures/histograms.json` ([`HistogramFile`], collected by
+//! [`HistogramCollector`]) and the parts of `summary.json` the figures use
+//! ([`RunSummary`], built in memory from a run by [`RunSummary::from_run`] or
+//! read from the file).
+//!
+//! **Architecture Invariant:** this module only defines types and converts
+//! between them; it never opens a file. The binary reads and writes the text.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::RunResult;
+use crate::scenario::Scenario;
+
+/// Sweep points whose distribution figures are drawn: the first 8.
+pub const MC_MAX_POINTS: usize = 8;
+
+/// Per (sweep point, estimator, quantity), the histograms are built from the
+/// first this many finite estimates (in trial order); the subtitle says so when
+/// a run had more.
+pub const MC_HIST_CAP: usize = 100_000;
+
+/// The quantities of the Monte Carlo figures.
+pub const MC_QUANTITIES: [&str; 3] = ["ratio", "sf_average", "sf_amplitude"];
+
+/// `format` field of `figures/histograms.json`.
+pub const HISTOGRAMS_FORMAT: &str = "magsonde-histograms";
+
+/// Version of the `figures/histograms.json` layout.
+pub const HISTOGRAMS_VERSION: u32 = 1;
+
+/// The binned estimates of one (sweep point, estimator, quantity), as stored in
+/// `figures/histograms.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoredHistogram {
+    /// 0-based sweep point.
+    pub sweep_point: usize,
+    /// Estimator name.
+    pub estimator: String,
+    /// Quantity name (`ratio`, `sf_average`, `sf_amplitude`).
+    pub quantity: String,
+    /// Finite estimates of the run at this point.
+    pub n: u64,
+    /// Of these, the estimates binned (the first `min(n, cap)`).
+    pub kept: u64,
+    /// Bin edges, strictly increasing, one more than `counts`.
+    pub edges: Vec<f64>,
+    /// Estimates per bin `[edges[i], edges[i + 1])` (the last bin closed).
+    pub counts: Vec<u64>,
+}
+
+/// `figures/histograms.json`: the histogram data of the distribution figures,
+/// so that `magsonde plot` redraws them without trials.csv.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HistogramFile {
+    /// Always [`HISTOGRAMS_FORMAT`].
+    pub format: String,
+    /// Always [`HISTOGRAMS_VERSION`].
+    pub version: u32,
+    /// [`MC_HIST_CAP`] at the time of the run.
+    pub cap: u64,
+    /// [`MC_MAX_POINTS`] at the time of the run.
+    pub max_points: usize,
+    /// One entry per (sweep point, estimator, quantity) with at least one
+    /// finite estimate, sorted by point, estimator and quantity.
+    pub histograms: Vec<StoredHistogram>,
+}
+
+/// Collects the per-trial estimates the distribution figures need: only the
+/// first [`MC_MAX_POINTS`] sweep points, only [`MC_QUANTITIES`], at most
+/// [`MC_HIST_CAP`] values each. Memory is therefore bounded independently of
+/// the number of trials.
+///
+/// Serializable (for `magsonde run`'s checkpoint): one entry per series with
+/// its count and its values as IEEE-754 bit patterns, so that a resumed run
+/// bins exactly the same values.
+#[derive(Debug, Default, Deserialize)]
+#[serde(from = "CollectorState")]
+pub struct HistogramCollector {
+    samples: BTreeMap<(usize, String, String), (Vec<f64>, u64)>,
+}
+
+/// One collected series, as serialized.
+#[derive(Serialize, Deserialize)]
+struct CollectedSeries<V> {
+    sweep_point: usize,
+    estimator: String,
+    quantity: String,
+    n: u64,
+    values: V,
+}
+
+/// The serialized form of a [`HistogramCollector`].
+#[derive(Deserialize)]
+struct CollectorState {
+    series: Vec<CollectedSeries<Bits>>,
+}
+
+/// Values read back from their bit patterns.
+#[derive(Deserialize)]
+struct Bits(#[serde(with = "crate::stats::bits::vec")] Vec<f64>);
+
+/// Values written as their bit patterns.
+#[derive(Serialize)]
+struct BitsRef<'a>(#[serde(with = "crate::stats::bits::vec")] &'a [f64]);
+
+impl From<CollectorState> for HistogramCollector {
+    fn from(s: CollectorState) -> Self {
+        HistogramCollector {
+            samples: s
+                .series
+                .into_iter()
+                .map(|c| ((c.sweep_point, c.estimator, c.quantity), (c.values.0, c.n)))
+                .collect(),
+        }
+    }
+}
+
+impl Serialize for HistogramCollector {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let series: Vec<CollectedSeries<BitsRef<'_>>> = self
+            .samples
+            .iter()
+            .map(|((p, e, q), (v, n))| CollectedSeries {
+                sweep_point: *p,
+                estimator: e.clone(),
+                quantity: q.clone(),
+                n: *n,
+                values: BitsRef(v),
+            })
+            .collect();
+        let mut st = s.serialize_struct("CollectorState", 1)?;
+        st.serialize_field("series", &series)?;
+        st.end()
+    }
+}
+
+impl HistogramCollector {
+    /// An empty collector.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Whether the value of this (point, quantity) is collected at all.
+    pub fn wants(point: usize, quantity: &str) -> bool {
+        point < MC_MAX_POINTS && MC_QUANTITIES.contains(&quantity)
+    }
+
+    /// Add one trial's estimate; `None` (a failed trial) and non-finite
+    /// values are not counted.
+    pub fn push(&mut self, point: usize, estimator: &str, quantity: &str, value: Option<f64>) {
+        if !Self::wants(point, quantity) {
+            return;
+        }
+        let Some(v) = value.filter(|v| v.is_finite()) else {
+            return;
+        };
+        let key = (point, estimator.to_owned(), quantity.to_owned());
+        let (vals, n) = self.samples.entry(key).or_default();
+        *n += 1;
+        if vals.len() < MC_HIST_CAP {
+            vals.push(v);
+        }
+    }
+
+    /// Bin every collected series (see [`bin_samples`]).
+    pub fn finish(self) -> HistogramFile {
+        let histograms = self
+            .samples
+            .into_iter()
+            .map(|((sweep_point, estimator, quantity), (mut v, n))| {
+                let kept = v.len() as u64;
+                let (edges, counts) = bin_samples(&mut v);
+                StoredHistogram {
+                    sweep_point,
+                    estimator,
+                    quantity,
+                    n,
+                    kept,
+                    edges,
+                    counts,
+                }
+            })
+            .collect();
+        HistogramFile {
+            format: HISTOGRAMS_FORMAT.into(),
+            version: HISTOGRAMS_VERSION,
+            cap: MC_HIST_CAP as u64,
+            max_points: MC_MAX_POINTS,
+            histograms,
+        }
+    }
+}
+
+fn quantile_sorted(v: &[f64], p: f64) -> f64 {
+    let h = (v.len() - 1) as f64 * p;
+    let (i, f) = (h.floor() as usize, h - h.floor());
+    if i + 1 < v.len() {
+        v[i] + f * (v[i + 1] - v[i])
+    } else {
+        v[i]
+    }
+}
+
+/// Bin finite samples (`v` non-empty) into equal bins over their range: the
+/// Freedman–Diaconis width h = 2·IQR·n^(−1/3) (Sturges' range/(⌈log₂ n⌉ + 1)
+/// if the IQR is 0), clamped to 8..=120 bins. Each series gets its own bins, so
+/// a narrow distribution is resolved next to a distant one (the figures show
+/// densities, which are comparable across bins). A constant series gets one
+/// bin of width 10⁻³·|v| (1 if v = 0) centred on the value.
+///
+/// # References
+/// * D. Freedman, P. Diaconis, *On the histogram as a density estimator: L2
+///   theory*, Z. Wahrscheinlichkeitstheorie verw. Gebiete 57, 1981.
+pub fn bin_samples(v: &mut [f64]) -> (Vec<f64>, Vec<u64>) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return (Vec::new(), Vec::new());
+    }
+    let (lo, hi) = (v[0], v[n - 1]);
+    if hi <= lo {
+        let h = if lo == 0.0 { 0.5 } else { lo.abs() * 5e-4 };
+        return (vec![lo - h, lo + h], vec![n as u64]);
+    }
+    let iqr = quantile_sorted(v, 0.75) - quantile_sorted(v, 0.25);
+    let width = if iqr > 0.0 {
+        2.0 * iqr * (n as f64).powf(-1.0 / 3.0)
+    } else {
+        (hi - lo) / ((n as f64).log2().ceil() + 1.0)
+    };
+    let k = (((hi - lo) / width).ceil() as usize).clamp(8, 120);
+    let edges: Vec<f64> = (0..=k)
+        .map(|i| lo + (hi - lo) * i as f64 / k as f64)
+        .collect();
+    let mut counts = vec![0u64; k];
+    for &x in v.iter() {
+        let i = (((x - lo) / (hi - lo)) * k as f64).floor();
+        counts[(i.max(0.0) as usize).min(k - 1)] += 1;
+    }
+    (edges, counts)
+}
+
+/// An estimator as summary.json lists it.
+#[derive(Debug, Clone, Deserialize)]
+pub struct RunEstimator {
+    /// Name.
+    pub name: String,
+    /// Level reduction (e.g. `mean`, `sine3`).
+    #[serde(default)]
+    pub level: Option<serde_json::Value>,
+    /// Amplitude reduction (e.g. `p2p`).
+    #[serde(default)]
+    pub amplitude: Option<serde_json::Value>,
+}
+
+/// The filter response of a sweep point in summary.json.
+#[derive(Debug, Clone, Copy, Deserialize)]
+pub struct RunFilter {
+    /// |H(f_spin)| of the discrete filter.
+    pub spin_gain: Option<f64>,
+}
+
+/// A sweep point of summary.json.
+#[derive(Debug, Clone, Deserialize)]
+pub struct RunPoint {
+    /// 0-based index.
+    pub index: usize,
+    /// Trials run.
+    pub trials: u64,
+    /// Filter response.
+    pub filter: Option<RunFilter>,
+}
+
+/// A summary row of summary.json (the columns the figures use).
+#[derive(Debug, Clone, Deserialize)]
+pub struct RunRow {
+    /// 0-based sweep point.
+    pub sweep_point: usize,
+    /// Estimator name.
+    pub estimator: String,
+    /// Quantity name.
+    pub quantity: String,
+    /// Truth θ.
+    pub truth: Option<f64>,
+    /// Failed trials.
+    #[serde(default)]
+    pub n_failed: u64,
+    /// Mean.
+    pub mean: Option<f64>,
+    /// Monte Carlo standard error of the mean.
+    pub mc_se_mean: Option<f64>,
+    /// 2.5 % quantile.
+    pub q025: Option<f64>,
+    /// 97.5 % quantile.
+    pub q975: Option<f64>,
+}
+
+/// The parts of summary.json the figures use.
+#[derive(Debug, Clone, Deserialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Estimators, in scenario order.
+    pub estimators: Vec<RunEstimator>,
+    /// Sweep points.
+    pub points: Vec<RunPoint>,
+    /// Summary rows.
+    pub rows: Vec<RunRow>,
+}
+
+impl RunSummary {
+    /// The summary of a finished run of `sc`, as `summary.json` gives it back
+    /// when read: every non-finite number is `None`, as JSON has no NaN.
+    pub fn from_run(sc: &Scenario, result: &RunResult) -> Self {
+        let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+        let reduction = |r: &magsonde_est::reduce::Reduction| serde_json::to_value(r).ok();
+        RunSummary {
+            scenario: sc.name.clone(),
+            estimators: sc
+                .analysis
+                .estimators
+                .iter()
+                .map(|e| RunEstimator {
+                    name: e.name.clone(),
+                    level: reduction(&e.level),
+                    amplitude: reduction(&e.amplitude),
+                })
+                .collect(),
+            points: result
+                .points
+                .iter()
+                .map(|p| RunPoint {
+                    index: p.point.index,
+                    trials: p.trials,
+                    filter: Some(RunFilter {
+                        spin_gain: finite(Some(p.filter.spin_gain)),
+                    }),
+                })
+                .collect(),
+            rows: result
+                .points
+                .iter()
+                .flat_map(|p| &p.rows)
+                .map(|r| RunRow {
+                    sweep_point: r.sweep_point,
+                    estimator: r.estimator.clone(),
+                    quantity: r.quantity.clone(),
+                    truth: finite(r.truth),
+                    n_failed: r.n_failed,
+                    mean: finite(r.mean),
+                    mc_se_mean: finite(r.mc_se_mean),
+                    q025: finite(r.q025),
+                    q975: finite(r.q975),
+                })
+                .collect(),
+        }
+    }
+}
