@@ -3,6 +3,8 @@
 //! - [`figures`]: figure assembly. Estimator, simulator and Monte Carlo
 //!   results become the view models of `magsonde-plot`, rendered in memory as
 //!   [`figures::Rendered`] figures (a file stem and PNG or SVG bytes).
+//! - [`format`]: number formatting, one home for every renderer.
+//! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
 //! returns.
@@ -41,5 +43,7 @@
 
 mod error;
 pub mod figures;
+pub mod format;
+pub mod study;
 
 pub use error::{ReportError, Result};

@@ -1,6 +1,9 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
 //! - [`input`]: calibration data from CSV text: reduced tables and time series.
+//! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
+//!   the report reproduced, inverse fits, the hypothesis scenarios and the
+//!   frequency experiment, as data.
 //!
 //! The crate does no file I/O and prints nothing: callers hand it text and
 //! typed configuration, and get results back as data.
@@ -21,4 +24,5 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod discrepancy;
 pub mod input;

@@ -1,0 +1,118 @@
+//! Number formatting shared by every text, Markdown and HTML renderer: one
+//! home per formatter. No function here ever prints `NaN` or `inf`: an
+//! undefined number prints as "—".
+
+use magsonde_est::calib::Estimate;
+
+/// `x` with `prec` decimals, "—" if undefined. A negative zero prints as 0.
+///
+/// ```
+/// use magsonde_report::format::num;
+/// assert_eq!(num(-80.874, 2), "-80.87");
+/// assert_eq!(num(-0.001, 2), "0.00");
+/// assert_eq!(num(f64::NAN, 2), "—");
+/// ```
+pub fn num(x: f64, prec: usize) -> String {
+    if x.is_finite() {
+        let s = format!("{x:.prec$}");
+        if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+            s[1..].to_owned()
+        } else {
+            s
+        }
+    } else {
+        "—".to_owned()
+    }
+}
+
+/// A standard error: `prec` decimals, or two significant digits in scientific
+/// form when that would print as zero; "—" if undefined.
+pub fn std_err(x: f64, prec: usize) -> String {
+    if x.is_finite() && x != 0.0 && x.abs() < 0.5 * 10f64.powi(-(prec as i32)) {
+        format!("{x:.1e}")
+    } else {
+        num(x, prec)
+    }
+}
+
+/// [`num`] of an optional value, "—" for `None`.
+pub fn opt_num(x: Option<f64>, prec: usize) -> String {
+    x.map_or_else(|| "—".to_owned(), |v| num(v, prec))
+}
+
+/// A p-value: fixed point with 4 decimals, or scientific below 10⁻⁴; "—" if
+/// undefined. A p-value of exactly 0 prints as `0.0000`.
+///
+/// ```
+/// use magsonde_report::format::p_value;
+/// assert_eq!(p_value(0.5), "0.5000");
+/// assert_eq!(p_value(1.4e-7), "1.4e-7");
+/// assert_eq!(p_value(0.0), "0.0000");
+/// assert_eq!(p_value(f64::NAN), "—");
+/// ```
+pub fn p_value(p: f64) -> String {
+    if !p.is_finite() {
+        "—".to_owned()
+    } else if p > 0.0 && p < 1e-4 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+/// `value ± se [lo, hi]`.
+pub fn estimate(e: &Estimate, prec: usize) -> String {
+    format!(
+        "{} ± {} [{}, {}]",
+        num(e.value, prec),
+        num(e.std_error, prec),
+        num(e.ci_low, prec),
+        num(e.ci_high, prec)
+    )
+}
+
+/// `y = s x + c` with the coefficients rounded to `prec` decimals.
+///
+/// ```
+/// use magsonde_report::format::line_eq;
+/// assert_eq!(line_eq(11.3317, 0.0772, 2), "y = 11.33x + 0.08");
+/// assert_eq!(line_eq(11.9359, -0.0137, 2), "y = 11.94x - 0.01");
+/// assert_eq!(line_eq(1.0, -0.001, 2), "y = 1.00x + 0.00");
+/// ```
+pub fn line_eq(slope: f64, intercept: f64, prec: usize) -> String {
+    let c = num(intercept.abs(), prec);
+    let sign = if intercept < 0.0 && c.chars().any(|ch| ch.is_ascii_digit() && ch != '0') {
+        "-"
+    } else {
+        "+"
+    };
+    format!("y = {}x {sign} {c}", num(slope, prec))
+}
+
+/// Shortest readable form of a swept or configured value: at most 6
+/// decimals, trailing zeros removed.
+///
+/// ```
+/// use magsonde_report::format::short;
+/// assert_eq!(short(16.0), "16");
+/// assert_eq!(short(2.5), "2.5");
+/// ```
+pub fn short(v: f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_owned()
+}
+
+/// The first letter in upper case.
+///
+/// ```
+/// use magsonde_report::format::capitalize;
+/// assert_eq!(capitalize("data set 2"), "Data set 2");
+/// assert_eq!(capitalize(""), "");
+/// ```
+pub fn capitalize(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().collect::<String>() + c.as_str())
+        .unwrap_or_default()
+}
