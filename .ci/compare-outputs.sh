@@ -29,6 +29,7 @@ run_all() {
   "$bin" calibrate example/records.csv --sensor inclined --reduce sine3 --json > example-cal.json
   "$bin" design --sensor inclined --records 12 --out design > design.stdout
   "$bin" design --sensor orthogonal --records 10 --json > design-orth.json
+  "$bin" design --scenario scenarios/design/ds2-bench.toml --verify-trials 200 --pilot-records 100 --out design-ds2 > design-ds2.stdout
   rm scenarios
   cd "$work" || exit 3
 }

@@ -4,6 +4,7 @@
 //!   results become the view models of `magsonde-plot`, rendered in memory as
 //!   [`figures::Rendered`] figures (a file stem and PNG or SVG bytes).
 //! - [`format`]: number formatting, one home for every renderer.
+//! - [`design`]: the experiment design's text table and figures.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
@@ -41,6 +42,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod design;
 mod error;
 pub mod figures;
 pub mod format;

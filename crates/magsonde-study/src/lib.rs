@@ -1,6 +1,9 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
 //! - [`input`]: calibration data from CSV text: reduced tables and time series.
+//! - [`design`]: experiment design (`magsonde design`): optimal angle sets,
+//!   predicted standard errors and powers, the frequency plan, each checked
+//!   by a seeded Monte Carlo (record level or through the engine).
 //! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
 //!   the report reproduced, inverse fits, the hypothesis scenarios and the
 //!   frequency experiment, as data.
@@ -24,5 +27,6 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod design;
 pub mod discrepancy;
 pub mod input;

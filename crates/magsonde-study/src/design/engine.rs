@@ -1,10 +1,9 @@
-//! `magsonde design --scenario`: the per-sample → record-level noise mapping
+//! The design of a scenario (`magsonde design --scenario`): the per-sample → record-level noise mapping
 //! and the Monte Carlo verification through the time-series engine
 //! (`magsonde_mc::engine`, via `magsonde_mc::design_check`).
 
 use std::collections::BTreeMap;
 
-use anyhow::anyhow;
 use magsonde_est::calib::SensorGeometry;
 use magsonde_est::design::{
     self, DesignConfig, FrequencyPlan, Predicted, RecordError, RecordPrediction, RecordTheory,
@@ -16,8 +15,10 @@ use magsonde_mc::design_check::{
 use magsonde_mc::scenario::Scenario;
 use serde::Serialize;
 
-use super::{ALPHA, DesignArgs, DesignRow, McRate, Z_FAIL, inp, mc_rate};
-use crate::error::{CliError, CliResult};
+use super::{
+    ALPHA, DesignError, DesignRequest, DesignResult, DesignRow, McRate, ScenarioInput, Z_FAIL, inp,
+    mc_rate,
+};
 
 /// Angles of the pilot grid that gives the pooled record σ (degrees).
 pub const PILOT_GRID_STEP_DEG: f64 = 15.0;
@@ -76,15 +77,14 @@ pub struct ScenarioModel {
     pub noise: RecordNoise,
 }
 
-fn rt(e: impl std::fmt::Display) -> CliError {
-    CliError::runtime(anyhow!("{e}"))
+fn rt(e: impl std::fmt::Display) -> DesignError {
+    DesignError::Runtime(e.to_string())
 }
 
 /// Parse the scenario and derive the record-level noise (theory and pilot).
-pub fn load(path: &std::path::Path, args: &DesignArgs) -> CliResult<ScenarioModel> {
-    let file = path.display().to_string();
-    let text = crate::io::read_text(path)?;
-    let sc = Scenario::parse(&file, &text).map_err(CliError::input)?;
+pub fn load(input: &ScenarioInput, args: &DesignRequest) -> DesignResult<ScenarioModel> {
+    let file = input.label.clone();
+    let sc = input.scenario.clone();
     let geometry = dc::geometry(&sc).map_err(inp)?;
     let est = dc::estimator(&sc).map_err(inp)?;
     let reductions = (est.level.name().to_owned(), est.amplitude.name().to_owned());
@@ -163,10 +163,10 @@ fn fold(a: f64) -> f64 {
 /// sandwich prediction of each design from them.
 pub fn record_predictions(
     m: &ScenarioModel,
-    args: &DesignArgs,
+    args: &DesignRequest,
     cfg: &DesignConfig,
     designs: &[(String, Vec<f64>)],
-) -> CliResult<(Vec<RecordPrediction>, Vec<PilotAngle>)> {
+) -> DesignResult<(Vec<RecordPrediction>, Vec<PilotAngle>)> {
     let mut uniq: BTreeMap<u64, f64> = BTreeMap::new();
     for (_, a) in designs {
         for &x in a {
@@ -306,7 +306,11 @@ pub fn ratio_factor(m: &ScenarioModel, rp: &RecordPrediction) -> f64 {
 
 /// Predicted rejection rate of the ratio test at true ratio `r` (before the
 /// filter and noise factor `g`), with the pilot se's.
-pub fn ratio_rejection(m: &ScenarioModel, rp: &RecordPrediction, r: f64) -> CliResult<Option<f64>> {
+pub fn ratio_rejection(
+    m: &ScenarioModel,
+    rp: &RecordPrediction,
+    r: f64,
+) -> DesignResult<Option<f64>> {
     let Some(se_avg) = rp.se_sf_avg else {
         return Ok(None);
     };
@@ -341,10 +345,10 @@ fn rejects_one(t: &TrialEstimates) -> Option<bool> {
 /// (Sf₂ = --sf-ratio·Sf₁), T trials each.
 pub fn verify_designs(
     m: &ScenarioModel,
-    args: &DesignArgs,
+    args: &DesignRequest,
     rows: &[DesignRow],
     trials: usize,
-) -> CliResult<Vec<EngineCheck>> {
+) -> DesignResult<Vec<EngineCheck>> {
     let inclined = matches!(m.geometry, SensorGeometry::Inclined { .. });
     let mut scenarios = Vec::new();
     for (k, row) in rows.iter().enumerate() {
@@ -451,7 +455,7 @@ pub struct RateNoise {
 /// The per-rate record-noise model of the plan: a cache of [`RateNoise`].
 pub struct RateModel<'a> {
     m: &'a ScenarioModel,
-    args: &'a DesignArgs,
+    args: &'a DesignRequest,
     cutoff_hz: f64,
     base: DesignConfig,
     /// Computed rates (by bit pattern).
@@ -462,7 +466,7 @@ impl<'a> RateModel<'a> {
     /// A model for the roll-off at `cutoff_hz`.
     pub fn new(
         m: &'a ScenarioModel,
-        args: &'a DesignArgs,
+        args: &'a DesignRequest,
         cutoff_hz: f64,
         base: DesignConfig,
     ) -> Self {
@@ -551,13 +555,13 @@ pub struct PlanEngineCheck {
 /// ratio at the reference rate, and apply the plan's χ² constancy test.
 pub fn verify_plan(
     m: &ScenarioModel,
-    args: &DesignArgs,
+    args: &DesignRequest,
     plan: &FrequencyPlan,
     angle_set: &[f64],
     cutoff_hz: f64,
     reference_hz: f64,
     trials: usize,
-) -> CliResult<PlanEngineCheck> {
+) -> DesignResult<PlanEngineCheck> {
     let SensorGeometry::Inclined { mount_deg } = m.geometry else {
         return Err(rt("the frequency plan needs an inclined sensor"));
     };
