@@ -116,3 +116,29 @@ pub fn capitalize(s: &str) -> String {
         .map(|f| f.to_uppercase().collect::<String>() + c.as_str())
         .unwrap_or_default()
 }
+
+/// A number in a fixed-width table cell: 4 decimals when readable
+/// (10⁻³ ≤ |x| < 10⁶, or 0), else 3 significant decimals in scientific form;
+/// "—" if undefined.
+///
+/// ```
+/// use magsonde_report::format::cell;
+/// assert_eq!(cell(9.76216), "9.7622");
+/// assert_eq!(cell(1.5e-7), "1.500e-7");
+/// assert_eq!(cell(f64::INFINITY), "—");
+/// ```
+pub fn cell(x: f64) -> String {
+    let a = x.abs();
+    if !x.is_finite() {
+        "—".to_owned()
+    } else if x == 0.0 || (1e-3..1e6).contains(&a) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// [`cell`] of an optional value, "—" for `None`.
+pub fn opt_cell(x: Option<f64>) -> String {
+    x.map_or_else(|| "—".to_owned(), cell)
+}

@@ -4,6 +4,7 @@
 //!   results become the view models of `magsonde-plot`, rendered in memory as
 //!   [`figures::Rendered`] figures (a file stem and PNG or SVG bytes).
 //! - [`format`]: number formatting, one home for every renderer.
+//! - [`calibration`]: the readable report of `magsonde calibrate`.
 //! - [`design`]: the experiment design's text table and figures.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
@@ -42,6 +43,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod calibration;
 pub mod design;
 mod error;
 pub mod figures;

@@ -1,6 +1,8 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
 //! - [`input`]: calibration data from CSV text: reduced tables and time series.
+//! - [`calibration`]: one data set's calibration: `--reduce` names, the
+//!   reduction of a time series, and the checks of unusable data.
 //! - [`design`]: experiment design (`magsonde design`): optimal angle sets,
 //!   predicted standard errors and powers, the frequency plan, each checked
 //!   by a seeded Monte Carlo (record level or through the engine).
@@ -27,6 +29,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod calibration;
 pub mod design;
 pub mod discrepancy;
 pub mod input;

@@ -1,0 +1,373 @@
+//! The readable report of `magsonde calibrate`.
+
+use std::fmt::Write as _;
+
+use magsonde_est::calib::{CalLine, CalRecord, Calibration, Estimate, SensorGeometry};
+use magsonde_est::ols::LinearFit;
+use magsonde_est::outliers::{AfterFit, PolicyOutcome};
+use magsonde_study::calibration::ReducedRecord;
+
+use crate::format::{capitalize, cell, opt_cell, p_value};
+
+const RULE: &str = "==============================================================================";
+const THIN: &str = "------------------------------------------------------------------------------";
+
+/// The readable report of one calibration: the reductions of a time
+/// series, a statsmodels-like table per fitted line, the flagged
+/// observations, the outlier audit, the scale factors with their
+/// uncertainty and the ratio test.
+pub fn text_report(
+    name: &str,
+    file: &str,
+    records: &[CalRecord],
+    reductions: Option<&[ReducedRecord]>,
+    cal: &Calibration,
+) -> String {
+    let mut s = String::new();
+    let geometry = match cal.config.geometry {
+        SensorGeometry::Orthogonal => "orthogonal sensor (Eq 3)".to_owned(),
+        SensorGeometry::Inclined { mount_deg } => {
+            format!("inclined sensor at θ2 = {mount_deg}° (Eq 4/5)")
+        }
+    };
+    let _ = writeln!(s, "magsonde calibrate — {name}");
+    let _ = writeln!(
+        s,
+        "input: {file} ({} records); {geometry}; |M| = {}; confidence level {}",
+        records.len(),
+        cal.config.field,
+        cal.config.fit.conf_level
+    );
+    if let Some(red) = reductions {
+        let _ = writeln!(s, "\nReductions of the time series");
+        let _ = writeln!(
+            s,
+            "{:>6} {:>9} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
+            "record", "angle", "spin_hz", "n", "average", "se", "amplitude", "se"
+        );
+        for r in red {
+            let _ = writeln!(
+                s,
+                "{:>6} {:>9.3} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
+                r.record,
+                r.angle_deg,
+                r.spin_hz,
+                r.samples,
+                cell(r.reduction.average.value),
+                opt_cell(r.reduction.average.std_error),
+                cell(r.reduction.amplitude.value),
+                opt_cell(r.reduction.amplitude.std_error)
+            );
+        }
+    }
+    if let Some(line) = &cal.average_line {
+        render_line(&mut s, "average", line);
+    } else {
+        let _ = writeln!(s, "\n{RULE}\nBias (Eq 3): mean of the averages\n{RULE}");
+        if let Some(b) = &cal.bias_fit {
+            let _ = writeln!(s, "outlier policy: {}", b.policy_label);
+            for r in &b.removed {
+                let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
+            }
+            render_downweighted(&mut s, b);
+        }
+        render_estimate(&mut s, "bias b", &cal.bias, "");
+    }
+    render_line(&mut s, "amplitude", &cal.amplitude_line);
+
+    let _ = writeln!(s, "\n{RULE}\nScale factors\n{RULE}");
+    let level = cal.config.fit.conf_level;
+    let _ = writeln!(
+        s,
+        "{:<34} {:>11} {:>10}   {:>23}",
+        "",
+        "estimate",
+        "std err",
+        format!("{:.0}% interval", level * 100.0)
+    );
+    render_estimate(&mut s, "bias b", &cal.bias, "");
+    if let Some(e) = &cal.sf_average {
+        render_estimate(&mut s, "Sf_avg = s_avg/(|M| cos θ2)", e, "");
+    }
+    let label = match cal.config.geometry {
+        SensorGeometry::Orthogonal => "Sf = s_amp/|M|",
+        SensorGeometry::Inclined { .. } => "Sf_amp = s_amp/(|M| sin θ2)",
+    };
+    render_estimate(&mut s, label, &cal.sf_amplitude, "");
+    if let Some(r) = &cal.ratio {
+        let _ = writeln!(s, "\nRatio test (Eq 4 says Sf_amp = |Sf_avg|)");
+        render_estimate(&mut s, "R = Sf_amp/|Sf_avg|", &r.ratio, "delta method");
+        match r.fieller {
+            Some((lo, hi)) => {
+                let _ = writeln!(
+                    s,
+                    "{:<34} {:>11} {:>10}   [{:>10}, {:>10}]  Fieller",
+                    "",
+                    "",
+                    "",
+                    cell(lo),
+                    cell(hi)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "  Fieller interval unbounded: the average slope is not significantly non-zero"
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            "  H0: R = 1   t = {:.3} on {:.1} df (Welch–Satterthwaite), p = {}{}",
+            r.t_stat,
+            r.ratio.df,
+            p_value(r.p_value),
+            if r.p_value < 1.0 - level {
+                "   → the two scale factors differ"
+            } else {
+                "   → no significant difference"
+            }
+        );
+    }
+    if let Some(c) = &cal.common_scale {
+        let _ = writeln!(
+            s,
+            "\nEq 4 joint fit, one Sf for both lines (blocks weighted by 1/s²)"
+        );
+        render_estimate(&mut s, "bias b", &c.bias, "");
+        render_estimate(&mut s, "amplitude intercept c", &c.amplitude_intercept, "");
+        render_estimate(&mut s, "Sf", &c.scale_factor, "");
+    }
+    if let Some(j) = &cal.joint_mount {
+        let _ = writeln!(
+            s,
+            "\nJoint fit of (b, Sf, θ2): amplitude line through the origin"
+        );
+        render_estimate(&mut s, "bias b", &j.bias, "");
+        render_estimate(&mut s, "Sf", &j.scale_factor, "");
+        render_estimate(&mut s, "θ2 (degrees)", &j.mount_deg, "");
+    }
+    s
+}
+
+fn render_estimate(s: &mut String, label: &str, e: &Estimate, note: &str) {
+    let _ = writeln!(
+        s,
+        "{:<34} {:>11} {:>10}   [{:>10}, {:>10}]  {note}",
+        label,
+        cell(e.value),
+        cell(e.std_error),
+        cell(e.ci_low),
+        cell(e.ci_high)
+    );
+}
+
+fn render_line(s: &mut String, role: &str, line: &CalLine) {
+    let out = &line.outcome;
+    let _ = writeln!(
+        s,
+        "\n{RULE}\n{} line: {role} ~ const + {}    outlier policy: {}\n{RULE}",
+        capitalize(role),
+        line.x_name,
+        out.policy_label
+    );
+    if !out.removed.is_empty() || !out.steps.is_empty() {
+        let _ = writeln!(s, "Fit with all observations:");
+        render_linear_table(s, &out.before, line.x_name);
+        for r in &out.removed {
+            let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
+        }
+        if let Some(stop) = &out.stop {
+            let _ = writeln!(s, "stopped: {stop:?}");
+        }
+        let _ = writeln!(s, "{THIN}\nFinal fit:");
+    }
+    match &out.after {
+        AfterFit::Linear(f) => {
+            render_linear_table(s, f, line.x_name);
+            render_observations(s, line, f);
+        }
+        AfterFit::Robust(f) => {
+            let _ = writeln!(
+                s,
+                "Robust fit ({:?}), scale {} (MAD), {} iterations, converged: {}",
+                f.norm,
+                cell(f.scale),
+                f.iterations,
+                f.converged
+            );
+            let labels = ["const", line.x_name];
+            coef_table(
+                s,
+                &labels,
+                &f.params,
+                &f.bse,
+                &f.tvalues,
+                &f.pvalues,
+                &f.conf_int,
+                f.conf_level,
+                "z",
+            );
+            render_downweighted(s, out);
+        }
+    }
+}
+
+fn render_downweighted(s: &mut String, out: &PolicyOutcome) {
+    for d in &out.downweighted {
+        let _ = writeln!(
+            s,
+            "downweighted observation {}: weight {:.3} ({})",
+            d.obs, d.weight, d.reason
+        );
+    }
+}
+
+/// The coefficient table: coef, std err, t (or z), two-sided p and the
+/// interval at `level`.
+#[allow(clippy::too_many_arguments)]
+fn coef_table(
+    s: &mut String,
+    labels: &[&str],
+    params: &[f64],
+    bse: &[f64],
+    stat: &[f64],
+    pvalues: &[f64],
+    ci: &[(f64, f64)],
+    level: f64,
+    stat_name: &str,
+) {
+    let _ = writeln!(
+        s,
+        "{:<16} {:>11} {:>10} {:>9} {:>9} {:>10} {:>10}",
+        "",
+        "coef",
+        "std err",
+        stat_name,
+        format!("P>|{stat_name}|"),
+        format!("[{:.3}", (1.0 - level) / 2.0),
+        format!("{:.3}]", 1.0 - (1.0 - level) / 2.0)
+    );
+    for (j, label) in labels.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:<16} {:>11} {:>10} {:>9.3} {:>9} {:>10} {:>10}",
+            label,
+            cell(params[j]),
+            cell(bse[j]),
+            stat[j],
+            p_value(pvalues[j]),
+            cell(ci[j].0),
+            cell(ci[j].1)
+        );
+    }
+}
+
+fn render_linear_table(s: &mut String, f: &LinearFit, x_name: &str) {
+    let _ = writeln!(
+        s,
+        "No. Observations: {:>8}     R-squared:          {:>10.4}",
+        f.nobs, f.r_squared
+    );
+    let _ = writeln!(
+        s,
+        "Df Residuals:     {:>8}     Adj. R-squared:     {:>10.4}",
+        f.df_resid, f.r_squared_adj
+    );
+    let _ = writeln!(
+        s,
+        "Df Model:         {:>8}     F-statistic:        {:>10}",
+        f.df_model,
+        opt_cell(f.f_value)
+    );
+    let _ = writeln!(
+        s,
+        "Resid. std err:   {:>8}     Prob (F-statistic): {:>10}",
+        cell(f.resid_std_err),
+        f.f_pvalue.map_or_else(|| "—".to_owned(), p_value)
+    );
+    let _ = writeln!(
+        s,
+        "Log-Likelihood:   {:>8.3}     AIC: {:>9.3}   BIC: {:>9.3}",
+        f.llf, f.aic, f.bic
+    );
+    let _ = writeln!(
+        s,
+        "Cond. No.:        {:>8}     Rank: {}",
+        cell(f.condition_number),
+        f.rank
+    );
+    let _ = writeln!(s, "{THIN}");
+    let labels: Vec<&str> = f
+        .names
+        .iter()
+        .map(|n| if n == "const" { "const" } else { x_name })
+        .collect();
+    coef_table(
+        s,
+        &labels,
+        &f.params,
+        &f.bse,
+        &f.tvalues,
+        &f.pvalues,
+        &f.conf_int,
+        f.conf_level,
+        "t",
+    );
+    for w in &f.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
+    let _ = writeln!(s, "{THIN}");
+}
+
+fn render_observations(s: &mut String, line: &CalLine, f: &LinearFit) {
+    let n = f.nobs as f64;
+    let p = f.k_params as f64;
+    let _ = writeln!(
+        s,
+        "Observations (*: |ext. studentized| > 2, leverage > 2p/n = {:.3}, Cook's D > 4/n = {:.3}, or Bonferroni p < 0.05)",
+        2.0 * p / n,
+        4.0 / n
+    );
+    let _ = writeln!(
+        s,
+        "{:>4} {:>9} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}",
+        "obs", "x", "y", "fitted", "resid", "student", "leverage", "cooks_d", "bonf_p"
+    );
+    let infl = &f.influence;
+    for (k, &i) in line.kept.iter().enumerate() {
+        let t = infl.resid_studentized_external[k];
+        let h = infl.leverage[k];
+        let d = infl.cooks_distance[k];
+        let b = infl.outlier_bonf_p[k];
+        let flag = t.is_some_and(|t| t.abs() > 2.0)
+            || h > 2.0 * p / n
+            || d.is_some_and(|d| d > 4.0 / n)
+            || b.is_some_and(|b| b < 0.05);
+        let _ = writeln!(
+            s,
+            "{:>4} {:>9.4} {:>10} {:>10} {:>10} {:>9} {:>9.4} {:>9} {:>9}{}",
+            i + 1,
+            line.x[i],
+            cell(line.y[i]),
+            cell(f.fitted[k]),
+            cell(f.resid[k]),
+            t.map_or_else(|| "—".to_owned(), |t| format!("{t:.3}")),
+            h,
+            d.map_or_else(|| "—".to_owned(), |d| format!("{d:.4}")),
+            b.map_or_else(|| "—".to_owned(), p_value),
+            if flag { " *" } else { "" }
+        );
+    }
+    let removed: Vec<usize> = line.outcome.removed.iter().map(|r| r.obs).collect();
+    for &o in &removed {
+        let i = o - 1;
+        let _ = writeln!(
+            s,
+            "{:>4} {:>9.4} {:>10}   (removed)",
+            o,
+            line.x[i],
+            cell(line.y[i])
+        );
+    }
+}
