@@ -228,15 +228,98 @@ pub struct CalLine {
     pub kept: Vec<usize>,
 }
 
+/// Fieller's confidence set for a ratio ρ = μ_a/μ_v of two estimates.
+///
+/// The set is `{ρ : (s_a − ρ s_v)² ≤ q² (v_a + ρ² v_v)}`, the values of ρ not
+/// rejected by the t test of `s_a − ρ s_v = 0`, i.e. the solutions of
+///
+/// ```text
+/// A ρ² + B ρ + C ≤ 0,   A = s_v² − q² v_v,   B = −2 s_a s_v,   C = s_a² − q² v_a,
+/// D = B² − 4AC = 4 q² (s_v² v_a + s_a² v_v − q² v_a v_v)
+/// ```
+///
+/// | symbol | meaning |
+/// |---|---|
+/// | s_a, v_a | amplitude slope and its variance |
+/// | s_v, v_v | \|average slope\| and its variance |
+/// | q | t quantile `t_{1−α/2, ν}` |
+///
+/// Three forms follow from the signs of A and D (A > 0 implies D > 0):
+/// - A > 0 (the denominator is significantly non-zero): a bounded interval;
+/// - A < 0, D > 0: the whole line except an open interval, two rays;
+/// - A ≤ 0, D ≤ 0: the whole real line (the data say nothing about ρ).
+///
+/// A bounded interval whose ends overflow `f64` is reported as the whole
+/// line, a superset, so that no form ever holds a non-finite number.
+///
+/// # References
+/// - E. C. Fieller (1954), "Some problems in interval estimation", *J. R.
+///   Stat. Soc. B* 16(2), 175–185.
+/// - J. Franz (2007), "Ratios: A short guide to confidence limits and proper
+///   use", arXiv:0710.2024.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FiellerSet {
+    /// `[low, high]`.
+    Bounded {
+        /// Lower limit.
+        low: f64,
+        /// Upper limit.
+        high: f64,
+    },
+    /// `(−∞, low] ∪ [high, ∞)`: every value except the open interval (low, high).
+    Complement {
+        /// Upper limit of the lower ray.
+        low: f64,
+        /// Lower limit of the upper ray.
+        high: f64,
+    },
+    /// Every real value.
+    WholeLine,
+}
+
+impl FiellerSet {
+    /// The limits of a bounded interval, `None` for the unbounded forms.
+    pub fn bounded(&self) -> Option<(f64, f64)> {
+        match *self {
+            FiellerSet::Bounded { low, high } => Some((low, high)),
+            _ => None,
+        }
+    }
+
+    /// Fieller's set for the ratio `k·s_a/s_v` (see the type's documentation),
+    /// `k` a known non-zero constant.
+    pub fn for_ratio(s_a: f64, v_a: f64, s_v: f64, v_v: f64, q: f64, k: f64) -> FiellerSet {
+        let a = s_v * s_v - q * q * v_v;
+        let b = -2.0 * s_a * s_v;
+        let c = s_a * s_a - q * q * v_a;
+        let disc = b * b - 4.0 * a * c;
+        if a == 0.0 || disc.is_nan() || disc <= 0.0 {
+            return FiellerSet::WholeLine;
+        }
+        let root = disc.sqrt();
+        let (r1, r2) = ((-b - root) / (2.0 * a) * k, (-b + root) / (2.0 * a) * k);
+        let (low, high) = (r1.min(r2), r1.max(r2));
+        if !(low.is_finite() && high.is_finite()) {
+            return FiellerSet::WholeLine;
+        }
+        if a > 0.0 {
+            FiellerSet::Bounded { low, high }
+        } else {
+            FiellerSet::Complement { low, high }
+        }
+    }
+}
+
 /// The Eq 4 vs Eq 5 comparison: amplitude-based over average-based Sf.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RatioTest {
     /// `R = Sf_amp / |Sf_avg|` with its delta-method standard error and t interval
     /// (Welch–Satterthwaite degrees of freedom).
     pub ratio: Estimate,
-    /// Fieller's interval, `None` when it is unbounded (the average slope is not
-    /// significantly different from zero).
-    pub fieller: Option<(f64, f64)>,
+    /// Fieller's confidence set of R (see [`FiellerSet`]): a bounded interval
+    /// when the average slope is significantly non-zero, else unbounded.
+    pub fieller: FiellerSet,
     /// t statistic of H₀: R = 1. When se(R) = 0 (both lines exact, under
     /// [`ExactFit::ZeroVariance`]) the statistic is undefined and set to 0.
     pub t_stat: f64,
@@ -673,19 +756,7 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
     };
     // Fieller on ρ' = s_amp/s_avg, then scale by cot θ₂.
     let q = ols::t_quantile_two_sided(level, nu);
-    let a2 = sv * sv - q * q * va;
-    let fieller = if a2 > 0.0 {
-        let b = -2.0 * sa * sv;
-        let c = sa * sa - q * q * vaa;
-        let disc = b * b - 4.0 * a2 * c;
-        (disc >= 0.0).then(|| {
-            let root = disc.sqrt();
-            let (l, h) = ((-b - root) / (2.0 * a2) * k, (-b + root) / (2.0 * a2) * k);
-            (l.min(h), l.max(h))
-        })
-    } else {
-        None
-    };
+    let fieller = FiellerSet::for_ratio(sa, vaa, sv, va, q, k);
     Ok(RatioTest {
         ratio,
         fieller,

@@ -130,7 +130,7 @@ fn ratio_test_matches_independent_computation() {
     close(r.ratio.ci_high, 0.8858320192354754, REL_CLOSED, "ci hi");
     close(r.t_stat, -8.339017402171068, REL_CLOSED, "t");
     close(r.p_value, 1.3556427617227271e-07, 1e-8, "p");
-    let (lo, hi) = r.fieller.unwrap();
+    let (lo, hi) = r.fieller.bounded().unwrap();
     close(lo, 0.8096969965629753, REL_CLOSED, "Fieller lo");
     close(hi, 0.8866545545540956, REL_CLOSED, "Fieller hi");
 }

@@ -97,7 +97,7 @@ pub fn text_report(
     if let Some(r) = &cal.ratio {
         let _ = writeln!(s, "\nRatio test (Eq 4 says Sf_amp = |Sf_avg|)");
         render_estimate(&mut s, "R = Sf_amp/|Sf_avg|", &r.ratio, "delta method");
-        match r.fieller {
+        match r.fieller.bounded() {
             Some((lo, hi)) => {
                 let _ = writeln!(
                     s,
@@ -112,7 +112,8 @@ pub fn text_report(
             None => {
                 let _ = writeln!(
                     s,
-                    "  Fieller interval unbounded: the average slope is not significantly non-zero"
+                    "  Fieller set {} (unbounded): the average slope is not significantly non-zero",
+                    crate::format::fieller(&r.fieller, 4)
                 );
             }
         }

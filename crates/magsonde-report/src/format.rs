@@ -142,3 +142,24 @@ pub fn cell(x: f64) -> String {
 pub fn opt_cell(x: Option<f64>) -> String {
     x.map_or_else(|| "—".to_owned(), cell)
 }
+
+/// A Fieller confidence set with `prec` decimals: `[lo, hi]`,
+/// `(−∞, lo] ∪ [hi, ∞)` or `(−∞, ∞)`.
+///
+/// ```
+/// use magsonde_est::calib::FiellerSet;
+/// use magsonde_report::format::fieller;
+/// assert_eq!(fieller(&FiellerSet::Bounded { low: 0.81, high: 0.887 }, 3), "[0.810, 0.887]");
+/// assert_eq!(fieller(&FiellerSet::Complement { low: -2.0, high: 3.0 }, 1), "(−∞, -2.0] ∪ [3.0, ∞)");
+/// assert_eq!(fieller(&FiellerSet::WholeLine, 2), "(−∞, ∞)");
+/// ```
+pub fn fieller(set: &magsonde_est::calib::FiellerSet, prec: usize) -> String {
+    use magsonde_est::calib::FiellerSet;
+    match *set {
+        FiellerSet::Bounded { low, high } => format!("[{}, {}]", num(low, prec), num(high, prec)),
+        FiellerSet::Complement { low, high } => {
+            format!("(−∞, {}] ∪ [{}, ∞)", num(low, prec), num(high, prec))
+        }
+        FiellerSet::WholeLine => "(−∞, ∞)".to_owned(),
+    }
+}

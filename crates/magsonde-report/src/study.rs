@@ -33,8 +33,8 @@ use magsonde_study::discrepancy::{
 
 use crate::figures::Rendered;
 use crate::format::{
-    capitalize, estimate as est, line_eq, num as f, opt_num as fo, p_value as pv, short as fmt_num,
-    std_err as se,
+    capitalize, estimate as est, fieller, line_eq, num as f, opt_num as fo, p_value as pv,
+    short as fmt_num, std_err as se,
 };
 
 /// A hypothesis run with the links of its outputs, relative to the report.
@@ -209,10 +209,13 @@ fn write_cal_table(s: &mut String, case: &CalCase) {
         let _ = writeln!(
             s,
             "| R, Fieller 95 % interval | {} |",
-            r.fieller.map_or_else(
-                || "unbounded (average slope not significant)".to_owned(),
-                |(lo, hi)| format!("[{}, {}]", f(lo, 4), f(hi, 4))
-            )
+            match r.fieller.bounded() {
+                Some(_) => fieller(&r.fieller, 4),
+                None => format!(
+                    "{} (unbounded: average slope not significant)",
+                    fieller(&r.fieller, 4)
+                ),
+            }
         );
         let _ = writeln!(
             s,
@@ -343,14 +346,7 @@ fn write_bonferroni_table(s: &mut String, rep: &Reproduction) {
         };
         let (r, p) = match &c.cal.ratio {
             Some(r) => (
-                format!(
-                    "{} {}",
-                    f(r.ratio.value, 4),
-                    r.fieller.map_or_else(
-                        || "[unbounded]".to_owned(),
-                        |(lo, hi)| format!("[{}, {}]", f(lo, 4), f(hi, 4))
-                    )
-                ),
+                format!("{} {}", f(r.ratio.value, 4), fieller(&r.fieller, 4)),
                 pv(r.p_value),
             ),
             None => ("—".to_owned(), "—".to_owned()),

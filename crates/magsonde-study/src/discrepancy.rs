@@ -471,7 +471,10 @@ pub fn inverse_fits(rep: &Reproduction) -> Result<Vec<InverseCase>, StudyError> 
     for (idx, ds) in [(2usize, 1usize), (4, 3)] {
         let cal = &rep.report[idx].cal;
         let Some(r) = &cal.ratio else { continue };
-        let (lo, hi) = r.fieller.unwrap_or((r.ratio.ci_low, r.ratio.ci_high));
+        let (lo, hi) = r
+            .fieller
+            .bounded()
+            .unwrap_or((r.ratio.ci_low, r.ratio.ci_high));
         let observation = RatioObservation {
             ratio: r.ratio.value,
             ci_low: lo,
