@@ -995,9 +995,38 @@ pub fn f_sf(f: f64, d1: f64, d2: f64) -> f64 {
 ///
 /// statrs' `inverse_cdf` (AS 64 inverse incomplete beta) is polished by Newton steps on
 /// [`t_two_sided_p`] so that the quantile is accurate to a few ulps, as scipy's `t.ppf`.
+///
+/// # Panics
+/// If `df` is not a positive number (NaN, ≤ 0). Every caller in this crate
+/// passes the residual degrees of freedom of a fit, which is ≥ 1; a caller
+/// with a degrees-of-freedom value from elsewhere uses
+/// [`checked_t_quantile_two_sided`].
 pub fn t_quantile_two_sided(level: f64, df: f64) -> f64 {
+    t_quantile_any_level(level, df).unwrap_or_else(|| panic!("t quantile: df = {df} must be > 0"))
+}
+
+/// [`t_quantile_two_sided`], or `None` when `df` is not a positive number or
+/// `level` is not strictly between 0 and 1.
+///
+/// ```
+/// use magsonde_est::ols::checked_t_quantile_two_sided;
+/// // scipy.stats.t.ppf(0.975, 10) = 2.228138851986274 (scipy 1.x)
+/// let t = checked_t_quantile_two_sided(0.95, 10.0).unwrap();
+/// assert!((t - 2.228138851986274).abs() < 1e-12);
+/// assert_eq!(checked_t_quantile_two_sided(0.95, 0.0), None);
+/// assert_eq!(checked_t_quantile_two_sided(1.0, 10.0), None);
+/// ```
+pub fn checked_t_quantile_two_sided(level: f64, df: f64) -> Option<f64> {
+    if !(level > 0.0 && level < 1.0) {
+        return None;
+    }
+    t_quantile_any_level(level, df)
+}
+
+/// The quantile for any `level` (±∞ at the ends), `None` only for a bad `df`.
+fn t_quantile_any_level(level: f64, df: f64) -> Option<f64> {
     let alpha = 1.0 - level;
-    let dist = StudentsT::new(0.0, 1.0, df).expect("df > 0 checked by callers");
+    let dist = StudentsT::new(0.0, 1.0, df).ok()?;
     let mut t = dist.inverse_cdf(1.0 - alpha / 2.0);
     for _ in 0..3 {
         // f(t) = 2·sf(t) − α, f'(t) = −2·pdf(t)
@@ -1012,7 +1041,7 @@ pub fn t_quantile_two_sided(level: f64, df: f64) -> f64 {
             break;
         }
     }
-    t
+    Some(t)
 }
 
 fn intervals(

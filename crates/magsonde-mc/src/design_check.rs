@@ -481,13 +481,15 @@ pub fn run_trials(
 /// The standard error behind a symmetric t interval at level `level` with
 /// `df` degrees of freedom: half-width / t_{(1+level)/2, df} (0 for a
 /// degenerate interval). The engine reports Sf_avg and Sf_amp with such
-/// intervals (df = n − 2 without outlier removal).
-pub fn se_from_interval(iv: &Interval, df: f64, level: f64) -> f64 {
+/// intervals (df = n − 2 without outlier removal). `None` when `df` is not
+/// positive or `level` not strictly between 0 and 1.
+pub fn se_from_interval(iv: &Interval, df: f64, level: f64) -> Option<f64> {
+    let q = magsonde_est::ols::checked_t_quantile_two_sided(level, df)?;
     let half = 0.5 * (iv.high - iv.low);
     if half <= 0.0 {
-        return 0.0;
+        return Some(0.0);
     }
-    half / magsonde_est::ols::t_quantile_two_sided(level, df)
+    Some(half / q)
 }
 
 #[cfg(test)]
@@ -661,7 +663,12 @@ roll_phase_deg = "random"
         let se = 0.37;
         let q = magsonde_est::ols::t_quantile_two_sided(0.95, 4.0);
         let iv = Interval::new(1.0 - q * se, 1.0 + q * se);
-        assert!((se_from_interval(&iv, 4.0, 0.95) - se).abs() < 1e-14);
-        assert_eq!(se_from_interval(&Interval::new(2.0, 2.0), 4.0, 0.95), 0.0);
+        assert!((se_from_interval(&iv, 4.0, 0.95).unwrap() - se).abs() < 1e-14);
+        assert_eq!(
+            se_from_interval(&Interval::new(2.0, 2.0), 4.0, 0.95),
+            Some(0.0)
+        );
+        assert_eq!(se_from_interval(&iv, 0.0, 0.95), None);
+        assert_eq!(se_from_interval(&iv, -3.0, 0.95), None);
     }
 }

@@ -608,9 +608,15 @@ pub fn verify_plan(
                 let (Some((sa, ia)), Some((sp, ip))) = (tr.sf_average, tr.sf_amplitude) else {
                     break;
                 };
+                let (Some(se_p), Some(se_a)) = (
+                    se_from_interval(&ip, df, 0.95),
+                    se_from_interval(&ia, df, 0.95),
+                ) else {
+                    break;
+                };
                 let r = sp / sa.abs();
-                let u1 = (r * se_from_interval(&ip, df, 0.95) / sp).powi(2);
-                let u2 = (r * se_from_interval(&ia, df, 0.95) / sa).powi(2);
+                let u1 = (r * se_p / sp).powi(2);
+                let u2 = (r * se_a / sa).powi(2);
                 rs.push(r);
                 ws.push(u1 + u2);
                 sums[k].0 += r;
