@@ -1006,10 +1006,7 @@ pub fn normal_two_sided_power(d: f64, alpha: f64) -> f64 {
     n.cdf(d - z) + n.cdf(-d - z)
 }
 
-/// First-order roll-off gain 1/√(1 + (f/f_c)²).
-pub fn first_order_gain(f_hz: f64, fc_hz: f64) -> f64 {
-    1.0 / (1.0 + (f_hz / fc_hz).powi(2)).sqrt()
-}
+pub use crate::response::first_order_gain_at as first_order_gain;
 
 /// A frequency plan: spin rates and the repeats of the angle set at each.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -1209,7 +1206,7 @@ pub fn frequency_plan_at(
 /// R_m = tan(θ₂ + ε)/tan θ₂ = 1/√(1 + (f/f_c)²). `None` when R_m ≥ 1 (a
 /// roll-off only lowers the ratio).
 pub fn cutoff_matching_mount_error(mount_deg: f64, error_deg: f64, spin_hz: f64) -> Option<f64> {
-    let r = (mount_deg + error_deg).to_radians().tan() / mount_deg.to_radians().tan();
+    let r = crate::response::mount_ratio(mount_deg + error_deg, mount_deg);
     if !(r.is_finite() && r > 0.0 && r < 1.0 && spin_hz > 0.0) {
         return None;
     }

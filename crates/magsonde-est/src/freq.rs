@@ -64,6 +64,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::ols::t_quantile_two_sided;
+use crate::response;
 
 /// Iteration limit of [`fit_cutoff`].
 pub const MAX_ITER: usize = 500;
@@ -86,11 +87,8 @@ impl RollOffModel {
     pub fn gain(&self, f_hz: f64, fc_hz: f64) -> f64 {
         let x = f_hz / fc_hz;
         match *self {
-            RollOffModel::FirstOrder => 1.0 / (1.0 + x * x).sqrt(),
-            RollOffModel::SecondOrder { damping } => {
-                let u = x * x;
-                1.0 / ((1.0 - u) * (1.0 - u) + 4.0 * damping * damping * u).sqrt()
-            }
+            RollOffModel::FirstOrder => response::first_order_gain(x),
+            RollOffModel::SecondOrder { damping } => response::second_order_gain(x, damping),
         }
     }
 
@@ -195,18 +193,7 @@ pub enum FreqError {
     NotConverged(usize),
 }
 
-/// Phase lag of a first-order low-pass at `f`: `atan(f/fc)` (radians). A sine fit of the
-/// sensor output lags the true field direction by this angle, which a frequency experiment
-/// can measure independently of the amplitude.
-pub fn first_order_phase_lag_rad(f_hz: f64, fc_hz: f64) -> f64 {
-    (f_hz / fc_hz).atan()
-}
-
-/// Phase lag of the second-order low-pass: `atan2(2ζx, 1 − x²)`, `x = f/fc` (radians).
-pub fn second_order_phase_lag_rad(f_hz: f64, fc_hz: f64, damping: f64) -> f64 {
-    let x = f_hz / fc_hz;
-    (2.0 * damping * x).atan2(1.0 - x * x)
-}
+pub use crate::response::{first_order_phase_lag_rad, second_order_phase_lag_rad};
 
 fn validate(
     f: &[f64],

@@ -473,10 +473,7 @@ fn map_ci(lo: Option<f64>, hi: Option<f64>) -> Option<(f64, f64)> {
 // (a) bandwidth roll-off
 // ---------------------------------------------------------------------------------------
 
-/// First-order low-pass gain `|H| = 1/√(1 + x²)`, `x = f/fc`.
-pub fn first_order_gain(x: f64) -> f64 {
-    1.0 / (1.0 + x * x).sqrt()
-}
+pub use crate::response::first_order_gain;
 
 /// Inverse of [`first_order_gain`]: `x = √(1/R² − 1)` for `0 < R ≤ 1`; `None` for `R > 1`
 /// (a first-order low-pass never amplifies).
@@ -595,11 +592,7 @@ fn fmt_ci(ci: Option<(f64, f64)>, digits: usize) -> String {
 // (b) mount angle
 // ---------------------------------------------------------------------------------------
 
-/// Ratio produced by a true mount angle θ₂′ when the calibration assumes θ₂:
-/// `Sf_avg = Sf cos θ₂′/cos θ₂`, `Sf_amp = Sf sin θ₂′/sin θ₂`, so `R = tan θ₂′/tan θ₂`.
-pub fn mount_ratio(true_deg: f64, nominal_deg: f64) -> f64 {
-    true_deg.to_radians().tan() / nominal_deg.to_radians().tan()
-}
+pub use crate::response::mount_ratio;
 
 /// Inverse of [`mount_ratio`]: `θ₂′ = atan(R tan θ₂)` (degrees, in (0°, 90°) for R > 0).
 pub fn mount_angle_for_ratio(r: f64, nominal_deg: f64) -> f64 {

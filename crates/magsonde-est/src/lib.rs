@@ -12,6 +12,8 @@
 //! - [`inverse`]: which parameter value of each candidate explanation reproduces an observed
 //!   scale-factor ratio, and how plausible it is.
 //! - [`freq`]: the cutoff frequency from amplitude against spin frequency.
+//! - [`response`]: the low-pass gains and phase lags and the mount-error ratio, one home
+//!   each.
 //! - [`design`]: experiment design: information matrices, D- and A-optimal angle sets,
 //!   curvature and Eq 4/5 power, and the frequency plan.
 //!
@@ -48,3 +50,4 @@ pub mod inverse;
 pub mod ols;
 pub mod outliers;
 pub mod reduce;
+pub mod response;

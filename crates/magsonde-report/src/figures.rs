@@ -50,6 +50,7 @@ use magsonde_est::calib::{CalLine, Calibration};
 use magsonde_est::ols::LinearFit;
 use magsonde_est::outliers::{AfterFit, RobustFit};
 use magsonde_est::reduce::{self, ReductionConfig, Series};
+use magsonde_est::response::first_order_gain_at;
 use magsonde_mc::files::{
     HistogramFile, MC_MAX_POINTS, MC_QUANTITIES, RunEstimator, RunRow, RunSummary, StoredHistogram,
 };
@@ -1054,7 +1055,7 @@ fn analog_curve(
                 Some(v) => v?,
             };
             (
-                Box::new(move |f: f64| 1.0 / (1.0 + (f / fc).powi(2)).sqrt()),
+                Box::new(move |f: f64| first_order_gain_at(f, fc)),
                 format!("analog |H| = 1/√(1 + (f/fc)²), fc = {} Hz", fmt_value(fc)),
             )
         }
@@ -1064,7 +1065,7 @@ fn analog_curve(
                 Some(v) => v?,
             };
             (
-                Box::new(move |fc: f64| 1.0 / (1.0 + (f / fc).powi(2)).sqrt()),
+                Box::new(move |fc: f64| first_order_gain_at(f, fc)),
                 format!(
                     "analog |H| = 1/√(1 + (f/fc)²), f_spin = {} Hz",
                     fmt_value(f)
