@@ -54,3 +54,26 @@ where
     let figures = render().map_err(CliError::runtime)?;
     write_figures(dir, &figures)
 }
+
+/// Write `dir/report.html`: the document with every image link (relative to
+/// `dir`) read back from the figure files just written and embedded.
+pub fn write_html_report(
+    dir: &Path,
+    doc: &magsonde_report::html::HtmlReport<'_>,
+) -> CliResult<PathBuf> {
+    let html =
+        magsonde_report::html::render_html(doc, &mut |link| std::fs::read(dir.join(link)).ok())
+            .map_err(CliError::runtime)?;
+    let path = dir.join("report.html");
+    io::write_atomic(&path, |w| Ok(w.write_all(html.as_bytes())?))?;
+    Ok(path)
+}
+
+/// Path of `p` relative to `base` with `/` separators (for report links).
+pub fn link(base: &Path, p: &Path) -> String {
+    let r = p.strip_prefix(base).unwrap_or(p);
+    r.components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/")
+}

@@ -16,7 +16,10 @@ use magsonde_study::design::{
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::plots::{FigureFormat, link, render_into, write_html_report};
+use magsonde_mc::checkpoint::scenario_hash;
+use magsonde_report::html::HtmlReport;
+use magsonde_report::run::text_document;
 
 /// How the predictions are checked by Monte Carlo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -180,7 +183,18 @@ pub fn run(args: &DesignArgs) -> CliResult {
             writeln!(w)?;
             Ok(())
         })?;
-        render_into(dir, || design_figures(&report, args.format.into()))?;
+        let figures = render_into(dir, || design_figures(&report, args.format.into()))?;
+        let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
+        let json = serde_json::to_string(&report).map_err(CliError::runtime)?;
+        write_html_report(
+            dir,
+            &HtmlReport {
+                title: "magsonde design",
+                markdown: &text_document("magsonde design", &format_report(&report), &links),
+                results_json: &json,
+                inputs_hash: &scenario_hash(&format!("{request:?}")),
+            },
+        )?;
     }
     let mut out = std::io::stdout().lock();
     if args.json {

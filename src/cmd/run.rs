@@ -68,9 +68,10 @@ use serde::{Deserialize, Serialize};
 use crate::cmd::plot::{FIGURES_DIR, HISTOGRAMS_FILE};
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::plots::{FigureFormat, link, render_into, write_html_report};
 use magsonde_mc::files::HistogramCollector;
 use magsonde_report::figures::{McFigureConfig, McInputs, mc_figures};
+use magsonde_report::html::HtmlReport;
 
 /// Columns of `trials.csv`, in order.
 pub const TRIAL_COLUMNS: &[&str] = &[
@@ -534,6 +535,16 @@ pub fn write_outputs(
         let inputs = McInputs::from_run(sc, result, settings.distributions.then_some(histograms));
         figures = render_into(&fig_dir, || mc_figures(&inputs, &cfg))?;
     }
+    let links: Vec<String> = figures.iter().map(|p| link(out, p)).collect();
+    write_html_report(
+        out,
+        &HtmlReport {
+            title: &format!("Monte Carlo run: {}", sc.name),
+            markdown: &magsonde_report::run::markdown(sc, result, &links),
+            results_json: &json,
+            inputs_hash: &magsonde_mc::checkpoint::scenario_hash(&resolved),
+        },
+    )?;
     Ok(figures)
 }
 

@@ -39,21 +39,22 @@
 //! `magsonde_report::study`; this module runs the scenarios through
 //! [`run_scenario`] and writes the files.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::anyhow;
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::study::{
     PhaseLagLinks, RunLinks, StudyDocument, lag_figure_cutoff, markdown, phase_lag_csv,
-    phase_lag_figure,
+    phase_lag_figure, results_json,
 };
 use magsonde_study::discrepancy::{self, Hypothesis, HypothesisRun, TrialPolicy};
 
 use crate::cmd::run::{RunSettings, run_scenario};
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::plots::{FigureFormat, link, render_into, write_html_report};
+use magsonde_report::html::HtmlReport;
 
 /// Arguments of `magsonde study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -92,15 +93,6 @@ impl StudyArgs {
             trials: None,
         }
     }
-}
-
-/// Path of `p` relative to `base` with `/` separators (for report links).
-fn rel(base: &Path, p: &Path) -> String {
-    let r = p.strip_prefix(base).unwrap_or(p);
-    r.components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/")
 }
 
 struct Progress {
@@ -147,7 +139,7 @@ pub fn run(args: &StudyArgs) -> CliResult {
     for case in &rep.report {
         let name = format!("{} {}", case.label, case.choice);
         let figs = render_into(&fig_dir, || calibration_figures(&case.cal, &name, &cal_cfg))?;
-        case_figures.push(figs.iter().map(|p| rel(&out, p)).collect::<Vec<_>>());
+        case_figures.push(figs.iter().map(|p| link(&out, p)).collect::<Vec<_>>());
     }
 
     // 2. Inverse fits.
@@ -176,14 +168,14 @@ pub fn run(args: &StudyArgs) -> CliResult {
             distributions: false,
         };
         let outcome = run_scenario(&scenario, &dir, &settings)?;
-        let figures: Vec<String> = outcome.figures.iter().map(|p| rel(&out, p)).collect();
+        let figures: Vec<String> = outcome.figures.iter().map(|p| link(&out, p)).collect();
         runs.push((
             HypothesisRun {
                 hypothesis,
                 scenario,
                 result: outcome.result,
             },
-            rel(&out, &dir),
+            link(&out, &dir),
             figures,
         ));
     }
@@ -207,14 +199,14 @@ pub fn run(args: &StudyArgs) -> CliResult {
         let csv_path = dir.join("phase-lag.csv");
         let csv = phase_lag_csv(&lags);
         io::write_atomic(&csv_path, |w| Ok(w.write_all(csv.as_bytes())?))?;
-        lag = Some((lags, rel(&out, &fig[0]), rel(&out, &csv_path)));
+        lag = Some((lags, link(&out, &fig[0]), link(&out, &csv_path)));
     }
 
     let run_links: Vec<RunLinks<'_>> = runs
         .iter()
         .map(|(run, dir, figures)| RunLinks { run, dir, figures })
         .collect();
-    let md = markdown(&StudyDocument {
+    let doc = StudyDocument {
         full: args.full,
         trials,
         reproduction: &rep,
@@ -226,9 +218,20 @@ pub fn run(args: &StudyArgs) -> CliResult {
             figure,
             table,
         }),
-    });
+    };
+    let md = markdown(&doc);
     let path = out.join("report.md");
     io::write_atomic(&path, |w| Ok(w.write_all(md.as_bytes())?))?;
+    let json = results_json(&doc).map_err(CliError::runtime)?;
+    write_html_report(
+        &out,
+        &HtmlReport {
+            title: "Why do the two scale factors of ARL-MR-524 disagree?",
+            markdown: &md,
+            results_json: &json,
+            inputs_hash: &discrepancy::inputs_hash(),
+        },
+    )?;
     progress.say("done");
     println!("{}", path.display());
     Ok(())

@@ -374,10 +374,9 @@ pub fn format_number(x: Option<f64>, sig: usize) -> String {
     }
 }
 
-/// A fixed-width text table of the rows for the terminal: sweep values,
-/// estimator, quantity, truth, n, failed, mean, sd, bias, RMSE, the 2.5 %,
-/// 50 % and 97.5 % quantiles and the coverage, with 5 significant digits.
-pub fn format_table(rows: &[SummaryRow]) -> String {
+/// The cells of the human-readable tables ([`format_table`], [`to_markdown`]):
+/// the header, the rows, and the indices of the left-aligned text columns.
+fn table_cells(rows: &[SummaryRow]) -> (Vec<String>, Vec<Vec<String>>, [usize; 2]) {
     const SIG: usize = 5;
     let paths: Vec<String> = rows
         .first()
@@ -426,6 +425,14 @@ pub fn format_table(rows: &[SummaryRow]) -> String {
             cells
         })
         .collect();
+    (header, body, text_columns)
+}
+
+/// A fixed-width text table of the rows for the terminal: sweep values,
+/// estimator, quantity, truth, n, failed, mean, sd, bias, RMSE, the 2.5 %,
+/// 50 % and 97.5 % quantiles and the coverage, with 5 significant digits.
+pub fn format_table(rows: &[SummaryRow]) -> String {
+    let (header, body, text_columns) = table_cells(rows);
     let widths: Vec<usize> = (0..header.len())
         .map(|c| {
             body.iter()
@@ -455,6 +462,22 @@ pub fn format_table(rows: &[SummaryRow]) -> String {
     write_line(&rule, &mut out);
     for r in &body {
         write_line(r, &mut out);
+    }
+    out
+}
+
+/// The same table as [`format_table`] in Markdown (GitHub tables), for
+/// report.md and report.html: the same cells, `|` escaped.
+pub fn to_markdown(rows: &[SummaryRow]) -> String {
+    let (header, body, _) = table_cells(rows);
+    let line = |cells: &[String]| {
+        let c: Vec<String> = cells.iter().map(|s| s.replace('|', "\\|")).collect();
+        format!("| {} |\n", c.join(" | "))
+    };
+    let mut out = line(&header);
+    out.push_str(&format!("|{}\n", "---|".repeat(header.len())));
+    for r in &body {
+        out.push_str(&line(r));
     }
     out
 }

@@ -6,6 +6,10 @@
 //! - [`format`]: number formatting, one home for every renderer.
 //! - [`calibration`]: the readable report of `magsonde calibrate`.
 //! - [`design`]: the experiment design's text table and figures.
+//! - [`html`]: the self-contained `report.html` exporter (figures embedded,
+//!   results as JSON, no script, nothing fetched).
+//! - [`run`]: the Markdown document of a Monte Carlo run, and of a text
+//!   report with figures (calibrate, design), for report.html.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
@@ -48,6 +52,8 @@ pub mod design;
 mod error;
 pub mod figures;
 pub mod format;
+pub mod html;
+pub mod run;
 pub mod study;
 
 pub use error::{ReportError, Result};

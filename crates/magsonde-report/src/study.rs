@@ -78,6 +78,50 @@ pub struct StudyDocument<'a> {
     pub phase_lag: Option<PhaseLagLinks<'a>>,
 }
 
+/// The study's results as JSON, embedded in report.html: the calibrations,
+/// the inverse fits, every hypothesis run's summary rows and the phase lag.
+///
+/// # Errors
+/// A value that cannot be serialized.
+pub fn results_json(doc: &StudyDocument<'_>) -> crate::Result<String> {
+    #[derive(serde::Serialize)]
+    struct Run<'a> {
+        hypothesis: &'static str,
+        description: &'a str,
+        trials: u64,
+        rows: Vec<&'a SummaryRow>,
+    }
+    #[derive(serde::Serialize)]
+    struct Json<'a> {
+        program: &'static str,
+        version: &'static str,
+        report: &'a [CalCase],
+        bonferroni: &'a [CalCase],
+        inverse: &'a [InverseCase],
+        hypotheses: Vec<Run<'a>>,
+        phase_lag: Option<&'a [LagPoint]>,
+    }
+    let json = Json {
+        program: "magsonde",
+        version: env!("CARGO_PKG_VERSION"),
+        report: &doc.reproduction.report,
+        bonferroni: &doc.reproduction.bonferroni,
+        inverse: doc.inverse,
+        hypotheses: doc
+            .runs
+            .iter()
+            .map(|r| Run {
+                hypothesis: r.run.hypothesis.stem(),
+                description: &r.run.scenario.description,
+                trials: r.run.scenario.monte_carlo.trials,
+                rows: r.run.result.points.iter().flat_map(|p| &p.rows).collect(),
+            })
+            .collect(),
+        phase_lag: doc.phase_lag.map(|l| l.lags),
+    };
+    serde_json::to_string(&json).map_err(|e| crate::ReportError::Invalid(e.to_string()))
+}
+
 /// The file name's stem of a link (`a/b/c.png` → `c`).
 fn link_stem(link: &str) -> &str {
     let name = link.rsplit('/').next().unwrap_or(link);

@@ -216,6 +216,19 @@ impl Hypothesis {
     }
 }
 
+/// The hash of everything the study reads: the four tables and the
+/// hypothesis scenarios (as `magsonde_mc::checkpoint::scenario_hash`).
+pub fn inputs_hash() -> String {
+    let mut all = String::new();
+    for (_, text) in TABLES {
+        all.push_str(text);
+    }
+    for h in Hypothesis::ALL {
+        all.push_str(h.text());
+    }
+    magsonde_mc::checkpoint::scenario_hash(&all)
+}
+
 /// How many trials each hypothesis scenario runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TrialPolicy {
@@ -321,7 +334,7 @@ impl HypothesisRun {
 // 1. Reproducing the report.
 
 /// One calibration of the study: a data set with one set of outlier choices.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct CalCase {
     /// Data-set label (figure names, headings), e.g. `data set 2`.
     pub label: String,
@@ -449,7 +462,7 @@ pub fn reproduce() -> Result<Reproduction, StudyError> {
 // 2. Inverse fits.
 
 /// The inverse fits of one inclined data set.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct InverseCase {
     /// 1-based data set number (2 or 4).
     pub data_set: usize,
@@ -654,7 +667,7 @@ pub fn signature(run: &HypothesisRun) -> Vec<Signature> {
 }
 
 /// One frequency of the phase-lag experiment.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LagPoint {
     /// Spin frequency (Hz).
     pub spin_hz: f64,

@@ -1,0 +1,73 @@
+//! The Markdown document of a Monte Carlo run (`magsonde run`, `merge`),
+//! rendered to report.html by [`crate::html`]: the scenario, the summary
+//! table of `magsonde_mc::summary` (the same cells as the terminal table),
+//! the sweep points and the figures.
+
+use std::fmt::Write as _;
+
+use magsonde_mc::engine::RunResult;
+use magsonde_mc::scenario::Scenario;
+use magsonde_mc::summary::to_markdown;
+
+/// The run's document. `figures` are the figure links relative to the
+/// run directory, in drawing order.
+pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Monte Carlo run: {}\n", sc.name);
+    if !sc.description.is_empty() {
+        let _ = writeln!(s, "{}\n", sc.description);
+    }
+    let _ = writeln!(
+        s,
+        "Seed {}; outputs: [summary.json](summary.json), [summary.csv](summary.csv), [scenario.resolved.toml](scenario.resolved.toml).\n",
+        sc.monte_carlo.seed
+    );
+    let _ = writeln!(s, "## Summary\n");
+    s.push_str(&to_markdown(&result.rows()));
+    let _ = writeln!(
+        s,
+        "\n## Sweep points\n\n| point | sweep | trials | \\|H(f_spin)\\| |\n|---|---|---|---|"
+    );
+    for p in &result.points {
+        let sweep: Vec<String> = p
+            .point
+            .assignments
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            p.point.index,
+            if sweep.is_empty() {
+                "—".to_owned()
+            } else {
+                sweep.join(", ")
+            },
+            p.trials,
+            crate::format::num(p.filter.spin_gain, 6)
+        );
+    }
+    if !figures.is_empty() {
+        let _ = writeln!(s, "\n## Figures\n");
+        for f in figures {
+            let name = f.rsplit('/').next().unwrap_or(f);
+            let _ = writeln!(s, "![{name}]({f})\n");
+        }
+    }
+    s
+}
+
+/// A document around a preformatted text report (`calibrate`, `design`):
+/// the title, the text as a code block, and the figures.
+pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
+    let mut s = format!("# {title}\n\n## Report\n\n```text\n{text}```\n");
+    if !figures.is_empty() {
+        s.push_str("\n## Figures\n\n");
+        for f in figures {
+            let name = f.rsplit('/').next().unwrap_or(f);
+            let _ = writeln!(s, "![{name}]({f})\n");
+        }
+    }
+    s
+}
