@@ -12,6 +12,9 @@
 //! - [`inverse`]: which parameter value of each candidate explanation reproduces an observed
 //!   scale-factor ratio, and how plausible it is.
 //! - [`freq`]: the cutoff frequency from amplitude against spin frequency.
+//! - [`rate_models`]: roll-off or mount error? Constant, first-order, second-order and
+//!   scaled roll-off models of the ratio (and phase lag) against spin rate, the boundary
+//!   likelihood-ratio test, the verdict and the rate to record next.
 //! - [`design`]: experiment design: information matrices, D- and A-optimal angle sets,
 //!   curvature and Eq 4/5 power, and the frequency plan.
 //!
@@ -47,4 +50,5 @@ pub mod freq;
 pub mod inverse;
 pub mod ols;
 pub mod outliers;
+pub mod rate_models;
 pub mod reduce;
