@@ -629,15 +629,15 @@ fn inner(obs: &Obs, spec: &Spec, g: f64, zeta: f64) -> Inner {
             .collect();
         if spec.scaled {
             let (mut num, mut den) = (0.0, 0.0);
-            for i in 0..h.len() {
-                num += obs.wr[i] * h[i] * obs.r[i];
-                den += obs.wr[i] * h[i] * h[i];
+            for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
+                num += w * h * r;
+                den += w * h * h;
             }
             c = if den > 0.0 { num / den } else { 0.0 };
         }
-        for i in 0..h.len() {
-            let e = obs.r[i] - c * h[i];
-            chi2_gain += obs.wr[i] * e * e;
+        for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
+            let e = r - c * h;
+            chi2_gain += w * e * e;
         }
     }
     let (mut phi0, mut tau, mut chi2_phase) = (obs.phase0.unwrap_or(0.0), 0.0, 0.0);
@@ -919,10 +919,16 @@ fn polish(obs: &Obs, spec: &Spec, th: &mut Theta, ps: &[P]) {
             return;
         }
         let c2 = chi2_of(obs, spec, &next);
-        if !(c2.is_finite() && c2 <= cur) {
+        // A step at rounding level may not lower χ² measurably; accept it when tiny.
+        let rel_step = ps
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| step[k].abs() / get(th, p).abs().max(step_size(th, p, obs.f_ref) * 1e6))
+            .fold(0.0, f64::max);
+        if !(c2.is_finite() && (c2 <= cur || (rel_step < 1e-9 && c2 <= cur * (1.0 + 1e-14)))) {
             return;
         }
-        let done = cur - c2 <= 1e-15 * cur.max(1e-300);
+        let done = cur - c2 <= 1e-15 * cur.max(1e-300) && rel_step < 1e-12;
         *th = next;
         cur = c2;
         if done {

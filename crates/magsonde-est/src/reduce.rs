@@ -78,6 +78,7 @@
 //! - IEEE Std 1241-2010, *Standard for Terminology and Test Methods for Analog-to-Digital
 //!   Converters*, §4.1.4 (sine-wave fitting).
 
+pub mod phase;
 mod qr;
 mod sine;
 mod stream;
