@@ -1,6 +1,9 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
-//! - [`input`]: calibration data from CSV text: reduced tables and time series.
+//! - [`input`]: calibration data from CSV text: reduced tables, time series, lab files
+//!   and run sheets.
+//! - [`recorded`]: a recorded multi-rate experiment calibrated rate by rate, with the
+//!   frequency analysis that says roll-off, constant (mount error) or undecided.
 //!
 //! The crate does no file I/O and prints nothing: callers hand it text and
 //! typed configuration, and get results back as data.
@@ -22,3 +25,4 @@
 #![deny(missing_docs)]
 
 pub mod input;
+pub mod recorded;

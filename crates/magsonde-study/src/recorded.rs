@@ -1,0 +1,742 @@
+//! Recorded experiments: calibrate a multi-rate recording rate by rate and say whether the
+//! scale-factor disagreement of ARL-MR-524 is a roll-off or a mount error.
+//!
+//! [`analyze_recording`] takes time-series records (from [`crate::input::parse_with`] or
+//! [`crate::input::parse_manifest`]) and a [`RecordedConfig`]:
+//!
+//! 1. **Rates.** Records are grouped by spin rate: sorted by rate, a record joins the
+//!    current group while `|f − f_first| ≤ tol·f_first` (`rate_tolerance`, default 1 %). A
+//!    group's rate is the mean of its records'. Nothing is pooled unless
+//!    [`Pooling::AlsoPooled`] asks for it.
+//! 2. **Per rate.** Each record is reduced (default `sine3` for both level and amplitude,
+//!    unbiased) and the rate is calibrated with [`magsonde_est::calib::calibrate`]: both
+//!    lines, scale factors, the ratio `R = Sf_amp/|Sf_avg|` and its test. With a roll
+//!    reference, each record's lag behind it ([`magsonde_est::reduce::phase::phase_lag`],
+//!    plus π when `sin θm < 0`, where the transverse term changes sign) is combined per rate
+//!    as a weighted circular mean, its standard error inflated by the Birge ratio
+//!    `√(χ²/(n − 1))` when that exceeds 1. Records whose amplitude is below 3 standard
+//!    errors (θm near 0° or 180°) carry no phase and are left out of it.
+//! 3. **Table.** Per rate: `spin_hz`, records, Sf_avg, Sf_amp, `R` with its expanded
+//!    uncertainty `U = 2·se` (k = 2) and the lag with `U` ([`RateRow`]), the per-frequency
+//!    magnitude-and-phase table of ISO 16063-11.
+//! 4. **Frequency analysis** ([`magsonde_est::rate_models::analyze`]) on the per-rate
+//!    `(f, R, se R, φ, se φ)`: the four models, the boundary likelihood-ratio test, the
+//!    verdict and which rate to record next. The per-rate lags are unwrapped in rate order.
+//! 5. **Sanity checks** ([`Warning`]): angles that look like radians, a mount angle below
+//!    2° (radians?), samples at the ADC rails with counts per record, an orthogonal sensor
+//!    whose average line has a significant slope, and a note on the one-rate joint
+//!    (b, Sf, θ₂) fit. A `spin_hz` given while the records carry their own is an error.
+//!
+//! The module reads no file and prints nothing; warnings are data.
+//!
+//! # References
+//! - A. A. Thompson (2002), ARL-MR-524 §3–5.
+//! - ISO 16063-11:1999 (magnitude and phase of the sensitivity per frequency, expanded
+//!   uncertainty with k = 2).
+//! - JCGM 100:2008 (GUM) §6 (expanded uncertainty), R. T. Birge (1932), *Phys. Rev.* 40,
+//!   207 (the ratio √(χ²/ν) for inconsistent data).
+
+use std::f64::consts::{PI, TAU};
+
+use magsonde_est::calib::{
+    self, CalRecord, Calibration, CalibrationConfig, Estimate, SensorGeometry,
+};
+use magsonde_est::ols::{self, FitConfig};
+use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
+use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
+use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
+use serde::Serialize;
+
+use crate::input::{self, InputError, SeriesRecord};
+
+/// Whether a multi-rate recording is also calibrated as one pooled set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pooling {
+    /// Each rate on its own (default).
+    #[default]
+    PerRate,
+    /// Each rate, and also every record in one calibration (`--pool`).
+    AlsoPooled,
+}
+
+/// ADC rails for the clipping check.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum AdcRails {
+    /// Detect: integer-valued data whose minimum is 0 or whose maximum is 2ᵇ − 1
+    /// (b = 8…16) are taken to touch those rails.
+    #[default]
+    Detect,
+    /// Known rails (output units).
+    Known {
+        /// Lowest code.
+        min: f64,
+        /// Highest code.
+        max: f64,
+    },
+    /// No check.
+    Off,
+}
+
+/// Options of [`analyze_recording`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordedConfig {
+    /// Calibration of each rate (field, geometry, fit options, outlier policies).
+    pub calibration: CalibrationConfig,
+    /// Level reduction (default `sine3`).
+    pub level: Reduction,
+    /// Amplitude reduction (default `sine3`).
+    pub amplitude: Reduction,
+    /// Relative tolerance of the grouping by rate (default 0.01).
+    pub rate_tolerance: f64,
+    /// Spin rate for records without one (Hz); an error when the records have their own.
+    pub spin_hz: Option<f64>,
+    /// Known encoder offset (degrees); `None`: a free parameter of the phase models.
+    pub roll_offset_deg: Option<f64>,
+    /// Pooling.
+    pub pooling: Pooling,
+    /// Frequency-analysis options (its `nominal_mount_deg` is taken from `calibration`).
+    pub rate_models: RateModelConfig,
+    /// ADC rails.
+    pub adc_rails: AdcRails,
+}
+
+impl RecordedConfig {
+    /// Defaults for a sensor of this geometry: field 0.46, `sine3`, 1 % tolerance, no outlier
+    /// policy.
+    pub fn new(geometry: SensorGeometry) -> Self {
+        Self {
+            calibration: CalibrationConfig {
+                field: 0.46,
+                geometry,
+                fit: FitConfig::default(),
+                average_outliers: magsonde_est::outliers::OutlierPolicy::None,
+                amplitude_outliers: magsonde_est::outliers::OutlierPolicy::None,
+            },
+            level: Reduction::Sine3,
+            amplitude: Reduction::Sine3,
+            rate_tolerance: 0.01,
+            spin_hz: None,
+            roll_offset_deg: None,
+            pooling: Pooling::PerRate,
+            rate_models: RateModelConfig::default(),
+            adc_rails: AdcRails::Detect,
+        }
+    }
+}
+
+/// Why a recording cannot be analysed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RecordedError {
+    /// Bad input data (the message names the file and line).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// `spin_hz` given while the records carry their own.
+    #[error(
+        "{file}: the spin rate is given ({given} Hz) but the data have their own spin_hz \
+         ({found} Hz at line {line}); drop the option, or the column, to say which is right"
+    )]
+    SpinHzConflict {
+        /// File.
+        file: String,
+        /// The given rate.
+        given: f64,
+        /// The file's rate.
+        found: f64,
+        /// Its line.
+        line: u64,
+    },
+    /// A record has no spin rate.
+    #[error(
+        "{file}:{line}: record {record} has no spin rate; give the spin frequency (--spin-hz HZ) or a spin_hz column"
+    )]
+    NoSpinRate {
+        /// File.
+        file: String,
+        /// Line of its first sample.
+        line: u64,
+        /// Record.
+        record: String,
+    },
+    /// No records.
+    #[error("no records to calibrate")]
+    NoRecords,
+    /// A record cannot be reduced.
+    #[error(
+        "{file}:{line}: record {record} ({samples} samples at {fs_hz} Hz, spin {spin_hz} Hz): cannot reduce with {method}: {error}"
+    )]
+    Reduce {
+        /// File.
+        file: String,
+        /// Line.
+        line: u64,
+        /// Record.
+        record: String,
+        /// Samples.
+        samples: usize,
+        /// Sample rate.
+        fs_hz: f64,
+        /// Spin rate.
+        spin_hz: f64,
+        /// `level,amplitude`.
+        method: String,
+        /// The reduction error.
+        error: String,
+    },
+    /// A rate cannot be calibrated.
+    #[error("rate {spin_hz} Hz ({n} records): cannot calibrate: {error}")]
+    Calibrate {
+        /// Rate.
+        spin_hz: f64,
+        /// Records.
+        n: usize,
+        /// The calibration error.
+        error: calib::CalibError,
+    },
+    /// The pooled calibration failed.
+    #[error("pooled calibration of all {n} records: {error}")]
+    CalibratePooled {
+        /// Records.
+        n: usize,
+        /// The calibration error.
+        error: calib::CalibError,
+    },
+    /// An invalid option.
+    #[error("invalid option: {0}")]
+    Config(String),
+}
+
+/// The kind of a [`Warning`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WarningCode {
+    /// Every angle lies within ±2π: probably radians.
+    AnglesLookLikeRadians,
+    /// Mount angle below 2°: probably radians.
+    MountLooksLikeRadians,
+    /// Samples at the ADC rails.
+    AdcRails,
+    /// Orthogonal sensor with a significant average slope.
+    OrthogonalSlope,
+    /// One rate: the joint (b, Sf, θ₂) fit cannot tell a mount error from a roll-off.
+    OneRateJointFit,
+    /// A rate could not be given a phase lag.
+    NoPhase,
+    /// A rate with too few records was left out of the frequency analysis.
+    RateLeftOut,
+}
+
+/// A warning, as data.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Warning {
+    /// What kind.
+    pub code: WarningCode,
+    /// The message.
+    pub message: String,
+}
+
+/// A value with its standard error and expanded uncertainty U = 2·se (k = 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Expanded {
+    /// Value.
+    pub value: f64,
+    /// Standard error.
+    pub std_error: f64,
+    /// Expanded uncertainty, k = 2.
+    pub u: f64,
+}
+
+impl Expanded {
+    fn new(value: f64, std_error: f64) -> Self {
+        Self {
+            value,
+            std_error,
+            u: 2.0 * std_error,
+        }
+    }
+}
+
+/// One record of a rate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReducedRecord {
+    /// Record number.
+    pub record: u64,
+    /// Record id as written.
+    pub id: String,
+    /// θm (degrees).
+    pub angle_deg: f64,
+    /// Spin rate (Hz).
+    pub spin_hz: f64,
+    /// Sample rate (Hz).
+    pub fs_hz: f64,
+    /// Samples.
+    pub samples: usize,
+    /// The reductions.
+    pub reduction: RecordReduction,
+    /// Lag behind the roll reference (sign of sin θm corrected), if measured.
+    pub phase: Option<PhaseLag>,
+    /// Samples at the low and high ADC rails.
+    pub at_rails: [usize; 2],
+}
+
+/// The per-rate table row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RateRow {
+    /// Rate (Hz).
+    pub spin_hz: f64,
+    /// Records.
+    pub n: usize,
+    /// Sf_avg (inclined sensor).
+    pub sf_avg: Option<Estimate>,
+    /// Sf_amp.
+    pub sf_amp: Estimate,
+    /// R with U (inclined sensor).
+    pub ratio: Option<Expanded>,
+    /// Lag behind the roll reference (degrees) with U, if measured.
+    pub phase_lag_deg: Option<Expanded>,
+}
+
+/// One rate's calibration (the single-rate object of the JSON contract).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RateCalibration {
+    /// Rate (Hz).
+    pub spin_hz: f64,
+    /// The table row.
+    pub row: RateRow,
+    /// Per-record reductions.
+    pub reductions: Vec<ReducedRecord>,
+    /// The records calibrated.
+    pub records: Vec<CalRecord>,
+    /// The calibration.
+    pub calibration: Calibration,
+}
+
+/// Everything [`analyze_recording`] returns.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordedAnalysis {
+    /// Per rate, ascending.
+    pub rates: Vec<RateCalibration>,
+    /// The frequency analysis (inclined sensor; `None` for an orthogonal one).
+    pub frequency: Option<RateAnalysis>,
+    /// The pooled calibration (with [`Pooling::AlsoPooled`]).
+    pub pooled: Option<Calibration>,
+    /// Warnings and notes.
+    pub warnings: Vec<Warning>,
+}
+
+/// Group indices of `rates` by rate (see the module docs); groups ascending.
+pub fn group_by_rate(rates: &[f64], tolerance: f64) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..rates.len()).collect();
+    idx.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut first = f64::NAN;
+    for i in idx {
+        let f = rates[i];
+        match groups.last_mut() {
+            Some(g) if (f - first).abs() <= tolerance * first => g.push(i),
+            _ => {
+                first = f;
+                groups.push(vec![i]);
+            }
+        }
+    }
+    groups
+}
+
+fn wrap(x: f64) -> f64 {
+    let w = x - TAU * (x / TAU).round();
+    if w <= -PI { w + TAU } else { w }
+}
+
+/// Weighted circular mean of lags with the Birge-inflated standard error.
+fn combine_phase(lags: &[(f64, f64)]) -> Option<(f64, f64)> {
+    if lags.is_empty() {
+        return None;
+    }
+    let (mut c, mut s, mut sw) = (0.0, 0.0, 0.0);
+    for &(l, se) in lags {
+        let w = 1.0 / (se * se);
+        c += w * l.cos();
+        s += w * l.sin();
+        sw += w;
+    }
+    let mean = s.atan2(c);
+    let mut se = 1.0 / sw.sqrt();
+    if lags.len() > 1 {
+        let chi2: f64 = lags
+            .iter()
+            .map(|&(l, e)| (wrap(l - mean) / e).powi(2))
+            .sum();
+        se *= (chi2 / (lags.len() - 1) as f64).sqrt().max(1.0);
+    }
+    Some((mean, se))
+}
+
+/// Rails of the data under `cfg`.
+fn rails(records: &[SeriesRecord], cfg: AdcRails) -> Option<(Option<f64>, Option<f64>)> {
+    match cfg {
+        AdcRails::Off => None,
+        AdcRails::Known { min, max } => Some((Some(min), Some(max))),
+        AdcRails::Detect => {
+            let all = records.iter().flat_map(|r| r.output.iter().copied());
+            let (mut lo, mut hi, mut integer) = (f64::INFINITY, f64::NEG_INFINITY, true);
+            for v in all {
+                lo = lo.min(v);
+                hi = hi.max(v);
+                integer &= v.fract() == 0.0;
+            }
+            if !integer {
+                return None;
+            }
+            let top = (8..=16)
+                .map(|b| f64::from((1u32 << b) - 1))
+                .find(|&t| t == hi);
+            let bottom = (lo == 0.0).then_some(0.0);
+            (top.is_some() || bottom.is_some()).then_some((bottom, top))
+        }
+    }
+}
+
+fn check_config(cfg: &RecordedConfig) -> Result<(), RecordedError> {
+    if !(cfg.rate_tolerance.is_finite() && cfg.rate_tolerance >= 0.0 && cfg.rate_tolerance < 0.5) {
+        return Err(RecordedError::Config(format!(
+            "rate tolerance {}: expected a relative tolerance in [0, 0.5), such as 0.01",
+            cfg.rate_tolerance
+        )));
+    }
+    if let Some(f) = cfg.spin_hz {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(RecordedError::Config(format!(
+                "spin rate {f}: expected a finite number > 0 (Hz)"
+            )));
+        }
+    }
+    if let Some(o) = cfg.roll_offset_deg {
+        if !o.is_finite() {
+            return Err(RecordedError::Config(format!(
+                "roll offset {o}: expected a finite angle in degrees"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Calibrate a recording rate by rate and run the frequency analysis (module docs).
+///
+/// # Errors
+/// [`RecordedError`]: a spin rate given while the records have their own, a record without
+/// a rate, non-uniform times (naming the line), a record that cannot be reduced, a rate
+/// that cannot be calibrated, an invalid option.
+pub fn analyze_recording(
+    records: &[SeriesRecord],
+    cfg: &RecordedConfig,
+) -> Result<RecordedAnalysis, RecordedError> {
+    check_config(cfg)?;
+    if records.is_empty() {
+        return Err(RecordedError::NoRecords);
+    }
+    let mut warnings = Vec::new();
+    // Spin rates.
+    let mut spins = Vec::with_capacity(records.len());
+    for r in records {
+        let file = r.file.display().to_string();
+        match (cfg.spin_hz, r.spin_hz) {
+            (Some(given), Some(found)) => {
+                return Err(RecordedError::SpinHzConflict {
+                    file,
+                    given,
+                    found,
+                    line: r.first_line,
+                });
+            }
+            (Some(s), None) | (None, Some(s)) => {
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(RecordedError::Config(format!(
+                        "{file}:{}: spin frequency {s} Hz: expected a finite number > 0",
+                        r.first_line
+                    )));
+                }
+                spins.push(s);
+            }
+            (None, None) => {
+                return Err(RecordedError::NoSpinRate {
+                    file,
+                    line: r.first_line,
+                    record: input::record_name(r),
+                });
+            }
+        }
+    }
+    // Sanity checks on the input.
+    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
+    let mut distinct = angles.clone();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let amax = angles.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    if distinct.len() >= 3 && amax <= TAU + 1e-9 && amax > 0.5 {
+        warnings.push(Warning {
+            code: WarningCode::AnglesLookLikeRadians,
+            message: format!(
+                "every angle_deg lies within ±2π (largest |angle| {amax}): are the angles in \
+                 radians? magsonde reads degrees"
+            ),
+        });
+    }
+    if let SensorGeometry::Inclined { mount_deg } = cfg.calibration.geometry {
+        if mount_deg.abs() < 2.0 {
+            warnings.push(Warning {
+                code: WarningCode::MountLooksLikeRadians,
+                message: format!(
+                    "the mount angle is {mount_deg}°, below 2°: is it in radians \
+                     ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
+                    mount_deg.to_degrees()
+                ),
+            });
+        }
+    }
+    let rail = rails(records, cfg.adc_rails);
+    // Reduce every record.
+    let mut reduced = Vec::with_capacity(records.len());
+    for (r, &spin_hz) in records.iter().zip(&spins) {
+        let file = r.file.display().to_string();
+        let fs = input::sample_rate(&r.file, r)?;
+        let name = input::record_name(r);
+        let fail = |error: String| RecordedError::Reduce {
+            file: file.clone(),
+            line: r.first_line,
+            record: name.clone(),
+            samples: r.output.len(),
+            fs_hz: fs,
+            spin_hz,
+            method: format!("{},{}", cfg.level, cfg.amplitude),
+            error,
+        };
+        let s = Series::with_t0(&r.output, fs, r.t_s[0]).map_err(|e| fail(e.to_string()))?;
+        let rcfg = ReductionConfig {
+            level: cfg.level,
+            amplitude: cfg.amplitude,
+            ..ReductionConfig::new(spin_hz)
+        };
+        let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(e.to_string()))?;
+        let phase = match &r.roll_rad {
+            Some(roll) => phase_lag(&s, roll, spin_hz).ok().and_then(|mut p| {
+                let significant = p
+                    .fit
+                    .se_amplitude
+                    .is_some_and(|se| p.fit.amplitude > 3.0 * se);
+                if r.angle_deg.to_radians().sin() < 0.0 {
+                    p.lag_rad = wrap(p.lag_rad + PI);
+                }
+                significant.then_some(p)
+            }),
+            None => None,
+        };
+        let at_rails = match rail {
+            Some((lo, hi)) => [
+                lo.map_or(0, |lo| r.output.iter().filter(|&&v| v <= lo).count()),
+                hi.map_or(0, |hi| r.output.iter().filter(|&&v| v >= hi).count()),
+            ],
+            None => [0, 0],
+        };
+        reduced.push(ReducedRecord {
+            record: r.record,
+            id: r.id.clone(),
+            angle_deg: r.angle_deg,
+            spin_hz,
+            fs_hz: fs,
+            samples: r.output.len(),
+            reduction,
+            phase,
+            at_rails,
+        });
+    }
+    let clipped: Vec<String> = reduced
+        .iter()
+        .zip(records)
+        .filter(|(x, _)| x.at_rails != [0, 0])
+        .map(|(x, r)| {
+            format!(
+                "record {} ({} low, {} high)",
+                input::record_name(r),
+                x.at_rails[0],
+                x.at_rails[1]
+            )
+        })
+        .collect();
+    if !clipped.is_empty() {
+        let (lo, hi) = rail.unwrap_or((None, None));
+        let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| v.to_string());
+        warnings.push(Warning {
+            code: WarningCode::AdcRails,
+            message: format!(
+                "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
+                 both the average and the amplitude",
+                show(lo),
+                show(hi),
+                clipped.len(),
+                clipped.join(", ")
+            ),
+        });
+    }
+    // Per rate.
+    let groups = group_by_rate(&spins, cfg.rate_tolerance);
+    let n_rates = groups.len();
+    let mut rates = Vec::with_capacity(n_rates);
+    for g in &groups {
+        let spin_hz = g.iter().map(|&i| spins[i]).sum::<f64>() / g.len() as f64;
+        let recs: Vec<ReducedRecord> = g.iter().map(|&i| reduced[i].clone()).collect();
+        let cal_records: Vec<CalRecord> = recs
+            .iter()
+            .map(|r| CalRecord {
+                angle_deg: r.angle_deg,
+                average: r.reduction.average.value,
+                amplitude: r.reduction.amplitude.value,
+            })
+            .collect();
+        let cal = calib::calibrate(&cal_records, &cfg.calibration).map_err(|error| {
+            RecordedError::Calibrate {
+                spin_hz,
+                n: g.len(),
+                error,
+            }
+        })?;
+        let lags: Vec<(f64, f64)> = recs
+            .iter()
+            .filter_map(|r| r.phase.as_ref().map(|p| (p.lag_rad, p.se_rad)))
+            .collect();
+        let phase = combine_phase(&lags);
+        if records.iter().any(|r| r.roll_rad.is_some()) && phase.is_none() {
+            warnings.push(Warning {
+                code: WarningCode::NoPhase,
+                message: format!(
+                    "rate {spin_hz:.4} Hz: no record has a significant amplitude and a roll \
+                     reference, so this rate has no phase lag"
+                ),
+            });
+        }
+        let row = RateRow {
+            spin_hz,
+            n: g.len(),
+            sf_avg: cal.sf_average,
+            sf_amp: cal.sf_amplitude,
+            ratio: cal
+                .ratio
+                .map(|r| Expanded::new(r.ratio.value, r.ratio.std_error)),
+            phase_lag_deg: phase.map(|(m, s)| Expanded::new(m.to_degrees(), s.to_degrees())),
+        };
+        if cfg.calibration.geometry == SensorGeometry::Orthogonal {
+            let x: Vec<f64> = cal_records
+                .iter()
+                .map(|r| r.angle_deg.to_radians().cos())
+                .collect();
+            let y: Vec<f64> = cal_records.iter().map(|r| r.average).collect();
+            if let Ok(fit) = ols::fit_line(&x, &y, &cfg.calibration.fit) {
+                let p = fit.pvalues[1];
+                if p.is_finite() && p < 0.05 / n_rates as f64 {
+                    warnings.push(Warning {
+                        code: WarningCode::OrthogonalSlope,
+                        message: format!(
+                            "rate {spin_hz:.4} Hz: the averages depend on cos θm (slope {:.4}, \
+                             p = {p:.2e}), which an orthogonal sensor's do not: is the sensor \
+                             inclined (--sensor inclined --mount-deg …)?",
+                            fit.params[1]
+                        ),
+                    });
+                }
+            }
+        }
+        rates.push(RateCalibration {
+            spin_hz,
+            row,
+            reductions: recs,
+            records: cal_records,
+            calibration: cal,
+        });
+    }
+    if n_rates == 1 {
+        if let Some(j) = &rates[0].calibration.joint_mount {
+            warnings.push(Warning {
+                code: WarningCode::OneRateJointFit,
+                message: format!(
+                    "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
+                     roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
+                     to tell them apart",
+                    j.mount_deg.value, j.mount_deg.std_error
+                ),
+            });
+        }
+    }
+    // Frequency analysis.
+    let frequency = match cfg.calibration.geometry {
+        SensorGeometry::Orthogonal => None,
+        SensorGeometry::Inclined { mount_deg } => {
+            let mut rows: Vec<&RateRow> = rates.iter().map(|r| &r.row).collect();
+            rows.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
+            let mut points = Vec::new();
+            let mut prev: Option<f64> = None;
+            for row in rows {
+                let Some(r) = row
+                    .ratio
+                    .filter(|r| r.std_error > 0.0 && r.std_error.is_finite())
+                else {
+                    warnings.push(Warning {
+                        code: WarningCode::RateLeftOut,
+                        message: format!(
+                            "rate {:.4} Hz: the ratio has no standard error ({} records); left \
+                             out of the frequency analysis",
+                            row.spin_hz, row.n
+                        ),
+                    });
+                    continue;
+                };
+                let phase = row.phase_lag_deg.filter(|p| p.std_error > 0.0).map(|p| {
+                    let mut l = p.value.to_radians();
+                    if let Some(q) = prev {
+                        l = q + wrap(l - q);
+                    }
+                    prev = Some(l);
+                    (l, p.std_error.to_radians())
+                });
+                points.push(match phase {
+                    Some((l, s)) => RatePoint::with_phase(row.spin_hz, r.value, r.std_error, l, s),
+                    None => RatePoint::gain(row.spin_hz, r.value, r.std_error),
+                });
+            }
+            let rm = RateModelConfig {
+                nominal_mount_deg: mount_deg,
+                phase_offset_rad: cfg
+                    .roll_offset_deg
+                    .map(f64::to_radians)
+                    .or(cfg.rate_models.phase_offset_rad),
+                ..cfg.rate_models.clone()
+            };
+            if points.is_empty() {
+                None
+            } else {
+                Some(
+                    rate_models::analyze(&points, &rm)
+                        .map_err(|e| RecordedError::Config(e.to_string()))?,
+                )
+            }
+        }
+    };
+    let pooled = match cfg.pooling {
+        Pooling::PerRate => None,
+        Pooling::AlsoPooled => {
+            let all: Vec<CalRecord> = rates.iter().flat_map(|r| r.records.clone()).collect();
+            Some(calib::calibrate(&all, &cfg.calibration).map_err(|error| {
+                RecordedError::CalibratePooled {
+                    n: all.len(),
+                    error,
+                }
+            })?)
+        }
+    };
+    Ok(RecordedAnalysis {
+        rates,
+        frequency,
+        pooled,
+        warnings,
+    })
+}
