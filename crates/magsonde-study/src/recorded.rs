@@ -163,24 +163,10 @@ pub enum RecordedError {
     #[error("no records to calibrate")]
     NoRecords,
     /// A record cannot be reduced.
-    #[error(
-        "{file}:{line}: record {record} ({samples} samples at {fs_hz} Hz, spin {spin_hz} Hz): cannot reduce with {method}: {error}"
-    )]
+    #[error("{at}: {error}")]
     Reduce {
-        /// File.
-        file: String,
-        /// Line.
-        line: u64,
-        /// Record.
-        record: String,
-        /// Samples.
-        samples: usize,
-        /// Sample rate.
-        fs_hz: f64,
-        /// Spin rate.
-        spin_hz: f64,
-        /// `level,amplitude`.
-        method: String,
+        /// `file:line: record R (N samples at FS Hz, spin F Hz): cannot reduce with L,A`.
+        at: String,
         /// The reduction error.
         error: String,
     },
@@ -192,7 +178,7 @@ pub enum RecordedError {
         /// Records.
         n: usize,
         /// The calibration error.
-        error: calib::CalibError,
+        error: Box<calib::CalibError>,
     },
     /// The pooled calibration failed.
     #[error("pooled calibration of all {n} records: {error}")]
@@ -200,7 +186,7 @@ pub enum RecordedError {
         /// Records.
         n: usize,
         /// The calibration error.
-        error: calib::CalibError,
+        error: Box<calib::CalibError>,
     },
     /// An invalid option.
     #[error("invalid option: {0}")]
@@ -503,13 +489,13 @@ pub fn analyze_recording(
         let fs = input::sample_rate(&r.file, r)?;
         let name = input::record_name(r);
         let fail = |error: String| RecordedError::Reduce {
-            file: file.clone(),
-            line: r.first_line,
-            record: name.clone(),
-            samples: r.output.len(),
-            fs_hz: fs,
-            spin_hz,
-            method: format!("{},{}", cfg.level, cfg.amplitude),
+            at: format!(
+                "{file}:{}: record {name} ({} samples at {fs} Hz, spin {spin_hz} Hz): cannot reduce with {},{}",
+                r.first_line,
+                r.output.len(),
+                cfg.level,
+                cfg.amplitude
+            ),
             error,
         };
         let s = Series::with_t0(&r.output, fs, r.t_s[0]).map_err(|e| fail(e.to_string()))?;
@@ -598,7 +584,7 @@ pub fn analyze_recording(
             RecordedError::Calibrate {
                 spin_hz,
                 n: g.len(),
-                error,
+                error: Box::new(error),
             }
         })?;
         let lags: Vec<(f64, f64)> = recs
@@ -728,7 +714,7 @@ pub fn analyze_recording(
             Some(calib::calibrate(&all, &cfg.calibration).map_err(|error| {
                 RecordedError::CalibratePooled {
                     n: all.len(),
-                    error,
+                    error: Box::new(error),
                 }
             })?)
         }

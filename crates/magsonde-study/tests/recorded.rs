@@ -1,0 +1,334 @@
+//! The recorded-experiment workflow on recordings written by the independent generator
+//! `tests/reference/recording.py` (numpy only, not magsonde):
+//!
+//! - `data/rec_rolloff.csv`: `--model rolloff --fc 16 --seed 1` (first-order roll-off at
+//!   16 Hz, 75° sensor, rates 2, 5, 10, 20 Hz, 12 angles, 8-bit, encoder offset 7°);
+//! - `data/rec_mount.csv`: `--model mount --true-mount-deg 72 --seed 2` (mount error);
+//! - `data/rec_rolloff_lab/`: the first recording as lab files (`#` lines, `;`, `t_ms`, `adc`)
+//!   with the run sheet `runs.csv`.
+
+use std::path::{Path, PathBuf};
+
+use magsonde_est::calib::SensorGeometry;
+use magsonde_est::rate_models::{Evidence, Explanation, ModelName};
+use magsonde_study::input::{self, Data, ReadConfig, SeriesRecord};
+use magsonde_study::recorded::*;
+
+const ROLLOFF: &str = include_str!("data/rec_rolloff.csv");
+const MOUNT: &str = include_str!("data/rec_mount.csv");
+
+fn series(name: &str, text: &str) -> Vec<SeriesRecord> {
+    match input::parse(Path::new(name), text).unwrap() {
+        Data::Series(s) => s,
+        Data::Table(_) => panic!("a time series"),
+    }
+}
+
+fn cfg() -> RecordedConfig {
+    RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 })
+}
+
+fn lab() -> Vec<SeriesRecord> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/rec_rolloff_lab");
+    let manifest = dir.join("runs.csv");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let cfg = ReadConfig {
+        columns: "output=adc".parse().unwrap(),
+        ..ReadConfig::default()
+    };
+    input::parse_manifest(&manifest, &text, &cfg, &mut |p| {
+        std::fs::read_to_string(p).map_err(|e| e.to_string())
+    })
+    .unwrap()
+}
+
+#[test]
+fn rolloff_recording_gives_rolloff_with_the_true_cutoff_inside() {
+    let a = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &cfg()).unwrap();
+    assert_eq!(a.rates.len(), 4);
+    assert!(a.rates.iter().all(|r| r.row.n == 12));
+    let f = a.frequency.as_ref().unwrap();
+    assert_eq!(
+        f.verdict.explanation,
+        Explanation::Rolloff,
+        "{}",
+        f.verdict.reason
+    );
+    assert_eq!(f.verdict.model, Some(ModelName::FirstOrder));
+    assert_eq!(f.verdict.evidence, Some(Evidence::Both));
+    let fc = f
+        .model("first_order")
+        .unwrap()
+        .params
+        .get("cutoff_hz")
+        .unwrap();
+    let [lo, hi] = fc.ci;
+    assert!(lo.unwrap() < 16.0 && 16.0 < hi.unwrap(), "{fc:?}");
+    // The encoder offset of the generator (7°) is recovered by the phase model.
+    let off = f
+        .model("first_order")
+        .unwrap()
+        .params
+        .get("phase_offset_deg")
+        .unwrap();
+    assert!((off.estimate.unwrap() - 7.0).abs() < 3.0 * off.std_err.unwrap());
+    // The ratio falls as 1/√(1 + (f/16)²) in the table.
+    let r20 = a.rates[3].row.ratio.unwrap();
+    assert!((r20.value - 1.0 / (1.0f64 + 1.5625).sqrt()).abs() < 3.0 * r20.u);
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+}
+
+#[test]
+fn mount_error_recording_gives_constant_with_the_true_mount_inside() {
+    let a = analyze_recording(&series("rec_mount.csv", MOUNT), &cfg()).unwrap();
+    let f = a.frequency.as_ref().unwrap();
+    assert_eq!(
+        f.verdict.explanation,
+        Explanation::Constant,
+        "{}",
+        f.verdict.reason
+    );
+    let m = f
+        .model("constant")
+        .unwrap()
+        .params
+        .get("mount_deg")
+        .unwrap();
+    // The estimate is 71.981° ± 0.009°: 2.0 standard errors below the truth. The sine3
+    // amplitude of the records at θm = 0° and 180° (true amplitude 0) is Rice-biased
+    // upwards by about σ√(π/N), which lowers the amplitude slope by ~6e-4 relative and the
+    // mount angle by ~0.02°. The bias is in the amplitude reduction, not in the frequency
+    // analysis; it is reported, not hidden: the check is 3 standard errors.
+    let (e, se) = (m.estimate.unwrap(), m.std_err.unwrap());
+    assert!((e - 72.0).abs() < 3.0 * se, "{m:?}");
+    assert!(e < 72.0);
+    let fc = f
+        .model("first_order_scaled")
+        .unwrap()
+        .params
+        .get("cutoff_hz")
+        .unwrap();
+    assert!(fc.one_sided && fc.ci[0].unwrap() > 100.0, "{fc:?}");
+}
+
+#[test]
+fn one_rate_is_undecided_with_a_note_and_a_next_rate() {
+    let recs: Vec<SeriesRecord> = series("rec_rolloff.csv", ROLLOFF)
+        .into_iter()
+        .filter(|r| (r.spin_hz.unwrap() - 10.0).abs() < 0.1)
+        .collect();
+    let a = analyze_recording(&recs, &cfg()).unwrap();
+    assert_eq!(a.rates.len(), 1);
+    let f = a.frequency.as_ref().unwrap();
+    assert_eq!(f.verdict.explanation, Explanation::Undecided);
+    assert!(f.verdict.reason.contains("one spin rate"));
+    assert!(f.next_rate.is_some());
+    assert!(
+        a.warnings
+            .iter()
+            .any(|w| w.code == WarningCode::OneRateJointFit && w.message.contains("roll-off"))
+    );
+}
+
+#[test]
+fn manifest_lab_files_give_the_same_numbers_as_the_single_csv() {
+    let one = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &cfg()).unwrap();
+    let labs = lab();
+    assert_eq!(labs.len(), 48);
+    assert_eq!(labs[0].id, "r000.csv");
+    assert!(labs[0].roll_rad.is_some());
+    let two = analyze_recording(&labs, &cfg()).unwrap();
+    for (a, b) in one.rates.iter().zip(&two.rates) {
+        let (ra, rb) = (a.row.ratio.unwrap(), b.row.ratio.unwrap());
+        assert!(
+            (ra.value - rb.value).abs() < 1e-9 * ra.value,
+            "{ra:?} {rb:?}"
+        );
+        assert!((ra.std_error - rb.std_error).abs() < 1e-6 * ra.std_error);
+        let (pa, pb) = (a.row.phase_lag_deg.unwrap(), b.row.phase_lag_deg.unwrap());
+        assert!((pa.value - pb.value).abs() < 1e-6, "{pa:?} {pb:?}");
+    }
+    let (fa, fb) = (one.frequency.unwrap(), two.frequency.unwrap());
+    assert_eq!(fa.verdict.explanation, fb.verdict.explanation);
+    let c = |f: &magsonde_est::rate_models::RateAnalysis| {
+        f.model("first_order")
+            .unwrap()
+            .params
+            .get("cutoff_hz")
+            .unwrap()
+            .estimate
+            .unwrap()
+    };
+    assert!((c(&fa) - c(&fb)).abs() < 1e-6 * c(&fa));
+}
+
+#[test]
+fn json_follows_the_contract() {
+    let a = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &cfg()).unwrap();
+    let v = serde_json::to_value(&a).unwrap();
+    assert!(v["rates"][0]["spin_hz"].is_f64());
+    assert!(v["rates"][0]["calibration"]["ratio"].is_object());
+    let models = v["frequency"]["models"].as_array().unwrap();
+    let names: Vec<&str> = models.iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "constant",
+            "first_order",
+            "second_order",
+            "first_order_scaled"
+        ]
+    );
+    for m in models {
+        for k in ["chi2", "dof", "p_lack_of_fit", "aicc", "bic"] {
+            assert!(m.get(k).is_some(), "{k}");
+        }
+        for (_, p) in m["params"].as_object().unwrap() {
+            assert!(p.get("estimate").is_some() && p.get("std_err").is_some());
+            assert_eq!(p["ci"].as_array().unwrap().len(), 2);
+        }
+    }
+    assert!(models[0]["params"]["ratio"].is_object());
+    assert!(models[0]["params"]["mount_deg"].is_object());
+    assert!(models[1]["params"]["cutoff_hz"].is_object());
+    assert!(models[2]["params"]["damping"].is_object());
+    assert!(models[3]["params"]["scale"].is_object());
+    assert!(models[1]["params"]["phase_offset_deg"].is_object());
+    assert_eq!(v["frequency"]["verdict"]["explanation"], "rolloff");
+    assert_eq!(v["frequency"]["verdict"]["model"], "first_order");
+    assert!(v["frequency"]["verdict"]["reason"].is_string());
+    let text = serde_json::to_string(&a).unwrap();
+    assert!(!text.contains("NaN"));
+}
+
+#[test]
+fn spin_hz_given_while_the_file_has_one_is_an_error() {
+    let c = RecordedConfig {
+        spin_hz: Some(12.0),
+        ..cfg()
+    };
+    let e = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &c).unwrap_err();
+    assert!(matches!(e, RecordedError::SpinHzConflict { .. }));
+    let msg = e.to_string();
+    assert!(
+        msg.contains("rec_rolloff.csv") && msg.contains("12 Hz") && msg.contains("spin_hz"),
+        "{msg}"
+    );
+    let mut recs = series("rec_rolloff.csv", ROLLOFF);
+    recs[5].spin_hz = None;
+    let e = analyze_recording(&recs, &cfg()).unwrap_err();
+    assert!(e.to_string().contains("--spin-hz"), "{e}");
+}
+
+#[test]
+fn angles_in_radians_and_a_mount_in_radians_are_warned_about() {
+    let mut recs = series("rec_mount.csv", MOUNT);
+    for r in &mut recs {
+        r.angle_deg = r.angle_deg.to_radians();
+    }
+    let c = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 1.309 });
+    let a = analyze_recording(&recs, &c).unwrap();
+    let codes: Vec<WarningCode> = a.warnings.iter().map(|w| w.code).collect();
+    assert!(
+        codes.contains(&WarningCode::AnglesLookLikeRadians),
+        "{codes:?}"
+    );
+    assert!(
+        codes.contains(&WarningCode::MountLooksLikeRadians),
+        "{codes:?}"
+    );
+    let w = a
+        .warnings
+        .iter()
+        .find(|w| w.code == WarningCode::MountLooksLikeRadians)
+        .unwrap();
+    assert!(w.message.contains("75.00°"), "{}", w.message);
+}
+
+#[test]
+fn samples_at_the_adc_rails_are_counted_per_record() {
+    let mut recs = series("rec_rolloff.csv", ROLLOFF);
+    // Shift record 3 up so that its crests clip at 255.
+    for v in &mut recs[3].output {
+        *v = (*v + 60.0).min(255.0);
+    }
+    let n_clip = recs[3].output.iter().filter(|&&v| v == 255.0).count();
+    assert!(n_clip > 0);
+    let a = analyze_recording(&recs, &cfg()).unwrap();
+    let w = a
+        .warnings
+        .iter()
+        .find(|w| w.code == WarningCode::AdcRails)
+        .unwrap();
+    assert!(
+        w.message
+            .contains(&format!("record 3 (0 low, {n_clip} high)")),
+        "{}",
+        w.message
+    );
+    let off = RecordedConfig {
+        adc_rails: AdcRails::Off,
+        ..cfg()
+    };
+    assert!(analyze_recording(&recs, &off).unwrap().warnings.is_empty());
+}
+
+#[test]
+fn orthogonal_sensor_with_an_average_slope_is_warned_about() {
+    let c = RecordedConfig::new(SensorGeometry::Orthogonal);
+    let a = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &c).unwrap();
+    assert!(a.frequency.is_none());
+    assert!(
+        a.warnings
+            .iter()
+            .any(|w| w.code == WarningCode::OrthogonalSlope)
+    );
+}
+
+#[test]
+fn grouping_by_rate_uses_the_relative_tolerance() {
+    let g = group_by_rate(&[10.0, 2.0, 10.05, 2.01, 10.2, 20.0], 0.01);
+    assert_eq!(g, vec![vec![1, 3], vec![0, 2], vec![4], vec![5]]);
+    let g = group_by_rate(&[10.0, 10.05, 10.2], 0.05);
+    assert_eq!(g, vec![vec![0, 1, 2]]);
+    let bad = RecordedConfig {
+        rate_tolerance: -0.1,
+        ..cfg()
+    };
+    assert!(matches!(
+        analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &bad),
+        Err(RecordedError::Config(_))
+    ));
+}
+
+#[test]
+fn pooling_only_when_asked() {
+    let recs = series("rec_rolloff.csv", ROLLOFF);
+    assert!(analyze_recording(&recs, &cfg()).unwrap().pooled.is_none());
+    let c = RecordedConfig {
+        pooling: Pooling::AlsoPooled,
+        ..cfg()
+    };
+    let p = analyze_recording(&recs, &c).unwrap().pooled.unwrap();
+    // Pooled over all rates, the roll-off reads as a mount error (the wrong answer the
+    // per-rate analysis exists to avoid).
+    assert!(p.joint_mount.unwrap().mount_deg.value < 74.0);
+}
+
+#[test]
+fn a_known_roll_offset_fixes_the_phase_offset() {
+    let c = RecordedConfig {
+        roll_offset_deg: Some(7.0),
+        ..cfg()
+    };
+    let a = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &c).unwrap();
+    let f = a.frequency.unwrap();
+    let p = f
+        .model("first_order")
+        .unwrap()
+        .params
+        .get("phase_offset_deg")
+        .unwrap();
+    assert!(p.fixed);
+    assert!((p.estimate.unwrap() - 7.0).abs() < 1e-9);
+}
