@@ -80,7 +80,8 @@
 //! The rule ([`decide`]), at level α (default 0.05):
 //!
 //! 1. one spin rate → `undecided` (a roll-off and a mount error read the same);
-//! 2. `p < α` → `rolloff`, model = the roll-off model with the least AICc;
+//! 2. `p < α` → `rolloff`, model = the simplest roll-off model (fewest parameters) within
+//!    ΔAICc ≤ 2 of the least AICc (Burnham & Anderson §2.6);
 //! 3. `p ≥ α`, the constant fits (lack-of-fit `p ≥ α`) and either the pure roll-off
 //!    `first_order` fits worse than `constant` by `Δχ²/s² > z²_{(1+level)/2}` (3.84), or
 //!    `r` is consistent with 1 (`|r − 1| ≤ z·se(r)`) → `constant`;
@@ -1357,6 +1358,16 @@ fn label(gain: bool, phase: bool) -> Evidence {
     }
 }
 
+/// The roll-off model to report: among those within ΔAICc ≤ 2 of the least AICc, the one
+/// with the fewest parameters (then the least AICc); Burnham & Anderson §2.6.
+fn best_rolloff(a: &RateAnalysis) -> Option<&ModelFit> {
+    let roll = || a.models.iter().filter(|m| m.name.is_rolloff());
+    let min = roll().map(ModelFit::criterion).min_by(f64::total_cmp)?;
+    roll()
+        .filter(|m| m.criterion() <= min + 2.0)
+        .min_by(|x, y| x.k.cmp(&y.k).then(x.criterion().total_cmp(&y.criterion())))
+}
+
 fn fmt_fc(p: Option<&Param>) -> String {
     match p {
         Some(p) => match (p.estimate, p.ci) {
@@ -1401,12 +1412,7 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
         z * z
     };
     if lrt.p_value < cfg.alpha {
-        let best = a
-            .models
-            .iter()
-            .filter(|m| m.name.is_rolloff())
-            .min_by(|x, y| x.criterion().total_cmp(&y.criterion()))
-            .expect("first_order_scaled is fitted");
+        let best = best_rolloff(a).expect("first_order_scaled is fitted");
         // Evidence: separate gain-only and phase-only tests.
         let sub = |use_gain: bool, use_phase: bool| -> bool {
             let mut c = spec(ModelName::Constant, false);
@@ -1439,7 +1445,7 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
             reason: format!(
                 "the ratio{} changes with spin rate: the constant is rejected against \
                  first_order_scaled (Λ = {:.3}, p = {:.3e}, ½χ²₀ + ½χ²₁); best roll-off model \
-                 {} by AICc, {}",
+                 {} (ΔAICc ≤ 2, fewest parameters), {}",
                 if obs.pf.is_empty() {
                     ""
                 } else {
@@ -1542,11 +1548,7 @@ fn median(v: &mut [f64]) -> f64 {
 
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
     let cst = a.by(ModelName::Constant)?;
-    let roll = a
-        .models
-        .iter()
-        .filter(|m| m.name.is_rolloff())
-        .min_by(|x, y| x.criterion().total_cmp(&y.criterion()))?;
+    let roll = best_rolloff(a)?;
     let sg = median(&mut obs.wr.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>());
     let sp = (!obs.wp.is_empty())
         .then(|| median(&mut obs.wp.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>()));

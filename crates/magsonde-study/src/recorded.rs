@@ -10,7 +10,9 @@
 //!    [`Pooling::AlsoPooled`] asks for it.
 //! 2. **Per rate.** Each record is reduced (default `sine3` for both level and amplitude,
 //!    unbiased) and the rate is calibrated with [`magsonde_est::calib::calibrate`]: both
-//!    lines, scale factors, the ratio `R = Sf_amp/|Sf_avg|` and its test. With a roll
+//!    lines, scale factors, the ratio `R = Sf_amp/|Sf_avg|` and its test. Records at
+//!    θm = 0° or 180° stay in the average line but are left out of the amplitude line,
+//!    where a sine fit's amplitude is Rice-biased ([`ZeroAngleAmplitudes`]). With a roll
 //!    reference, each record's lag behind it ([`magsonde_est::reduce::phase::phase_lag`],
 //!    plus π when `sin θm < 0`, where the transverse term changes sign) is combined per rate
 //!    as a weighted circular mean, its standard error inflated by the Birge ratio
@@ -42,6 +44,7 @@ use magsonde_est::calib::{
     self, CalRecord, Calibration, CalibrationConfig, Estimate, SensorGeometry,
 };
 use magsonde_est::ols::{self, FitConfig};
+use magsonde_est::outliers::OutlierPolicy;
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
 use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
@@ -58,6 +61,27 @@ pub enum Pooling {
     PerRate,
     /// Each rate, and also every record in one calibration (`--pool`).
     AlsoPooled,
+}
+
+/// What to do with the amplitudes of records at θm = 0° or 180°, whose true amplitude is 0.
+///
+/// A sine fit's amplitude `√(A₀² + B₀²)` is Rice-distributed: at a true amplitude of 0 its
+/// mean is `σ_c√(π/2)` (σ_c the standard error of A₀ and B₀), not 0, while at the amplitudes
+/// of the other records its bias `≈ σ_c²/(2A)` is negligible. Those records therefore pull
+/// the amplitude line's intercept up and its slope down (by ~6e-4 relative on the
+/// generator's 8-bit recordings, −0.02° in the mount angle, −0.03 Hz in fc: 1.5–2 standard
+/// errors, and the 95 % intervals covered the truth 86 % and 56 % of the time over 50
+/// seeds). They carry no information on the slope, so by default they are left out of the
+/// amplitude line (they stay in the average line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZeroAngleAmplitudes {
+    /// Leave them out of the amplitude line, when no amplitude outlier policy is set
+    /// (default).
+    #[default]
+    LeaveOut,
+    /// Keep them, as ARL-MR-524 did.
+    Keep,
 }
 
 /// ADC rails for the clipping check.
@@ -100,6 +124,8 @@ pub struct RecordedConfig {
     pub rate_models: RateModelConfig,
     /// ADC rails.
     pub adc_rails: AdcRails,
+    /// Records at θm = 0° or 180° in the amplitude line.
+    pub zero_angle_amplitudes: ZeroAngleAmplitudes,
 }
 
 impl RecordedConfig {
@@ -111,8 +137,8 @@ impl RecordedConfig {
                 field: 0.46,
                 geometry,
                 fit: FitConfig::default(),
-                average_outliers: magsonde_est::outliers::OutlierPolicy::None,
-                amplitude_outliers: magsonde_est::outliers::OutlierPolicy::None,
+                average_outliers: OutlierPolicy::None,
+                amplitude_outliers: OutlierPolicy::None,
             },
             level: Reduction::Sine3,
             amplitude: Reduction::Sine3,
@@ -122,6 +148,7 @@ impl RecordedConfig {
             pooling: Pooling::PerRate,
             rate_models: RateModelConfig::default(),
             adc_rails: AdcRails::Detect,
+            zero_angle_amplitudes: ZeroAngleAmplitudes::LeaveOut,
         }
     }
 }
@@ -311,7 +338,8 @@ pub struct RecordedAnalysis {
     pub warnings: Vec<Warning>,
 }
 
-/// Group indices of `rates` by rate (see the module docs); groups ascending.
+/// Group indices of `rates` by rate (see the module docs); groups by ascending rate, each
+/// in input order.
 pub fn group_by_rate(rates: &[f64], tolerance: f64) -> Vec<Vec<usize>> {
     let mut idx: Vec<usize> = (0..rates.len()).collect();
     idx.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
@@ -326,6 +354,10 @@ pub fn group_by_rate(rates: &[f64], tolerance: f64) -> Vec<Vec<usize>> {
                 groups.push(vec![i]);
             }
         }
+    }
+    // Within a rate, records keep their order in the input.
+    for g in &mut groups {
+        g.sort_unstable();
     }
     groups
 }
@@ -406,6 +438,26 @@ fn check_config(cfg: &RecordedConfig) -> Result<(), RecordedError> {
         }
     }
     Ok(())
+}
+
+/// The calibration options of one set of records: the amplitude outlier policy leaves out
+/// the records at θm = 0° or 180° under [`ZeroAngleAmplitudes::LeaveOut`].
+fn records_config(records: &[CalRecord], cfg: &RecordedConfig) -> CalibrationConfig {
+    let mut c = cfg.calibration.clone();
+    if cfg.zero_angle_amplitudes == ZeroAngleAmplitudes::LeaveOut
+        && c.amplitude_outliers == OutlierPolicy::None
+    {
+        let zero: Vec<usize> = records
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.angle_deg.to_radians().sin().abs() < 1e-9)
+            .map(|(i, _)| i + 1)
+            .collect();
+        if !zero.is_empty() && records.len() >= zero.len() + 3 {
+            c.amplitude_outliers = OutlierPolicy::Manual(zero);
+        }
+    }
+    c
 }
 
 /// Calibrate a recording rate by rate and run the frequency analysis (module docs).
@@ -580,13 +632,13 @@ pub fn analyze_recording(
                 amplitude: r.reduction.amplitude.value,
             })
             .collect();
-        let cal = calib::calibrate(&cal_records, &cfg.calibration).map_err(|error| {
-            RecordedError::Calibrate {
+        let ccfg = records_config(&cal_records, cfg);
+        let cal =
+            calib::calibrate(&cal_records, &ccfg).map_err(|error| RecordedError::Calibrate {
                 spin_hz,
                 n: g.len(),
                 error: Box::new(error),
-            }
-        })?;
+            })?;
         let lags: Vec<(f64, f64)> = recs
             .iter()
             .filter_map(|r| r.phase.as_ref().map(|p| (p.lag_rad, p.se_rad)))
@@ -711,12 +763,14 @@ pub fn analyze_recording(
         Pooling::PerRate => None,
         Pooling::AlsoPooled => {
             let all: Vec<CalRecord> = rates.iter().flat_map(|r| r.records.clone()).collect();
-            Some(calib::calibrate(&all, &cfg.calibration).map_err(|error| {
-                RecordedError::CalibratePooled {
-                    n: all.len(),
-                    error: Box::new(error),
-                }
-            })?)
+            Some(
+                calib::calibrate(&all, &records_config(&all, cfg)).map_err(|error| {
+                    RecordedError::CalibratePooled {
+                        n: all.len(),
+                        error: Box::new(error),
+                    }
+                })?,
+            )
         }
     };
     Ok(RecordedAnalysis {

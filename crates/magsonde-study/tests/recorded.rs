@@ -94,14 +94,8 @@ fn mount_error_recording_gives_constant_with_the_true_mount_inside() {
         .params
         .get("mount_deg")
         .unwrap();
-    // The estimate is 71.981° ± 0.009°: 2.0 standard errors below the truth. The sine3
-    // amplitude of the records at θm = 0° and 180° (true amplitude 0) is Rice-biased
-    // upwards by about σ√(π/N), which lowers the amplitude slope by ~6e-4 relative and the
-    // mount angle by ~0.02°. The bias is in the amplitude reduction, not in the frequency
-    // analysis; it is reported, not hidden: the check is 3 standard errors.
-    let (e, se) = (m.estimate.unwrap(), m.std_err.unwrap());
-    assert!((e - 72.0).abs() < 3.0 * se, "{m:?}");
-    assert!(e < 72.0);
+    let [lo, hi] = m.ci;
+    assert!(lo.unwrap() < 72.0 && 72.0 < hi.unwrap(), "{m:?}");
     let fc = f
         .model("first_order_scaled")
         .unwrap()
@@ -109,6 +103,46 @@ fn mount_error_recording_gives_constant_with_the_true_mount_inside() {
         .get("cutoff_hz")
         .unwrap();
     assert!(fc.one_sided && fc.ci[0].unwrap() > 100.0, "{fc:?}");
+}
+
+#[test]
+fn zero_angle_records_are_left_out_of_the_amplitude_line_unless_kept() {
+    let recs = series("rec_mount.csv", MOUNT);
+    let a = analyze_recording(&recs, &cfg()).unwrap();
+    // θm = 0° and 180° are records 1 and 7 of each rate (1-based within the rate).
+    let amp = &a.rates[0].calibration.amplitude_line;
+    assert_eq!(amp.kept.len(), 10);
+    assert!(!amp.kept.contains(&0) && !amp.kept.contains(&6));
+    assert_eq!(
+        a.rates[0]
+            .calibration
+            .average_line
+            .as_ref()
+            .unwrap()
+            .kept
+            .len(),
+        12
+    );
+    let keep = RecordedConfig {
+        zero_angle_amplitudes: ZeroAngleAmplitudes::Keep,
+        ..cfg()
+    };
+    let b = analyze_recording(&recs, &keep).unwrap();
+    assert_eq!(b.rates[0].calibration.amplitude_line.kept.len(), 12);
+    // Kept, the Rice-biased zero-angle amplitudes pull the mount angle down (71.98° here).
+    let m = |x: &RecordedAnalysis| {
+        x.frequency
+            .as_ref()
+            .unwrap()
+            .model("constant")
+            .unwrap()
+            .params
+            .get("mount_deg")
+            .unwrap()
+            .estimate
+            .unwrap()
+    };
+    assert!(m(&b) < m(&a));
 }
 
 #[test]
