@@ -23,7 +23,8 @@
 //!    magnitude-and-phase table of ISO 16063-11.
 //! 4. **Frequency analysis** ([`magsonde_est::rate_models::analyze`]) on the per-rate
 //!    `(f, R, se R, φ, se φ)`: the four models, the boundary likelihood-ratio test, the
-//!    verdict and which rate to record next. The per-rate lags are unwrapped in rate order.
+//!    verdict and which rate to record next. The per-rate lags are unwrapped in rate order;
+//!    each `se(R)` is scaled to its t interval first ([`RatioUncertainty`]).
 //! 5. **Sanity checks** ([`Warning`]): angles that look like radians, a mount angle below
 //!    2° (radians?), samples at the ADC rails with counts per record, an orthogonal sensor
 //!    whose average line has a significant slope, and a note on the one-rate joint
@@ -49,6 +50,7 @@ use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
 use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
 use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal};
 
 use crate::input::{self, InputError, SeriesRecord};
 
@@ -82,6 +84,26 @@ pub enum ZeroAngleAmplitudes {
     LeaveOut,
     /// Keep them, as ARL-MR-524 did.
     Keep,
+}
+
+/// How the per-rate ratio's standard error enters the frequency analysis.
+///
+/// Each rate's `se(R)` is estimated from the residuals of its two lines, with the
+/// Welch–Satterthwaite degrees of freedom ν of the ratio test (about 10–20 for 12 records).
+/// The frequency models treat standard errors as known, which understates the uncertainty
+/// when ν is small: on the generator's mount-error recordings (12 records per rate) the
+/// constant model's 95 % interval covered the true mount angle 41 times in 50 with the
+/// standard errors as reported. [`RatioUncertainty::TEquivalent`] scales each `se(R)` by
+/// `t_{(1+level)/2, ν}/z_{(1+level)/2}`, so that each rate's normal interval equals its t
+/// interval (the GUM's coverage factor `k = t_ν` folded into the standard uncertainty).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RatioUncertainty {
+    /// `se(R)·t_ν/z` (default).
+    #[default]
+    TEquivalent,
+    /// `se(R)` as the ratio test reports it.
+    AsReported,
 }
 
 /// ADC rails for the clipping check.
@@ -126,6 +148,8 @@ pub struct RecordedConfig {
     pub adc_rails: AdcRails,
     /// Records at θm = 0° or 180° in the amplitude line.
     pub zero_angle_amplitudes: ZeroAngleAmplitudes,
+    /// The per-rate ratio uncertainty handed to the frequency analysis.
+    pub ratio_uncertainty: RatioUncertainty,
 }
 
 impl RecordedConfig {
@@ -149,6 +173,7 @@ impl RecordedConfig {
             rate_models: RateModelConfig::default(),
             adc_rails: AdcRails::Detect,
             zero_angle_amplitudes: ZeroAngleAmplitudes::LeaveOut,
+            ratio_uncertainty: RatioUncertainty::TEquivalent,
         }
     }
 }
@@ -709,11 +734,16 @@ pub fn analyze_recording(
     let frequency = match cfg.calibration.geometry {
         SensorGeometry::Orthogonal => None,
         SensorGeometry::Inclined { mount_deg } => {
-            let mut rows: Vec<&RateRow> = rates.iter().map(|r| &r.row).collect();
-            rows.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
+            let level = cfg.calibration.fit.conf_level;
+            let z = Normal::new(0.0, 1.0)
+                .expect("standard normal")
+                .inverse_cdf(0.5 + level / 2.0);
             let mut points = Vec::new();
             let mut prev: Option<f64> = None;
-            for row in rows {
+            // `rates` is in ascending rate order, as the phase unwrapping needs.
+            for rc in &rates {
+                let row = &rc.row;
+                let df = rc.calibration.ratio.map_or(f64::INFINITY, |r| r.ratio.df);
                 let Some(r) = row
                     .ratio
                     .filter(|r| r.std_error > 0.0 && r.std_error.is_finite())
@@ -736,9 +766,15 @@ pub fn analyze_recording(
                     prev = Some(l);
                     (l, p.std_error.to_radians())
                 });
+                let se = match cfg.ratio_uncertainty {
+                    RatioUncertainty::TEquivalent if df.is_finite() && df > 0.0 => {
+                        r.std_error * ols::t_quantile_two_sided(level, df) / z
+                    }
+                    _ => r.std_error,
+                };
                 points.push(match phase {
-                    Some((l, s)) => RatePoint::with_phase(row.spin_hz, r.value, r.std_error, l, s),
-                    None => RatePoint::gain(row.spin_hz, r.value, r.std_error),
+                    Some((l, s)) => RatePoint::with_phase(row.spin_hz, r.value, se, l, s),
+                    None => RatePoint::gain(row.spin_hz, r.value, se),
                 });
             }
             let rm = RateModelConfig {
