@@ -499,7 +499,8 @@ pub fn parse_manifest(
     let sheet = read_sheet(mfile, text, &mcfg, &check)?;
     let dir = manifest.parent().unwrap_or(Path::new(""));
     let fcol = sheet.col("file").expect("checked");
-    let mut out = Vec::with_capacity(sheet.rows.len());
+    // The whole sheet is checked before any data file is asked for.
+    let mut rows = Vec::with_capacity(sheet.rows.len());
     let mut seen: BTreeMap<String, u64> = BTreeMap::new();
     for (line, rec) in &sheet.rows {
         let name = rec.get(fcol).unwrap_or("").to_owned();
@@ -513,6 +514,10 @@ pub fn parse_manifest(
         }
         let angle = number(mfile, &sheet, *line, rec, "angle_deg")?;
         let spin = number(mfile, &sheet, *line, rec, "spin_hz")?;
+        rows.push((*line, name, angle, spin));
+    }
+    let mut out = Vec::with_capacity(rows.len());
+    for (line, name, angle, spin) in rows {
         let path = dir.join(&name);
         let data = load(&path)
             .map_err(|e| err!("{mfile}:{line}: cannot read `{}`: {e}", path.display()))?;
