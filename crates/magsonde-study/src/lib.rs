@@ -2,6 +2,14 @@
 //!
 //! - [`input`]: calibration data from CSV text: reduced tables, time series, lab files
 //!   and run sheets.
+//! - [`calibration`]: one data set's calibration: `--reduce` names, the
+//!   reduction of a time series, and the checks of unusable data.
+//! - [`design`]: experiment design (`magsonde design`): optimal angle sets,
+//!   predicted standard errors and powers, the frequency plan, each checked
+//!   by a seeded Monte Carlo (record level or through the engine).
+//! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
+//!   the report reproduced, inverse fits, the hypothesis scenarios and the
+//!   frequency experiment, as data.
 //! - [`recorded`]: a recorded multi-rate experiment calibrated rate by rate, with the
 //!   frequency analysis that says roll-off, constant (mount error) or undecided.
 //!
@@ -24,5 +32,8 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod calibration;
+pub mod design;
+pub mod discrepancy;
 pub mod input;
 pub mod recorded;
