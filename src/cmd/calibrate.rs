@@ -6,12 +6,17 @@
 //! writes it (`record, angle_deg, t_s, output`, optionally `spin_hz`). A time
 //! series is reduced record by record with `--reduce`.
 //!
+//! Several files, a run sheet (`--manifest`), or a time series with records at several
+//! spin rates are a recorded multi-rate experiment: each rate is calibrated on its own and
+//! the frequency analysis says roll-off, constant (mount error) or undecided
+//! (`magsonde_study::recorded`); records are pooled only with `--pool`.
+//!
 //! The default output is a readable report: a statsmodels-like table per
 //! fitted line, the flagged observations, the outlier audit, the scale factors
 //! with their uncertainty and the ratio test. `--json` prints one JSON object
 //! with all of it instead (schema in docs/estimation.md).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use magsonde_est::calib::{
@@ -28,7 +33,10 @@ use crate::plots::{FigureFormat, render_into};
 use magsonde_report::calibration::text_report;
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
-use magsonde_study::input::{self as table, Data};
+use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
+use magsonde_study::recorded::{
+    Pooling, RecordedAnalysis, RecordedConfig, RecordedError, analyze_recording, group_by_rate,
+};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -44,8 +52,10 @@ pub enum SensorArg {
 #[derive(Debug, clap::Args)]
 pub struct CalibrateArgs {
     /// Reduced table (angle_deg,average,amplitude) or time series
-    /// (record,angle_deg,t_s,output[,spin_hz]) CSV file.
-    pub data: PathBuf,
+    /// (record,angle_deg,t_s,output[,spin_hz][,roll_deg]) CSV file(s). Several files, or
+    /// records at several spin rates, are calibrated rate by rate.
+    #[arg(required_unless_present = "manifest")]
+    pub data: Vec<PathBuf>,
     /// Sensor geometry.
     #[arg(long, value_enum)]
     pub sensor: SensorArg,
@@ -68,8 +78,9 @@ pub struct CalibrateArgs {
     /// Reduction of a time series: one of mean, midrange, p2p, rms, sine3,
     /// sine4, mean_all (the amplitude method, paired with its natural level: mean+p2p,
     /// midrange+p2p, mean+rms, sine fits for both), or LEVEL,AMPLITUDE.
-    #[arg(long, default_value = "mean,p2p")]
-    pub reduce: String,
+    /// Default: mean,p2p for one spin rate (the report's), sine3 for several.
+    #[arg(long)]
+    pub reduce: Option<String>,
     /// Spin frequency (Hz) of a time series without a spin_hz column.
     #[arg(long)]
     pub spin_hz: Option<f64>,
@@ -90,6 +101,28 @@ pub struct CalibrateArgs {
     /// Figure format for --plots.
     #[arg(long, value_enum, default_value_t = FigureFormat::Png, requires = "plots")]
     pub format: FigureFormat,
+    /// Records whose spin rates differ by at most this fraction are one rate.
+    #[arg(long, default_value_t = 0.01)]
+    pub rate_tolerance: f64,
+    /// Also calibrate every record of a multi-rate recording as one pooled set.
+    #[arg(long)]
+    pub pool: bool,
+    /// Known encoder offset of the roll reference (degrees); default: fitted.
+    #[arg(long)]
+    pub roll_offset_deg: Option<f64>,
+    /// Field delimiter of the data files: `,`, `;` or `tab` (default: detected).
+    #[arg(long)]
+    pub delimiter: Option<String>,
+    /// Column renames OURS=THEIRS, such as output=adc,t_s=t_ms.
+    #[arg(long)]
+    pub columns: Option<String>,
+    /// Unit of the time column: s, ms or us.
+    #[arg(long)]
+    pub time_unit: Option<String>,
+    /// Run sheet with columns file,angle_deg,spin_hz: one data file per record, paths
+    /// relative to the run sheet's folder.
+    #[arg(long, value_name = "RUNS.csv")]
+    pub manifest: Option<PathBuf>,
 }
 
 /// The whole `--json` output.
@@ -145,25 +178,121 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
             bail!("--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)");
         }
     }
-    parse_reduce(&args.reduce)?;
+    if let Some(r) = &args.reduce {
+        parse_reduce(r)?;
+    }
+    if !(args.rate_tolerance.is_finite() && (0.0..0.5).contains(&args.rate_tolerance)) {
+        bail!(
+            "--rate-tolerance {}: expected a relative tolerance in [0, 0.5), such as 0.01",
+            args.rate_tolerance
+        );
+    }
+    if let Some(o) = args.roll_offset_deg {
+        if !o.is_finite() {
+            bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
+        }
+    }
     Ok(())
+}
+
+/// The lab-file options.
+fn read_config(args: &CalibrateArgs) -> anyhow::Result<ReadConfig> {
+    let delimiter = match args.delimiter.as_deref() {
+        None => None,
+        Some(",") => Some(b','),
+        Some(";") => Some(b';'),
+        Some("tab") | Some("\t") => Some(b'\t'),
+        Some(d) => bail!("--delimiter {d}: expected one of `,` `;` `tab`"),
+    };
+    let columns = match &args.columns {
+        Some(c) => c
+            .parse()
+            .map_err(|e: table::InputError| anyhow::anyhow!("--columns {c}: {e}"))?,
+        None => ColumnMap::default(),
+    };
+    let time_unit = match &args.time_unit {
+        Some(u) => Some(
+            u.parse()
+                .map_err(|e: table::InputError| anyhow::anyhow!("--time-unit {u}: {e}"))?,
+        ),
+        None => None,
+    };
+    Ok(ReadConfig {
+        delimiter,
+        columns,
+        time_unit,
+    })
 }
 
 /// Run `magsonde calibrate`.
 pub fn run(args: &CalibrateArgs) -> CliResult {
     check_args(args).map_err(CliError::input)?;
-    let text = io::read_text(&args.data)?;
-    let data = table::parse(&args.data, &text).map_err(CliError::input)?;
+    let read_cfg = read_config(args).map_err(CliError::input)?;
+    if let Some(m) = &args.manifest {
+        if !args.data.is_empty() {
+            return Err(CliError::input(anyhow::anyhow!(
+                "--manifest {}: give either a run sheet or data files, not both",
+                m.display()
+            )));
+        }
+        let text = io::read_text(m)?;
+        let records = table::parse_manifest(m, &text, &read_cfg, &mut |p: &Path| {
+            io::read_text(p).map_err(|e| e.to_string())
+        })
+        .map_err(CliError::input)?;
+        return run_recorded(args, records, &m.display().to_string());
+    }
+    if args.data.len() > 1 {
+        let mut records = Vec::new();
+        for p in &args.data {
+            let text = io::read_text(p)?;
+            match table::parse_with(p, &text, &read_cfg).map_err(CliError::input)? {
+                Data::Series(s) => records.extend(s),
+                Data::Table(_) => {
+                    return Err(CliError::input(anyhow::anyhow!(
+                        "{}: a reduced table; several files must all be time series",
+                        p.display()
+                    )));
+                }
+            }
+        }
+        let label = args
+            .data
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" ");
+        return run_recorded(args, records, &label);
+    }
+    let path = &args.data[0];
+    let text = io::read_text(path)?;
+    let data = table::parse_with(path, &text, &read_cfg).map_err(CliError::input)?;
+    if let Data::Series(series) = &data {
+        if let (Some(given), Some(r)) = (args.spin_hz, series.iter().find(|r| r.spin_hz.is_some()))
+        {
+            return Err(CliError::input(anyhow::anyhow!(
+                "{}:{}: --spin-hz {given} is given but the file has a spin_hz column ({} Hz); \
+                 drop --spin-hz, or the column, to say which is right",
+                path.display(),
+                r.first_line,
+                r.spin_hz.unwrap_or(given)
+            )));
+        }
+        let spins: Vec<f64> = series.iter().filter_map(|r| r.spin_hz).collect();
+        if spins.len() == series.len() && group_by_rate(&spins, args.rate_tolerance).len() > 1 {
+            return run_recorded(args, series.clone(), &path.display().to_string());
+        }
+    }
     let name = args.name.clone().unwrap_or_else(|| {
-        args.data
-            .file_stem()
+        path.file_stem()
             .map_or_else(|| "data".to_owned(), |s| s.to_string_lossy().into_owned())
     });
     let (records, reductions, methods) = match &data {
         Data::Table(rows) => (rows.clone(), None, None),
         Data::Series(series) => {
-            let (level, amplitude) = parse_reduce(&args.reduce).map_err(CliError::input)?;
-            let reduced = reduce_series(&args.data, series, args.spin_hz, level, amplitude)
+            let (level, amplitude) = parse_reduce(args.reduce.as_deref().unwrap_or("mean,p2p"))
+                .map_err(CliError::input)?;
+            let reduced = reduce_series(path, series, args.spin_hz, level, amplitude)
                 .map_err(CliError::input)?;
             let rows = reduced
                 .iter()
@@ -198,7 +327,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             .clone()
             .unwrap_or_else(|| args.outliers.clone()),
     };
-    let file = args.data.display().to_string();
+    let file = path.display().to_string();
     check_records(&file, &records).map_err(CliError::input)?;
     let cal = calibrate(&records, &cfg).map_err(|e| {
         // A fit that did not converge on valid data is a runtime failure
@@ -283,6 +412,108 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
         if let Some(dir) = &args.plots {
             println!("\n{} figures written to {}", figures.len(), dir.display());
         }
+    }
+    Ok(())
+}
+
+/// The `--json` output of a multi-rate recording (docs/estimation.md, "Recorded
+/// multi-rate experiments").
+#[derive(Debug, Serialize)]
+struct RecordedJson<'a> {
+    program: &'static str,
+    version: &'static str,
+    input: RecordedInputJson<'a>,
+    #[serde(flatten)]
+    analysis: &'a RecordedAnalysis,
+}
+
+#[derive(Debug, Serialize)]
+struct RecordedInputJson<'a> {
+    file: &'a str,
+    kind: &'static str,
+    level_reduction: Reduction,
+    amplitude_reduction: Reduction,
+    rate_tolerance: f64,
+}
+
+/// A recorded multi-rate experiment: calibrate each rate, fit the frequency models, print
+/// the per-rate table and the verdict (warnings on stderr).
+fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: &str) -> CliResult {
+    let geometry = match args.sensor {
+        SensorArg::Orthogonal => SensorGeometry::Orthogonal,
+        SensorArg::Inclined => SensorGeometry::Inclined {
+            mount_deg: args.mount_deg,
+        },
+    };
+    let (level, amplitude) = match &args.reduce {
+        Some(r) => parse_reduce(r).map_err(CliError::input)?,
+        None => (Reduction::Sine3, Reduction::Sine3),
+    };
+    let mut cfg = RecordedConfig::new(geometry);
+    cfg.calibration.field = args.field;
+    cfg.calibration.fit.conf_level = args.conf_level;
+    cfg.calibration.average_outliers = args
+        .outliers_average
+        .clone()
+        .unwrap_or_else(|| args.outliers.clone());
+    cfg.calibration.amplitude_outliers = args
+        .outliers_amplitude
+        .clone()
+        .unwrap_or_else(|| args.outliers.clone());
+    cfg.level = level;
+    cfg.amplitude = amplitude;
+    cfg.rate_tolerance = args.rate_tolerance;
+    cfg.spin_hz = args.spin_hz;
+    cfg.roll_offset_deg = args.roll_offset_deg;
+    cfg.rate_models.conf_level = args.conf_level;
+    cfg.pooling = if args.pool {
+        Pooling::AlsoPooled
+    } else {
+        Pooling::PerRate
+    };
+    let analysis = analyze_recording(&records, &cfg).map_err(|e| {
+        let runtime = matches!(
+            &e,
+            RecordedError::Calibrate { error, .. } | RecordedError::CalibratePooled { error, .. }
+                if matches!(**error, CalibError::Outliers { error: OutlierError::NotConverged { .. }, .. })
+        );
+        let e = anyhow::Error::new(e).context(format!("{label}: cannot calibrate"));
+        if runtime {
+            CliError::runtime(e)
+        } else {
+            CliError::input(e)
+        }
+    })?;
+    for w in &analysis.warnings {
+        eprintln!("warning: {}", w.message);
+    }
+    if args.plots.is_some() {
+        eprintln!(
+            "warning: --plots: the figures of a multi-rate recording are not drawn yet; \
+             only the per-rate table and the frequency analysis are printed"
+        );
+    }
+    if args.json {
+        let out = RecordedJson {
+            program: "magsonde",
+            version: env!("CARGO_PKG_VERSION"),
+            input: RecordedInputJson {
+                file: label,
+                kind: "time_series",
+                level_reduction: level,
+                amplitude_reduction: amplitude,
+                rate_tolerance: args.rate_tolerance,
+            },
+            analysis: &analysis,
+        };
+        let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
+        println!("{text}");
+    } else {
+        let name = args.name.clone().unwrap_or_else(|| label.to_owned());
+        print!(
+            "{}",
+            magsonde_report::recorded::text_section(&name, &analysis)
+        );
     }
     Ok(())
 }

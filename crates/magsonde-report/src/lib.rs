@@ -6,6 +6,8 @@
 //! - [`format`]: number formatting, one home for every renderer.
 //! - [`calibration`]: the readable report of `magsonde calibrate`.
 //! - [`design`]: the experiment design's text table and figures.
+//! - [`recorded`]: the per-rate and frequency section of a recorded multi-rate
+//!   experiment.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
@@ -48,6 +50,7 @@ pub mod design;
 mod error;
 pub mod figures;
 pub mod format;
+pub mod recorded;
 pub mod study;
 
 pub use error::{ReportError, Result};
