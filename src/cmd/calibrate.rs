@@ -24,6 +24,7 @@ use magsonde_est::calib::{
 };
 use magsonde_est::ols::{FitConfig, OlsError};
 use magsonde_est::outliers::{OutlierError, OutlierPolicy};
+use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::Reduction;
 use serde::Serialize;
 
@@ -135,6 +136,9 @@ struct CalibrateJson<'a> {
     reductions: Option<&'a [ReducedRecord]>,
     records: &'a [CalRecord],
     calibration: &'a Calibration,
+    /// Time series at one spin rate: the frequency analysis (verdict `undecided`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    frequency: Option<&'a RateAnalysis>,
     /// Figure files written with --plots.
     figures: Vec<String>,
 }
@@ -366,6 +370,30 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             CliError::input(e)
         }
     })?;
+    // A time series at one spin rate: say that the rate cannot tell a roll-off from a
+    // mount error, and which rate to record next.
+    let frequency = match (&reductions, &cal.ratio, args.sensor) {
+        (Some(red), Some(ratio), SensorArg::Inclined)
+            if ratio.ratio.std_error > 0.0 && !red.is_empty() =>
+        {
+            let point = RatePoint::gain(red[0].spin_hz, ratio.ratio.value, ratio.ratio.std_error);
+            let rm = RateModelConfig {
+                nominal_mount_deg: args.mount_deg,
+                conf_level: args.conf_level,
+                ..RateModelConfig::default()
+            };
+            rate_models::analyze(&[point], &rm).ok()
+        }
+        _ => None,
+    };
+    if let (Some(_), Some(j)) = (&frequency, &cal.joint_mount) {
+        eprintln!(
+            "warning: the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
+             roll-off (or Eq 5) reads the same as a mount error: record other spin rates to tell \
+             them apart",
+            j.mount_deg.value, j.mount_deg.std_error
+        );
+    }
     let figures = match &args.plots {
         Some(dir) => {
             let amplitude_name = match methods.map(|m| m.1) {
@@ -400,6 +428,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             reductions: reductions.as_deref(),
             records: &records,
             calibration: &cal,
+            frequency: frequency.as_ref(),
             figures: figures.iter().map(|p| p.display().to_string()).collect(),
         };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
@@ -409,6 +438,9 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             "{}",
             text_report(&name, &file, &records, reductions.as_deref(), &cal)
         );
+        if let Some(f) = &frequency {
+            print!("{}", magsonde_report::recorded::one_rate_section(f));
+        }
         if let Some(dir) = &args.plots {
             println!("\n{} figures written to {}", figures.len(), dir.display());
         }

@@ -115,6 +115,25 @@ fn frequency(s: &mut String, f: &RateAnalysis) {
     }
 }
 
+/// The frequency note of a time series at one spin rate: the verdict (`undecided`) and
+/// the rate to record next.
+pub fn one_rate_section(f: &RateAnalysis) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "\nFrequency analysis (one spin rate)");
+    verdict_block(&mut s, "Verdict", &f.verdict);
+    if let Some(n) = &f.next_rate {
+        let _ = writeln!(
+            s,
+            "Next rate: record at {} Hz (predicted Δχ² {} between {} and {})",
+            num(n.best_hz, 3),
+            num(n.best_delta_chi2, 2),
+            n.models[0].as_str(),
+            n.models[1].as_str()
+        );
+    }
+    s
+}
+
 /// The text section.
 pub fn text_section(name: &str, a: &RecordedAnalysis) -> String {
     let mut s = String::new();
