@@ -1368,6 +1368,17 @@ fn best_rolloff(a: &RateAnalysis) -> Option<&ModelFit> {
         .min_by(|x, y| x.k.cmp(&y.k).then(x.criterion().total_cmp(&y.criterion())))
 }
 
+/// `= 0.0123`, `= 1.2e-5`, or `< 1e-300` where the tail underflows.
+fn fmt_p(p: f64) -> String {
+    if p <= 0.0 {
+        "< 1e-300".to_owned()
+    } else if p < 1e-3 {
+        format!("= {p:.2e}")
+    } else {
+        format!("= {p:.4}")
+    }
+}
+
 fn fmt_fc(p: Option<&Param>) -> String {
     match p {
         Some(p) => match (p.estimate, p.ci) {
@@ -1444,7 +1455,7 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
             model: Some(best.name),
             reason: format!(
                 "the ratio{} changes with spin rate: the constant is rejected against \
-                 first_order_scaled (Λ = {:.3}, p = {:.3e}, ½χ²₀ + ½χ²₁); best roll-off model \
+                 first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); best roll-off model \
                  {} (ΔAICc ≤ 2, fewest parameters), {}",
                 if obs.pf.is_empty() {
                     ""
@@ -1452,7 +1463,7 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
                     " or the phase"
                 },
                 lrt.statistic,
-                lrt.p_value,
+                fmt_p(lrt.p_value),
                 best.name.as_str(),
                 fmt_fc(best.params.get("cutoff_hz"))
             ),

@@ -492,3 +492,38 @@ fn phase_lag_standard_error_matches_its_scatter() {
     assert!((m - lag).abs() < 4.0 * sd / 20.0);
     assert!((mse / sd - 1.0).abs() < 0.15, "se {mse} sd {sd}");
 }
+
+#[test]
+fn free_latency_and_a_known_offset_are_recovered() {
+    // Phase = φ₀ + 2πfτ + atan(f/fc): the curvature of atan separates fc from τ.
+    let (fc, tau, phi0) = (12.0, 0.002, 0.15);
+    let pts: Vec<RatePoint> = F
+        .iter()
+        .map(|&f| {
+            let lag = phi0 + std::f64::consts::TAU * f * tau + (f / fc).atan();
+            RatePoint::with_phase(f, fo(f, fc), 0.005, lag, 0.01)
+        })
+        .collect();
+    let free = RateModelConfig {
+        latency: Latency::Free,
+        ..cfg()
+    };
+    let m = fit_model(&pts, ModelName::FirstOrder, false, &free)
+        .unwrap()
+        .unwrap();
+    assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-7, "{:?}", m.params);
+    assert!(rel(est(&m, "latency_s"), tau) < 1e-6);
+    assert!((est(&m, "phase_offset_deg") - phi0.to_degrees()).abs() < 1e-6);
+    assert_eq!(m.k, 3);
+    let known = RateModelConfig {
+        latency: Latency::Fixed { seconds: tau },
+        phase_offset_rad: Some(phi0),
+        ..cfg()
+    };
+    let m = fit_model(&pts, ModelName::FirstOrder, false, &known)
+        .unwrap()
+        .unwrap();
+    assert_eq!(m.k, 1);
+    assert!(m.params.get("phase_offset_deg").unwrap().fixed);
+    assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-8);
+}
