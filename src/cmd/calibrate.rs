@@ -24,7 +24,7 @@ use magsonde_est::calib::{
 };
 use magsonde_est::ols::{FitConfig, OlsError};
 use magsonde_est::outliers::{OutlierError, OutlierPolicy};
-use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
+use magsonde_est::rate_models::{self, Latency, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::Reduction;
 use serde::Serialize;
 
@@ -111,6 +111,10 @@ pub struct CalibrateArgs {
     /// Known encoder offset of the roll reference (degrees); default: fitted.
     #[arg(long)]
     pub roll_offset_deg: Option<f64>,
+    /// Latency τ of the phase model: a fixed value in seconds (default 0), or `free`
+    /// (fitted; a discretized filter or an ADC adds a delay of about half a sample).
+    #[arg(long, default_value = "0")]
+    pub latency: String,
     /// Field delimiter of the data files: `,`, `;` or `tab` (default: detected).
     #[arg(long)]
     pub delimiter: Option<String>,
@@ -498,6 +502,17 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
     cfg.spin_hz = args.spin_hz;
     cfg.roll_offset_deg = args.roll_offset_deg;
     cfg.rate_models.conf_level = args.conf_level;
+    cfg.rate_models.latency = match args.latency.as_str() {
+        "free" => Latency::Free,
+        t => match t.parse::<f64>() {
+            Ok(seconds) if seconds.is_finite() => Latency::Fixed { seconds },
+            _ => {
+                return Err(CliError::input(anyhow::anyhow!(
+                    "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
+                )));
+            }
+        },
+    };
     cfg.pooling = if args.pool {
         Pooling::AlsoPooled
     } else {
