@@ -14,6 +14,9 @@
 //! - [`freq`]: the cutoff frequency from amplitude against spin frequency.
 //! - [`response`]: the low-pass gains and phase lags and the mount-error ratio, one home
 //!   each.
+//! - [`rate_models`]: roll-off or mount error? Constant, first-order, second-order and
+//!   scaled roll-off models of the ratio (and phase lag) against spin rate, the boundary
+//!   likelihood-ratio test, the verdict and the rate to record next.
 //! - [`design`]: experiment design: information matrices, D- and A-optimal angle sets,
 //!   curvature and Eq 4/5 power, and the frequency plan.
 //!
@@ -49,5 +52,6 @@ pub mod freq;
 pub mod inverse;
 pub mod ols;
 pub mod outliers;
+pub mod rate_models;
 pub mod reduce;
 pub mod response;

@@ -10,6 +10,8 @@
 //!   results as JSON, no script, nothing fetched).
 //! - [`run`]: the Markdown document of a Monte Carlo run, and of a text
 //!   report with figures (calibrate, design), for report.html.
+//! - [`recorded`]: the per-rate and frequency section of a recorded multi-rate
+//!   experiment.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
@@ -53,6 +55,7 @@ mod error;
 pub mod figures;
 pub mod format;
 pub mod html;
+pub mod recorded;
 pub mod run;
 pub mod study;
 

@@ -1,6 +1,7 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
-//! - [`input`]: calibration data from CSV text: reduced tables and time series.
+//! - [`input`]: calibration data from CSV text: reduced tables, time series, lab files
+//!   and run sheets.
 //! - [`calibration`]: one data set's calibration: `--reduce` names, the
 //!   reduction of a time series, and the checks of unusable data.
 //! - [`design`]: experiment design (`magsonde design`): optimal angle sets,
@@ -9,6 +10,8 @@
 //! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
 //!   the report reproduced, inverse fits, the hypothesis scenarios and the
 //!   frequency experiment, as data.
+//! - [`recorded`]: a recorded multi-rate experiment calibrated rate by rate, with the
+//!   frequency analysis that says roll-off, constant (mount error) or undecided.
 //!
 //! The crate does no file I/O and prints nothing: callers hand it text and
 //! typed configuration, and get results back as data.
@@ -33,3 +36,4 @@ pub mod calibration;
 pub mod design;
 pub mod discrepancy;
 pub mod input;
+pub mod recorded;
