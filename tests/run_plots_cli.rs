@@ -5,6 +5,21 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod html_check;
+
+/// 5 significant digits, as `magsonde_mc::summary::format_number`.
+fn magsonde_mc_format(v: f64) -> String {
+    let e = v.abs().log10().floor() as i32;
+    if v == 0.0 {
+        "0".to_owned()
+    } else if (-4..6).contains(&e) {
+        let d = (4 - e).max(0) as usize;
+        format!("{v:.d$}")
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
 fn magsonde() -> Command {
     Command::new(env!("CARGO_BIN_EXE_magsonde"))
 }
@@ -133,6 +148,31 @@ fn run_writes_every_figure_and_plot_redraws_them_identically() {
         assert_eq!(img.dimensions(), (1200, 800), "{name}");
         let ink = plot_area_ink(&img);
         assert!(ink > 2000, "{name} looks blank ({ink} ink pixels)");
+    }
+    // report.html embeds every figure of the run and summary.json.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    html_check::check_well_formed(&html);
+    html_check::check_self_contained(&html);
+    for name in expected("png") {
+        assert!(
+            html.contains(&format!("data-source=\"figures/{name}\"")),
+            "{name} not embedded"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(html_check::embedded_json(&html), summary);
+    let rows = summary["rows"].as_array().unwrap();
+    for r in rows {
+        let cell = |k: &str| r[k].as_f64();
+        if let Some(mean) = cell("mean") {
+            // The table shows 5 significant digits (mc::summary::format_number).
+            let shown = magsonde_mc_format(mean);
+            assert!(
+                html.contains(&format!("<td>{shown}</td>")),
+                "mean {shown} not in the table"
+            );
+        }
     }
     // Redraw into another folder without trials.csv: byte-identical files.
     let again = dir.path().join("again");

@@ -11,6 +11,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+mod html_check;
+
 fn magsonde() -> Command {
     Command::new(env!("CARGO_BIN_EXE_magsonde"))
 }
@@ -349,5 +351,44 @@ fn no_arguments_runs_the_quick_study_into_out() {
     }
     for l in links(&report) {
         assert!(out.join(&l).is_file(), "link {l} does not exist");
+    }
+}
+
+#[test]
+fn report_html_is_self_contained_and_matches_report_md() {
+    let s = study();
+    let html = std::fs::read_to_string(s.out.join("report.html")).unwrap();
+    let json = html_check::check_report(&html, &s.report);
+    // The numbers of report.md are the numbers of the embedded results.
+    assert_eq!(json["report"].as_array().map(Vec::len), Some(5));
+    let sf_avg = json["report"][2]["cal"]["sf_average"]["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        s.report.contains(&format!("{sf_avg:.2} ±")),
+        "Sf_avg {sf_avg:.2} of the JSON not in report.md"
+    );
+    assert_eq!(
+        json["hypotheses"].as_array().map(Vec::len),
+        Some(discrepancy_stems().len())
+    );
+    // The sections are navigable.
+    for h in ["1. Reproducing the report", "4. The frequency experiment"] {
+        assert!(html.contains(&format!(">{h}</a></li>")), "nav lacks {h}");
+    }
+    // Every hypothesis run has its own report.html too.
+    for stem in discrepancy_stems() {
+        let dir = s.out.join("hypotheses").join(&stem);
+        let h = std::fs::read_to_string(dir.join("report.html")).unwrap();
+        let j = html_check::embedded_json(&h);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            j, summary,
+            "{stem}: embedded results differ from summary.json"
+        );
+        html_check::check_well_formed(&h);
+        html_check::check_self_contained(&h);
     }
 }

@@ -77,7 +77,7 @@
 //! `Λ = 0`. `s² = 1` unless the best model (least AICc) fails its lack-of-fit test at level
 //! α, in which case the standard errors are taken as too small and `s²` is its reduced χ²
 //! (every statistic of the verdict is divided by it; the unscaled verdict is kept too).
-//! The rule ([`decide`]), at level α (default 0.05):
+//! The rule (`decide`, applied by [`analyze`]), at level α (default 0.05):
 //!
 //! 1. one spin rate → `undecided` (a roll-off and a mount error read the same);
 //! 2. `p < α` → `rolloff`, model = the simplest roll-off model (fewest parameters) within

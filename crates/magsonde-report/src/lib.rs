@@ -3,7 +3,7 @@
 //! - [`figures`]: figure assembly. Estimator, simulator and Monte Carlo
 //!   results become the view models of `magsonde-plot`, rendered in memory as
 //!   [`figures::Rendered`] figures (a file stem and PNG or SVG bytes).
-//! - [`format`]: number formatting, one home for every renderer.
+//! - [`format`](mod@format): number formatting, one home for every renderer.
 //! - [`calibration`]: the readable report of `magsonde calibrate`.
 //! - [`design`]: the experiment design's text table and figures.
 //! - [`html`]: the self-contained `report.html` exporter (figures embedded,
