@@ -24,12 +24,7 @@ pub fn text_report(
     cal: &Calibration,
 ) -> String {
     let mut s = String::new();
-    let geometry = match cal.config.geometry {
-        SensorGeometry::Orthogonal => "orthogonal sensor (Eq 3)".to_owned(),
-        SensorGeometry::Inclined { mount_deg } => {
-            format!("inclined sensor at θ2 = {mount_deg}° (Eq 4/5)")
-        }
-    };
+    let geometry = crate::format::geometry(&cal.config.geometry);
     let _ = writeln!(s, "magsonde calibrate — {name}");
     let _ = writeln!(
         s,

@@ -153,9 +153,9 @@ pub fn format_report(r: &DesignReport) -> String {
     let mut s = String::new();
     let c = &r.config;
     s.push_str(&format!(
-        "magsonde design: {:?}, |M| = {}, sigma = {}{}, LSB = {} (sigma_eff = {:.4}), N = {}, \
+        "magsonde design: {}, |M| = {}, sigma = {}{}, LSB = {} (sigma_eff = {:.4}), N = {}, \
          curvature delta = {}, Sf2/Sf1 = {}\n\n",
-        c.geometry,
+        crate::format::geometry(&c.geometry),
         c.field,
         c.sigma,
         c.amplitude_sigma

@@ -163,3 +163,21 @@ pub fn fieller(set: &magsonde_est::calib::FiellerSet, prec: usize) -> String {
         FiellerSet::WholeLine => "(−∞, ∞)".to_owned(),
     }
 }
+
+/// The sensor geometry in words: `orthogonal sensor (Eq 3)` or
+/// `inclined sensor at θ2 = 75° (Eq 4/5)`.
+///
+/// ```
+/// use magsonde_est::calib::SensorGeometry;
+/// use magsonde_report::format::geometry;
+/// assert_eq!(geometry(&SensorGeometry::Inclined { mount_deg: 75.0 }), "inclined sensor at θ2 = 75° (Eq 4/5)");
+/// assert_eq!(geometry(&SensorGeometry::Orthogonal), "orthogonal sensor (Eq 3)");
+/// ```
+pub fn geometry(g: &magsonde_est::calib::SensorGeometry) -> String {
+    match *g {
+        magsonde_est::calib::SensorGeometry::Orthogonal => "orthogonal sensor (Eq 3)".to_owned(),
+        magsonde_est::calib::SensorGeometry::Inclined { mount_deg } => {
+            format!("inclined sensor at θ2 = {mount_deg}° (Eq 4/5)")
+        }
+    }
+}

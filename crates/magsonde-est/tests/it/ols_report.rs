@@ -1,9 +1,7 @@
 //! Fits of ARL-MR-524 reproduced from the printed tables, and the NIST StRD Longley problem.
 
-mod common;
-
-use common::data::{TABLE1, TABLE2, TABLE3, TABLE4, columns};
-use common::tol::{REPORT_HALF_ULP, assert_scalar};
+use crate::common::data::{TABLE1, TABLE2, TABLE3, TABLE4, columns};
+use crate::common::tol::{REPORT_HALF_ULP, assert_scalar};
 use magsonde_est::ols::{DEFAULT_COND_WARN, FitConfig, OlsWarning, fit_line, fit_ols};
 use nalgebra::{DMatrix, DVector};
 

@@ -1,8 +1,6 @@
 //! Bad input gives a clear error (never a panic) for every figure and both formats.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use magsonde_plot::{
     AxisName, FigureConfig, Format, HistogramData, HistogramSeries, InfluencePlot, PlotError,
     RecordPlot, SweepPoint,

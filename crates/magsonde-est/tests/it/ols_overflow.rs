@@ -19,9 +19,7 @@
 use magsonde_est::ols::{FitConfig, OlsError, fit_ols, fit_wls, line_design};
 use nalgebra::DVector;
 
-mod common;
-
-use common::tol;
+use crate::common::tol;
 
 struct Case {
     name: &'static str,

@@ -41,7 +41,7 @@ fn close(got: f64, want: f64, rel: f64, what: &str) {
 }
 
 fn table2() -> Vec<CalRecord> {
-    include_str!("../../../scenarios/data/arl-mr-524-table-2.csv")
+    include_str!("../../../../scenarios/data/arl-mr-524-table-2.csv")
         .lines()
         .skip(1)
         .map(|l| {

@@ -23,10 +23,10 @@ use magsonde_est::outliers::OutlierPolicy;
 
 fn table(n: u32) -> Vec<CalRecord> {
     let text = match n {
-        1 => include_str!("../../../scenarios/data/arl-mr-524-table-1.csv"),
-        2 => include_str!("../../../scenarios/data/arl-mr-524-table-2.csv"),
-        3 => include_str!("../../../scenarios/data/arl-mr-524-table-3.csv"),
-        4 => include_str!("../../../scenarios/data/arl-mr-524-table-4.csv"),
+        1 => include_str!("../../../../scenarios/data/arl-mr-524-table-1.csv"),
+        2 => include_str!("../../../../scenarios/data/arl-mr-524-table-2.csv"),
+        3 => include_str!("../../../../scenarios/data/arl-mr-524-table-3.csv"),
+        4 => include_str!("../../../../scenarios/data/arl-mr-524-table-4.csv"),
         _ => unreachable!(),
     };
     let mut lines = text.lines();

@@ -12,7 +12,7 @@ fn the_embedded_font_is_dejavu_sans_and_ships_with_its_license() {
     // TrueType magic 0x00010000 and the family name in the name table.
     assert_eq!(&DEJAVU_SANS[..4], &[0, 1, 0, 0]);
     assert!(DEJAVU_SANS.windows(11).any(|w| w == b"DejaVu Sans"));
-    let license = include_str!("../assets/LICENSE-DejaVu.txt");
+    let license = include_str!("../../assets/LICENSE-DejaVu.txt");
     assert!(license.contains("Bitstream Vera Fonts Copyright"));
     assert!(license.contains("Arev Fonts Copyright"));
 }

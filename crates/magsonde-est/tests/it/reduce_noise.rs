@@ -1,8 +1,7 @@
 //! Reductions of noisy records on seeded draws: the peak-to-peak noise bias and the
 //! white-noise standard errors of the whole-cycle mean and RMS amplitude.
 
-#[path = "common/reduce_tol.rs"]
-mod tol;
+use crate::reduce_tol as tol;
 
 use magsonde_est::reduce::{CycleWindow, Reduction, ReductionConfig, Series, reduce};
 use rand::SeedableRng;

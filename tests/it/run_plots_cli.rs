@@ -5,8 +5,6 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-mod html_check;
-
 /// 5 significant digits, as `magsonde_mc::summary::format_number`.
 fn magsonde_mc_format(v: f64) -> String {
     let e = v.abs().log10().floor() as i32;
@@ -151,8 +149,8 @@ fn run_writes_every_figure_and_plot_redraws_them_identically() {
     }
     // report.html embeds every figure of the run and summary.json.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    html_check::check_well_formed(&html);
-    html_check::check_self_contained(&html);
+    crate::html_check::check_well_formed(&html);
+    crate::html_check::check_self_contained(&html);
     for name in expected("png") {
         assert!(
             html.contains(&format!("data-source=\"figures/{name}\"")),
@@ -161,7 +159,7 @@ fn run_writes_every_figure_and_plot_redraws_them_identically() {
     }
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(html_check::embedded_json(&html), summary);
+    assert_eq!(crate::html_check::embedded_json(&html), summary);
     let rows = summary["rows"].as_array().unwrap();
     for r in rows {
         let cell = |k: &str| r[k].as_f64();

@@ -1,9 +1,7 @@
 //! Policy parsing, validation, and the report's outlier choices.
 
-mod common;
-
-use common::data::{TABLE1, TABLE2, columns};
-use common::tol::{REF_RTOL, REPORT_HALF_ULP, assert_vec};
+use crate::common::data::{TABLE1, TABLE2, columns};
+use crate::common::tol::{REF_RTOL, REPORT_HALF_ULP, assert_vec};
 use magsonde_est::ols::{FitConfig, OlsError, fit_line, fit_ols, line_design};
 use magsonde_est::outliers::{
     MAD_NORMALIZER, OutlierError, OutlierPolicy, RobustConfig, RobustNorm, StopReason,

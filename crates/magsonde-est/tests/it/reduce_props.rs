@@ -1,7 +1,6 @@
 //! Property tests: shift/scale equivariance of the reductions and least-squares orthogonality.
 
-#[path = "common/reduce_tol.rs"]
-mod tol;
+use crate::reduce_tol as tol;
 
 use magsonde_est::reduce::{Quantity, Reduction, ReductionConfig, Series, reduce, sine_fit_3};
 use proptest::prelude::*;

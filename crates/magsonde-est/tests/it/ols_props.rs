@@ -1,8 +1,6 @@
 //! Property tests: mathematical invariants of least squares.
 
-mod common;
-
-use common::tol::PROP_RTOL;
+use crate::common::tol::PROP_RTOL;
 use magsonde_est::ols::{FitConfig, LinearFit, fit_ols, fit_wls};
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;

@@ -1,9 +1,7 @@
 //! Every figure, in both formats: produced, decodable PNG of the stated size with
 //! drawn content inside the plot area, SVG text with the expected title.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use magsonde_plot::{Figure, FigureConfig, Format, PlotError};
 
 /// Tolerances and thresholds of these tests.

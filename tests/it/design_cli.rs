@@ -14,8 +14,6 @@ mod tol {
     pub const RATE_Z: f64 = 4.0;
 }
 
-mod html_check;
-
 fn magsonde(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_magsonde"))
         .args(args)
@@ -146,13 +144,13 @@ fn table_and_files() {
     }
     // report.html: the same table, both figures embedded, design.json inside.
     let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
-    html_check::check_well_formed(&html);
-    html_check::check_self_contained(&html);
+    crate::html_check::check_well_formed(&html);
+    crate::html_check::check_self_contained(&html);
     assert_eq!(html.matches(" src=\"data:image/svg+xml;base64,").count(), 2);
     let design_json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("design.json")).unwrap())
             .unwrap();
-    assert_eq!(html_check::embedded_json(&html), design_json);
+    assert_eq!(crate::html_check::embedded_json(&html), design_json);
     for line in text.lines().filter(|l| l.contains("N=8")) {
         let esc = line
             .replace('&', "&amp;")

@@ -1,8 +1,7 @@
 //! IEEE 1057 sine fits: exact recovery on noise-free data, reference values from numpy/scipy,
 //! standard errors against the empirical spread, failure modes.
 
-#[path = "common/reduce_tol.rs"]
-mod tol;
+use crate::reduce_tol as tol;
 
 use magsonde_est::reduce::{
     FrequencyStart, ReduceError, Reduction, ReductionConfig, Series, SineFit, SineFit4Config,

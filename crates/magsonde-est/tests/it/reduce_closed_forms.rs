@@ -1,7 +1,6 @@
 //! Closed forms on synthetic sinusoids: whole-cycle mean and √2·RMS, peak-to-peak and midrange.
 
-#[path = "common/reduce_tol.rs"]
-mod tol;
+use crate::reduce_tol as tol;
 
 use magsonde_est::reduce::{
     CycleWindow, Reduction, ReductionConfig, Series, ac_rms_amplitude, cycle_mean,

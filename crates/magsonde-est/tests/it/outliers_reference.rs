@@ -5,10 +5,8 @@
 //! scipy 1.17.1: `sm.RLM(y, X, M=HuberT(t=c) | TukeyBiweight(c=c)).fit()` with default
 //! options, and an iterative loop over `outlier_test(sm.OLS(y, X).fit(), method='bonf')`.
 
-mod common;
-
-use common::refdata::outliers_cases::{BONF_CASES, RLM_CASES};
-use common::tol::{REF_RTOL, ROBUST_RTOL, assert_scalar, assert_vec, max_rel_err};
+use crate::common::refdata::outliers_cases::{BONF_CASES, RLM_CASES};
+use crate::common::tol::{REF_RTOL, ROBUST_RTOL, assert_scalar, assert_vec, max_rel_err};
 use magsonde_est::ols::FitConfig;
 use magsonde_est::outliers::{
     AfterFit, OutlierPolicy, RobustConfig, RobustNorm, StopReason, apply_policy, fit_robust,
@@ -68,7 +66,7 @@ fn iterative_bonferroni_matches_repeated_outlier_test() {
     }
 }
 
-fn norm_of(c: &common::refdata::RlmCase) -> RobustNorm {
+fn norm_of(c: &crate::common::refdata::RlmCase) -> RobustNorm {
     match c.norm {
         "huber" => RobustNorm::Huber { c: c.c },
         "tukey" => RobustNorm::Tukey { c: c.c },

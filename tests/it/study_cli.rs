@@ -11,8 +11,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-mod html_check;
-
 fn magsonde() -> Command {
     Command::new(env!("CARGO_BIN_EXE_magsonde"))
 }
@@ -358,7 +356,7 @@ fn no_arguments_runs_the_quick_study_into_out() {
 fn report_html_is_self_contained_and_matches_report_md() {
     let s = study();
     let html = std::fs::read_to_string(s.out.join("report.html")).unwrap();
-    let json = html_check::check_report(&html, &s.report);
+    let json = crate::html_check::check_report(&html, &s.report);
     // The numbers of report.md are the numbers of the embedded results.
     assert_eq!(json["report"].as_array().map(Vec::len), Some(5));
     let sf_avg = json["report"][2]["cal"]["sf_average"]["value"]
@@ -380,7 +378,7 @@ fn report_html_is_self_contained_and_matches_report_md() {
     for stem in discrepancy_stems() {
         let dir = s.out.join("hypotheses").join(&stem);
         let h = std::fs::read_to_string(dir.join("report.html")).unwrap();
-        let j = html_check::embedded_json(&h);
+        let j = crate::html_check::embedded_json(&h);
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
                 .unwrap();
@@ -388,7 +386,7 @@ fn report_html_is_self_contained_and_matches_report_md() {
             j, summary,
             "{stem}: embedded results differ from summary.json"
         );
-        html_check::check_well_formed(&h);
-        html_check::check_self_contained(&h);
+        crate::html_check::check_well_formed(&h);
+        crate::html_check::check_self_contained(&h);
     }
 }

@@ -7,11 +7,9 @@
 //! `res.get_prediction(x0).summary_frame(alpha=0.05)`). For WLS cases the per-observation
 //! diagnostics are statsmodels' `OLSInfluence` of the whitened OLS model (see the script).
 
-mod common;
-
-use common::refdata::OlsCase;
-use common::refdata::ols_cases::CASES;
-use common::tol::{REF_RTOL, assert_scalar, assert_vec, max_rel_err};
+use crate::common::refdata::OlsCase;
+use crate::common::refdata::ols_cases::CASES;
+use crate::common::tol::{REF_RTOL, assert_scalar, assert_vec, max_rel_err};
 use magsonde_est::ols::{FitConfig, LinearFit, fit_ols, fit_wls};
 use nalgebra::{DMatrix, DVector};
 
@@ -200,7 +198,7 @@ fn predictions_match_statsmodels() {
                 ("obs_hi", p.obs_hi, pr.obs_hi),
             ] {
                 assert!(
-                    common::tol::close(a, e, REF_RTOL, scale),
+                    crate::common::tol::close(a, e, REF_RTOL, scale),
                     "{}",
                     what(&format!("{s}: {a} vs {e}"))
                 );
@@ -217,7 +215,7 @@ fn predictions_match_statsmodels() {
 /// `cos`/`|sin|` of the printed angles must give the same floats to rounding.
 #[test]
 fn embedded_regressors_follow_from_the_report_tables() {
-    use common::data::{TABLE1, TABLE2, columns};
+    use crate::common::data::{TABLE1, TABLE2, columns};
     let by_name = |s: &str| CASES.iter().find(|c| c.name == s).unwrap();
     let check = |case: &str, x: &[f64], y: &[f64]| {
         let c = by_name(case);

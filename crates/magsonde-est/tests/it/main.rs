@@ -1,0 +1,31 @@
+//! The integration tests of magsonde-est in one binary (one link step), a module
+//! per former test file.
+
+mod calib_reference;
+#[path = "../common/mod.rs"]
+mod common;
+mod design;
+mod design_power;
+mod fieller_set;
+mod freq_fit;
+mod inverse_closed_forms;
+mod inverse_errors;
+mod inverse_report;
+mod ols_errors;
+mod ols_overflow;
+mod ols_props;
+mod ols_reference;
+mod ols_report;
+mod outliers_policies;
+mod outliers_props;
+mod outliers_reference;
+mod rate_models;
+mod reduce_closed_forms;
+mod reduce_errors;
+mod reduce_noise;
+mod reduce_props;
+mod reduce_sine;
+mod reduce_streaming;
+#[path = "../common/reduce_tol.rs"]
+mod reduce_tol;
+mod report_arl_mr_524;
