@@ -5,16 +5,19 @@
 //! as the best of `--repeat` rounds (the rounds interleave the items, so a
 //! burst of load on a shared machine hits them alike):
 //!
-//! - the reference hand loop (`magsonde_mc::bench`): ns per simulated sample
-//!   (warm-up included) and trials/s;
+//! - the reference hand loop (`magsonde_mc::bench`) in lock-step, the twelve
+//!   records of a trial advancing together (`trial_lockstep`, the yardstick),
+//!   and the serial loop one record at a time (`trial`, the yardstick of
+//!   issue 8): ns per simulated sample (warm-up included) and trials/s;
 //! - the generator alone, `Simulator::stream_outputs` (what the engine
 //!   calls), with the block kernel
 //!   the workload uses and with the general per-sample kernel forced
 //!   (`with_general_kernel`, same output): ns per simulated sample;
 //! - the engine end to end (`engine::run_in_pool`, no observer) on 1 thread
 //!   and on `--threads` threads (default: all cores): trials/s;
-//! - the ratios against the targets of docs/performance.md: engine on one
-//!   thread ≥ 0.8 × the loop's trials/s, all threads ≥ 1.9 × one thread
+//! - the ratios against the targets of docs/performance.md: the lock-step
+//!   loop ≥ 1.8 × the serial loop, the engine on one thread ≥ 1.0 × the
+//!   lock-step loop's trials/s, all threads ≥ 1.9 × one thread
 //!   (two cores), with PASS/FAIL; the peak resident memory (VmHWM) of the
 //!   process and the load average before and after (Linux).
 //!
@@ -37,8 +40,10 @@ use crate::error::{CliError, CliResult};
 /// The embedded reference workload.
 pub const REPORT_MC: &str = include_str!("../../scenarios/bench/report-mc.toml");
 
-/// Target: engine trials/s on one thread over the hand loop's.
-pub const TARGET_ENGINE_OVER_LOOP: f64 = 0.8;
+/// Target: engine trials/s on one thread over the lock-step hand loop's.
+pub const TARGET_ENGINE_OVER_LOOP: f64 = 1.0;
+/// Target: the lock-step hand loop's trials/s over the serial loop's.
+pub const TARGET_LOCKSTEP_OVER_SERIAL: f64 = 1.8;
 /// Target: engine trials/s on two threads over one thread.
 pub const TARGET_SCALING_2T: f64 = 1.9;
 
@@ -90,6 +95,8 @@ struct BenchReport {
     load_average_after: Option<String>,
     reference_loop: Figure,
     reference_loop_trials_per_s: f64,
+    reference_serial_loop: Figure,
+    reference_serial_loop_trials_per_s: f64,
     generator_block_kernel: Figure,
     generator_general_kernel: Figure,
     engine_1_thread: Figure,
@@ -200,16 +207,25 @@ pub fn run(args: &BenchArgs) -> CliResult {
 
     let inf = (f64::INFINITY, f64::INFINITY);
     let (mut t_loop, mut t_block, mut t_general, mut t_1, mut t_n) = (inf, inf, inf, inf, inf);
+    let mut t_serial = inf;
     let mut ratio_loop = 0.0;
     let mut last: Option<RunResult> = None;
     for _ in 0..args.repeat {
         let t = Timer::start();
         let mut sum = 0.0;
         for i in 0..args.loop_trials {
-            sum += black_box(reference.trial(sc.monte_carlo.seed, i)).ratio;
+            sum += black_box(reference.trial_lockstep(sc.monte_carlo.seed, i)).ratio;
         }
         t.stop(&mut t_loop);
         ratio_loop = sum / args.loop_trials as f64;
+
+        let t = Timer::start();
+        let mut sum = 0.0;
+        for i in 0..args.loop_trials {
+            sum += black_box(reference.trial(sc.monte_carlo.seed, i)).ratio;
+        }
+        t.stop(&mut t_serial);
+        black_box(sum);
 
         for (slot, s) in [(&mut t_block, &sim), (&mut t_general, &general)] {
             let t = Timer::start();
@@ -251,19 +267,36 @@ pub fn run(args: &BenchArgs) -> CliResult {
         cpu_ns_per_sample: t.1.is_finite().then(|| ns(t.1, samples)),
     };
     let loop_tps = lt / t_loop.0;
+    let serial_tps = lt / t_serial.0;
     let (e1, en) = (et / t_1.0, et / t_n.0);
     // CPU-time form of the first ratio: immune to waiting for a core.
     let cpu_ratio =
         (t_loop.1.is_finite() && t_1.1.is_finite()).then(|| (t_loop.1 / lt) / (t_1.1 / et));
+    let lockstep_cpu =
+        (t_loop.1.is_finite() && t_serial.1.is_finite()).then(|| t_serial.1 / t_loop.1);
     let mut checks = vec![Check {
-        what: "engine on 1 thread / reference loop (trials/s, wall)",
+        what: "lock-step loop / serial loop (trials/s, wall)",
+        value: loop_tps / serial_tps,
+        target: TARGET_LOCKSTEP_OVER_SERIAL,
+        pass: loop_tps / serial_tps >= TARGET_LOCKSTEP_OVER_SERIAL,
+    }];
+    if let Some(v) = lockstep_cpu {
+        checks.push(Check {
+            what: "lock-step loop / serial loop (trials per CPU-s)",
+            value: v,
+            target: TARGET_LOCKSTEP_OVER_SERIAL,
+            pass: v >= TARGET_LOCKSTEP_OVER_SERIAL,
+        });
+    }
+    checks.push(Check {
+        what: "engine on 1 thread / lock-step loop (trials/s, wall)",
         value: e1 / loop_tps,
         target: TARGET_ENGINE_OVER_LOOP,
         pass: e1 / loop_tps >= TARGET_ENGINE_OVER_LOOP,
-    }];
+    });
     if let Some(v) = cpu_ratio {
         checks.push(Check {
-            what: "engine on 1 thread / reference loop (trials per CPU-s)",
+            what: "engine on 1 thread / lock-step loop (trials per CPU-s)",
             value: v,
             target: TARGET_ENGINE_OVER_LOOP,
             pass: v >= TARGET_ENGINE_OVER_LOOP,
@@ -286,6 +319,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
         load_average_after: load_after,
         reference_loop: fig(t_loop, samples_loop),
         reference_loop_trials_per_s: loop_tps,
+        reference_serial_loop: fig(t_serial, samples_loop),
+        reference_serial_loop_trials_per_s: serial_tps,
         generator_block_kernel: fig(t_block, samples_loop),
         generator_general_kernel: fig(t_general, samples_loop),
         engine_1_thread: fig(t_1, samples_engine),
@@ -335,11 +370,16 @@ fn format_report(r: &BenchReport) -> String {
         f.cpu_ns_per_sample
             .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"))
     };
-    let rows: [(String, &Figure, Option<f64>); 5] = [
+    let rows: [(String, &Figure, Option<f64>); 6] = [
         (
-            "reference hand loop".to_owned(),
+            "hand loop, lock-step".to_owned(),
             &r.reference_loop,
             Some(r.reference_loop_trials_per_s),
+        ),
+        (
+            "hand loop, serial".to_owned(),
+            &r.reference_serial_loop,
+            Some(r.reference_serial_loop_trials_per_s),
         ),
         (
             "generator, block kernel".to_owned(),

@@ -79,6 +79,25 @@ pub struct ReferenceWorkload {
 /// Length of the phasor's rotation table (samples per exact `sin_cos`).
 const TABLE: usize = 128;
 
+/// Records advanced together by [`ReferenceWorkload::trial_lockstep`]: the
+/// twelve records of report-mc in one group.
+pub const LOCKSTEP_LANES: usize = 12;
+
+/// `1.5·2^52`: for `|x| ≤ 2^51`, `(x + MAGIC) − MAGIC` is `x` rounded to
+/// the nearest integer, ties to even.
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Nearest integer, ties away from zero, of a clamped code `x ≥ −½`
+/// (`floor(x + ½)`; −½ gives −0): ties to even by the `MAGIC` addition, then
+/// a tie that went down goes up. Two adds, a compare and a select, which
+/// the compiler vectorizes on any x86-64 (a float-to-integer conversion
+/// or `floor` is not vectorized without SSE4.1).
+#[inline(always)]
+fn round_code(x: f64) -> f64 {
+    let r = (x + MAGIC) - MAGIC;
+    if x - r == 0.5 { r + 1.0 } else { r }
+}
+
 /// One trial of the reference loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferenceTrial {
@@ -176,9 +195,7 @@ impl ReferenceWorkload {
                 y = a * y + one_a * (dc + ps * c + pc * s);
                 let z: f64 = rng.sample(StandardNormal);
                 let v = y + self.sigma * z;
-                // Nearest, ties away from zero, for the clamped
-                // (non-negative) range: floor(v + ½) by truncation.
-                let q = ((v.clamp(lo_code - 0.5, hi_code + 0.25) + 0.5) as i64) as f64;
+                let q = round_code(v.clamp(lo_code - 0.5, hi_code + 0.25));
                 sum += q;
                 lo = if q < lo { q } else { lo };
                 hi = if q > hi { q } else { hi };
@@ -188,15 +205,161 @@ impl ReferenceWorkload {
         (sum / self.kept as f64, 0.5 * (hi - lo))
     }
 
+    /// The records of [`ReferenceWorkload::trial_lockstep`] advanced
+    /// together: `L` records in structure-of-arrays form (one array per
+    /// quantity, one slot per record), so the `L` first-order recursions of
+    /// a step are `L` independent multiply-adds the compiler vectorizes and
+    /// no sample waits on the previous sample of its own record but one
+    /// step of latency shared by all `L`. The sinusoid comes from the
+    /// rotation table as in [`ReferenceWorkload::record`]; each record
+    /// draws its roll phase and then its deviates, in sample order, from its
+    /// own stream `rngs[r]`. Returns per record (mean, (max − min)/2).
+    ///
+    /// Never inlined, for the reason given at [`ReferenceWorkload::record`].
+    #[inline(never)]
+    pub fn records_lockstep<const L: usize, R: Rng>(
+        &self,
+        angles_deg: &[f64; L],
+        rngs: &mut [R; L],
+    ) -> [(f64, f64); L] {
+        let (st2, ct2) = self.mount_deg.to_radians().sin_cos();
+        let k = self.scale_factor * self.field;
+        let mut phi0 = [0.0; L];
+        let mut dc = [0.0; L];
+        let mut amp = [0.0; L];
+        for r in 0..L {
+            phi0[r] = rngs[r].random::<f64>() * TAU;
+            let (sm, cm) = angles_deg[r].to_radians().sin_cos();
+            dc[r] = self.bias + k * ct2 * cm;
+            amp[r] = k * st2 * sm;
+        }
+        let a = (-TAU * self.cutoff_hz / self.fs_hz).exp();
+        let one_a = 1.0 - a;
+        let w_rad = TAU * self.spin_hz / self.fs_hz;
+        let rebuilt;
+        let tables = if self.tables.2 == w_rad {
+            &*self.tables
+        } else {
+            rebuilt = Self::tables_for(w_rad);
+            &rebuilt
+        };
+        let (lo_code, hi_code) = (self.codes.0 - 0.5, self.codes.1 + 0.25);
+        let mut sum = [0.0; L];
+        let mut lo = [f64::INFINITY; L];
+        let mut hi = [f64::NEG_INFINITY; L];
+        let mut y = dc;
+        let mut yb = vec![[0.0; L]; TABLE];
+        let total = self.warmup + self.kept;
+        let mut n = 0;
+        while n < total {
+            let mut ps = [0.0; L];
+            let mut pc = [0.0; L];
+            for r in 0..L {
+                let (s0, c0) = (phi0[r] + w_rad * (n as f64 - self.warmup as f64)).sin_cos();
+                ps[r] = amp[r] * s0;
+                pc[r] = amp[r] * c0;
+            }
+            let len = TABLE.min(total - n);
+            let (cos_t, sin_t) = (&tables.0[..len], &tables.1[..len]);
+            let j0 = self.warmup.saturating_sub(n).min(len);
+            for (&c, &s) in cos_t[..j0].iter().zip(&sin_t[..j0]) {
+                for r in 0..L {
+                    y[r] = a * y[r] + one_a * (dc[r] + ps[r] * c + pc[r] * s);
+                }
+            }
+            if j0 < len {
+                // The kept steps in three passes over the block: the
+                // recursions across the records; the deviates record by
+                // record (each stream's state stays in registers for the
+                // whole block); rounding and the running sums, minima and
+                // maxima across the records again.
+                let kept = len - j0;
+                for (yj, (&c, &s)) in yb[..kept]
+                    .iter_mut()
+                    .zip(cos_t[j0..].iter().zip(&sin_t[j0..]))
+                {
+                    for r in 0..L {
+                        y[r] = a * y[r] + one_a * (dc[r] + ps[r] * c + pc[r] * s);
+                    }
+                    *yj = y;
+                }
+                for (r, rng) in rngs.iter_mut().enumerate() {
+                    for yj in &mut yb[..kept] {
+                        let z: f64 = rng.sample(StandardNormal);
+                        yj[r] += self.sigma * z;
+                    }
+                }
+                for yj in &yb[..kept] {
+                    for r in 0..L {
+                        let q = round_code(yj[r].clamp(lo_code, hi_code));
+                        sum[r] += q;
+                        lo[r] = if q < lo[r] { q } else { lo[r] };
+                        hi[r] = if q > hi[r] { q } else { hi[r] };
+                    }
+                }
+            }
+            n += len;
+        }
+        let mut out = [(0.0, 0.0); L];
+        for r in 0..L {
+            out[r] = (sum[r] / self.kept as f64, 0.5 * (hi[r] - lo[r]));
+        }
+        out
+    }
+
+    /// Trial `trial` with the records in lock-step
+    /// ([`ReferenceWorkload::records_lockstep`], groups of
+    /// [`LOCKSTEP_LANES`] records; a remainder runs one record at a time)
+    /// and the same seeding, model and reduction as
+    /// [`ReferenceWorkload::trial`]: the same numbers up to the last bits of
+    /// the phasor, not bit for bit (the phase of a block is computed the
+    /// same way, so in practice they agree exactly; the test
+    /// `tests/bench_reference.rs` compares them).
+    ///
+    /// This is the yardstick the engine is measured against (issue 15):
+    /// the serial [`ReferenceWorkload::trial`] spends most of a warm-up
+    /// sample waiting on the filter recursion of the previous one.
+    pub fn trial_lockstep(&self, seed: u64, trial: u64) -> ReferenceTrial {
+        let n = self.angles_deg.len();
+        let mut reduced = Vec::with_capacity(n);
+        let mut chunks = self.angles_deg.chunks_exact(LOCKSTEP_LANES);
+        let mut r0 = 0u64;
+        for group in &mut chunks {
+            let angles: &[f64; LOCKSTEP_LANES] = group.try_into().expect("exact chunk");
+            let mut rngs: [_; LOCKSTEP_LANES] =
+                std::array::from_fn(|i| RecordKey::new(seed, 0, trial, r0 + i as u64).rng());
+            reduced.extend_from_slice(&self.records_lockstep(angles, &mut rngs));
+            r0 += LOCKSTEP_LANES as u64;
+        }
+        for &angle in chunks.remainder() {
+            let mut rng = RecordKey::new(seed, 0, trial, r0).rng();
+            reduced.push(self.record(angle, &mut rng));
+            r0 += 1;
+        }
+        self.fit(&reduced)
+    }
+
     /// Trial `trial` with the engine's record seeding
-    /// (`RecordKey { seed, 0, trial, r }`).
+    /// (`RecordKey { seed, 0, trial, r }`), one record at a time.
     pub fn trial(&self, seed: u64, trial: u64) -> ReferenceTrial {
+        let reduced: Vec<(f64, f64)> = self
+            .angles_deg
+            .iter()
+            .enumerate()
+            .map(|(r, &angle)| {
+                let mut rng = RecordKey::new(seed, 0, trial, r as u64).rng();
+                self.record(angle, &mut rng)
+            })
+            .collect();
+        self.fit(&reduced)
+    }
+
+    /// The two OLS slopes of a trial from its records' (mean, (max − min)/2).
+    fn fit(&self, reduced: &[(f64, f64)]) -> ReferenceTrial {
         let n = self.angles_deg.len();
         let (mut sx1, mut sy1, mut sxx1, mut sxy1) = (0.0, 0.0, 0.0, 0.0);
         let (mut sx2, mut sy2, mut sxx2, mut sxy2) = (0.0, 0.0, 0.0, 0.0);
-        for (r, &angle) in self.angles_deg.iter().enumerate() {
-            let mut rng = RecordKey::new(seed, 0, trial, r as u64).rng();
-            let (mean, half_p2p) = self.record(angle, &mut rng);
+        for (&angle, &(mean, half_p2p)) in self.angles_deg.iter().zip(reduced) {
             let rad = angle.to_radians();
             let (x1, x2) = (rad.cos(), rad.sin().abs());
             sx1 += x1;

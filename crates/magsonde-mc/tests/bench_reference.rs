@@ -67,3 +67,30 @@ fn reference_loop_agrees_with_the_engine() {
         "ratio {ratio}, gain {gain}"
     );
 }
+
+/// The lock-step loop runs the same model on the same streams as the serial
+/// loop, with the same expressions per record: it gives the same trials
+/// (exactly, here; the doc comment allows the last bits of the phasor).
+#[test]
+fn lockstep_loop_equals_the_serial_loop() {
+    let w = ReferenceWorkload::report_mc();
+    for trial in 0..20 {
+        let (a, b) = (w.trial(7, trial), w.trial_lockstep(7, trial));
+        for (x, y) in [
+            (a.sf_average, b.sf_average),
+            (a.sf_amplitude, b.sf_amplitude),
+            (a.ratio, b.ratio),
+        ] {
+            assert!(
+                (x - y).abs() <= 1e-12 * x.abs(),
+                "trial {trial}: {x} vs {y}"
+            );
+        }
+    }
+    // A record count that is not a multiple of the lanes takes the
+    // remainder one record at a time.
+    let mut w13 = ReferenceWorkload::report_mc();
+    w13.angles_deg.push(100.0);
+    let (a, b) = (w13.trial(7, 3), w13.trial_lockstep(7, 3));
+    assert!((a.ratio - b.ratio).abs() <= 1e-12 * a.ratio.abs());
+}
