@@ -248,7 +248,7 @@ impl ReferenceWorkload {
         let mut lo = [f64::INFINITY; L];
         let mut hi = [f64::NEG_INFINITY; L];
         let mut y = dc;
-        let mut yb = vec![[0.0; L]; TABLE];
+        let mut yb = [[0.0; L]; TABLE];
         let total = self.warmup + self.kept;
         let mut n = 0;
         while n < total {

@@ -663,6 +663,90 @@ impl<const N: usize> Step for Ss<N> {
     }
 }
 
+/// One filter step of `L` records in lock-step: the same coefficients, one
+/// state per record (lane). Implemented by [`Pass`] and [`SsLanes`].
+pub(crate) trait LaneStep<const L: usize> {
+    fn step_lanes(&mut self, u: &[f64; L]) -> [f64; L];
+}
+
+impl<const L: usize> LaneStep<L> for Pass {
+    #[inline(always)]
+    fn step_lanes(&mut self, u: &[f64; L]) -> [f64; L] {
+        *u
+    }
+}
+
+/// `L` state-space runners of order `N` with the same coefficients, the
+/// states in structure-of-arrays form (`x[i][r]`: state `i` of lane `r`).
+///
+/// `LaneStep::step_lanes` does, per lane, exactly the operations of
+/// `Ss::step` in the same order (`y = d·u`, then `y += c_i x_i` for
+/// `i = 0, 1, …`; `x'_i = b_i u`, then `x'_i += a_ij x_j` for `j = 0, 1, …`),
+/// so every lane is bit for bit the single runner; only the loops are
+/// turned inside out, the lane loop innermost, so the `L` independent
+/// recursions are vector operations and their latencies overlap.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SsLanes<const N: usize, const L: usize> {
+    a: [[f64; N]; N],
+    b: [f64; N],
+    c: [f64; N],
+    d: f64,
+    x: [[f64; L]; N],
+}
+
+impl<const N: usize, const L: usize> SsLanes<N, L> {
+    /// The lanes of `runner(init, dcs[r])` for `r < L` (see
+    /// [`DiscreteFilter::runner`]).
+    pub(crate) fn new(f: &DiscreteFilter, init: InitialState, dcs: &[f64; L]) -> Self {
+        let s = Ss::<N>::from_filter(f);
+        let mut x = [[0.0; L]; N];
+        for (r, &dc) in dcs.iter().enumerate() {
+            let mut sr = s;
+            if init == InitialState::SteadyState {
+                sr.set_x(f.x_unit(), dc);
+            }
+            for i in 0..N {
+                x[i][r] = sr.x[i];
+            }
+        }
+        SsLanes {
+            a: s.a,
+            b: s.b,
+            c: s.c,
+            d: s.d,
+            x,
+        }
+    }
+}
+
+impl<const N: usize, const L: usize> LaneStep<L> for SsLanes<N, L> {
+    #[inline(always)]
+    fn step_lanes(&mut self, u: &[f64; L]) -> [f64; L] {
+        let mut y = [0.0; L];
+        for r in 0..L {
+            y[r] = self.d * u[r];
+        }
+        for i in 0..N {
+            for r in 0..L {
+                y[r] += self.c[i] * self.x[i][r];
+            }
+        }
+        let mut xn = [[0.0; L]; N];
+        for (i, xi) in xn.iter_mut().enumerate() {
+            for r in 0..L {
+                xi[r] = self.b[i] * u[r];
+            }
+            for j in 0..N {
+                for r in 0..L {
+                    xi[r] += self.a[i][j] * self.x[j][r];
+                }
+            }
+        }
+        self.x = xn;
+        y
+    }
+}
+
 /// A running filter (state + coefficients), created by [`DiscreteFilter::runner`].
 #[derive(Debug, Clone)]
 #[allow(missing_docs)]

@@ -73,9 +73,15 @@ use rand::distr::{Distribution, StandardUniform};
 use rand_distr::StandardNormal;
 use serde::Serialize;
 
+mod lanes;
+
+pub use lanes::LANES;
+
 use crate::adc::{Adc, floor_fast};
 use crate::error::{SimError, SimWarning, finite};
-use crate::filter::{DiscreteFilter, FilterRunner, FrequencyResponse, Step, check_freq};
+use crate::filter::{
+    DiscreteFilter, FilterRunner, FrequencyResponse, Pass, SsLanes, Step, check_freq,
+};
 use crate::geometry::cos_sin_deg;
 use crate::noise::NoisePlacement;
 use crate::spec::{RecordSpec, RollPhase, SensorModel};
@@ -773,6 +779,150 @@ impl Simulator {
         E: FnMut(&[f64]),
     {
         self.stream_impl(angle_deg, rng, false, |_, b| emit(b.output))
+    }
+
+    /// Streams the records at angles `angles[r]` (degrees, finite) from the
+    /// streams `rngs[r]` together, calling `emit(r, block)` for every block
+    /// of kept samples of record `r`: per record exactly the blocks, values
+    /// and random draws of [`Simulator::stream_blocks`]`(angles[r], &mut
+    /// rngs[r], …)`, bit for bit.
+    ///
+    /// With the block kernel ([`Simulator::uses_block_kernel`]) the
+    /// records run in groups of [`LANES`] through the lock-step kernel (the
+    /// filter recursions of a group advance together, see the `lanes`
+    /// module); a remainder of fewer than [`LANES`] records, and every
+    /// record of a configuration that needs the general kernel, runs one
+    /// record at a time. Within a block the records are emitted in order;
+    /// the blocks of different records interleave, so a caller keeps one
+    /// reduction per record. Every angle is checked before anything is
+    /// simulated.
+    ///
+    /// # Panics
+    /// If `angles` and `rngs` differ in length (a caller's bug).
+    pub fn stream_blocks_group<R, E>(
+        &self,
+        angles: &[f64],
+        rngs: &mut [R],
+        mut emit: E,
+    ) -> Result<(), SimError>
+    where
+        R: Rng,
+        E: FnMut(usize, &SampleBlock<'_>),
+    {
+        self.group_impl::<true, R, _>(angles, rngs, true, |r, _, b| emit(r, b))
+    }
+
+    /// [`Simulator::stream_blocks_group`] for a caller that needs the ADC
+    /// output only (what [`Simulator::stream_outputs`] is to
+    /// [`Simulator::stream_blocks`]): `emit(r, output)`, the values exactly
+    /// those of `stream_outputs` per record.
+    ///
+    /// # Panics
+    /// If `angles` and `rngs` differ in length (a caller's bug).
+    pub fn stream_outputs_group<R, E>(
+        &self,
+        angles: &[f64],
+        rngs: &mut [R],
+        mut emit: E,
+    ) -> Result<(), SimError>
+    where
+        R: Rng,
+        E: FnMut(usize, &[f64]),
+    {
+        self.group_impl::<false, R, _>(angles, rngs, false, |r, _, b| emit(r, b.output))
+    }
+
+    fn group_impl<const FULL: bool, R, E>(
+        &self,
+        angles: &[f64],
+        rngs: &mut [R],
+        flags: bool,
+        mut emit: E,
+    ) -> Result<(), SimError>
+    where
+        R: Rng,
+        E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
+    {
+        assert_eq!(angles.len(), rngs.len(), "one stream per record");
+        for &a in angles {
+            finite("angle_deg", a)?;
+        }
+        let mut r0 = 0;
+        if self.uses_block_kernel() {
+            for (ga, gr) in angles.chunks_exact(LANES).zip(rngs.chunks_exact_mut(LANES)) {
+                let ga: &[f64; LANES] = ga.try_into().expect("exact chunk");
+                self.lanes_group::<FULL, R, _>(ga, gr, flags, |r, ph, b| emit(r0 + r, ph, b));
+                r0 += LANES;
+            }
+        }
+        for (r, (&a, rng)) in angles.iter().zip(rngs.iter_mut()).enumerate().skip(r0) {
+            self.stream_impl(a, rng, flags, |ph, b| emit(r, ph, b))?;
+        }
+        Ok(())
+    }
+
+    /// One lock-step group: the plans (each lane's roll phase from its own
+    /// stream, as [`Simulator::stream_blocks`] draws it first), then the
+    /// kernel monomorphized over the ADC and the filter order.
+    fn lanes_group<const FULL: bool, R, E>(
+        &self,
+        angles: &[f64; LANES],
+        rngs: &mut [R],
+        flags: bool,
+        emit: E,
+    ) -> [usize; LANES]
+    where
+        R: Rng,
+        E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
+    {
+        let plans: [Plan; LANES] = std::array::from_fn(|r| self.plan(angles[r], &mut rngs[r]).0);
+        // The DC level of each lane's input at the start, as `dispatch_filter`.
+        let dcs: [f64; LANES] = std::array::from_fn(|r| {
+            let p = &plans[r];
+            p.a_dc + p.drift * (p.m_rel_start as f64 * p.dt)
+        });
+        match &self.sensor.adc {
+            Some(adc) => self.lanes_filter::<FULL, _, _, _>(&plans, &dcs, adc, rngs, flags, emit),
+            None => self.lanes_filter::<FULL, _, _, _>(&plans, &dcs, &NoAdc, rngs, flags, emit),
+        }
+    }
+
+    fn lanes_filter<const FULL: bool, R, Q, E>(
+        &self,
+        p: &[Plan; LANES],
+        dcs: &[f64; LANES],
+        q: &Q,
+        rngs: &mut [R],
+        flags: bool,
+        emit: E,
+    ) -> [usize; LANES]
+    where
+        R: Rng,
+        Q: Quant,
+        E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
+    {
+        let init = self.spec.initial_state();
+        let f = &self.filter;
+        let t = (&self.cos_table[..], &self.sin_table[..]);
+        macro_rules! go {
+            ($filt:expr) => {
+                lanes::run_phasor_lanes::<LANES, FULL, _, _, _, _>(
+                    p, t, $filt, q, rngs, flags, emit,
+                )
+            };
+        }
+        // The orders of `DiscreteFilter::runner`.
+        match f.order() {
+            0 => go!(Pass),
+            1 => go!(SsLanes::<1, LANES>::new(f, init, dcs)),
+            2 => go!(SsLanes::<2, LANES>::new(f, init, dcs)),
+            3 => go!(SsLanes::<3, LANES>::new(f, init, dcs)),
+            4 => go!(SsLanes::<4, LANES>::new(f, init, dcs)),
+            5 => go!(SsLanes::<5, LANES>::new(f, init, dcs)),
+            6 => go!(SsLanes::<6, LANES>::new(f, init, dcs)),
+            7 => go!(SsLanes::<7, LANES>::new(f, init, dcs)),
+            _ => go!(SsLanes::<8, LANES>::new(f, init, dcs)),
+        }
     }
 
     /// Which kernel [`Simulator::stream_blocks`] runs for this configuration:

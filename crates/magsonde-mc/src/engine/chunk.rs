@@ -145,38 +145,54 @@ impl<'a> PointPlan<'a> {
         let mut accs = self.empty_accs()?;
         let mut rows = Vec::new();
         let buffered = self.streaming.iter().any(Option::is_none);
-        let mut buf: Vec<f64> =
-            Vec::with_capacity(if buffered { self.sim.kept_samples() } else { 0 });
-        let mut reducers: Vec<Option<StreamingReducer>> = self.streaming.clone();
-        let mut records: Vec<Vec<CalRecord>> =
-            vec![Vec::with_capacity(self.angles.len()); ests.len()];
+        let n_rec = self.angles.len();
+        // Per record: its buffer (only when an estimator needs the whole
+        // record) and one streaming reducer per estimator; the records of
+        // a trial are simulated together, so each keeps its own.
+        let mut bufs: Vec<Vec<f64>> = (0..n_rec)
+            .map(|_| Vec::with_capacity(if buffered { self.sim.kept_samples() } else { 0 }))
+            .collect();
+        let mut reducers: Vec<Vec<Option<StreamingReducer>>> = vec![self.streaming.clone(); n_rec];
+        let sim_angles: Vec<f64> = self
+            .angles
+            .iter()
+            .map(|&a| a + self.angle_offset_deg)
+            .collect();
+        let mut rngs = Vec::with_capacity(n_rec);
+        let mut records: Vec<Vec<CalRecord>> = vec![Vec::with_capacity(n_rec); ests.len()];
         let mut ok = vec![true; ests.len()];
         let mut results: Vec<Option<Estimates>> = vec![None; ests.len()];
         for trial in range {
             records.iter_mut().for_each(Vec::clear);
             ok.iter_mut().for_each(|o| *o = true);
-            for (r, &angle) in self.angles.iter().enumerate() {
-                let mut rng = RecordKey::new(self.seed, self.index as u64, trial, r as u64).rng();
+            rngs.clear();
+            rngs.extend(
+                (0..n_rec)
+                    .map(|r| RecordKey::new(self.seed, self.index as u64, trial, r as u64).rng()),
+            );
+            for (buf, reds) in bufs.iter_mut().zip(reducers.iter_mut()) {
                 buf.clear();
-                reducers
-                    .iter_mut()
-                    .flatten()
-                    .for_each(StreamingReducer::reset);
-                self.sim
-                    .stream_outputs(angle + self.angle_offset_deg, &mut rng, |out| {
-                        for red in reducers.iter_mut().flatten() {
-                            red.push(out);
-                        }
-                        if buffered {
-                            buf.extend_from_slice(out);
-                        }
-                    })
-                    .map_err(|error| EngineError::Simulator {
-                        point: self.index,
-                        error,
-                    })?;
+                reds.iter_mut().flatten().for_each(StreamingReducer::reset);
+            }
+            // Every record of the trial in one pass (lock-step where the
+            // block kernel applies; bit for bit the records one at a time),
+            // each block folded into its record's reducers as it comes.
+            self.sim
+                .stream_outputs_group(&sim_angles, &mut rngs, |r, out| {
+                    for red in reducers[r].iter_mut().flatten() {
+                        red.push(out);
+                    }
+                    if buffered {
+                        bufs[r].extend_from_slice(out);
+                    }
+                })
+                .map_err(|error| EngineError::Simulator {
+                    point: self.index,
+                    error,
+                })?;
+            for (r, &angle) in self.angles.iter().enumerate() {
                 let series = if buffered {
-                    Some(Series::new(&buf, self.fs))
+                    Some(Series::new(&bufs[r], self.fs))
                 } else {
                     None
                 };
@@ -185,7 +201,7 @@ impl<'a> PointPlan<'a> {
                         continue;
                     }
                     let reduced: Result<RecordReduction, ReduceError> =
-                        match (&reducers[e], &series) {
+                        match (&reducers[r][e], &series) {
                             (Some(s), _) => s.finish(),
                             (None, Some(Ok(series))) => reduce_record(series, red),
                             (None, Some(Err(err))) => Err(err.clone()),

@@ -1,0 +1,191 @@
+//! The multi-record (lock-step) block kernel: `L` records of one simulator
+//! — the same length, filter, noise and ADC, any angles and roll phases —
+//! advanced together.
+//!
+//! # Why
+//!
+//! A first-order recursion `y = a·y + (1 − a)·u` is a loop-carried chain of
+//! a multiply and an add: one record alone spends most of a warm-up step
+//! waiting for the previous step. `L` records of one trial are independent,
+//! so their recursions can advance in lock-step: per step one vector
+//! operation over the lanes, `L` chains whose latencies overlap.
+//!
+//! # Bit identity
+//!
+//! Per lane the kernel does exactly the arithmetic of the single-record
+//! block kernel (`run_phasor`), in the same order: the phasor of a block
+//! from the lane's own roll phase, the inputs `a_dc + pc·c_j + qs·s_j`, the
+//! filter step of [`crate::filter::SsLanes`] (the single runner's
+//! operations lane by lane), `y + σ·z` with `z` from the lane's own stream
+//! in sample order, and the same quantizer over the same block of kept
+//! samples. Only the order *across* lanes changes, and the lanes share
+//! nothing, so every record, stage and random draw is bit for bit what
+//! [`Simulator::stream_blocks`] gives (`tests/lockstep_kernel.rs`). Rust
+//! never contracts a multiply and an add into an FMA on its own, so the
+//! results do not depend on the vector width the compiler picks either.
+//!
+//! # Layout
+//!
+//! Per block of [`BLOCK`] steps: the inputs and the filter outputs in
+//! step-major arrays (`[step][lane]`, what the recursion reads and writes
+//! as vectors), then per lane the deviates of the kept steps (the lane's
+//! generator state stays in registers for the whole block) into lane-major
+//! `noisy`, the quantizer per lane and one `emit` per lane. The `FULL`
+//! variant also transposes `ideal` and `filtered` into lane-major slices
+//! for [`SampleBlock`]; the outputs-only variant (the Monte Carlo engine)
+//! leaves them empty.
+
+use rand::Rng;
+
+use super::{BLOCK, PhaseFn, Plan, Quant, SampleBlock, normal};
+use crate::filter::LaneStep;
+
+/// Records advanced together by one lock-step kernel call. Four lanes are
+/// two SSE2 vectors or one AVX2 vector of `f64`; more lanes would not fit
+/// the stage buffers in L1 (measured, docs/performance.md).
+pub const LANES: usize = 4;
+
+/// The stage buffers of `L` lanes for one block.
+struct LaneStage<const L: usize> {
+    /// Inputs, step-major.
+    u: [[f64; L]; BLOCK],
+    /// Filter outputs, step-major.
+    y: [[f64; L]; BLOCK],
+    /// Lane-major copies for `FULL` emits.
+    ideal: [[f64; BLOCK]; L],
+    filtered: [[f64; BLOCK]; L],
+    noisy: [[f64; BLOCK]; L],
+    output: [[f64; BLOCK]; L],
+    clipped: [[bool; BLOCK]; L],
+}
+
+/// The lock-step block kernel over `L` lanes with plans `p` (the same
+/// timeline, drift, noise; per-lane amplitudes and phases), filter lanes
+/// `filt` and the lanes' streams `rngs` (length `L`, each already past its
+/// roll-phase draw). Calls `emit(lane, phase, block)` for every block of
+/// kept samples of every lane, lane by lane within a block. Returns the
+/// clipped count per lane.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run_phasor_lanes<const L: usize, const FULL: bool, R, F, Q, E>(
+    p: &[Plan; L],
+    (cos_t, sin_t): (&[f64], &[f64]),
+    mut filt: F,
+    q: &Q,
+    rngs: &mut [R],
+    flags: bool,
+    mut emit: E,
+) -> [usize; L]
+where
+    R: Rng,
+    F: LaneStep<L>,
+    Q: Quant,
+    E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
+{
+    debug_assert_eq!(rngs.len(), L);
+    let p0 = &p[0];
+    let total = p0.n_pre + p0.n_keep;
+    let (cos_t, sin_t) = (&cos_t[..BLOCK], &sin_t[..BLOCK]);
+    let mut st: Box<LaneStage<L>> = Box::new(LaneStage {
+        u: [[0.0; L]; BLOCK],
+        y: [[0.0; L]; BLOCK],
+        ideal: [[0.0; BLOCK]; L],
+        filtered: [[0.0; BLOCK]; L],
+        noisy: [[0.0; BLOCK]; L],
+        output: [[0.0; BLOCK]; L],
+        clipped: [[false; BLOCK]; L],
+    });
+    let a_dc: [f64; L] = std::array::from_fn(|r| p[r].a_dc);
+    let mut clipped = [0usize; L];
+    let mut start = 0usize;
+    let mut n = 0usize;
+    while n < total {
+        let len = BLOCK.min(total - n);
+        let m0 = p0.m_rel_start + n as i64;
+        let mut pc = [0.0; L];
+        let mut qs = [0.0; L];
+        for r in 0..L {
+            let (s, c) = p[r].phase.roll(m0 as f64 * p0.dt).sin_cos();
+            pc[r] = p[r].a_s * s + p[r].a_c * c;
+            qs[r] = p[r].a_s * c - p[r].a_c * s;
+        }
+        let st = &mut *st;
+        if p0.drift == 0.0 {
+            for (j, uj) in st.u[..len].iter_mut().enumerate() {
+                for r in 0..L {
+                    uj[r] = a_dc[r] + pc[r] * cos_t[j] + qs[r] * sin_t[j];
+                }
+            }
+        } else {
+            for (j, uj) in st.u[..len].iter_mut().enumerate() {
+                let t = (m0 + j as i64) as f64 * p0.dt;
+                for r in 0..L {
+                    uj[r] = a_dc[r] + p0.drift * t + pc[r] * cos_t[j] + qs[r] * sin_t[j];
+                }
+            }
+        }
+        for (yj, uj) in st.y[..len].iter_mut().zip(&st.u[..len]) {
+            *yj = filt.step_lanes(uj);
+        }
+        let lo = p0.n_pre.saturating_sub(n).min(len);
+        if lo < len {
+            let kept = len - lo;
+            for (r, rng) in rngs.iter_mut().enumerate() {
+                let z = &mut st.noisy[r][..kept];
+                if p0.sigma_after > 0.0 {
+                    for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
+                        *zj = yj[r] + p0.sigma_after * normal(rng);
+                    }
+                } else {
+                    for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
+                        *zj = yj[r];
+                    }
+                }
+                if FULL {
+                    for (k, (uj, yj)) in st.u[lo..len].iter().zip(&st.y[lo..len]).enumerate() {
+                        st.ideal[r][k] = uj[r];
+                        st.filtered[r][k] = yj[r];
+                    }
+                }
+                let (c, cl) = if flags {
+                    let c = q.q_block(
+                        &st.noisy[r][..kept],
+                        &mut st.output[r][..kept],
+                        &mut st.clipped[r][..kept],
+                    );
+                    (c, &st.clipped[r][..kept])
+                } else {
+                    (
+                        q.q_values(&st.noisy[r][..kept], &mut st.output[r][..kept]),
+                        &[][..],
+                    )
+                };
+                clipped[r] += c;
+                let (ideal, filtered, noisy): (&[f64], &[f64], &[f64]) = if FULL {
+                    (
+                        &st.ideal[r][..kept],
+                        &st.filtered[r][..kept],
+                        &st.noisy[r][..kept],
+                    )
+                } else {
+                    (&[], &[], &[])
+                };
+                emit(
+                    r,
+                    &p[r].phase,
+                    &SampleBlock {
+                        start,
+                        ideal,
+                        filtered,
+                        noisy,
+                        output: &st.output[r][..kept],
+                        clipped: cl,
+                    },
+                );
+            }
+            start += kept;
+        }
+        n += len;
+    }
+    clipped
+}
