@@ -191,14 +191,60 @@ pub struct TrialsSpan {
     pub end: u64,
 }
 
-/// Writes checkpoint.json after waves, throttled so that writing costs at
-/// most about a tenth of the run time.
+/// Writes checkpoint.json after waves.
+///
+/// The calling thread only serializes the document into memory (the long
+/// runs of stored values in the compact base64 form of
+/// `magsonde_mc::stats::bits::packed`); the file is written, synced and
+/// renamed into place by a writer thread while the next wave runs, so the
+/// workers never wait on the disk. At most one write is in flight: a wave
+/// that ends while the previous checkpoint is still being written is not
+/// checkpointed (the next one is). The serialization is throttled so that
+/// it costs at most about a tenth of the calling thread's time (at least
+/// 9 × its last cost between two). [`Checkpointer::finish`] waits for the
+/// last write and reports its error.
 struct Checkpointer<'a> {
     path: PathBuf,
     run: &'a RunIdentity,
     figures: Option<FigureFormat>,
     last_end: Option<Instant>,
     last_cost: Duration,
+    writing: Option<std::thread::JoinHandle<Result<(), String>>>,
+}
+
+impl Checkpointer<'_> {
+    /// Whether a write is still in flight; a finished one is joined and its
+    /// error returned.
+    fn busy(&mut self) -> Result<bool, String> {
+        match &self.writing {
+            Some(h) if !h.is_finished() => Ok(true),
+            Some(_) => {
+                let h = self.writing.take().expect("checked");
+                h.join()
+                    .map_err(|_| "the checkpoint writer panicked".to_owned())??;
+                Ok(false)
+            }
+            None => Ok(false),
+        }
+    }
+
+    /// Waits for the write in flight, if any.
+    fn finish(&mut self) -> Result<(), String> {
+        match self.writing.take() {
+            Some(h) => h
+                .join()
+                .map_err(|_| "the checkpoint writer panicked".to_owned())?,
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Checkpointer<'_> {
+    fn drop(&mut self) {
+        // A run that fails still leaves its last checkpoint complete on
+        // disk (its error, if any, is moot next to the run's own).
+        let _ = self.finish();
+    }
 }
 
 /// checkpoint.json as written (borrowed parts).
@@ -324,8 +370,11 @@ impl Observer for CliObserver<'_, '_> {
         let Some(cp) = self.checkpoint.as_mut() else {
             return Ok(());
         };
-        // Write when the time since the last write is at least 9 times what
-        // the last write took: checkpoints cost at most ~10 % of the run.
+        if cp.busy()? {
+            return Ok(());
+        }
+        // Serialize when the time since the last serialization is at least
+        // 9 times what it took: at most ~10 % of the calling thread.
         if let Some(end) = cp.last_end {
             if end.elapsed() < cp.last_cost * 9 {
                 return Ok(());
@@ -353,12 +402,18 @@ impl Observer for CliObserver<'_, '_> {
             state,
             histograms: self.hist.as_deref(),
         };
-        io::write_atomic(&cp.path, |w| {
-            serde_json::to_writer(&mut *w, &doc)?;
-            w.write_all(b"\n")?;
-            Ok(())
-        })
-        .map_err(|e| e.to_string())?;
+        let mut bytes = Vec::with_capacity(1 << 16);
+        serde_json::to_writer(&mut bytes, &doc).map_err(|e| e.to_string())?;
+        bytes.push(b'\n');
+        let path = cp.path.clone();
+        cp.writing = Some(
+            std::thread::Builder::new()
+                .name("checkpoint".into())
+                .spawn(move || {
+                    io::write_atomic(&path, |w| Ok(w.write_all(&bytes)?)).map_err(|e| e.to_string())
+                })
+                .map_err(|e| format!("cannot start the checkpoint writer: {e}"))?,
+        );
         cp.last_cost = t0.elapsed();
         cp.last_end = Some(Instant::now());
         Ok(())
@@ -600,6 +655,7 @@ fn execute(
         figures: settings.figures,
         last_end: None,
         last_cost: Duration::ZERO,
+        writing: None,
     });
     let result = {
         let mut obs = CliObserver {
@@ -614,11 +670,17 @@ fn execute(
             pool: Some(&pool),
             resume: start.state.as_ref(),
         };
-        engine::run_with(&points, &cfg, &opts, &mut obs).map_err(|e| match e {
+        let result = engine::run_with(&points, &cfg, &opts, &mut obs).map_err(|e| match e {
             // A state that does not fit the scenario: a bad checkpoint.
             engine::EngineError::Resume(_) => bad_file(&out.join(CHECKPOINT_FILE), e),
             e => CliError::runtime(anyhow!(e)),
-        })?
+        })?;
+        // The last checkpoint write ends before the outputs replace it.
+        if let Some(cp) = obs.checkpoint.as_mut() {
+            cp.finish()
+                .map_err(|e| CliError::runtime(anyhow!("writing the checkpoint failed: {e}")))?;
+        }
+        result
     };
     if let Some(bar) = &bar {
         bar.finish_and_clear();
