@@ -491,6 +491,18 @@ fn trials_total(points: &[(SweepPoint, Scenario)]) -> u64 {
 }
 
 /// A fixed-count run (optionally resumed), checkpointing after each wave.
+///
+/// Each point's chunks run in waves of at most [`EngineConfig::wave_chunks`]
+/// chunks, and after every wave the observer gets its rows, the progress
+/// and a checkpoint, as if the points ran one after the other. But the
+/// waves of consecutive points run *together* in one parallel batch as
+/// long as the batch holds at most `wave_chunks` chunks: a run of many
+/// small points (a few chunks each) keeps every thread busy instead of
+/// running each point's few chunks alone. The chunk partition of every
+/// point and the fold (chunk order within a point, from empty
+/// accumulators) are those of one point at a time, and the observer sees
+/// the same calls in the same order with the same states, so the results
+/// and checkpoints are the same bits.
 fn run_fixed(
     points: &[(SweepPoint, Scenario)],
     cfg: &EngineConfig,
@@ -511,83 +523,140 @@ fn run_fixed(
         trials_total: trials_total(points),
     };
     let want_rows = obs.wants_trial_rows();
-    let mut out = Vec::with_capacity(points.len());
-    for (i, (point, sc)) in points.iter().enumerate() {
-        progress.point = i;
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
-        let trials = sc.monte_carlo.trials;
-        if i >= state.finished.len() {
-            let n_chunks = chunk_count(trials, cfg.chunk_size);
-            let mut cur = match state.current.take() {
-                Some(c) => c,
-                None => PointProgress {
-                    index: point.index,
-                    chunks_done: 0,
-                    totals: plan.empty_accs()?,
-                },
-            };
-            while cur.chunks_done < n_chunks {
-                let end = cur
-                    .chunks_done
-                    .saturating_add(cfg.wave_chunks as u64)
-                    .min(n_chunks);
-                let wave: Vec<Range<u64>> = (cur.chunks_done..end)
-                    .map(|c| chunk_range(c, cfg.chunk_size, trials))
-                    .collect();
-                let outs = plan.run_wave(&wave, want_rows, opts.pool);
-                for (res, r) in outs.into_iter().zip(&wave) {
-                    let chunk_out = res?;
-                    fold_into(&mut cur.totals, &chunk_out.accs)?;
-                    if want_rows {
-                        obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
-                    }
-                    cur.chunks_done += 1;
-                    progress.trials_done += r.end - r.start;
-                }
-                obs.progress(&progress);
-                if cur.chunks_done == n_chunks {
-                    state.finished.push(FinishedPoint {
-                        index: point.index,
-                        trials,
-                        summaries: cur
-                            .totals
-                            .iter()
-                            .map(QuantityAccumulator::summary)
-                            .collect(),
-                    });
-                    obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-                    break;
-                }
-                state.current = Some(cur);
-                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-                cur = state.current.take().ok_or_else(|| {
-                    EngineError::Resume("internal: the point in progress vanished".into())
-                })?;
+    let plans = points
+        .iter()
+        .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles))
+        .collect::<Result<Vec<_>, _>>()?;
+    let n_chunks: Vec<u64> = points
+        .iter()
+        .map(|(_, sc)| chunk_count(sc.monte_carlo.trials, cfg.chunk_size))
+        .collect();
+    let start_point = |k: usize| -> Result<PointProgress, EngineError> {
+        Ok(PointProgress {
+            index: points[k].0.index,
+            chunks_done: 0,
+            totals: plans[k].empty_accs()?,
+        })
+    };
+    let finish = |state: &mut ResumeState, cur: PointProgress| {
+        let k = state.finished.len();
+        state.finished.push(FinishedPoint {
+            index: points[k].0.index,
+            trials: points[k].1.monte_carlo.trials,
+            summaries: cur
+                .totals
+                .iter()
+                .map(QuantityAccumulator::summary)
+                .collect(),
+        });
+    };
+    let w = cfg.wave_chunks as u64;
+    let mut cur = state.current.take();
+    while state.finished.len() < points.len() {
+        let i = state.finished.len();
+        let c = match cur.take() {
+            Some(c) => c,
+            None => start_point(i)?,
+        };
+        if c.chunks_done == n_chunks[i] {
+            // No chunks left (zero trials, or resumed exactly at its end).
+            finish(&mut state, c);
+            continue;
+        }
+        // The batch: the next waves (point, chunks a..b) while they fit.
+        let mut batch: Vec<(usize, u64, u64)> = Vec::new();
+        let (mut k, mut next, mut total) = (i, c.chunks_done, 0u64);
+        while k < points.len() {
+            if next >= n_chunks[k] {
+                k += 1;
+                next = 0;
+                continue;
             }
-            if cur.chunks_done == n_chunks && state.finished.len() == i {
-                // A point with no chunks left at the start (zero trials, or
-                // resumed exactly at its end).
-                state.finished.push(FinishedPoint {
-                    index: point.index,
-                    trials,
-                    summaries: cur
-                        .totals
-                        .iter()
-                        .map(QuantityAccumulator::summary)
-                        .collect(),
-                });
+            let end = next.saturating_add(w).min(n_chunks[k]);
+            if !batch.is_empty() && total + (end - next) > w {
+                break;
+            }
+            batch.push((k, next, end));
+            total += end - next;
+            next = end;
+        }
+        let chunks: Vec<(usize, Range<u64>)> = batch
+            .iter()
+            .flat_map(|&(k, a, b)| {
+                let trials = points[k].1.monte_carlo.trials;
+                (a..b).map(move |ch| (k, chunk_range(ch, cfg.chunk_size, trials)))
+            })
+            .collect();
+        let mut outs = run_wave(&plans, &chunks, want_rows, opts.pool)
+            .into_iter()
+            .zip(&chunks);
+        let mut c = Some(c);
+        for &(k, a, b) in &batch {
+            // Every point before this wave's is merged (or has no chunks).
+            while state.finished.len() < k {
+                let done = match c.take() {
+                    Some(done) => done,
+                    None => start_point(state.finished.len())?,
+                };
+                finish(&mut state, done);
+            }
+            let mut cc = match c.take() {
+                Some(cc) => cc,
+                None => start_point(k)?,
+            };
+            for _ in a..b {
+                let (res, (_, r)) = outs.next().expect("one result per chunk");
+                let chunk_out = res?;
+                fold_into(&mut cc.totals, &chunk_out.accs)?;
+                if want_rows {
+                    obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
+                }
+                cc.chunks_done += 1;
+                progress.trials_done += r.end - r.start;
+            }
+            progress.point = k;
+            obs.progress(&progress);
+            if cc.chunks_done == n_chunks[k] {
+                finish(&mut state, cc);
+                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+            } else {
+                state.current = Some(cc);
+                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+                c = state.current.take();
             }
         }
-        let fin = &state.finished[i];
+        cur = c;
+    }
+    let mut out = Vec::with_capacity(points.len());
+    for (((point, sc), plan), fin) in points.iter().zip(&plans).zip(&state.finished) {
         out.push(PointResult {
             point: point.clone(),
-            trials,
+            trials: sc.monte_carlo.trials,
             filter: plan.filter_truth(),
             adaptive: None,
             rows: plan.rows(point, sc, &fin.summaries),
         });
     }
     Ok(RunResult { points: out })
+}
+
+/// Run the chunks `wave` (of the points `plans[k]`) in parallel; results in
+/// the order of `wave`.
+fn run_wave(
+    plans: &[PointPlan<'_>],
+    wave: &[(usize, Range<u64>)],
+    want_rows: bool,
+    pool: Option<&rayon::ThreadPool>,
+) -> Vec<Result<ChunkOut, EngineError>> {
+    let work = || -> Vec<Result<ChunkOut, EngineError>> {
+        wave.par_iter()
+            .map(|(k, r)| plans[*k].run_chunk(r.clone(), want_rows))
+            .collect()
+    };
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
 }
 
 fn run_adaptive(
