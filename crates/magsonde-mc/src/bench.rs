@@ -217,7 +217,7 @@ impl ReferenceWorkload {
     ///
     /// Never inlined, for the reason given at [`ReferenceWorkload::record`].
     #[inline(never)]
-    pub fn records_lockstep<const L: usize, R: Rng>(
+    pub fn records_lockstep<const L: usize, R: Rng + Clone>(
         &self,
         angles_deg: &[f64; L],
         rngs: &mut [R; L],
@@ -284,10 +284,13 @@ impl ReferenceWorkload {
                     *yj = y;
                 }
                 for (r, rng) in rngs.iter_mut().enumerate() {
+                    // A local copy keeps the stream's state in registers.
+                    let mut g = rng.clone();
                     for yj in &mut yb[..kept] {
-                        let z: f64 = rng.sample(StandardNormal);
+                        let z: f64 = g.sample(StandardNormal);
                         yj[r] += self.sigma * z;
                     }
+                    *rng = g;
                 }
                 for yj in &yb[..kept] {
                     for r in 0..L {

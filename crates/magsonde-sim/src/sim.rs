@@ -806,7 +806,7 @@ impl Simulator {
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng,
+        R: Rng + Clone,
         E: FnMut(usize, &SampleBlock<'_>),
     {
         self.group_impl::<true, R, _>(angles, rngs, true, |r, _, b| emit(r, b))
@@ -826,7 +826,7 @@ impl Simulator {
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng,
+        R: Rng + Clone,
         E: FnMut(usize, &[f64]),
     {
         self.group_impl::<false, R, _>(angles, rngs, false, |r, _, b| emit(r, b.output))
@@ -840,7 +840,7 @@ impl Simulator {
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng,
+        R: Rng + Clone,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {
         assert_eq!(angles.len(), rngs.len(), "one stream per record");
@@ -872,7 +872,7 @@ impl Simulator {
         emit: E,
     ) -> [usize; LANES]
     where
-        R: Rng,
+        R: Rng + Clone,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {
         let plans: [Plan; LANES] = std::array::from_fn(|r| self.plan(angles[r], &mut rngs[r]).0);
@@ -897,7 +897,7 @@ impl Simulator {
         emit: E,
     ) -> [usize; LANES]
     where
-        R: Rng,
+        R: Rng + Clone,
         Q: Quant,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {

@@ -77,7 +77,7 @@ pub(super) fn run_phasor_lanes<const L: usize, const FULL: bool, R, F, Q, E>(
     mut emit: E,
 ) -> [usize; L]
 where
-    R: Rng,
+    R: Rng + Clone,
     F: LaneStep<L>,
     Q: Quant,
     E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
@@ -133,9 +133,14 @@ where
             for (r, rng) in rngs.iter_mut().enumerate() {
                 let z = &mut st.noisy[r][..kept];
                 if p0.sigma_after > 0.0 {
+                    // A local copy of the stream for the block: its state
+                    // stays in registers (through `&mut` it is stored back
+                    // after every draw), then is written back once.
+                    let mut g = rng.clone();
                     for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
-                        *zj = yj[r] + p0.sigma_after * normal(rng);
+                        *zj = yj[r] + p0.sigma_after * normal(&mut g);
                     }
+                    *rng = g;
                 } else {
                     for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
                         *zj = yj[r];
