@@ -9,10 +9,11 @@
 //!   records of a trial advancing together (`trial_lockstep`, the yardstick),
 //!   and the serial loop one record at a time (`trial`, the yardstick of
 //!   issue 8): ns per simulated sample (warm-up included) and trials/s;
-//! - the generator alone, `Simulator::stream_outputs` (what the engine
-//!   calls), with the block kernel
-//!   the workload uses and with the general per-sample kernel forced
-//!   (`with_general_kernel`, same output): ns per simulated sample;
+//! - the generator alone: `Simulator::stream_outputs` one record at a time
+//!   with the block kernel and with the general per-sample kernel forced
+//!   (`with_general_kernel`, same output), and `stream_outputs_group` (what
+//!   the engine calls: the twelve records of a trial through the lock-step
+//!   kernel, same output): ns per simulated sample;
 //! - the engine end to end (`engine::run_in_pool`, no observer) on 1 thread
 //!   and on `--threads` threads (default: all cores): trials/s;
 //! - the ratios against the targets of docs/performance.md: the lock-step
@@ -98,6 +99,7 @@ struct BenchReport {
     reference_serial_loop: Figure,
     reference_serial_loop_trials_per_s: f64,
     generator_block_kernel: Figure,
+    generator_lockstep_group: Figure,
     generator_general_kernel: Figure,
     engine_1_thread: Figure,
     engine_1_thread_trials_per_s: f64,
@@ -208,6 +210,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
     let inf = (f64::INFINITY, f64::INFINITY);
     let (mut t_loop, mut t_block, mut t_general, mut t_1, mut t_n) = (inf, inf, inf, inf, inf);
     let mut t_serial = inf;
+    let mut t_group = inf;
     let mut ratio_loop = 0.0;
     let mut last: Option<RunResult> = None;
     for _ in 0..args.repeat {
@@ -240,6 +243,18 @@ pub fn run(args: &BenchArgs) -> CliResult {
             black_box(acc);
             t.stop(slot);
         }
+
+        let t = Timer::start();
+        let mut acc = 0.0;
+        let mut rngs = Vec::with_capacity(angles.len());
+        for i in 0..args.loop_trials {
+            rngs.clear();
+            rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
+            sim.stream_outputs_group(&angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
+                .map_err(CliError::runtime)?;
+        }
+        black_box(acc);
+        t.stop(&mut t_group);
 
         for (slot, p) in [(&mut t_1, &pool_1), (&mut t_n, &pool_n)] {
             let t = Timer::start();
@@ -322,6 +337,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
         reference_serial_loop: fig(t_serial, samples_loop),
         reference_serial_loop_trials_per_s: serial_tps,
         generator_block_kernel: fig(t_block, samples_loop),
+        generator_lockstep_group: fig(t_group, samples_loop),
         generator_general_kernel: fig(t_general, samples_loop),
         engine_1_thread: fig(t_1, samples_engine),
         engine_1_thread_trials_per_s: e1,
@@ -370,7 +386,7 @@ fn format_report(r: &BenchReport) -> String {
         f.cpu_ns_per_sample
             .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"))
     };
-    let rows: [(String, &Figure, Option<f64>); 6] = [
+    let rows: [(String, &Figure, Option<f64>); 7] = [
         (
             "hand loop, lock-step".to_owned(),
             &r.reference_loop,
@@ -384,6 +400,11 @@ fn format_report(r: &BenchReport) -> String {
         (
             "generator, block kernel".to_owned(),
             &r.generator_block_kernel,
+            None,
+        ),
+        (
+            "generator, lock-step group".to_owned(),
+            &r.generator_lockstep_group,
             None,
         ),
         (

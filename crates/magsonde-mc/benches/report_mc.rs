@@ -1,5 +1,7 @@
 //! The report-mc workload (issue 8, `scenarios/bench/report-mc.toml`):
-//! the reference hand loop, the generator alone, and the engine per trial.
+//! the reference hand loop (serial and lock-step, issue 15), the generator
+//! alone (one record at a time, and the trial's records together through
+//! the lock-step kernel), and the engine per trial.
 //!
 //! ```text
 //! cargo bench -p magsonde-mc --bench report_mc -- --warm-up-time 1 --measurement-time 3
@@ -29,6 +31,13 @@ fn bench(c: &mut Criterion) {
             black_box(reference.trial(8, t))
         })
     });
+    let mut t = 0u64;
+    g.bench_function("reference_lockstep_trial", |b| {
+        b.iter(|| {
+            t += 1;
+            black_box(reference.trial_lockstep(8, t))
+        })
+    });
 
     let mut sc = Scenario::parse("report-mc.toml", REPORT_MC).expect("report-mc parses");
     let sim = Simulator::new(sc.sensor.clone(), sc.experiment.record.clone()).expect("simulator");
@@ -56,6 +65,22 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+
+    let mut trial = 0u64;
+    g.bench_function("generator_trial_lockstep_group", |b| {
+        b.iter(|| {
+            trial += 1;
+            let mut acc = 0.0;
+            let mut rngs: Vec<_> = (0..reference.angles_deg.len())
+                .map(|r| RecordKey::new(8, 0, trial, r as u64).rng())
+                .collect();
+            sim.stream_blocks_group(black_box(&reference.angles_deg), &mut rngs, |_, b| {
+                acc += b.output.iter().sum::<f64>()
+            })
+            .expect("stream");
+            black_box(acc)
+        })
+    });
 
     let trials = 500;
     sc.override_monte_carlo(Some(trials), None)
