@@ -209,6 +209,8 @@ struct Checkpointer<'a> {
     figures: Option<FigureFormat>,
     last_end: Option<Instant>,
     last_cost: Duration,
+    /// Length of the last document (bytes).
+    last_len: usize,
     writing: Option<std::thread::JoinHandle<Result<(), String>>>,
 }
 
@@ -402,9 +404,12 @@ impl Observer for CliObserver<'_, '_> {
             state,
             histograms: self.hist.as_deref(),
         };
-        let mut bytes = Vec::with_capacity(1 << 16);
+        // Sized from the last document (they grow slowly), so the buffer
+        // is not doubled past twice the document.
+        let mut bytes = Vec::with_capacity((cp.last_len + cp.last_len / 8).max(1 << 16));
         serde_json::to_writer(&mut bytes, &doc).map_err(|e| e.to_string())?;
         bytes.push(b'\n');
+        cp.last_len = bytes.len();
         let path = cp.path.clone();
         cp.writing = Some(
             std::thread::Builder::new()
@@ -655,6 +660,7 @@ fn execute(
         figures: settings.figures,
         last_end: None,
         last_cost: Duration::ZERO,
+        last_len: 0,
         writing: None,
     });
     let result = {

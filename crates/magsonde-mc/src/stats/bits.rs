@@ -73,13 +73,29 @@ pub mod option {
 pub mod packed {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
-    /// `x` as base64 of its little-endian bit patterns.
+    /// `x` as base64 of its little-endian bit patterns. Three values (24
+    /// bytes) make 32 digits; the output is the only allocation.
     pub fn encode(x: &[f64]) -> String {
-        let mut bytes = Vec::with_capacity(x.len() * 8);
-        for v in x {
-            bytes.extend_from_slice(&v.to_bits().to_le_bytes());
+        let mut out = Vec::with_capacity((x.len() * 8).div_ceil(3) * 4);
+        let mut triples = x.chunks_exact(3);
+        for t in &mut triples {
+            let mut b = [0u8; 24];
+            for (d, v) in b.chunks_exact_mut(8).zip(t) {
+                d.copy_from_slice(&v.to_bits().to_le_bytes());
+            }
+            push_bytes(&mut out, &b);
         }
-        let mut out = Vec::with_capacity(bytes.len().div_ceil(3) * 4);
+        let rest = triples.remainder();
+        let mut b = [0u8; 16];
+        for (d, v) in b.chunks_exact_mut(8).zip(rest) {
+            d.copy_from_slice(&v.to_bits().to_le_bytes());
+        }
+        push_bytes(&mut out, &b[..rest.len() * 8]);
+        String::from_utf8(out).expect("base64 is ASCII")
+    }
+
+    /// Appends the base64 digits of `bytes` (padded at the end).
+    fn push_bytes(out: &mut Vec<u8>, bytes: &[u8]) {
         let mut chunks = bytes.chunks_exact(3);
         for c in &mut chunks {
             let n = u32::from(c[0]) << 16 | u32::from(c[1]) << 8 | u32::from(c[2]);
@@ -111,7 +127,6 @@ pub mod packed {
             }
             _ => {}
         }
-        String::from_utf8(out).expect("base64 is ASCII")
     }
 
     fn sextet(c: u8) -> Option<u32> {
