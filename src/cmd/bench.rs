@@ -18,7 +18,8 @@
 //!   and on `--threads` threads (default: all cores): trials/s;
 //! - the ratios against the targets of docs/performance.md: the lock-step
 //!   loop ≥ 1.8 × the serial loop, the engine on one thread ≥ 1.0 × the
-//!   lock-step loop's trials/s, all threads ≥ 1.9 × one thread
+//!   lock-step loop's trials/s (and, for comparison, issue 8's engine ≥
+//!   0.8 × the serial loop), all threads ≥ 1.9 × one thread
 //!   (two cores), with PASS/FAIL; the peak resident memory (VmHWM) of the
 //!   process and the load average before and after (Linux).
 //!
@@ -45,6 +46,9 @@ pub const REPORT_MC: &str = include_str!("../../scenarios/bench/report-mc.toml")
 pub const TARGET_ENGINE_OVER_LOOP: f64 = 1.0;
 /// Target: the lock-step hand loop's trials/s over the serial loop's.
 pub const TARGET_LOCKSTEP_OVER_SERIAL: f64 = 1.8;
+/// The target of issue 8, kept for comparison: engine trials/s on one
+/// thread over the serial hand loop's.
+pub const TARGET_ENGINE_OVER_SERIAL: f64 = 0.8;
 /// Target: engine trials/s on two threads over one thread.
 pub const TARGET_SCALING_2T: f64 = 1.9;
 
@@ -317,6 +321,15 @@ pub fn run(args: &BenchArgs) -> CliResult {
             pass: v >= TARGET_ENGINE_OVER_LOOP,
         });
     }
+    if t_serial.1.is_finite() && t_1.1.is_finite() {
+        let v = (t_serial.1 / lt) / (t_1.1 / et);
+        checks.push(Check {
+            what: "engine on 1 thread / serial loop (trials per CPU-s)",
+            value: v,
+            target: TARGET_ENGINE_OVER_SERIAL,
+            pass: v >= TARGET_ENGINE_OVER_SERIAL,
+        });
+    }
     if threads == 2 {
         checks.push(Check {
             what: "engine on 2 threads / on 1 thread (trials/s, wall)",
@@ -379,7 +392,7 @@ fn format_report(r: &BenchReport) -> String {
     }
     line(String::new());
     line(format!(
-        "{:<28} {:>10} {:>10} {:>12}",
+        "{:<32} {:>10} {:>10} {:>12}",
         "ns per simulated sample", "wall", "CPU", "trials/s"
     ));
     let cpu = |f: &Figure| {
@@ -388,12 +401,12 @@ fn format_report(r: &BenchReport) -> String {
     };
     let rows: [(String, &Figure, Option<f64>); 7] = [
         (
-            "hand loop, lock-step".to_owned(),
+            "reference hand loop, lock-step".to_owned(),
             &r.reference_loop,
             Some(r.reference_loop_trials_per_s),
         ),
         (
-            "hand loop, serial".to_owned(),
+            "reference hand loop, serial".to_owned(),
             &r.reference_serial_loop,
             Some(r.reference_serial_loop_trials_per_s),
         ),
@@ -425,7 +438,7 @@ fn format_report(r: &BenchReport) -> String {
     ];
     for (name, f, tps) in rows {
         line(format!(
-            "{name:<28} {:>10.3} {:>10} {:>12}",
+            "{name:<32} {:>10.3} {:>10} {:>12}",
             f.wall_ns_per_sample,
             cpu(f),
             tps.map_or_else(String::new, |v| format!("{v:.0}"))
