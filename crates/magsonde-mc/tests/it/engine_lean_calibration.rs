@@ -111,7 +111,7 @@ fn check(name: &str, text: &str) {
 
 #[test]
 fn report_mc_lean_path_equals_calibrate() {
-    let text = include_str!("../../../scenarios/bench/report-mc.toml")
+    let text = include_str!("../../../../scenarios/bench/report-mc.toml")
         .replace("trials = 200000", "trials = 120");
     check("report-mc.toml", &text);
 }

@@ -24,7 +24,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 #[test]
 fn reference_loop_agrees_with_the_engine() {
     let trials = 400u64;
-    let text = include_str!("../../../scenarios/bench/report-mc.toml")
+    let text = include_str!("../../../../scenarios/bench/report-mc.toml")
         .replace("trials = 200000", &format!("trials = {trials}"));
     let sc = Scenario::parse("report-mc.toml", &text).unwrap();
     let res = run(

@@ -2,11 +2,10 @@
 //! the closed form of the report's Eq. 5 (with the documented geometry) at every
 //! sample, to `tol::EXACT_REL` of the signal scale.
 
-mod common;
 
 use std::f64::consts::TAU;
 
-use common::tol;
+use crate::common::tol;
 use magsonde_sim::{
     Geometry, RecordKey, RecordLength, RecordSpec, RollPhase, SensorModel, Simulator, Transfer,
 };
@@ -248,8 +247,8 @@ fn truth_helpers_match_closed_form_and_record() {
 #[test]
 fn random_roll_phase_is_first_uniform_draw() {
     use rand::Rng;
-    let spec = common::spec(10).with_roll_phase(RollPhase::Random).unwrap();
-    let sim = Simulator::new(common::sensor75(), spec).unwrap();
+    let spec = crate::common::spec(10).with_roll_phase(RollPhase::Random).unwrap();
+    let sim = Simulator::new(crate::common::sensor75(), spec).unwrap();
     let mut phases = Vec::new();
     for r in 0..200 {
         let key = RecordKey::new(9, 0, 0, r);
@@ -269,10 +268,10 @@ fn random_roll_phase_is_first_uniform_draw() {
 /// t = 0 and is the same as a record without pre-roll (no filter, no noise).
 #[test]
 fn preroll_is_discarded() {
-    let a = Simulator::new(common::sensor75(), common::spec(100)).unwrap();
+    let a = Simulator::new(crate::common::sensor75(), crate::common::spec(100)).unwrap();
     let b = Simulator::new(
-        common::sensor75(),
-        common::spec(100)
+        crate::common::sensor75(),
+        crate::common::spec(100)
             .with_warmup_samples(500)
             .unwrap()
             .with_settling_s(0.2505)

@@ -2,7 +2,6 @@
 //! key field gives a different stream; no hidden RNG (a non-random config gives
 //! the same bits with any RNG).
 
-mod common;
 
 use std::collections::HashSet;
 
@@ -14,7 +13,7 @@ use rand::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn noisy_sim() -> Simulator {
-    let sensor = common::sensor75()
+    let sensor = crate::common::sensor75()
         .with_bandwidth(
             Bandwidth::butterworth(3, 16.0).unwrap(),
             Discretization::Exact,
@@ -29,7 +28,7 @@ fn noisy_sim() -> Simulator {
         .with_adc(Some(
             Adc::from_bits(8, 0.0, 256.0, Rounding::Nearest).unwrap(),
         ));
-    let spec = common::spec(500)
+    let spec = crate::common::spec(500)
         .with_roll_phase(RollPhase::Random)
         .and_then(|s| s.with_jitter_s(1e-5))
         .and_then(|s| s.with_warmup_samples(100))
@@ -117,9 +116,9 @@ fn key_grid_gives_distinct_seeds_and_outputs() {
 #[test]
 fn deterministic_config_ignores_rng() {
     let sim = Simulator::new(
-        common::sensor75()
+        crate::common::sensor75()
             .with_bandwidth(Bandwidth::first_order(16.0).unwrap(), Discretization::Exact),
-        common::spec(300),
+        crate::common::spec(300),
     )
     .unwrap();
     let a = sim

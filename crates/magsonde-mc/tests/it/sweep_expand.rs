@@ -1,10 +1,9 @@
 //! Sweep tables: parsing, validation, expansion order and ranges.
 
-mod stats_common;
 use magsonde_mc::sweep::{
     MAX_SWEEP_POINTS, RawSweep, Sweep, SweepError, SweepMode, linear_range, log_range,
 };
-use stats_common::{close, tol};
+use crate::stats_common::{close, tol};
 
 fn parse(text: &str) -> Result<Sweep, SweepError> {
     #[derive(serde::Deserialize)]

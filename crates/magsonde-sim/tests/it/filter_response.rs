@@ -3,11 +3,10 @@
 //! to `tol::RESPONSE`; H itself is checked against closed forms; DC passes
 //! unchanged; the documented distances from the analog response hold.
 
-mod common;
 
 use std::f64::consts::{PI, TAU};
 
-use common::tol;
+use crate::common::tol;
 use magsonde_sim::{
     Bandwidth, DiscreteFilter, Discretization, InitialState, RecordKey, RecordLength, RecordSpec,
     RollPhase, Simulator,
@@ -43,7 +42,7 @@ fn simulated_gain_and_phase_match_discrete_transfer_function() {
         for fc in [16.0, 5.0, 150.0] {
             for bw in all_bandwidths(fc) {
                 for disc in discretizations(&bw) {
-                    let sensor = common::sensor75().with_bandwidth(bw, disc);
+                    let sensor = crate::common::sensor75().with_bandwidth(bw, disc);
                     let spec = RecordSpec::new(0.46, 10.0, 1000.0, RecordLength::Samples(400))
                         .and_then(|s| s.with_oversampling(k))
                         .and_then(|s| s.with_settling_s(40.0 / (1.2 * fc)))
@@ -95,10 +94,10 @@ fn dc_passes_every_filter_unchanged() {
                 );
                 assert!((f.response(0.0).gain - 1.0).abs() < tol::DC_PASS_REL);
                 // θm = 0: the transverse term vanishes exactly, the input is a constant.
-                let sensor = common::sensor75().with_bandwidth(bw, disc);
+                let sensor = crate::common::sensor75().with_bandwidth(bw, disc);
                 for init in [InitialState::SteadyState, InitialState::Rest] {
                     let settle = if init == InitialState::Rest { 4.0 } else { 0.0 };
-                    let spec = common::spec(500)
+                    let spec = crate::common::spec(500)
                         .with_oversampling(k)
                         .and_then(|s| s.with_settling_s(settle))
                         .unwrap()

@@ -1,7 +1,6 @@
 //! Constructor rejections (data-driven: a table of bad inputs and the expected
 //! error variant and parameter) and configuration warnings.
 
-mod common;
 
 use magsonde_sim::{
     Adc, Bandwidth, Discretization, ExperimentSpec, Geometry, Noise, RecordKey, RecordLength,
@@ -35,11 +34,11 @@ type Case = (
 );
 
 fn spec() -> RecordSpec {
-    common::spec(100)
+    crate::common::spec(100)
 }
 
 fn sim_with(bw: Bandwidth, d: Discretization) -> Result<(), SimError> {
-    Simulator::new(common::sensor75().with_bandwidth(bw, d), spec()).map(|_| ())
+    Simulator::new(crate::common::sensor75().with_bandwidth(bw, d), spec()).map(|_| ())
 }
 
 fn cases() -> Vec<Case> {
@@ -405,7 +404,7 @@ fn cases() -> Vec<Case> {
         (
             "NaN angle in stream",
             Box::new(move || {
-                let sim = Simulator::new(common::sensor75(), spec())?;
+                let sim = Simulator::new(crate::common::sensor75(), spec())?;
                 sim.simulate_record(nan, &mut RecordKey::default().rng())
                     .map(|_| ())
             }),
@@ -415,7 +414,7 @@ fn cases() -> Vec<Case> {
         (
             "NaN frequency",
             Box::new(move || {
-                Simulator::new(common::sensor75(), spec())?
+                Simulator::new(crate::common::sensor75(), spec())?
                     .filter_response(nan)
                     .map(|_| ())
             }),
@@ -458,7 +457,7 @@ fn good_inputs_are_accepted_at_the_range_ends() {
 fn warnings_are_returned_not_errors() {
     // Report-like configuration: no warnings.
     let sim = Simulator::new(
-        common::sensor75()
+        crate::common::sensor75()
             .with_bandwidth(Bandwidth::first_order(16.0).unwrap(), Discretization::Exact),
         spec(),
     )
@@ -469,7 +468,7 @@ fn warnings_are_returned_not_errors() {
     assert!(
         matches!(s.warnings()[..], [SimWarning::BelowNyquist { fs_hz, spin_hz }] if fs_hz == 15.0 && spin_hz == 10.0)
     );
-    let sim = Simulator::new(common::sensor75(), s).unwrap();
+    let sim = Simulator::new(crate::common::sensor75(), s).unwrap();
     assert_eq!(sim.warnings().len(), 1);
     // Spin reversal inside the record.
     let s = spec().with_spin_rate_change(-200.0).unwrap();
@@ -478,7 +477,7 @@ fn warnings_are_returned_not_errors() {
     ));
     // Cut-off above the internal Nyquist frequency (ZOH accepts it).
     let sim = Simulator::new(
-        common::sensor75().with_bandwidth(
+        crate::common::sensor75().with_bandwidth(
             Bandwidth::first_order(600.0).unwrap(),
             Discretization::Exact,
         ),

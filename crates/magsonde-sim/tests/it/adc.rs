@@ -1,9 +1,8 @@
 //! Stage 6: rounding modes on hand-made values, saturation and its count,
 //! quantization-noise variance LSB²/12.
 
-mod common;
 
-use common::{mean_var, tol};
+use crate::common::{mean_var, tol};
 use magsonde_sim::{Adc, Noise, RecordKey, Rounding, Simulator, Transfer};
 
 /// Hand-made table (x, nearest, nearest-even, floor, toward-zero).
@@ -111,7 +110,7 @@ fn clipping_on_hand_made_values() {
 /// signal: b = 8, amplitude ≈ 10 through a 4-bit converter over [0, 16).
 #[test]
 fn record_clip_count_matches_hand_count() {
-    let sensor = common::sensor75();
+    let sensor = crate::common::sensor75();
     let sensor = magsonde_sim::SensorModel {
         transfer: Transfer::new(8.0, 10.0 / (0.46 * 75f64.to_radians().sin())).unwrap(),
         ..sensor
@@ -119,7 +118,7 @@ fn record_clip_count_matches_hand_count() {
     .with_adc(Some(
         Adc::from_bits(4, 0.0, 16.0, Rounding::Nearest).unwrap(),
     ));
-    let sim = Simulator::new(sensor, common::spec(1000)).unwrap();
+    let sim = Simulator::new(sensor, crate::common::spec(1000)).unwrap();
     let rec = sim
         .simulate_record(90.0, &mut RecordKey::default().rng())
         .unwrap();
@@ -151,10 +150,10 @@ fn quantization_error_variance_is_lsb2_over_12() {
         Rounding::Floor,
         Rounding::TowardZero,
     ] {
-        let sensor = common::sensor75()
+        let sensor = crate::common::sensor75()
             .with_noise(Noise::white_sigma(lsb).unwrap())
             .with_adc(Some(Adc::from_lsb(lsb, mode).unwrap()));
-        let sim = Simulator::new(sensor, common::spec(n)).unwrap();
+        let sim = Simulator::new(sensor, crate::common::spec(n)).unwrap();
         let rec = sim
             .simulate_record(238.8, &mut RecordKey::new(11, 0, 0, 0).rng())
             .unwrap();

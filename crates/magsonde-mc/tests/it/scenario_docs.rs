@@ -72,7 +72,7 @@ fn code_keys() -> BTreeSet<String> {
 
 /// The keys in the first column of the tables of docs/scenarios.md.
 fn doc_keys() -> BTreeSet<String> {
-    let doc = include_str!("../../../docs/scenarios.md");
+    let doc = include_str!("../../../../docs/scenarios.md");
     doc.lines()
         .filter_map(|l| l.strip_prefix("| `"))
         .filter_map(|l| l.split_once('`').map(|(k, _)| k.to_owned()))

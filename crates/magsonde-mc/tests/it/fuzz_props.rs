@@ -149,7 +149,7 @@ fn tomlish() -> impl Strategy<Value = String> {
     prop::collection::vec(line, 0..40).prop_map(|l| l.join("\n"))
 }
 
-const EXAMPLE: &str = include_str!("../../../scenarios/example.toml");
+const EXAMPLE: &str = include_str!("../../../../scenarios/example.toml");
 
 fn check_scenario(text: &str) {
     if let Ok(sc) = Scenario::parse("fuzz.toml", text) {

@@ -1,6 +1,5 @@
 //! Property tests of mathematical invariants.
 
-mod common;
 
 use magsonde_sim::{
     Adc, Bandwidth, DiscreteFilter, Discretization, Geometry, RecordKey, RecordSpec, RollPhase,
@@ -17,7 +16,7 @@ fn filtered(bias: f64, sf: f64, sf_t: f64, angle: f64, phi0: f64, bw: Bandwidth)
             .unwrap(),
     )
     .with_bandwidth(bw, Discretization::Exact);
-    let spec = common::spec(200)
+    let spec = crate::common::spec(200)
         .with_oversampling(2)
         .and_then(|s| s.with_roll_phase(RollPhase::FixedRad(phi0)))
         .and_then(|s| s.with_warmup_samples(50))

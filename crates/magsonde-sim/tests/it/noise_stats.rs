@@ -5,11 +5,10 @@
 //! (`tol::Z_SE` = 5 standard errors). Where the samples are correlated or the
 //! mean is known, the standard error used is derived next to the test.
 
-mod common;
 
 use std::f64::consts::TAU;
 
-use common::{mean_var, tol};
+use crate::common::{mean_var, tol};
 use magsonde_sim::{
     Bandwidth, Discretization, Noise, NoisePlacement, RecordKey, RecordLength, RecordSpec,
     Simulator, density_to_sigma,
@@ -34,10 +33,10 @@ fn noise_of(rec: &magsonde_sim::Record) -> Vec<f64> {
 #[test]
 fn white_sigma_after_filter_has_variance_sigma2() {
     let n = 200_000;
-    let sensor = common::sensor75()
+    let sensor = crate::common::sensor75()
         .with_bandwidth(Bandwidth::first_order(16.0).unwrap(), Discretization::Exact)
         .with_noise(Noise::white_sigma(0.5).unwrap());
-    let sim = Simulator::new(sensor, common::spec(n)).unwrap();
+    let sim = Simulator::new(sensor, crate::common::spec(n)).unwrap();
     let rec = sim
         .simulate_record(40.0, &mut RecordKey::new(3, 0, 0, 0).rng())
         .unwrap();
@@ -53,7 +52,7 @@ fn density_convention_sigma_is_n_sqrt_fs_over_2() {
     assert_eq!(density_to_sigma(0.02, 1000.0), 0.02 * 500f64.sqrt());
     let n = 100_000;
     for fs in [250.0, 1000.0, 4000.0] {
-        let sensor = common::sensor75().with_noise(Noise::white_density(0.02).unwrap());
+        let sensor = crate::common::sensor75().with_noise(Noise::white_density(0.02).unwrap());
         let spec = RecordSpec::new(0.46, 10.0, fs, RecordLength::Samples(n)).unwrap();
         let sim = Simulator::new(sensor, spec).unwrap();
         let rec = sim
@@ -79,12 +78,12 @@ fn density_convention_sigma_is_n_sqrt_fs_over_2() {
 fn noise_before_filter_is_shaped_by_the_filter() {
     let n = 200_000;
     // No filter, k = 4: every output sample carries one internal deviate, σ² = N² k fs / 2.
-    let sensor = common::sensor75().with_noise(
+    let sensor = crate::common::sensor75().with_noise(
         Noise::white_density(0.02)
             .unwrap()
             .with_placement(NoisePlacement::BeforeFilter),
     );
-    let sim = Simulator::new(sensor, common::spec(n).with_oversampling(4).unwrap()).unwrap();
+    let sim = Simulator::new(sensor, crate::common::spec(n).with_oversampling(4).unwrap()).unwrap();
     let rec = sim
         .simulate_record(40.0, &mut RecordKey::new(5, 0, 0, 0).rng())
         .unwrap();
@@ -103,18 +102,18 @@ fn noise_before_filter_is_shaped_by_the_filter() {
     );
 
     let fc = 16.0;
-    let sensor = common::sensor75()
+    let sensor = crate::common::sensor75()
         .with_bandwidth(Bandwidth::first_order(fc).unwrap(), Discretization::Exact)
         .with_noise(
             Noise::white_sigma(0.5)
                 .unwrap()
                 .with_placement(NoisePlacement::BeforeFilter),
         );
-    let sim = Simulator::new(sensor, common::spec(n).with_settling_s(1.0).unwrap()).unwrap();
+    let sim = Simulator::new(sensor, crate::common::spec(n).with_settling_s(1.0).unwrap()).unwrap();
     let clean = Simulator::new(
-        common::sensor75()
+        crate::common::sensor75()
             .with_bandwidth(Bandwidth::first_order(fc).unwrap(), Discretization::Exact),
-        common::spec(n).with_settling_s(1.0).unwrap(),
+        crate::common::spec(n).with_settling_s(1.0).unwrap(),
     )
     .unwrap();
     let rec = sim
@@ -151,7 +150,7 @@ fn random_walk_statistics_do_not_depend_on_sample_rate() {
     for (fs, k) in [(100.0, 1u32), (1000.0, 1), (250.0, 4)] {
         let per = (tau * fs) as usize;
         let n = per * windows + 1;
-        let sensor = common::sensor75().with_noise(Noise::none().with_bias_random_walk(q).unwrap());
+        let sensor = crate::common::sensor75().with_noise(Noise::none().with_bias_random_walk(q).unwrap());
         let spec = RecordSpec::new(0.46, 10.0, fs, RecordLength::Samples(n))
             .and_then(|s| s.with_oversampling(k))
             .unwrap();
@@ -198,8 +197,8 @@ fn jitter_variance_matches_first_order_formula() {
     let n = 100_000;
     let sigma_t = 3e-5;
     let sim = Simulator::new(
-        common::sensor75(),
-        common::spec(n).with_jitter_s(sigma_t).unwrap(),
+        crate::common::sensor75(),
+        crate::common::spec(n).with_jitter_s(sigma_t).unwrap(),
     )
     .unwrap();
     let rec = sim

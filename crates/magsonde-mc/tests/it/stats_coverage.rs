@@ -1,11 +1,10 @@
 //! Coverage counting on hand-made intervals, and the per-quantity
 //! accumulator's summary.
 
-mod stats_common;
 use magsonde_mc::stats::{
     Coverage, Interval, QuantileConfig, QuantityAccumulator, StatsError, quantile_type7,
 };
-use stats_common::{close, normals, tol};
+use crate::stats_common::{close, normals, tol};
 
 #[test]
 fn coverage_counts_hand_made_intervals() {

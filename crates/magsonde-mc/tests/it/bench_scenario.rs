@@ -14,7 +14,7 @@ use magsonde_sim::{
     Simulator, WhiteNoise,
 };
 
-const TEXT: &str = include_str!("../../../scenarios/bench/report-mc.toml");
+const TEXT: &str = include_str!("../../../../scenarios/bench/report-mc.toml");
 
 mod tol {
     /// The simulator's recursion vs the one written here (same operations

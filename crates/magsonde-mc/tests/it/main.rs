@@ -1,0 +1,26 @@
+//! The integration tests of magsonde-mc in one binary (one link step), a module
+//! per former test file.
+
+#[path = "../stats_common/mod.rs"]
+mod stats_common;
+mod adaptive_stopping;
+mod bench_reference;
+mod bench_scenario;
+mod bits_packed;
+mod checkpoint_roundtrip;
+mod discrepancy_scenarios;
+mod engine_adaptive;
+mod engine_batched_points;
+mod engine_coverage;
+mod engine_lean_calibration;
+mod engine_scenario_errors;
+mod engine_truth;
+mod fuzz_props;
+mod scenario_docs;
+mod scenario_parse;
+mod stats_coverage;
+mod stats_moments;
+mod stats_quantiles;
+mod summary_export;
+mod sweep_apply;
+mod sweep_expand;

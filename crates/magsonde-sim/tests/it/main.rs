@@ -1,0 +1,14 @@
+//! The integration tests of magsonde-sim in one binary (one link step), a module
+//! per former test file.
+
+#[path = "../common/mod.rs"]
+mod common;
+mod adc;
+mod block_kernel;
+mod determinism;
+mod filter_response;
+mod ideal_chain;
+mod lockstep_kernel;
+mod noise_stats;
+mod proptests;
+mod validation;
