@@ -19,7 +19,8 @@ struct Case {
     args: &'static [&'static str],
     /// Expected exit code.
     code: i32,
-    /// Substrings expected in stderr (for code 2) or stderr+stdout (code 0).
+    /// Substrings expected in stderr (for code 2) or stderr+stdout (code 0); one
+    /// that starts with `warning: ` must be on stderr.
     has: &'static [&'static str],
 }
 
@@ -676,6 +677,266 @@ const CASES: &[Case] = &[
             "record,angle_deg,t_s,output",
         ],
     ),
+    // --- Recorded multi-rate experiments and lab files (issue 13) ---
+    c(
+        "rec_ok.csv",
+        &["calibrate", "{f}", "--sensor", "inclined"],
+        0,
+        &["rec_ok.csv: calibration per spin rate", "Verdict: ROLLOFF"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--spin-hz",
+            "12",
+        ],
+        2,
+        &[
+            "rec_ok.csv:2",
+            "--spin-hz 12 is given",
+            "spin_hz column (3.99337 Hz)",
+            "drop --spin-hz, or the column",
+        ],
+    ),
+    c(
+        "ser_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--spin-hz",
+            "12",
+        ],
+        2,
+        &[
+            "ser_ok.csv:2",
+            "--spin-hz 12 is given",
+            "spin_hz column (10 Hz)",
+        ],
+    ),
+    c(
+        "rec_radians.csv",
+        CAL,
+        0,
+        &[
+            "warning: every angle_deg lies within ±2π",
+            "largest |angle| 4.712389",
+            "radians? magsonde reads degrees",
+            "calibration per spin rate",
+        ],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--mount-deg",
+            "1.309",
+        ],
+        0,
+        &[
+            "warning: the mount angle is 1.309°, below 2°",
+            "1.309 rad = 75.00°",
+            "magsonde reads degrees",
+        ],
+    ),
+    c(
+        "rec_clipped.csv",
+        CAL,
+        0,
+        &[
+            "warning: samples at the ADC rails (0 / 255) in 9 record(s)",
+            "record 3 (14 low, 12 high)",
+            "clipped records bias",
+        ],
+    ),
+    c(
+        "rec_ok.csv",
+        &["calibrate", "{f}", "--sensor", "orthogonal"],
+        0,
+        &[
+            "warning: rate 3.9990 Hz: the averages depend on cos θm",
+            "an orthogonal sensor's do not",
+            "--sensor inclined --mount-deg",
+        ],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--columns",
+            "output",
+        ],
+        2,
+        &["--columns output", "expected OURS=THEIRS", "output=adc"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--columns",
+            "volts=adc",
+        ],
+        2,
+        &[
+            "--columns volts=adc",
+            "`volts` is not a column magsonde reads",
+            "expected one of record, angle_deg, t_s, output",
+        ],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--columns",
+            "output=adc",
+        ],
+        2,
+        &[
+            "rec_ok.csv:1",
+            "column mapping output=adc",
+            "no column `adc`",
+            "found `record,angle_deg,spin_hz,t_s,output,roll_deg`",
+        ],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--delimiter",
+            "|",
+        ],
+        2,
+        &["--delimiter |", "expected one of `,` `;` `tab`"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--time-unit",
+            "min",
+        ],
+        2,
+        &["--time-unit min", "expected one of s, ms, us"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--latency",
+            "soon",
+        ],
+        2,
+        &["--latency soon", "expected `free` or a latency in seconds"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--rate-tolerance",
+            "0.7",
+        ],
+        2,
+        &["--rate-tolerance 0.7", "[0, 0.5)"],
+    ),
+    c(
+        "man_missing_file.csv",
+        &["calibrate", "--manifest", "{f}", "--sensor", "inclined"],
+        2,
+        &[
+            "man_missing_file.csv:3",
+            "cannot read `no-such-record.csv`",
+            "No such file",
+        ],
+    ),
+    c(
+        "man_bad_header.csv",
+        &["calibrate", "--manifest", "{f}", "--sensor", "inclined"],
+        2,
+        &[
+            "man_bad_header.csv:1",
+            "missing column `angle_deg`",
+            "expected a run sheet with columns `file,angle_deg,spin_hz`",
+            "found `file,angle,spin_hz`",
+        ],
+    ),
+    c(
+        "man_bad_row.csv",
+        &["calibrate", "--manifest", "{f}", "--sensor", "inclined"],
+        2,
+        &[
+            "man_bad_row.csv:3",
+            "column `spin_hz` (column 3)",
+            "`fast` is not a number",
+        ],
+    ),
+    c(
+        "man_bad_row.csv",
+        &[
+            "calibrate",
+            "ser_ok.csv",
+            "--manifest",
+            "{f}",
+            "--sensor",
+            "inclined",
+        ],
+        2,
+        &[
+            "--manifest man_bad_row.csv",
+            "either a run sheet or data files",
+        ],
+    ),
+    c(
+        "ser_duplicated_sample.csv",
+        CAL,
+        2,
+        &[
+            "ser_duplicated_sample.csv:92",
+            "record 2",
+            "step 0 s at sample 10",
+            "expected samples at a constant rate",
+        ],
+    ),
+    c(
+        "ser_dropped_sample.csv",
+        CAL,
+        2,
+        &[
+            "ser_dropped_sample.csv:141",
+            "record 3",
+            "not uniformly sampled",
+            "at sample 19",
+            "expected samples at a constant rate",
+        ],
+    ),
 ];
 
 fn corpus() -> PathBuf {
@@ -734,6 +995,8 @@ fn corpus_cases() {
         for s in case.has {
             if !text.contains(s) {
                 problems.push(format!("missing `{s}`"));
+            } else if s.starts_with("warning: ") && !stderr.contains(s) {
+                problems.push(format!("`{s}` is not on stderr"));
             }
         }
         if !problems.is_empty() {

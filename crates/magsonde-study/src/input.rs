@@ -249,13 +249,35 @@ fn read_sheet(
         }
     }
     check(&header)?;
+    // The csv reader's line count leaves out the `#` comment and blank lines between rows,
+    // and a row's byte position is where the skipped lines before it start: skip them here
+    // and count the lines up to the row itself.
+    let bytes = text.as_bytes();
+    let newlines: Vec<usize> = bytes
+        .iter()
+        .enumerate()
+        .filter(|&(_, &b)| b == b'\n')
+        .map(|(i, _)| i)
+        .collect();
+    let line_of = |p: &csv::Position| -> u64 {
+        let mut b = usize::try_from(p.byte()).unwrap_or(usize::MAX).min(bytes.len());
+        while let Some(end) = bytes[b..].iter().position(|&c| c == b'\n') {
+            let l = &bytes[b..b + end];
+            if l.is_empty() || l == b"\r" || l.starts_with(b"#") {
+                b += end + 1;
+            } else {
+                break;
+            }
+        }
+        newlines.partition_point(|&i| i < b) as u64 + 1
+    };
     let mut rows = Vec::new();
     for result in rdr.records() {
         let rec = result.map_err(|e| match e.position() {
-            Some(p) => err!("{file}:{}: {}", p.line(), csv_kind(&e, delimiter)),
+            Some(p) => err!("{file}:{}: {}", line_of(p), csv_kind(&e, delimiter)),
             None => err!("{file}: {e}"),
         })?;
-        let line = rec.position().map_or(0, |p| p.line());
+        let line = rec.position().map_or(0, line_of);
         rows.push((line, rec));
     }
     if rows.is_empty() {

@@ -270,3 +270,10 @@ fn default_reading_keeps_the_existing_messages() {
         "t.csv:2: this row has 2 fields but the header has 3; expected every row to have 3 comma-separated fields"
     );
 }
+
+#[test]
+fn comment_lines_between_rows_still_count() {
+    let text = "record,angle_deg,spin_hz,t_s,output\n0,0,5,0,1\n# pause\n0,0,5,0.01,2\n\n# resumed\n0,0,5,0.02,3\n";
+    let s = series(text, &ReadConfig::default()).unwrap();
+    assert_eq!(s[0].lines, vec![2, 4, 7]);
+}
