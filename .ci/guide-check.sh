@@ -28,4 +28,17 @@ test -f out/study/hypotheses/frequency-mount/figures/sweep-ratio.png || exit 26
 test -f out/study/frequency/phase-lag.png || exit 27
 grep -F "Fitted cutoff (sine3): fc = 15.991 ± 0.003 Hz" out/study/report.md || exit 28
 cargo run --release -- run scenarios/discrepancy/b-mount-error.toml --out out/b > /dev/null || exit 29
+mkdir -p out/recorded
+for f in 2 5 10 20; do
+  sed "s/^spin_hz = .*/spin_hz = $f/" scenarios/recorded/rolloff.toml > out/recorded/rolloff-$f.toml || exit 30
+  cargo run --release -- simulate out/recorded/rolloff-$f.toml --out out/recorded/$f || exit 31
+  cmp out/recorded/$f/records.csv scenarios/recorded/rolloff-${f}hz.csv || exit 32
+done
+cargo run --release -- calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined --latency free > /tmp/g-rec.txt || exit 33
+grep -F "Verdict: ROLLOFF  (model first_order; evidence both)" /tmp/g-rec.txt || exit 34
+grep -F "fc = 16.0266 Hz [15.8692, 16.1872]" /tmp/g-rec.txt || exit 35
+cargo run --release -- calibrate scenarios/recorded/rolloff-10hz.csv --sensor inclined > /tmp/g-rec1.txt || exit 36
+grep -F "Verdict: UNDECIDED" /tmp/g-rec1.txt || exit 37
+cargo run --release -- calibrate --manifest crates/magsonde-study/tests/data/rec_rolloff_lab/runs.csv --columns output=adc --sensor inclined > /tmp/g-lab.txt || exit 38
+grep -F "fc = 16.0079 Hz [15.9550, 16.0610]" /tmp/g-lab.txt || exit 39
 echo ALL-OK
