@@ -1,26 +1,25 @@
-//! The binary's CSV reader (`src/table.rs`, included by path) on arbitrary
-//! UTF-8: never panics; every accepted number is finite.
+//! The CSV reader (`magsonde_study::input::parse`) on arbitrary UTF-8: never
+//! panics; every accepted number is finite.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
+use magsonde_study::input;
 
-#[allow(dead_code)]
-#[path = "../../src/table.rs"]
-mod table;
+mod common;
 
 fuzz_target!(|text: &str| {
     let path = std::path::Path::new("fuzz.csv");
-    match table::parse(path, text) {
-        Ok(table::Data::Table(rows)) => {
+    match input::parse(path, text) {
+        Ok(input::Data::Table(rows)) => {
             for r in rows {
                 assert!(
                     r.angle_deg.is_finite() && r.average.is_finite() && r.amplitude.is_finite()
                 );
             }
         }
-        Ok(table::Data::Series(records)) => {
+        Ok(input::Data::Series(records)) => {
+            common::assert_finite_series(&records);
             for r in &records {
-                assert!(r.output.iter().chain(&r.t_s).all(|v| v.is_finite()));
-                if let Ok(fs) = table::sample_rate(path, r) {
+                if let Ok(fs) = input::sample_rate(path, r) {
                     assert!(fs.is_finite() && fs > 0.0, "sample rate {fs}");
                 }
             }

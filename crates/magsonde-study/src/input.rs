@@ -260,7 +260,9 @@ fn read_sheet(
         .map(|(i, _)| i)
         .collect();
     let line_of = |p: &csv::Position| -> u64 {
-        let mut b = usize::try_from(p.byte()).unwrap_or(usize::MAX).min(bytes.len());
+        let mut b = usize::try_from(p.byte())
+            .unwrap_or(usize::MAX)
+            .min(bytes.len());
         while let Some(end) = bytes[b..].iter().position(|&c| c == b'\n') {
             let l = &bytes[b..b + end];
             if l.is_empty() || l == b"\r" || l.starts_with(b"#") {
