@@ -34,7 +34,12 @@ for f in 2 5 10 20; do
   cargo run --release -- simulate out/recorded/rolloff-$f.toml --out out/recorded/$f || exit 31
   cmp out/recorded/$f/records.csv scenarios/recorded/rolloff-${f}hz.csv || exit 32
 done
-cargo run --release -- calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined --latency free > /tmp/g-rec.txt || exit 33
+cargo run --release -- calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined --latency free \
+    --name rolloff --plots out/recorded/figures > /tmp/g-rec.txt || exit 33
+test -f out/recorded/figures/rolloff-ratio-vs-f.png || exit 40
+test -f out/recorded/figures/rolloff-ratio-vs-f-first-order.png || exit 41
+test -f out/recorded/figures/rolloff-phase-vs-f.png || exit 42
+test -f out/recorded/figures/rolloff-amplitude-by-rate.png || exit 43
 grep -F "Verdict: ROLLOFF  (model first_order; evidence both)" /tmp/g-rec.txt || exit 34
 grep -F "fc = 16.0266 Hz [15.8692, 16.1872]" /tmp/g-rec.txt || exit 35
 cargo run --release -- calibrate scenarios/recorded/rolloff-10hz.csv --sensor inclined > /tmp/g-rec1.txt || exit 36

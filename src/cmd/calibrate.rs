@@ -33,6 +33,7 @@ use crate::io;
 use crate::plots::{FigureFormat, render_into};
 use magsonde_report::calibration::text_report;
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
+use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
 use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
 use magsonde_study::recorded::{
@@ -96,7 +97,9 @@ pub struct CalibrateArgs {
     pub json: bool,
     /// Write the figures of each fitted line (line of best fit with bands,
     /// residuals vs x and vs observation, normal Q–Q, Cook's distance,
-    /// leverage) into DIR.
+    /// leverage) into DIR; for several spin rates: R and the phase lag against
+    /// the spin rate with every model's curve and band, and both lines coloured
+    /// by rate.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
     /// Figure format for --plots.
@@ -461,6 +464,8 @@ struct RecordedJson<'a> {
     input: RecordedInputJson<'a>,
     #[serde(flatten)]
     analysis: &'a RecordedAnalysis,
+    /// Figure files written with --plots.
+    figures: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -534,12 +539,28 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
     for w in &analysis.warnings {
         eprintln!("warning: {}", w.message);
     }
-    if args.plots.is_some() {
-        eprintln!(
-            "warning: --plots: the figures of a multi-rate recording are not drawn yet; \
-             only the per-rate table and the frequency analysis are printed"
-        );
-    }
+    let figures = match &args.plots {
+        Some(dir) => {
+            // File stems: --name, else the one data file's or the run sheet's stem.
+            let stem_of = |p: &Path| {
+                p.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "recording".to_owned())
+            };
+            let stem = match (&args.name, &args.manifest, args.data.as_slice()) {
+                (Some(n), _, _) => n.clone(),
+                (None, Some(m), _) => stem_of(m),
+                (None, None, [one]) => stem_of(one),
+                _ => "recording".to_owned(),
+            };
+            let fig_cfg = RecordedFigureConfig {
+                format: args.format.into(),
+                ..RecordedFigureConfig::default()
+            };
+            render_into(dir, || recorded_figures(&analysis, &stem, &fig_cfg))?
+        }
+        None => Vec::new(),
+    };
     if args.json {
         let out = RecordedJson {
             program: "magsonde",
@@ -552,6 +573,7 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
                 rate_tolerance: args.rate_tolerance,
             },
             analysis: &analysis,
+            figures: figures.iter().map(|p| p.display().to_string()).collect(),
         };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");
@@ -561,6 +583,9 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
             "{}",
             magsonde_report::recorded::text_section(&name, &analysis)
         );
+        if let Some(dir) = &args.plots {
+            println!("\n{} figures written to {}", figures.len(), dir.display());
+        }
     }
     Ok(())
 }

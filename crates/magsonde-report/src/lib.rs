@@ -10,8 +10,8 @@
 //!   results as JSON, no script, nothing fetched).
 //! - [`run`]: the Markdown document of a Monte Carlo run, and of a text
 //!   report with figures (calibrate, design), for report.html.
-//! - [`recorded`]: the per-rate and frequency section of a recorded multi-rate
-//!   experiment.
+//! - [`recorded`] and [`recorded_figures`]: the per-rate and frequency section, and the
+//!   figures, of a recorded multi-rate experiment.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
@@ -56,6 +56,7 @@ pub mod figures;
 pub mod format;
 pub mod html;
 pub mod recorded;
+pub mod recorded_figures;
 pub mod run;
 pub mod study;
 

@@ -1,0 +1,440 @@
+//! The figures of `magsonde calibrate --plots DIR` on a recorded multi-rate experiment
+//! ([`magsonde_study::recorded::RecordedAnalysis`]), drawn with `magsonde-plot`'s
+//! [`SweepPlot`]:
+//!
+//! - `{stem}-ratio-vs-f`: the per-rate ratio `R = Sf_amp/|Sf_avg|` with its expanded
+//!   uncertainty U (k = 2) against the spin rate, with every fitted model's curve;
+//! - `{stem}-ratio-vs-f-{model}`: the same for one model, with its band: the envelope of
+//!   the curve over the corners of its parameters' intervals (`ratio` or `scale`,
+//!   `cutoff_hz`, `damping`; a one-sided cutoff bound reaches fc = ∞, no roll-off);
+//! - `{stem}-phase-vs-f`: the per-rate lag behind the roll reference with U, and every
+//!   model's phase curve (when the recording has a roll reference);
+//! - `{stem}-average-by-rate` and `{stem}-amplitude-by-rate`: the average line
+//!   (against cos θm) and the amplitude line (against |sin θm|) with one colour per spin
+//!   rate, so a slope that changes with the rate shows.
+//!
+//! The error bars of the sweep figures are ± U, which the series labels say
+//! (magsonde-plot's own note names them after its Monte Carlo use).
+
+use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit};
+use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
+use magsonde_study::recorded::RecordedAnalysis;
+
+use crate::figures::{Rendered, sanitize_name};
+use crate::format::num;
+use crate::{ReportError, Result};
+
+/// Options of [`recorded_figures`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedFigureConfig {
+    /// PNG or SVG.
+    pub format: Format,
+    /// Unit of the average and the amplitude, e.g. `"bits"`.
+    pub unit: String,
+    /// Points of each model curve (log-spaced over the rates, ≥ 2).
+    pub grid: usize,
+}
+
+impl Default for RecordedFigureConfig {
+    fn default() -> Self {
+        Self {
+            format: Format::Png,
+            unit: "bits".into(),
+            grid: 160,
+        }
+    }
+}
+
+fn render(stem: String, what: &str, plot: &SweepPlot, cfg: &FigureConfig) -> Result<Rendered> {
+    let figure = plot.render(cfg).map_err(|source| ReportError::Figure {
+        what: what.to_owned(),
+        stem: stem.clone(),
+        source,
+    })?;
+    Ok(Rendered { stem, figure })
+}
+
+/// Log-spaced frequencies from `lo/1.5` to `1.5·hi`.
+fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let n = n.max(2);
+    let (a, b) = ((lo / 1.5).ln(), (hi * 1.5).ln());
+    (0..n)
+        .map(|i| (a + (b - a) * i as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// The model's curve with each parameter at an end of its interval: every corner of the
+/// box of the `ratio`/`scale`, `cutoff_hz` and `damping` intervals (the estimate where a
+/// parameter has no interval).
+fn corner_curves(m: &ModelFit) -> Vec<ModelCurve> {
+    let base = m.curve;
+    let mut curves = vec![base];
+    let ends = |name: &str| -> Vec<f64> {
+        match m.params.get(name) {
+            Some(p) if !p.fixed => p.ci.iter().flatten().copied().collect(),
+            _ => Vec::new(),
+        }
+    };
+    let scales: Vec<f64> = ["ratio", "scale"].iter().flat_map(|n| ends(n)).collect();
+    if !scales.is_empty() {
+        curves = curves
+            .iter()
+            .flat_map(|c| scales.iter().map(move |&s| ModelCurve { scale: s, ..*c }))
+            .collect();
+    }
+    if let Some(p) = m.params.get("cutoff_hz").filter(|p| !p.fixed) {
+        // A missing upper end (one-sided bound) is fc = ∞: g = 0.
+        let gs: Vec<f64> = match p.ci {
+            [Some(lo), Some(hi)] => vec![1.0 / lo, 1.0 / hi],
+            [Some(lo), None] => vec![1.0 / lo, 0.0],
+            _ => Vec::new(),
+        };
+        let gs: Vec<f64> = gs.into_iter().filter(|g| g.is_finite()).collect();
+        if !gs.is_empty() {
+            curves = curves
+                .iter()
+                .flat_map(|c| {
+                    gs.iter().map(move |&g| ModelCurve {
+                        inv_cutoff: g,
+                        ..*c
+                    })
+                })
+                .collect();
+        }
+    }
+    let zetas = ends("damping");
+    if !zetas.is_empty() {
+        curves = curves
+            .iter()
+            .flat_map(|c| zetas.iter().map(move |&z| ModelCurve { damping: z, ..*c }))
+            .collect();
+    }
+    curves
+}
+
+/// The gain band of a model on `fs`: (f, lower, upper) over [`corner_curves`].
+fn gain_band(m: &ModelFit, fs: &[f64]) -> Vec<(f64, f64, f64)> {
+    let curves = corner_curves(m);
+    fs.iter()
+        .map(|&f| {
+            let (lo, hi) = curves
+                .iter()
+                .map(|c| c.gain(f))
+                .filter(|g| g.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), g| {
+                    (a.min(g), b.max(g))
+                });
+            (f, lo, hi)
+        })
+        .filter(|(_, lo, hi)| lo.is_finite() && hi.is_finite())
+        .collect()
+}
+
+/// A model's legend label: its name and cutoff (or ratio).
+fn model_label(m: &ModelFit) -> String {
+    let p = |n: &str| m.params.get(n).and_then(|p| p.estimate);
+    match (p("cutoff_hz"), p("ratio")) {
+        (Some(fc), _) => format!("{}, fc = {} Hz", m.name.as_str(), num(fc, 3)),
+        (None, Some(r)) => format!("{}, R = {}", m.name.as_str(), num(r, 4)),
+        (None, None) if m.params.get("cutoff_hz").is_some() => {
+            format!("{}, no roll-off (fc = ∞)", m.name.as_str())
+        }
+        _ => m.name.as_str().to_owned(),
+    }
+}
+
+fn ratio_series(a: &RecordedAnalysis) -> Option<SweepSeries> {
+    let points: Vec<SweepPoint> = a
+        .rates
+        .iter()
+        .filter_map(|r| {
+            r.row.ratio.map(|x| SweepPoint {
+                x: r.spin_hz,
+                mean: x.value,
+                mean_error: x.u,
+                band: None,
+            })
+        })
+        .collect();
+    (!points.is_empty()).then(|| SweepSeries {
+        label: "measured R = Sf_amp/|Sf_avg| per rate, bars ± U (k = 2)".into(),
+        points,
+    })
+}
+
+/// The figures of a recorded multi-rate experiment (module docs), with file stems
+/// starting with `sanitize_name(name)`.
+///
+/// # Errors
+/// A figure that cannot be drawn (no finite data).
+pub fn recorded_figures(
+    a: &RecordedAnalysis,
+    name: &str,
+    cfg: &RecordedFigureConfig,
+) -> Result<Vec<Rendered>> {
+    let stem = sanitize_name(name);
+    let mut out = Vec::new();
+    let fig = FigureConfig::with_format(cfg.format);
+    let log = FigureConfig {
+        log_x: true,
+        ..fig.clone()
+    };
+    let f = Quantity::new("Spin frequency f_spin", "Hz");
+    let (lo, hi) = a
+        .rates
+        .iter()
+        .map(|r| r.spin_hz)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x), h.max(x))
+        });
+    if let (Some(freq), Some(measured)) = (&a.frequency, ratio_series(a)) {
+        let fs = grid(lo, hi, cfg.grid);
+        let verdict = format!(
+            "{name}: verdict {:?}{}",
+            freq.verdict.explanation,
+            freq.verdict
+                .model
+                .map_or(String::new(), |m| format!(" ({})", m.as_str()))
+        )
+        .to_lowercase();
+        let r = Quantity::dimensionless("Ratio R = Sf_amp/|Sf_avg|");
+        let curves: Vec<Curve> = freq
+            .models
+            .iter()
+            .map(|m| Curve {
+                label: model_label(m),
+                points: fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
+            })
+            .collect();
+        let plot = SweepPlot {
+            dataset: verdict.clone(),
+            x: f.clone(),
+            y: r.clone(),
+            series: vec![measured.clone()],
+            analytic: curves,
+            references: Vec::new(),
+        };
+        out.push(render(
+            format!("{stem}-ratio-vs-f"),
+            "ratio against spin rate",
+            &plot,
+            &log,
+        )?);
+        for m in &freq.models {
+            let band = gain_band(m, &fs);
+            // The band as one closed outline: the lower edge up in f, the upper edge back.
+            let mut outline: Vec<(f64, f64)> = band.iter().map(|&(x, l, _)| (x, l)).collect();
+            outline.extend(band.iter().rev().map(|&(x, _, h)| (x, h)));
+            if let Some(&first) = outline.first() {
+                outline.push(first);
+            }
+            let plot = SweepPlot {
+                dataset: format!("{name}: {}", m.name.as_str()),
+                x: f.clone(),
+                y: r.clone(),
+                series: vec![measured.clone()],
+                analytic: vec![
+                    Curve {
+                        label: model_label(m),
+                        points: fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
+                    },
+                    Curve {
+                        label: "band: the curve over its parameters' 95 % intervals".into(),
+                        points: outline,
+                    },
+                ],
+                references: Vec::new(),
+            };
+            out.push(render(
+                format!("{stem}-ratio-vs-f-{}", m.name.as_str().replace('_', "-")),
+                &format!("ratio against spin rate, {}", m.name.as_str()),
+                &plot,
+                &log,
+            )?);
+        }
+        let lags: Vec<SweepPoint> = a
+            .rates
+            .iter()
+            .filter_map(|r| {
+                r.row.phase_lag_deg.map(|p| SweepPoint {
+                    x: r.spin_hz,
+                    mean: p.value,
+                    mean_error: p.u,
+                    band: None,
+                })
+            })
+            .collect();
+        if freq.has_phase && !lags.is_empty() {
+            let plot = SweepPlot {
+                dataset: verdict,
+                x: f.clone(),
+                y: Quantity::new("Phase lag behind the roll reference", "degrees"),
+                series: vec![SweepSeries {
+                    label: "measured lag per rate, bars ± U (k = 2)".into(),
+                    points: lags,
+                }],
+                analytic: freq
+                    .models
+                    .iter()
+                    .map(|m| Curve {
+                        label: model_label(m),
+                        points: fs
+                            .iter()
+                            .map(|&x| (x, m.curve.phase(x).to_degrees()))
+                            .collect(),
+                    })
+                    .collect(),
+                references: Vec::new(),
+            };
+            out.push(render(
+                format!("{stem}-phase-vs-f"),
+                "phase lag against spin rate",
+                &plot,
+                &log,
+            )?);
+        }
+    }
+    // The two lines, one colour per rate.
+    type Pick = fn(&magsonde_est::calib::CalRecord) -> (f64, f64);
+    let lines: [(&str, &str, Quantity, Pick); 2] = [
+        (
+            "average",
+            "Average output",
+            Quantity::dimensionless("cos θm"),
+            |r| (r.angle_deg.to_radians().cos(), r.average),
+        ),
+        (
+            "amplitude",
+            "Amplitude",
+            Quantity::dimensionless("|sin θm|"),
+            |r| (r.angle_deg.to_radians().sin().abs(), r.amplitude),
+        ),
+    ];
+    for (key, yname, x, pick) in lines {
+        let series: Vec<SweepSeries> = a
+            .rates
+            .iter()
+            .map(|rc| {
+                let sf = if key == "average" {
+                    rc.row.sf_avg.map(|e| e.value)
+                } else {
+                    Some(rc.row.sf_amp.value)
+                };
+                SweepSeries {
+                    label: format!(
+                        "{} Hz ({} records){}",
+                        num(rc.spin_hz, 4),
+                        rc.records.len(),
+                        sf.map_or(String::new(), |s| format!(", Sf = {}", num(s, 3)))
+                    ),
+                    points: rc
+                        .records
+                        .iter()
+                        .map(|r| {
+                            let (x, y) = pick(r);
+                            SweepPoint {
+                                x,
+                                mean: y,
+                                mean_error: 0.0,
+                                band: None,
+                            }
+                        })
+                        .collect(),
+                }
+            })
+            .filter(|s| !s.points.is_empty())
+            .collect();
+        if series.is_empty() {
+            continue;
+        }
+        let plot = SweepPlot {
+            dataset: format!("{name}: the {key} line, one colour per spin rate"),
+            x,
+            y: Quantity::new(yname, cfg.unit.clone()),
+            series,
+            analytic: Vec::new(),
+            references: Vec::new(),
+        };
+        out.push(render(
+            format!("{stem}-{key}-by-rate"),
+            &format!("{key} line by spin rate"),
+            &plot,
+            &fig,
+        )?);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use magsonde_est::calib::SensorGeometry;
+    use magsonde_study::input::{self, Data};
+    use magsonde_study::recorded::{RecordedConfig, analyze_recording};
+    use std::path::Path;
+
+    fn analysis() -> RecordedAnalysis {
+        // Written by tests/reference/recording.py --model mount --true-mount-deg 72 --seed 2.
+        let text = include_str!("../../magsonde-study/tests/data/rec_mount.csv");
+        let Data::Series(recs) = input::parse(Path::new("rec_mount.csv"), text).unwrap() else {
+            panic!("a time series");
+        };
+        let cfg = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
+        analyze_recording(&recs, &cfg).unwrap()
+    }
+
+    #[test]
+    fn every_figure_is_drawn_and_not_blank() {
+        let a = analysis();
+        let figs = recorded_figures(&a, "rec mount", &RecordedFigureConfig::default()).unwrap();
+        let stems: Vec<&str> = figs.iter().map(|f| f.stem.as_str()).collect();
+        let models = a.frequency.as_ref().unwrap().models.len();
+        assert_eq!(figs.len(), 1 + models + 1 + 2, "{stems:?}");
+        for want in [
+            "rec-mount-ratio-vs-f",
+            "rec-mount-ratio-vs-f-first-order-scaled",
+            "rec-mount-phase-vs-f",
+            "rec-mount-average-by-rate",
+            "rec-mount-amplitude-by-rate",
+        ] {
+            assert!(stems.contains(&want), "{want} in {stems:?}");
+        }
+        for f in &figs {
+            let img = image::load_from_memory(f.figure.as_bytes())
+                .unwrap()
+                .to_rgb8();
+            let first = img.get_pixel(0, 0);
+            let differ = img.pixels().filter(|p| *p != first).count();
+            assert!(
+                differ > img.len() / 3 / 100,
+                "{}: only {differ} pixels differ from the background",
+                f.stem
+            );
+        }
+    }
+
+    #[test]
+    fn bands_hold_the_curve() {
+        let a = analysis();
+        let fs = grid(2.0, 20.0, 50);
+        for m in &a.frequency.as_ref().unwrap().models {
+            for (f, lo, hi) in gain_band(m, &fs) {
+                let g = m.curve.gain(f);
+                assert!(lo <= g + 1e-12 && g <= hi + 1e-12, "{:?} at {f}", m.name);
+            }
+        }
+    }
+
+    #[test]
+    fn svg_figures_are_text() {
+        let a = analysis();
+        let cfg = RecordedFigureConfig {
+            format: Format::Svg,
+            ..RecordedFigureConfig::default()
+        };
+        let figs = recorded_figures(&a, "r", &cfg).unwrap();
+        assert!(figs.iter().all(|f| f.file_name().ends_with(".svg")));
+        let svg = std::str::from_utf8(figs[0].figure.as_bytes()).unwrap();
+        assert!(svg.contains("<svg") && !svg.contains("NaN"));
+    }
+}
