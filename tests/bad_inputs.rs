@@ -685,6 +685,58 @@ const CASES: &[Case] = &[
         &["rec_ok.csv: calibration per spin rate", "Verdict: ROLLOFF"],
     ),
     c(
+        "tab_crlf.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--outliers",
+            "tukey",
+            "--max-iter",
+            "2",
+            "--json",
+        ],
+        0,
+        &[
+            "warning: tab_crlf.csv: robust IRLS of the average, amplitude line(s) did not converge in 2 iterations",
+            "converged: false",
+            "--max-iter",
+            "\"converged\": false",
+        ],
+    ),
+    c(
+        "tab_crlf.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--max-iter",
+            "1",
+        ],
+        2,
+        &["--max-iter 1", "at least 2"],
+    ),
+    c(
+        "rec_ok.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--outliers",
+            "huber",
+            "--max-iter",
+            "2",
+        ],
+        0,
+        &[
+            "warning: rate 3.9990 Hz: robust IRLS of the average, amplitude line(s) did not converge",
+            "Verdict: ",
+        ],
+    ),
+    c(
         "rec_ok.csv",
         &[
             "calibrate",

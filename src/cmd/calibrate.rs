@@ -20,10 +20,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use magsonde_est::calib::{
-    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate,
+    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate_with,
 };
 use magsonde_est::ols::{FitConfig, OlsError};
-use magsonde_est::outliers::{OutlierError, OutlierPolicy};
+use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfig, RobustOptions};
 use magsonde_est::rate_models::{self, Latency, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::Reduction;
 use serde::Serialize;
@@ -127,6 +127,10 @@ pub struct CalibrateArgs {
     /// Unit of the time column: s, ms or us.
     #[arg(long)]
     pub time_unit: Option<String>,
+    /// Iteration limit of robust IRLS (--outliers huber or tukey), counting the OLS start.
+    /// At the limit the last iterate is reported with a warning and `converged: false`.
+    #[arg(long, default_value_t = 50)]
+    pub max_iter: usize,
     /// Run sheet with columns file,angle_deg,spin_hz: one data file per record, paths
     /// relative to the run sheet's folder.
     #[arg(long, value_name = "RUNS.csv")]
@@ -198,12 +202,29 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
             args.rate_tolerance
         );
     }
+    if args.max_iter < 2 {
+        bail!(
+            "--max-iter {}: expected an iteration limit of at least 2 (the OLS start counts as one)",
+            args.max_iter
+        );
+    }
     if let Some(o) = args.roll_offset_deg {
         if !o.is_finite() {
             bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
         }
     }
     Ok(())
+}
+
+/// The robust-IRLS controls: `--max-iter`, and at the limit the last iterate, unconverged.
+fn robust_options(args: &CalibrateArgs) -> RobustOptions {
+    RobustOptions {
+        config: RobustConfig {
+            maxiter: args.max_iter,
+            ..RobustConfig::default()
+        },
+        on_max_iter: OnMaxIter::ReturnUnconverged,
+    }
 }
 
 /// The lab-file options.
@@ -340,7 +361,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     };
     let file = path.display().to_string();
     check_records(&file, &records).map_err(CliError::input)?;
-    let cal = calibrate(&records, &cfg).map_err(|e| {
+    let cal = calibrate_with(&records, &cfg, &robust_options(args)).map_err(|e| {
         // A fit that did not converge on valid data is a runtime failure
         // (exit 1); everything else (too few records, a rank-deficient design,
         // an observation number that does not exist) is bad input (exit 2).
@@ -377,6 +398,16 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             CliError::input(e)
         }
     })?;
+    let unconverged = cal.robust_unconverged();
+    if !unconverged.is_empty() {
+        eprintln!(
+            "warning: {file}: robust IRLS of the {} line(s) did not converge in {} iterations; \
+             the estimates are its last iterate (converged: false): raise --max-iter or use \
+             another outlier policy",
+            unconverged.join(", "),
+            args.max_iter
+        );
+    }
     // A time series at one spin rate: say that the rate cannot tell a roll-off from a
     // mount error, and which rate to record next.
     let frequency = match (&reductions, &cal.ratio, args.sensor) {
@@ -518,6 +549,7 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
             }
         },
     };
+    cfg.robust = robust_options(args);
     cfg.pooling = if args.pool {
         Pooling::AlsoPooled
     } else {

@@ -90,7 +90,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::ols::{self, ExactFit, FitConfig, LinearFit, OlsError};
-use crate::outliers::{self, AfterFit, OutlierError, OutlierPolicy, PolicyOutcome};
+use crate::outliers::{self, AfterFit, OutlierError, OutlierPolicy, PolicyOutcome, RobustOptions};
 
 /// One reduced record: the angle, the average output and the amplitude.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -382,6 +382,31 @@ pub struct Calibration {
     pub joint_mount: Option<JointMountFit>,
 }
 
+impl Calibration {
+    /// The lines (`"average"`, `"amplitude"`, `"bias"`) whose robust IRLS stopped at its
+    /// iteration limit without converging ([`calibrate_with`] with
+    /// [`outliers::OnMaxIter::ReturnUnconverged`]); empty otherwise.
+    pub fn robust_unconverged(&self) -> Vec<&'static str> {
+        let unconverged =
+            |o: &PolicyOutcome| matches!(&o.after, AfterFit::Robust(f) if !f.converged);
+        let mut out = Vec::new();
+        if let Some(l) = &self.average_line {
+            if unconverged(&l.outcome) {
+                out.push(l.role);
+            }
+        }
+        if unconverged(&self.amplitude_line.outcome) {
+            out.push(self.amplitude_line.role);
+        }
+        if let Some(b) = &self.bias_fit {
+            if unconverged(b) {
+                out.push("bias");
+            }
+        }
+        out
+    }
+}
+
 fn check_records(records: &[CalRecord]) -> Result<(), CalibError> {
     for (i, r) in records.iter().enumerate() {
         for (what, v) in [
@@ -438,8 +463,9 @@ fn fit_cal_line(
     y: Vec<f64>,
     policy: &OutlierPolicy,
     cfg: &FitConfig,
+    robust: &RobustOptions,
 ) -> Result<CalLine, CalibError> {
-    let outcome = outliers::apply_policy_line(&x, &y, policy, cfg)
+    let outcome = outliers::apply_policy_line_with(&x, &y, policy, cfg, robust)
         .map_err(|error| CalibError::Outliers { line: role, error })?;
     let level = cfg.conf_level;
     // Linear fits (none, manual, Bonferroni) carry t intervals with the
@@ -493,7 +519,21 @@ pub fn calibrate(
     records: &[CalRecord],
     cfg: &CalibrationConfig,
 ) -> Result<Calibration, CalibError> {
-    let cal = calibrate_unchecked(records, cfg)?;
+    calibrate_with(records, cfg, &RobustOptions::default())
+}
+
+/// [`calibrate`] with the robust-IRLS controls of the Huber and Tukey policies (iteration
+/// limit, tolerance, and whether reaching the limit is an error or returns the last iterate
+/// with `converged = false`; [`Calibration::robust_unconverged`] lists the lines).
+///
+/// # Errors
+/// As [`calibrate`].
+pub fn calibrate_with(
+    records: &[CalRecord],
+    cfg: &CalibrationConfig,
+    robust: &RobustOptions,
+) -> Result<Calibration, CalibError> {
+    let cal = calibrate_unchecked(records, cfg, robust)?;
     // Finite data can still overflow a derived estimate (a huge slope over a
     // tiny field): an error, never an infinity in a result.
     let mut estimates = vec![("bias", &cal.bias), ("sf_amplitude", &cal.sf_amplitude)];
@@ -528,6 +568,7 @@ pub fn calibrate(
 fn calibrate_unchecked(
     records: &[CalRecord],
     cfg: &CalibrationConfig,
+    robust: &RobustOptions,
 ) -> Result<Calibration, CalibError> {
     check_records(records)?;
     check_config(cfg)?;
@@ -551,11 +592,12 @@ fn calibrate_unchecked(
         amplitude,
         &cfg.amplitude_outliers,
         &cfg.fit,
+        robust,
     )?;
 
     match cfg.geometry {
         SensorGeometry::Orthogonal => {
-            let (bias, bias_fit) = bias_mean(&average, &cfg.average_outliers, &cfg.fit)?;
+            let (bias, bias_fit) = bias_mean(&average, &cfg.average_outliers, &cfg.fit, robust)?;
             let sl = amplitude_line.slope;
             let sf_amplitude = scaled(sl, 1.0 / m);
             Ok(Calibration {
@@ -580,6 +622,7 @@ fn calibrate_unchecked(
                 average,
                 &cfg.average_outliers,
                 &cfg.fit,
+                robust,
             )?;
             let bias = average_line.intercept;
             let sf_average = scaled(average_line.slope, 1.0 / (m * th2.cos()));
@@ -643,16 +686,18 @@ fn bias_mean(
     average: &[f64],
     policy: &OutlierPolicy,
     cfg: &FitConfig,
+    robust: &RobustOptions,
 ) -> Result<(Estimate, PolicyOutcome), CalibError> {
     let n = average.len();
     let x = DMatrix::from_element(n, 1, 1.0);
     let y = DVector::from_column_slice(average);
-    let outcome = outliers::apply_policy(&x, &y, &["bias"], policy, cfg).map_err(|error| {
-        CalibError::Outliers {
-            line: "bias",
-            error,
-        }
-    })?;
+    let outcome =
+        outliers::apply_policy_with(&x, &y, &["bias"], policy, cfg, robust).map_err(|error| {
+            CalibError::Outliers {
+                line: "bias",
+                error,
+            }
+        })?;
     let (params, bse, conf_int, df) = match &outcome.after {
         AfterFit::Linear(f) => (&f.params, &f.bse, &f.conf_int, f.df_resid),
         AfterFit::Robust(f) => (&f.params, &f.bse, &f.conf_int, f.df_resid),

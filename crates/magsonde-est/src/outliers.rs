@@ -41,7 +41,9 @@
 //! is the weighted residual variance of the current WLS step (statsmodels divides by this
 //! variance, not by `s`; we follow it exactly so that iteration counts and results agree).
 //! Iteration stops when the change is `≤ tol`; reaching `maxiter` first is an error
-//! ([`OutlierError::NotConverged`]). The reported `weights` are those of the last WLS step.
+//! ([`OutlierError::NotConverged`]), or with [`OnMaxIter::ReturnUnconverged`]
+//! ([`apply_policy_with`]) the last iterate with `converged = false`, as statsmodels returns
+//! it. The reported `weights` are those of the last WLS step.
 //! A MAD scale at rounding level (at least half of the residuals vanish) is an error
 //! ([`OutlierError::ZeroScale`]); statsmodels stops with a warning there.
 //!
@@ -430,6 +432,28 @@ impl Default for RobustConfig {
     }
 }
 
+/// What [`apply_policy_with`] does when robust IRLS reaches its iteration limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnMaxIter {
+    /// [`OutlierError::NotConverged`] (the default, as [`apply_policy`]).
+    #[default]
+    Error,
+    /// Return the last iterate with [`RobustFit::converged`] = `false`, as statsmodels
+    /// does (with a warning the caller shows).
+    ReturnUnconverged,
+}
+
+/// The robust-IRLS controls of [`apply_policy_with`]: the iteration controls and what to
+/// do at the iteration limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RobustOptions {
+    /// Iteration limit and tolerance.
+    pub config: RobustConfig,
+    /// At the iteration limit.
+    pub on_max_iter: OnMaxIter,
+}
+
 /// The result of a robust M-estimation (statsmodels `RLMResults` names in brackets).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobustFit {
@@ -469,7 +493,8 @@ pub struct RobustFit {
     pub sresid: Vec<f64>,
     /// Iterations, counting the OLS start (`fit_history['iteration']`).
     pub iterations: usize,
-    /// Whether the deviance change fell below `tol` (always true for a returned fit).
+    /// Whether the deviance change fell below `tol` (false only under
+    /// [`OnMaxIter::ReturnUnconverged`]).
     pub converged: bool,
     /// Deviance after each iteration (`fit_history['deviance'][1:]`).
     pub deviance_history: Vec<f64>,
@@ -650,6 +675,22 @@ pub fn apply_policy(
     policy: &OutlierPolicy,
     cfg: &FitConfig,
 ) -> Result<PolicyOutcome, OutlierError> {
+    apply_policy_with(x, y, names, policy, cfg, &RobustOptions::default())
+}
+
+/// [`apply_policy`] with the robust-IRLS controls `robust` (iteration limit, tolerance, and
+/// whether reaching the limit is an error or returns the last iterate unconverged).
+///
+/// # Errors
+/// As [`apply_policy`]; [`OutlierError::NotConverged`] only under [`OnMaxIter::Error`].
+pub fn apply_policy_with(
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+    names: &[&str],
+    policy: &OutlierPolicy,
+    cfg: &FitConfig,
+    robust: &RobustOptions,
+) -> Result<PolicyOutcome, OutlierError> {
     policy.validate()?;
     let before = fit_stage(x, y, names, cfg, || "fit of all observations".to_string())?;
     let n = before.nobs;
@@ -775,7 +816,15 @@ pub fn apply_policy(
                 OutlierPolicy::Huber { .. } => RobustNorm::Huber { c: *c },
                 _ => RobustNorm::Tukey { c: *c },
             };
-            let rf = robust_from_ols(x, y, &out.before, norm, &RobustConfig::default(), cfg)?;
+            let rf = robust_from_ols(
+                x,
+                y,
+                &out.before,
+                norm,
+                &robust.config,
+                robust.on_max_iter,
+                cfg,
+            )?;
             for (i, (&w, &z)) in rf.weights.iter().zip(&rf.sresid).enumerate() {
                 if w < 1.0 {
                     let reason = match norm {
@@ -817,6 +866,20 @@ pub fn apply_policy_line(
     policy: &OutlierPolicy,
     cfg: &FitConfig,
 ) -> Result<PolicyOutcome, OutlierError> {
+    apply_policy_line_with(x, y, policy, cfg, &RobustOptions::default())
+}
+
+/// [`apply_policy_line`] with the robust-IRLS controls of [`apply_policy_with`].
+///
+/// # Errors
+/// As [`apply_policy_with`]; `x` and `y` of different lengths.
+pub fn apply_policy_line_with(
+    x: &[f64],
+    y: &[f64],
+    policy: &OutlierPolicy,
+    cfg: &FitConfig,
+    robust: &RobustOptions,
+) -> Result<PolicyOutcome, OutlierError> {
     if x.len() != y.len() {
         return Err(OutlierError::Fit {
             stage: "fit of all observations".into(),
@@ -827,12 +890,13 @@ pub fn apply_policy_line(
             },
         });
     }
-    apply_policy(
+    apply_policy_with(
         &line_design(x),
         &DVector::from_column_slice(y),
         &["const", "x"],
         policy,
         cfg,
+        robust,
     )
 }
 
@@ -852,7 +916,7 @@ pub fn fit_robust(
     let ols = fit_stage(x, y, names, cfg, || {
         "OLS start of the robust fit".to_string()
     })?;
-    robust_from_ols(x, y, &ols, norm, rcfg, cfg)
+    robust_from_ols(x, y, &ols, norm, rcfg, OnMaxIter::Error, cfg)
 }
 
 /// Median as numpy computes it (mean of the two middle values for even length).
@@ -914,6 +978,7 @@ fn robust_from_ols(
     ols: &LinearFit,
     norm: RobustNorm,
     rcfg: &RobustConfig,
+    on_max_iter: OnMaxIter,
     cfg: &FitConfig,
 ) -> Result<RobustFit, OutlierError> {
     let c = norm.c();
@@ -943,6 +1008,7 @@ fn robust_from_ols(
     let mut iteration = 1;
     let mut weights: Vec<f64>;
     let mut beta: DVector<f64>;
+    let mut converged = true;
     loop {
         if scale.is_nan() || scale <= zero_scale {
             return Err(OutlierError::ZeroScale { iteration });
@@ -970,6 +1036,10 @@ fn robust_from_ols(
             break;
         }
         if iteration >= rcfg.maxiter {
+            if on_max_iter == OnMaxIter::ReturnUnconverged {
+                converged = false;
+                break;
+            }
             return Err(OutlierError::NotConverged {
                 iterations: iteration,
                 last_change: change,
@@ -1035,7 +1105,7 @@ fn robust_from_ols(
         resid,
         sresid,
         iterations: iteration,
-        converged: true,
+        converged,
         deviance_history: history,
     })
 }
@@ -1043,5 +1113,58 @@ fn robust_from_ols(
 impl fmt::Display for RobustNorm {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} (c = {})", self.label(), self.c())
+    }
+}
+
+#[cfg(test)]
+mod unconverged_tests {
+    use super::*;
+
+    fn data() -> (Vec<f64>, Vec<f64>) {
+        let x: Vec<f64> = (0..12).map(|i| f64::from(i) / 11.0).collect();
+        let noise = [
+            0.3, -0.2, 0.1, 0.4, -0.5, 0.2, -0.1, 3.0, 0.05, -0.3, 0.25, -0.15,
+        ];
+        let y = x
+            .iter()
+            .zip(noise)
+            .map(|(x, e)| 2.0 + 5.0 * x + e)
+            .collect();
+        (x, y)
+    }
+
+    #[test]
+    fn the_iteration_limit_is_an_error_or_an_unconverged_estimate() {
+        let (x, y) = data();
+        let policy = OutlierPolicy::Tukey { c: 4.685 };
+        let cfg = FitConfig::default();
+        let limit = RobustOptions {
+            config: RobustConfig {
+                maxiter: 2,
+                ..RobustConfig::default()
+            },
+            on_max_iter: OnMaxIter::Error,
+        };
+        let e = apply_policy_line_with(&x, &y, &policy, &cfg, &limit).unwrap_err();
+        assert!(
+            matches!(e, OutlierError::NotConverged { iterations: 2, .. }),
+            "{e}"
+        );
+        let ret = RobustOptions {
+            on_max_iter: OnMaxIter::ReturnUnconverged,
+            ..limit
+        };
+        let out = apply_policy_line_with(&x, &y, &policy, &cfg, &ret).unwrap();
+        let AfterFit::Robust(f) = &out.after else {
+            panic!("a robust fit")
+        };
+        assert!(!f.converged);
+        assert_eq!(f.iterations, 2);
+        assert!(f.params.iter().chain(&f.bse).all(|v| v.is_finite()));
+        // The default options are those of apply_policy, which converges here.
+        let a = apply_policy_line(&x, &y, &policy, &cfg).unwrap();
+        let b = apply_policy_line_with(&x, &y, &policy, &cfg, &RobustOptions::default()).unwrap();
+        assert_eq!(a, b);
+        assert!(matches!(&a.after, AfterFit::Robust(f) if f.converged));
     }
 }

@@ -45,7 +45,7 @@ use magsonde_est::calib::{
     self, CalRecord, Calibration, CalibrationConfig, Estimate, SensorGeometry,
 };
 use magsonde_est::ols::{self, FitConfig};
-use magsonde_est::outliers::OutlierPolicy;
+use magsonde_est::outliers::{OutlierPolicy, RobustOptions};
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
 use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
@@ -150,6 +150,10 @@ pub struct RecordedConfig {
     pub zero_angle_amplitudes: ZeroAngleAmplitudes,
     /// The per-rate ratio uncertainty handed to the frequency analysis.
     pub ratio_uncertainty: RatioUncertainty,
+    /// Robust-IRLS controls of the Huber and Tukey policies (iteration limit; whether
+    /// reaching it is an error or returns the last iterate with `converged: false` and a
+    /// [`WarningCode::RobustNotConverged`] warning).
+    pub robust: RobustOptions,
 }
 
 impl RecordedConfig {
@@ -174,6 +178,7 @@ impl RecordedConfig {
             adc_rails: AdcRails::Detect,
             zero_angle_amplitudes: ZeroAngleAmplitudes::LeaveOut,
             ratio_uncertainty: RatioUncertainty::TEquivalent,
+            robust: RobustOptions::default(),
         }
     }
 }
@@ -263,6 +268,8 @@ pub enum WarningCode {
     NoPhase,
     /// A rate with too few records was left out of the frequency analysis.
     RateLeftOut,
+    /// Robust IRLS stopped at its iteration limit: the estimates are the last iterate.
+    RobustNotConverged,
 }
 
 /// A warning, as data.
@@ -658,12 +665,26 @@ pub fn analyze_recording(
             })
             .collect();
         let ccfg = records_config(&cal_records, cfg);
-        let cal =
-            calib::calibrate(&cal_records, &ccfg).map_err(|error| RecordedError::Calibrate {
+        let cal = calib::calibrate_with(&cal_records, &ccfg, &cfg.robust).map_err(|error| {
+            RecordedError::Calibrate {
                 spin_hz,
                 n: g.len(),
                 error: Box::new(error),
-            })?;
+            }
+        })?;
+        let unconverged = cal.robust_unconverged();
+        if !unconverged.is_empty() {
+            warnings.push(Warning {
+                code: WarningCode::RobustNotConverged,
+                message: format!(
+                    "rate {spin_hz:.4} Hz: robust IRLS of the {} line(s) did not converge in {} \
+                     iterations; the estimates are its last iterate (converged: false): raise \
+                     the iteration limit (--max-iter) or use another outlier policy",
+                    unconverged.join(", "),
+                    cfg.robust.config.maxiter
+                ),
+            });
+        }
         let lags: Vec<(f64, f64)> = recs
             .iter()
             .filter_map(|r| r.phase.as_ref().map(|p| (p.lag_rad, p.se_rad)))
@@ -800,12 +821,12 @@ pub fn analyze_recording(
         Pooling::AlsoPooled => {
             let all: Vec<CalRecord> = rates.iter().flat_map(|r| r.records.clone()).collect();
             Some(
-                calib::calibrate(&all, &records_config(&all, cfg)).map_err(|error| {
-                    RecordedError::CalibratePooled {
+                calib::calibrate_with(&all, &records_config(&all, cfg), &cfg.robust).map_err(
+                    |error| RecordedError::CalibratePooled {
                         n: all.len(),
                         error: Box::new(error),
-                    }
-                })?,
+                    },
+                )?,
             )
         }
     };
