@@ -832,6 +832,48 @@ const CASES: &[Case] = &[
             "--sensor inclined --mount-deg",
         ],
     ),
+    // The same checks at one spin rate (a reduced table or a one-rate time series).
+    c(
+        "tab_radians.csv",
+        CAL_JSON,
+        0,
+        &[
+            "warning: tab_radians.csv: every angle_deg lies within ±2π",
+            "magsonde reads degrees",
+            "\"angles_look_like_radians\"",
+        ],
+    ),
+    c(
+        "tab_crlf.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--mount-deg",
+            "1.309",
+        ],
+        0,
+        &["warning: tab_crlf.csv: the mount angle is 1.309°, below 2°"],
+    ),
+    c(
+        "tab_crlf.csv",
+        &["calibrate", "{f}", "--sensor", "orthogonal"],
+        0,
+        &[
+            "warning: tab_crlf.csv: the averages depend on cos θm",
+            "--sensor inclined --mount-deg",
+        ],
+    ),
+    c(
+        "ser_clipped.csv",
+        CAL,
+        0,
+        &[
+            "warning: ser_clipped.csv: samples at the ADC rails (0 / 255) in 6 record(s)",
+            "record 3 (14 low, 12 high)",
+        ],
+    ),
     c(
         "rec_ok.csv",
         &[

@@ -37,7 +37,8 @@ use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
 use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
 use magsonde_study::recorded::{
-    Pooling, RecordedAnalysis, RecordedConfig, RecordedError, analyze_recording, group_by_rate,
+    AdcRails, Pooling, RecordedAnalysis, RecordedConfig, RecordedError, Warning, adc_rails_warning,
+    analyze_recording, group_by_rate, input_warnings, orthogonal_slope_warning,
 };
 
 /// Which of the report's sensors the data come from.
@@ -152,6 +153,8 @@ struct CalibrateJson<'a> {
     frequency: Option<&'a RateAnalysis>,
     /// Figure files written with --plots.
     figures: Vec<String>,
+    /// The sanity checks' warnings (also on stderr).
+    warnings: &'a [Warning],
 }
 
 #[derive(Debug, Serialize)]
@@ -361,6 +364,22 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     };
     let file = path.display().to_string();
     check_records(&file, &records).map_err(CliError::input)?;
+    // The sanity checks of a recorded experiment, at one rate too.
+    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
+    let mut warnings = input_warnings(&angles, geometry);
+    if let Data::Series(series) = &data {
+        warnings.extend(adc_rails_warning(series, AdcRails::Detect));
+    }
+    if args.sensor == SensorArg::Orthogonal {
+        warnings.extend(orthogonal_slope_warning(&records, &cfg.fit, 0.05, &file));
+    }
+    for w in &warnings {
+        if w.message.starts_with(&file) {
+            eprintln!("warning: {}", w.message);
+        } else {
+            eprintln!("warning: {file}: {}", w.message);
+        }
+    }
     let cal = calibrate_with(&records, &cfg, &robust_options(args)).map_err(|e| {
         // A fit that did not converge on valid data is a runtime failure
         // (exit 1); everything else (too few records, a rank-deficient design,
@@ -468,6 +487,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             calibration: &cal,
             frequency: frequency.as_ref(),
             figures: figures.iter().map(|p| p.display().to_string()).collect(),
+            warnings: &warnings,
         };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");

@@ -448,6 +448,121 @@ fn rails(records: &[SeriesRecord], cfg: AdcRails) -> Option<(Option<f64>, Option
     }
 }
 
+/// Samples of `r` at the low and high rails.
+fn rail_counts(r: &SeriesRecord, rail: Option<(Option<f64>, Option<f64>)>) -> [usize; 2] {
+    match rail {
+        Some((lo, hi)) => [
+            lo.map_or(0, |lo| r.output.iter().filter(|&&v| v <= lo).count()),
+            hi.map_or(0, |hi| r.output.iter().filter(|&&v| v >= hi).count()),
+        ],
+        None => [0, 0],
+    }
+}
+
+fn rails_warning(
+    records: &[SeriesRecord],
+    counts: &[[usize; 2]],
+    rail: Option<(Option<f64>, Option<f64>)>,
+) -> Option<Warning> {
+    let clipped: Vec<String> = counts
+        .iter()
+        .zip(records)
+        .filter(|(c, _)| **c != [0, 0])
+        .map(|(c, r)| {
+            format!(
+                "record {} ({} low, {} high)",
+                input::record_name(r),
+                c[0],
+                c[1]
+            )
+        })
+        .collect();
+    if clipped.is_empty() {
+        return None;
+    }
+    let (lo, hi) = rail.unwrap_or((None, None));
+    let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| v.to_string());
+    Some(Warning {
+        code: WarningCode::AdcRails,
+        message: format!(
+            "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
+             both the average and the amplitude",
+            show(lo),
+            show(hi),
+            clipped.len(),
+            clipped.join(", ")
+        ),
+    })
+}
+
+/// The ADC-rails check of [`analyze_recording`] on any time series (a single-rate one
+/// too): samples at the rails of `adc_rails`, with the counts per record.
+pub fn adc_rails_warning(records: &[SeriesRecord], adc_rails: AdcRails) -> Option<Warning> {
+    let rail = rails(records, adc_rails);
+    let counts: Vec<[usize; 2]> = records.iter().map(|r| rail_counts(r, rail)).collect();
+    rails_warning(records, &counts, rail)
+}
+
+/// The angle and mount checks of [`analyze_recording`] on any data (a reduced table or a
+/// single-rate time series too): every angle within ±2π (radians?), and an inclined
+/// sensor's mount angle below 2° (radians?).
+pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warning> {
+    let mut warnings = Vec::new();
+    let angles = angles_deg;
+    let mut distinct = angles.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let amax = angles.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    if distinct.len() >= 3 && amax <= TAU + 1e-9 && amax > 0.5 {
+        warnings.push(Warning {
+            code: WarningCode::AnglesLookLikeRadians,
+            message: format!(
+                "every angle_deg lies within ±2π (largest |angle| {amax}): are the angles in \
+                 radians? magsonde reads degrees"
+            ),
+        });
+    }
+    if let SensorGeometry::Inclined { mount_deg } = geometry {
+        if mount_deg.abs() < 2.0 {
+            warnings.push(Warning {
+                code: WarningCode::MountLooksLikeRadians,
+                message: format!(
+                    "the mount angle is {mount_deg}°, below 2°: is it in radians \
+                     ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
+                    mount_deg.to_degrees()
+                ),
+            });
+        }
+    }
+    warnings
+}
+
+/// The orthogonal-sensor check of [`analyze_recording`]: an orthogonal sensor's averages do
+/// not depend on cos θm, so a slope with `p < alpha` suggests an inclined sensor. The
+/// message starts with `prefix` (a rate or a file).
+pub fn orthogonal_slope_warning(
+    records: &[CalRecord],
+    fit: &FitConfig,
+    alpha: f64,
+    prefix: &str,
+) -> Option<Warning> {
+    let x: Vec<f64> = records
+        .iter()
+        .map(|r| r.angle_deg.to_radians().cos())
+        .collect();
+    let y: Vec<f64> = records.iter().map(|r| r.average).collect();
+    let fit = ols::fit_line(&x, &y, fit).ok()?;
+    let p = fit.pvalues[1];
+    (p.is_finite() && p < alpha).then(|| Warning {
+        code: WarningCode::OrthogonalSlope,
+        message: format!(
+            "{prefix}: the averages depend on cos θm (slope {:.4}, p = {p:.2e}), which an \
+             orthogonal sensor's do not: is the sensor inclined (--sensor inclined --mount-deg …)?",
+            fit.params[1]
+        ),
+    })
+}
+
 fn check_config(cfg: &RecordedConfig) -> Result<(), RecordedError> {
     if !(cfg.rate_tolerance.is_finite() && cfg.rate_tolerance >= 0.0 && cfg.rate_tolerance < 0.5) {
         return Err(RecordedError::Config(format!(
@@ -540,31 +655,7 @@ pub fn analyze_recording(
     }
     // Sanity checks on the input.
     let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
-    let mut distinct = angles.clone();
-    distinct.sort_by(f64::total_cmp);
-    distinct.dedup();
-    let amax = angles.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-    if distinct.len() >= 3 && amax <= TAU + 1e-9 && amax > 0.5 {
-        warnings.push(Warning {
-            code: WarningCode::AnglesLookLikeRadians,
-            message: format!(
-                "every angle_deg lies within ±2π (largest |angle| {amax}): are the angles in \
-                 radians? magsonde reads degrees"
-            ),
-        });
-    }
-    if let SensorGeometry::Inclined { mount_deg } = cfg.calibration.geometry {
-        if mount_deg.abs() < 2.0 {
-            warnings.push(Warning {
-                code: WarningCode::MountLooksLikeRadians,
-                message: format!(
-                    "the mount angle is {mount_deg}°, below 2°: is it in radians \
-                     ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
-                    mount_deg.to_degrees()
-                ),
-            });
-        }
-    }
+    warnings.extend(input_warnings(&angles, cfg.calibration.geometry));
     let rail = rails(records, cfg.adc_rails);
     // Reduce every record.
     let mut reduced = Vec::with_capacity(records.len());
@@ -602,13 +693,7 @@ pub fn analyze_recording(
             }),
             None => None,
         };
-        let at_rails = match rail {
-            Some((lo, hi)) => [
-                lo.map_or(0, |lo| r.output.iter().filter(|&&v| v <= lo).count()),
-                hi.map_or(0, |hi| r.output.iter().filter(|&&v| v >= hi).count()),
-            ],
-            None => [0, 0],
-        };
+        let at_rails = rail_counts(r, rail);
         reduced.push(ReducedRecord {
             record: r.record,
             id: r.id.clone(),
@@ -621,34 +706,8 @@ pub fn analyze_recording(
             at_rails,
         });
     }
-    let clipped: Vec<String> = reduced
-        .iter()
-        .zip(records)
-        .filter(|(x, _)| x.at_rails != [0, 0])
-        .map(|(x, r)| {
-            format!(
-                "record {} ({} low, {} high)",
-                input::record_name(r),
-                x.at_rails[0],
-                x.at_rails[1]
-            )
-        })
-        .collect();
-    if !clipped.is_empty() {
-        let (lo, hi) = rail.unwrap_or((None, None));
-        let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| v.to_string());
-        warnings.push(Warning {
-            code: WarningCode::AdcRails,
-            message: format!(
-                "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
-                 both the average and the amplitude",
-                show(lo),
-                show(hi),
-                clipped.len(),
-                clipped.join(", ")
-            ),
-        });
-    }
+    let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
+    warnings.extend(rails_warning(records, &counts, rail));
     // Per rate.
     let groups = group_by_rate(&spins, cfg.rate_tolerance);
     let n_rates = groups.len();
@@ -710,25 +769,12 @@ pub fn analyze_recording(
             phase_lag_deg: phase.map(|(m, s)| Expanded::new(m.to_degrees(), s.to_degrees())),
         };
         if cfg.calibration.geometry == SensorGeometry::Orthogonal {
-            let x: Vec<f64> = cal_records
-                .iter()
-                .map(|r| r.angle_deg.to_radians().cos())
-                .collect();
-            let y: Vec<f64> = cal_records.iter().map(|r| r.average).collect();
-            if let Ok(fit) = ols::fit_line(&x, &y, &cfg.calibration.fit) {
-                let p = fit.pvalues[1];
-                if p.is_finite() && p < 0.05 / n_rates as f64 {
-                    warnings.push(Warning {
-                        code: WarningCode::OrthogonalSlope,
-                        message: format!(
-                            "rate {spin_hz:.4} Hz: the averages depend on cos θm (slope {:.4}, \
-                             p = {p:.2e}), which an orthogonal sensor's do not: is the sensor \
-                             inclined (--sensor inclined --mount-deg …)?",
-                            fit.params[1]
-                        ),
-                    });
-                }
-            }
+            warnings.extend(orthogonal_slope_warning(
+                &cal_records,
+                &cfg.calibration.fit,
+                0.05 / n_rates as f64,
+                &format!("rate {spin_hz:.4} Hz"),
+            ));
         }
         rates.push(RateCalibration {
             spin_hz,
