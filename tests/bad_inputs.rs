@@ -1022,6 +1022,33 @@ const CASES: &[Case] = &[
         ],
     ),
     c(
+        "lab_comment_header.csv",
+        CAL,
+        2,
+        &[
+            "lab_comment_header.csv:3",
+            "missing column `output`",
+            "found `record,angle_deg,spin_hz,t_s,adc`",
+        ],
+    ),
+    c(
+        "lab_comment_header.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--columns",
+            "output=volts",
+        ],
+        2,
+        &[
+            "lab_comment_header.csv:3",
+            "column mapping output=volts",
+            "no column `volts`",
+        ],
+    ),
+    c(
         "ser_duplicated_sample.csv",
         CAL,
         2,

@@ -197,9 +197,10 @@ fn delimiter_name(d: u8) -> &'static str {
     }
 }
 
-/// A parsed CSV: header (after renames), rows with their lines, the time scale.
+/// A parsed CSV: header (after renames) and its line, rows with their lines, the time scale.
 struct Sheet {
     header: Vec<String>,
+    header_line: u64,
     rows: Vec<(u64, csv::StringRecord)>,
     time_scale: f64,
 }
@@ -223,9 +224,14 @@ fn read_sheet(
         .delimiter(delimiter)
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
+    // The header is the first line that is neither blank nor a `#` comment.
+    let header_line = text
+        .split('\n')
+        .position(|l| !(l.is_empty() || l == "\r" || l.starts_with('#')))
+        .map_or(1, |i| i as u64 + 1);
     let mut header: Vec<String> = rdr
         .headers()
-        .map_err(|e| err!("{file}:1: cannot read the header: {e}"))?
+        .map_err(|e| err!("{file}:{header_line}: cannot read the header: {e}"))?
         .iter()
         .map(str::to_owned)
         .collect();
@@ -233,7 +239,7 @@ fn read_sheet(
         match header.iter().position(|h| h == theirs) {
             Some(i) => header[i] = ours.clone(),
             None => bail!(
-                "{file}:1: column mapping {ours}={theirs}: the file has no column `{theirs}` (found `{}`)",
+                "{file}:{header_line}: column mapping {ours}={theirs}: the file has no column `{theirs}` (found `{}`)",
                 header.join(",")
             ),
         }
@@ -248,7 +254,11 @@ fn read_sheet(
             }
         }
     }
-    check(&header)?;
+    // The checks name line 1; the header may sit below comment lines.
+    check(&header).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
+        Some(rest) if header_line != 1 => err!("{file}:{header_line}:{rest}"),
+        _ => e,
+    })?;
     // The csv reader's line count leaves out the `#` comment and blank lines between rows,
     // and a row's byte position is where the skipped lines before it start: skip them here
     // and count the lines up to the row itself.
@@ -287,6 +297,7 @@ fn read_sheet(
     }
     Ok(Sheet {
         header,
+        header_line,
         rows,
         time_scale,
     })
@@ -320,7 +331,8 @@ fn number(
 fn roll_column(file: &str, sheet: &Sheet) -> Result<Option<(&'static str, f64)>, InputError> {
     match (sheet.col("roll_deg"), sheet.col("roll_rad")) {
         (Some(_), Some(_)) => bail!(
-            "{file}:1: both `roll_deg` and `roll_rad` columns; expected one roll reference column"
+            "{file}:{}: both `roll_deg` and `roll_rad` columns; expected one roll reference column",
+            sheet.header_line
         ),
         (Some(_), None) => Ok(Some(("roll_deg", std::f64::consts::PI / 180.0))),
         (None, Some(_)) => Ok(Some(("roll_rad", 1.0))),

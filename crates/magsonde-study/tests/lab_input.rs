@@ -277,3 +277,24 @@ fn comment_lines_between_rows_still_count() {
     let s = series(text, &ReadConfig::default()).unwrap();
     assert_eq!(s[0].lines, vec![2, 4, 7]);
 }
+
+#[test]
+fn header_errors_name_the_header_line_below_comments() {
+    let text = "# logger v2\n# operator: x\n\nrecord,angle_deg,spin_hz,t_s,volts\n0,0,5,0,1\n";
+    let e = series(text, &ReadConfig::default()).unwrap_err();
+    assert!(
+        e.message.contains(":4: missing column `output`"),
+        "{}",
+        e.message
+    );
+    let cfg = ReadConfig {
+        columns: "output=adc".parse().unwrap(),
+        ..ReadConfig::default()
+    };
+    let e = series(text, &cfg).unwrap_err();
+    assert!(
+        e.message.contains(":4: column mapping output=adc"),
+        "{}",
+        e.message
+    );
+}
