@@ -20,10 +20,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use magsonde_est::calib::{
-    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate,
+    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate_with,
 };
 use magsonde_est::ols::{FitConfig, OlsError};
-use magsonde_est::outliers::{OutlierError, OutlierPolicy};
+use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfig, RobustOptions};
 use magsonde_est::rate_models::{self, Latency, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::Reduction;
 use serde::Serialize;
@@ -33,10 +33,12 @@ use crate::io;
 use crate::plots::{FigureFormat, render_into};
 use magsonde_report::calibration::text_report;
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
+use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
 use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
 use magsonde_study::recorded::{
-    Pooling, RecordedAnalysis, RecordedConfig, RecordedError, analyze_recording, group_by_rate,
+    AdcRails, Pooling, RecordedAnalysis, RecordedConfig, RecordedError, Warning, adc_rails_warning,
+    analyze_recording, group_by_rate, input_warnings, orthogonal_slope_warning,
 };
 
 /// Which of the report's sensors the data come from.
@@ -96,7 +98,9 @@ pub struct CalibrateArgs {
     pub json: bool,
     /// Write the figures of each fitted line (line of best fit with bands,
     /// residuals vs x and vs observation, normal Q–Q, Cook's distance,
-    /// leverage) into DIR.
+    /// leverage) into DIR; for several spin rates: R and the phase lag against
+    /// the spin rate with every model's curve and band, and both lines coloured
+    /// by rate.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
     /// Figure format for --plots.
@@ -124,6 +128,10 @@ pub struct CalibrateArgs {
     /// Unit of the time column: s, ms or us.
     #[arg(long)]
     pub time_unit: Option<String>,
+    /// Iteration limit of robust IRLS (--outliers huber or tukey), counting the OLS start.
+    /// At the limit the last iterate is reported with a warning and `converged: false`.
+    #[arg(long, default_value_t = 50)]
+    pub max_iter: usize,
     /// Run sheet with columns file,angle_deg,spin_hz: one data file per record, paths
     /// relative to the run sheet's folder.
     #[arg(long, value_name = "RUNS.csv")]
@@ -145,6 +153,8 @@ struct CalibrateJson<'a> {
     frequency: Option<&'a RateAnalysis>,
     /// Figure files written with --plots.
     figures: Vec<String>,
+    /// The sanity checks' warnings (also on stderr).
+    warnings: &'a [Warning],
 }
 
 #[derive(Debug, Serialize)]
@@ -195,12 +205,29 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
             args.rate_tolerance
         );
     }
+    if args.max_iter < 2 {
+        bail!(
+            "--max-iter {}: expected an iteration limit of at least 2 (the OLS start counts as one)",
+            args.max_iter
+        );
+    }
     if let Some(o) = args.roll_offset_deg {
         if !o.is_finite() {
             bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
         }
     }
     Ok(())
+}
+
+/// The robust-IRLS controls: `--max-iter`, and at the limit the last iterate, unconverged.
+fn robust_options(args: &CalibrateArgs) -> RobustOptions {
+    RobustOptions {
+        config: RobustConfig {
+            maxiter: args.max_iter,
+            ..RobustConfig::default()
+        },
+        on_max_iter: OnMaxIter::ReturnUnconverged,
+    }
 }
 
 /// The lab-file options.
@@ -337,7 +364,23 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     };
     let file = path.display().to_string();
     check_records(&file, &records).map_err(CliError::input)?;
-    let cal = calibrate(&records, &cfg).map_err(|e| {
+    // The sanity checks of a recorded experiment, at one rate too.
+    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
+    let mut warnings = input_warnings(&angles, geometry);
+    if let Data::Series(series) = &data {
+        warnings.extend(adc_rails_warning(series, AdcRails::Detect));
+    }
+    if args.sensor == SensorArg::Orthogonal {
+        warnings.extend(orthogonal_slope_warning(&records, &cfg.fit, 0.05, &file));
+    }
+    for w in &warnings {
+        if w.message.starts_with(&file) {
+            eprintln!("warning: {}", w.message);
+        } else {
+            eprintln!("warning: {file}: {}", w.message);
+        }
+    }
+    let cal = calibrate_with(&records, &cfg, &robust_options(args)).map_err(|e| {
         // A fit that did not converge on valid data is a runtime failure
         // (exit 1); everything else (too few records, a rank-deficient design,
         // an observation number that does not exist) is bad input (exit 2).
@@ -374,6 +417,16 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             CliError::input(e)
         }
     })?;
+    let unconverged = cal.robust_unconverged();
+    if !unconverged.is_empty() {
+        eprintln!(
+            "warning: {file}: robust IRLS of the {} line(s) did not converge in {} iterations; \
+             the estimates are its last iterate (converged: false): raise --max-iter or use \
+             another outlier policy",
+            unconverged.join(", "),
+            args.max_iter
+        );
+    }
     // A time series at one spin rate: say that the rate cannot tell a roll-off from a
     // mount error, and which rate to record next.
     let frequency = match (&reductions, &cal.ratio, args.sensor) {
@@ -434,6 +487,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             calibration: &cal,
             frequency: frequency.as_ref(),
             figures: figures.iter().map(|p| p.display().to_string()).collect(),
+            warnings: &warnings,
         };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");
@@ -461,6 +515,8 @@ struct RecordedJson<'a> {
     input: RecordedInputJson<'a>,
     #[serde(flatten)]
     analysis: &'a RecordedAnalysis,
+    /// Figure files written with --plots.
+    figures: Vec<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -513,6 +569,7 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
             }
         },
     };
+    cfg.robust = robust_options(args);
     cfg.pooling = if args.pool {
         Pooling::AlsoPooled
     } else {
@@ -534,12 +591,28 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
     for w in &analysis.warnings {
         eprintln!("warning: {}", w.message);
     }
-    if args.plots.is_some() {
-        eprintln!(
-            "warning: --plots: the figures of a multi-rate recording are not drawn yet; \
-             only the per-rate table and the frequency analysis are printed"
-        );
-    }
+    let figures = match &args.plots {
+        Some(dir) => {
+            // File stems: --name, else the one data file's or the run sheet's stem.
+            let stem_of = |p: &Path| {
+                p.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "recording".to_owned())
+            };
+            let stem = match (&args.name, &args.manifest, args.data.as_slice()) {
+                (Some(n), _, _) => n.clone(),
+                (None, Some(m), _) => stem_of(m),
+                (None, None, [one]) => stem_of(one),
+                _ => "recording".to_owned(),
+            };
+            let fig_cfg = RecordedFigureConfig {
+                format: args.format.into(),
+                ..RecordedFigureConfig::default()
+            };
+            render_into(dir, || recorded_figures(&analysis, &stem, &fig_cfg))?
+        }
+        None => Vec::new(),
+    };
     if args.json {
         let out = RecordedJson {
             program: "magsonde",
@@ -552,6 +625,7 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
                 rate_tolerance: args.rate_tolerance,
             },
             analysis: &analysis,
+            figures: figures.iter().map(|p| p.display().to_string()).collect(),
         };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");
@@ -561,6 +635,9 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
             "{}",
             magsonde_report::recorded::text_section(&name, &analysis)
         );
+        if let Some(dir) = &args.plots {
+            println!("\n{} figures written to {}", figures.len(), dir.display());
+        }
     }
     Ok(())
 }
