@@ -30,10 +30,13 @@ use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::plots::{FigureFormat, link, render_into, write_html_report};
+use magsonde_mc::checkpoint::scenario_hash;
 use magsonde_report::calibration::text_report;
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
+use magsonde_report::html::HtmlReport;
 use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
+use magsonde_report::run::text_document;
 use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
 use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
 use magsonde_study::recorded::{
@@ -81,7 +84,7 @@ pub struct CalibrateArgs {
     /// Reduction of a time series: one of mean, midrange, p2p, rms, sine3,
     /// sine4, mean_all (the amplitude method, paired with its natural level: mean+p2p,
     /// midrange+p2p, mean+rms, sine fits for both), or LEVEL,AMPLITUDE.
-    /// Default: mean,p2p for one spin rate (the report's), sine3 for several.
+    /// Default: sine3 (unbiased; the report's reduction is mean,p2p).
     #[arg(long)]
     pub reduce: Option<String>,
     /// Spin frequency (Hz) of a time series without a spin_hz column.
@@ -325,8 +328,8 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     let (records, reductions, methods) = match &data {
         Data::Table(rows) => (rows.clone(), None, None),
         Data::Series(series) => {
-            let (level, amplitude) = parse_reduce(args.reduce.as_deref().unwrap_or("mean,p2p"))
-                .map_err(CliError::input)?;
+            let (level, amplitude) =
+                parse_reduce(args.reduce.as_deref().unwrap_or("sine3")).map_err(CliError::input)?;
             let reduced = reduce_series(path, series, args.spin_hz, level, amplitude)
                 .map_err(CliError::input)?;
             let rows = reduced
@@ -467,42 +470,80 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
         }
         None => Vec::new(),
     };
-    if args.json {
-        let out = CalibrateJson {
-            program: "magsonde",
-            version: env!("CARGO_PKG_VERSION"),
-            input: InputJson {
-                file,
-                name: &name,
-                kind: if reductions.is_some() {
-                    "time_series"
-                } else {
-                    "reduced_table"
-                },
-                level_reduction: methods.map(|m| m.0),
-                amplitude_reduction: methods.map(|m| m.1),
+    let out = CalibrateJson {
+        program: "magsonde",
+        version: env!("CARGO_PKG_VERSION"),
+        input: InputJson {
+            file,
+            name: &name,
+            kind: if reductions.is_some() {
+                "time_series"
+            } else {
+                "reduced_table"
             },
-            reductions: reductions.as_deref(),
-            records: &records,
-            calibration: &cal,
-            frequency: frequency.as_ref(),
-            figures: figures.iter().map(|p| p.display().to_string()).collect(),
-            warnings: &warnings,
-        };
+            level_reduction: methods.map(|m| m.0),
+            amplitude_reduction: methods.map(|m| m.1),
+        },
+        reductions: reductions.as_deref(),
+        records: &records,
+        calibration: &cal,
+        frequency: frequency.as_ref(),
+        figures: figures.iter().map(|p| p.display().to_string()).collect(),
+        warnings: &warnings,
+    };
+    let mut text = text_report(
+        &name,
+        &out.input.file,
+        &records,
+        reductions.as_deref(),
+        &cal,
+    );
+    if let Some(f) = &frequency {
+        text.push_str(&magsonde_report::recorded::one_rate_section(f));
+    }
+    if let Some(dir) = &args.plots {
+        let json = serde_json::to_string(&out).map_err(CliError::runtime)?;
+        let inputs = format!("{args:?}{records:?}");
+        html_report(
+            dir,
+            &format!("magsonde calibrate — {name}"),
+            &text,
+            &figures,
+            &json,
+            &inputs,
+        )?;
+    }
+    if args.json {
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");
     } else {
-        print!(
-            "{}",
-            text_report(&name, &file, &records, reductions.as_deref(), &cal)
-        );
-        if let Some(f) = &frequency {
-            print!("{}", magsonde_report::recorded::one_rate_section(f));
-        }
+        print!("{text}");
         if let Some(dir) = &args.plots {
             println!("\n{} figures written to {}", figures.len(), dir.display());
         }
     }
+    Ok(())
+}
+
+/// Write `dir/report.html` around a text report and its figures.
+fn html_report(
+    dir: &Path,
+    title: &str,
+    text: &str,
+    figures: &[PathBuf],
+    json: &str,
+    inputs: &str,
+) -> CliResult {
+    let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
+    write_html_report(
+        dir,
+        &HtmlReport {
+            title,
+            markdown: &text_document(title, text, &links),
+            results_json: json,
+            inputs_hash: &scenario_hash(inputs),
+        },
+    )?;
     Ok(())
 }
 
@@ -531,6 +572,12 @@ struct RecordedInputJson<'a> {
 /// A recorded multi-rate experiment: calibrate each rate, fit the frequency models, print
 /// the per-rate table and the verdict (warnings on stderr).
 fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: &str) -> CliResult {
+    // The hash of report.html's inputs: the options and every sample read.
+    let inputs_text = args
+        .plots
+        .as_ref()
+        .map(|_| format!("{args:?}{records:?}"))
+        .unwrap_or_default();
     let geometry = match args.sensor {
         SensorArg::Orthogonal => SensorGeometry::Orthogonal,
         SensorArg::Inclined => SensorGeometry::Inclined {
@@ -613,28 +660,37 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
         }
         None => Vec::new(),
     };
+    let out = RecordedJson {
+        program: "magsonde",
+        version: env!("CARGO_PKG_VERSION"),
+        input: RecordedInputJson {
+            file: label,
+            kind: "time_series",
+            level_reduction: level,
+            amplitude_reduction: amplitude,
+            rate_tolerance: args.rate_tolerance,
+        },
+        analysis: &analysis,
+        figures: figures.iter().map(|p| p.display().to_string()).collect(),
+    };
+    let name = args.name.clone().unwrap_or_else(|| label.to_owned());
+    let text = magsonde_report::recorded::text_section(&name, &analysis);
+    if let Some(dir) = &args.plots {
+        let json = serde_json::to_string(&out).map_err(CliError::runtime)?;
+        html_report(
+            dir,
+            &format!("magsonde calibrate — {name}"),
+            &text,
+            &figures,
+            &json,
+            &inputs_text,
+        )?;
+    }
     if args.json {
-        let out = RecordedJson {
-            program: "magsonde",
-            version: env!("CARGO_PKG_VERSION"),
-            input: RecordedInputJson {
-                file: label,
-                kind: "time_series",
-                level_reduction: level,
-                amplitude_reduction: amplitude,
-                rate_tolerance: args.rate_tolerance,
-            },
-            analysis: &analysis,
-            figures: figures.iter().map(|p| p.display().to_string()).collect(),
-        };
         let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
         println!("{text}");
     } else {
-        let name = args.name.clone().unwrap_or_else(|| label.to_owned());
-        print!(
-            "{}",
-            magsonde_report::recorded::text_section(&name, &analysis)
-        );
+        print!("{text}");
         if let Some(dir) = &args.plots {
             println!("\n{} figures written to {}", figures.len(), dir.display());
         }

@@ -651,9 +651,17 @@ const CASES: &[Case] = &[
             "at least 2 samples",
         ],
     ),
+    // The report's mean over whole cycles needs 10 samples per record.
     c(
         "ser_short_record.csv",
-        CAL,
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--reduce",
+            "mean,p2p",
+        ],
         2,
         &[
             "ser_short_record.csv:2",

@@ -385,5 +385,38 @@ fn plots_writes_figures_1_to_3_for_each_line() {
                 }
             }
         }
+        // report.html: the text report, the 12 figures and the --json output.
+        let html = std::fs::read_to_string(plots.join("report.html")).unwrap();
+        crate::html_check::check_well_formed(&html);
+        crate::html_check::check_self_contained(&html);
+        assert_eq!(html.matches(" src=\"data:image/").count(), 12, "{format}");
+        let mut embedded = crate::html_check::embedded_json(&html);
+        let mut printed = v.clone();
+        // The figure paths are the same files; compare the numbers.
+        embedded["figures"] = serde_json::Value::Null;
+        printed["figures"] = serde_json::Value::Null;
+        assert_eq!(
+            embedded, printed,
+            "{format}: embedded results differ from --json"
+        );
+        let text = magsonde(&[
+            "calibrate",
+            &data,
+            "--sensor",
+            "inclined",
+            "--outliers-average",
+            "manual:3,4",
+        ]);
+        for line in String::from_utf8(text.stdout)
+            .unwrap()
+            .lines()
+            .filter(|l| l.contains("Sf"))
+        {
+            let esc = line
+                .replace('&', "&amp;")
+                .replace('<', "&lt;")
+                .replace('>', "&gt;");
+            assert!(html.contains(&esc), "report.html lacks `{line}`");
+        }
     }
 }

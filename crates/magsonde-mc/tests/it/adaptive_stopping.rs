@@ -1,11 +1,11 @@
 //! JCGM 101:2008 §7.9 adaptive stopping on seeded normal draws.
 
+use crate::stats_common::{close, normals, tol};
 use magsonde_mc::adaptive::{
     AdaptiveConfig, AdaptiveError, AdaptiveStopper, Decision, StopReason, Tolerance,
     gum_block_size, numerical_tolerance,
 };
 use magsonde_mc::stats::{QuantileConfig, QuantityAccumulator, quantile_type7};
-use crate::stats_common::{close, normals, tol};
 
 #[test]
 fn numerical_tolerance_follows_jcgm_101_7_9_2() {

@@ -1,8 +1,6 @@
 //! The integration tests of magsonde-mc in one binary (one link step), a module
 //! per former test file.
 
-#[path = "../stats_common/mod.rs"]
-mod stats_common;
 mod adaptive_stopping;
 mod bench_reference;
 mod bench_scenario;
@@ -18,6 +16,8 @@ mod engine_truth;
 mod fuzz_props;
 mod scenario_docs;
 mod scenario_parse;
+#[path = "../stats_common/mod.rs"]
+mod stats_common;
 mod stats_coverage;
 mod stats_moments;
 mod stats_quantiles;

@@ -1,10 +1,10 @@
 //! Coverage counting on hand-made intervals, and the per-quantity
 //! accumulator's summary.
 
+use crate::stats_common::{close, normals, tol};
 use magsonde_mc::stats::{
     Coverage, Interval, QuantileConfig, QuantityAccumulator, StatsError, quantile_type7,
 };
-use crate::stats_common::{close, normals, tol};
 
 #[test]
 fn coverage_counts_hand_made_intervals() {

@@ -1,7 +1,7 @@
 //! Moments (Welford / Chan et al.) against two-pass and exact references.
 
-use magsonde_mc::stats::Moments;
 use crate::stats_common::{close, normals, tol};
+use magsonde_mc::stats::Moments;
 
 const DATA: [f64; 11] = [3.2, -1.5, 7.0, 0.25, 2.5, 9.75, -4.0, 1.0, 5.5, 2.5, 8.125];
 

@@ -1,9 +1,9 @@
 //! Quantiles: exact type 7 against numpy, and the sketch's guaranteed
 //! accuracy against exact sorted quantiles and statrs normal quantiles.
 
+use crate::stats_common::{normals, tol};
 use magsonde_mc::stats::{QuantileConfig, QuantileSketch, StatsError, quantile_type7};
 use statrs::distribution::{ContinuousCDF, Normal};
-use crate::stats_common::{normals, tol};
 
 const DATA: [f64; 11] = [3.2, -1.5, 7.0, 0.25, 2.5, 9.75, -4.0, 1.0, 5.5, 2.5, 8.125];
 const PS: [f64; 10] = [0.0, 0.025, 0.1, 0.25, 1.0 / 3.0, 0.5, 0.75, 0.9, 0.975, 1.0];

@@ -1,12 +1,12 @@
 //! Summary rows: one column list for CSV and JSON, never NaN, invariants.
 
+use crate::stats_common::{close, tol};
 use magsonde_mc::stats::{Interval, QuantileConfig, QuantityAccumulator};
 use magsonde_mc::summary::{
     COLUMNS, SummaryError, SummaryRow, csv_header, format_number, format_table, to_csv, to_json,
 };
 use magsonde_mc::sweep::SweepPoint;
 use proptest::prelude::*;
-use crate::stats_common::{close, tol};
 
 fn row(point: usize, values: &[f64], truth: Option<f64>) -> SummaryRow {
     let mut acc = QuantityAccumulator::new(truth, QuantileConfig::default()).unwrap();

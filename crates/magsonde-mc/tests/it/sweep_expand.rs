@@ -1,9 +1,9 @@
 //! Sweep tables: parsing, validation, expansion order and ranges.
 
+use crate::stats_common::{close, tol};
 use magsonde_mc::sweep::{
     MAX_SWEEP_POINTS, RawSweep, Sweep, SweepError, SweepMode, linear_range, log_range,
 };
-use crate::stats_common::{close, tol};
 
 fn parse(text: &str) -> Result<Sweep, SweepError> {
     #[derive(serde::Deserialize)]

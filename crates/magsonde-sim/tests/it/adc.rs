@@ -1,7 +1,6 @@
 //! Stage 6: rounding modes on hand-made values, saturation and its count,
 //! quantization-noise variance LSB²/12.
 
-
 use crate::common::{mean_var, tol};
 use magsonde_sim::{Adc, Noise, RecordKey, Rounding, Simulator, Transfer};
 

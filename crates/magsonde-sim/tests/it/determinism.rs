@@ -2,7 +2,6 @@
 //! key field gives a different stream; no hidden RNG (a non-random config gives
 //! the same bits with any RNG).
 
-
 use std::collections::HashSet;
 
 use magsonde_sim::{

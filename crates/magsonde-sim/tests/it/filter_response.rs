@@ -3,7 +3,6 @@
 //! to `tol::RESPONSE`; H itself is checked against closed forms; DC passes
 //! unchanged; the documented distances from the analog response hold.
 
-
 use std::f64::consts::{PI, TAU};
 
 use crate::common::tol;

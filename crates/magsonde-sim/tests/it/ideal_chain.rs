@@ -2,7 +2,6 @@
 //! the closed form of the report's Eq. 5 (with the documented geometry) at every
 //! sample, to `tol::EXACT_REL` of the signal scale.
 
-
 use std::f64::consts::TAU;
 
 use crate::common::tol;
@@ -247,7 +246,9 @@ fn truth_helpers_match_closed_form_and_record() {
 #[test]
 fn random_roll_phase_is_first_uniform_draw() {
     use rand::Rng;
-    let spec = crate::common::spec(10).with_roll_phase(RollPhase::Random).unwrap();
+    let spec = crate::common::spec(10)
+        .with_roll_phase(RollPhase::Random)
+        .unwrap();
     let sim = Simulator::new(crate::common::sensor75(), spec).unwrap();
     let mut phases = Vec::new();
     for r in 0..200 {

@@ -1,10 +1,10 @@
 //! The integration tests of magsonde-sim in one binary (one link step), a module
 //! per former test file.
 
-#[path = "../common/mod.rs"]
-mod common;
 mod adc;
 mod block_kernel;
+#[path = "../common/mod.rs"]
+mod common;
 mod determinism;
 mod filter_response;
 mod ideal_chain;

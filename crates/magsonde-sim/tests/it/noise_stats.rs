@@ -5,7 +5,6 @@
 //! (`tol::Z_SE` = 5 standard errors). Where the samples are correlated or the
 //! mean is known, the standard error used is derived next to the test.
 
-
 use std::f64::consts::TAU;
 
 use crate::common::{mean_var, tol};
@@ -150,7 +149,8 @@ fn random_walk_statistics_do_not_depend_on_sample_rate() {
     for (fs, k) in [(100.0, 1u32), (1000.0, 1), (250.0, 4)] {
         let per = (tau * fs) as usize;
         let n = per * windows + 1;
-        let sensor = crate::common::sensor75().with_noise(Noise::none().with_bias_random_walk(q).unwrap());
+        let sensor =
+            crate::common::sensor75().with_noise(Noise::none().with_bias_random_walk(q).unwrap());
         let spec = RecordSpec::new(0.46, 10.0, fs, RecordLength::Samples(n))
             .and_then(|s| s.with_oversampling(k))
             .unwrap();

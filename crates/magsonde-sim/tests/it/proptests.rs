@@ -1,6 +1,5 @@
 //! Property tests of mathematical invariants.
 
-
 use magsonde_sim::{
     Adc, Bandwidth, DiscreteFilter, Discretization, Geometry, RecordKey, RecordSpec, RollPhase,
     Rounding, SensorModel, Simulator, Transfer,

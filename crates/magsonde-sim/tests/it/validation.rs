@@ -1,7 +1,6 @@
 //! Constructor rejections (data-driven: a table of bad inputs and the expected
 //! error variant and parameter) and configuration warnings.
 
-
 use magsonde_sim::{
     Adc, Bandwidth, Discretization, ExperimentSpec, Geometry, Noise, RecordKey, RecordLength,
     RecordSpec, RollPhase, Rounding, SensorModel, SimError, SimWarning, Simulator, Transfer,

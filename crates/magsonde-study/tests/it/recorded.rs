@@ -14,8 +14,8 @@ use magsonde_est::rate_models::{Evidence, Explanation, ModelName};
 use magsonde_study::input::{self, Data, ReadConfig, SeriesRecord};
 use magsonde_study::recorded::*;
 
-const ROLLOFF: &str = include_str!("data/rec_rolloff.csv");
-const MOUNT: &str = include_str!("data/rec_mount.csv");
+const ROLLOFF: &str = include_str!("../data/rec_rolloff.csv");
+const MOUNT: &str = include_str!("../data/rec_mount.csv");
 
 fn series(name: &str, text: &str) -> Vec<SeriesRecord> {
     match input::parse(Path::new(name), text).unwrap() {

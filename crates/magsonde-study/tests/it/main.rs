@@ -1,0 +1,7 @@
+//! The integration tests of magsonde-study in one binary (one link step), a module
+//! per former test file.
+
+mod bad_lab_inputs;
+mod lab_input;
+mod parser_props;
+mod recorded;
