@@ -194,10 +194,10 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
             );
         }
     }
-    if let Some(f) = args.spin_hz {
-        if !(f.is_finite() && f > 0.0) {
-            bail!("--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)");
-        }
+    if let Some(f) = args.spin_hz
+        && !(f.is_finite() && f > 0.0)
+    {
+        bail!("--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)");
     }
     if let Some(r) = &args.reduce {
         parse_reduce(r)?;
@@ -214,10 +214,10 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
             args.max_iter
         );
     }
-    if let Some(o) = args.roll_offset_deg {
-        if !o.is_finite() {
-            bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
-        }
+    if let Some(o) = args.roll_offset_deg
+        && !o.is_finite()
+    {
+        bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
     }
     Ok(())
 }

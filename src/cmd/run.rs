@@ -380,10 +380,10 @@ impl Observer for CliObserver<'_, '_> {
         }
         // Serialize when the time since the last serialization is at least
         // 9 times what it took: at most ~10 % of the calling thread.
-        if let Some(end) = cp.last_end {
-            if end.elapsed() < cp.last_cost * 9 {
-                return Ok(());
-            }
+        if let Some(end) = cp.last_end
+            && end.elapsed() < cp.last_cost * 9
+        {
+            return Ok(());
         }
         let t0 = Instant::now();
         let trials_csv_bytes = match self.trials.as_mut() {

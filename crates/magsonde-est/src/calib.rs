@@ -390,18 +390,18 @@ impl Calibration {
         let unconverged =
             |o: &PolicyOutcome| matches!(&o.after, AfterFit::Robust(f) if !f.converged);
         let mut out = Vec::new();
-        if let Some(l) = &self.average_line {
-            if unconverged(&l.outcome) {
-                out.push(l.role);
-            }
+        if let Some(l) = &self.average_line
+            && unconverged(&l.outcome)
+        {
+            out.push(l.role);
         }
         if unconverged(&self.amplitude_line.outcome) {
             out.push(self.amplitude_line.role);
         }
-        if let Some(b) = &self.bias_fit {
-            if unconverged(b) {
-                out.push("bias");
-            }
+        if let Some(b) = &self.bias_fit
+            && unconverged(b)
+        {
+            out.push("bias");
         }
         out
     }

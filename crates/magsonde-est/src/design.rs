@@ -454,10 +454,10 @@ pub fn optimal_design(
         let idx0: Vec<usize> = (0..n)
             .map(|i| ((i * m) / n + start * 7919 * (i + 1)) % m)
             .collect();
-        if let Some((l, idx, p)) = exchange(cfg, candidates_deg, idx0, crit) {
-            if best.as_ref().is_none_or(|b| l < b.0) {
-                best = Some((l, idx, p));
-            }
+        if let Some((l, idx, p)) = exchange(cfg, candidates_deg, idx0, crit)
+            && best.as_ref().is_none_or(|b| l < b.0)
+        {
+            best = Some((l, idx, p));
         }
     }
     let Some((_, idx, passes)) = best else {

@@ -238,10 +238,10 @@ fn validate(
     if !(level > 0.0 && level < 1.0) {
         return Err(FreqError::InvalidConfLevel(level));
     }
-    if let RollOffModel::SecondOrder { damping } = model {
-        if !(damping.is_finite() && damping > 0.0) {
-            return Err(FreqError::InvalidDamping(damping));
-        }
+    if let RollOffModel::SecondOrder { damping } = model
+        && !(damping.is_finite() && damping > 0.0)
+    {
+        return Err(FreqError::InvalidDamping(damping));
     }
     let f0 = f[0];
     if f.iter().all(|&x| (x - f0).abs() <= 1e-12 * f0) {

@@ -297,10 +297,10 @@ impl InverseContext {
         if !(self.amplitude_resid_std_err.is_finite() && self.amplitude_resid_std_err >= 0.0) {
             return bad("amplitude_resid_std_err must be finite and ≥ 0");
         }
-        if let Some(z) = self.zero_angle_amplitude {
-            if !(z.is_finite() && z >= 0.0) {
-                return bad("zero_angle_amplitude must be finite and ≥ 0");
-            }
+        if let Some(z) = self.zero_angle_amplitude
+            && !(z.is_finite() && z >= 0.0)
+        {
+            return bad("zero_angle_amplitude must be finite and ≥ 0");
         }
         if self.samples_per_record < 2 {
             return bad("samples_per_record must be ≥ 2");
@@ -1113,10 +1113,10 @@ pub fn alignment_for_ratio(ctx: &InverseContext, r: f64) -> Option<f64> {
             let d = sign * i as f64 * ALIGN_STEP_DEG;
             let fd = f(d);
             if fprev == 0.0 || fprev.signum() != fd.signum() {
-                if let Some(root) = solve(f, prev, d, 1e-12) {
-                    if best.is_none_or(|b: f64| root.abs() < b.abs()) {
-                        best = Some(root);
-                    }
+                if let Some(root) = solve(f, prev, d, 1e-12)
+                    && best.is_none_or(|b: f64| root.abs() < b.abs())
+                {
+                    best = Some(root);
                 }
                 break;
             }

@@ -1236,24 +1236,24 @@ fn validate(points: &[RatePoint], cfg: &RateModelConfig) -> Result<(), RateModel
             "must be finite with non-zero sine and cosine",
         );
     }
-    if let Some(p) = cfg.phase_offset_rad {
-        if !p.is_finite() {
-            return bad("phase_offset_rad", p, "must be finite");
-        }
+    if let Some(p) = cfg.phase_offset_rad
+        && !p.is_finite()
+    {
+        return bad("phase_offset_rad", p, "must be finite");
     }
-    if let Latency::Fixed { seconds } = cfg.latency {
-        if !seconds.is_finite() {
-            return bad("latency", seconds, "must be finite");
-        }
+    if let Latency::Fixed { seconds } = cfg.latency
+        && !seconds.is_finite()
+    {
+        return bad("latency", seconds, "must be finite");
     }
-    if let Some(c) = &cfg.candidate_rates_hz {
-        if let Some(&v) = c.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-            return bad(
-                "candidate_rates_hz",
-                v,
-                "every candidate must be finite and > 0",
-            );
-        }
+    if let Some(c) = &cfg.candidate_rates_hz
+        && let Some(&v) = c.iter().find(|v| !(v.is_finite() && **v > 0.0))
+    {
+        return bad(
+            "candidate_rates_hz",
+            v,
+            "every candidate must be finite and > 0",
+        );
     }
     Ok(())
 }
@@ -1511,24 +1511,24 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
                 };
             }
         }
-        if let Some((rv, rse)) = r {
-            if (rv - 1.0).abs() <= z * rse * s2.sqrt() {
-                return Verdict {
-                    explanation: Explanation::Constant,
-                    model: Some(ModelName::Constant),
-                    reason: format!(
-                        "R = {rv:.4} is consistent with 1 at every rate: neither a roll-off nor a \
+        if let Some((rv, rse)) = r
+            && (rv - 1.0).abs() <= z * rse * s2.sqrt()
+        {
+            return Verdict {
+                explanation: Explanation::Constant,
+                model: Some(ModelName::Constant),
+                reason: format!(
+                    "R = {rv:.4} is consistent with 1 at every rate: neither a roll-off nor a \
                          mount error is resolved; {fc_bound} (95 %)"
-                    ),
-                    evidence: Some(if obs.pf.is_empty() {
-                        Evidence::Gain
-                    } else {
-                        Evidence::Both
-                    }),
-                    rescaled,
-                    lrt: Some(lrt),
-                };
-            }
+                ),
+                evidence: Some(if obs.pf.is_empty() {
+                    Evidence::Gain
+                } else {
+                    Evidence::Both
+                }),
+                rescaled,
+                lrt: Some(lrt),
+            };
         }
     }
     undecided(

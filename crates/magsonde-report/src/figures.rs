@@ -1164,10 +1164,10 @@ fn sweep_group_figures(
             });
         }
         if q != "sf_average" && s.has_filter {
-            if let Some(t) = truth_const {
-                if let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t))) {
-                    analytic.push(c);
-                }
+            if let Some(t) = truth_const
+                && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
+            {
+                analytic.push(c);
             }
             let mut pts: Vec<(f64, f64)> = group
                 .iter()

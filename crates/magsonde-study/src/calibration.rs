@@ -89,14 +89,15 @@ pub fn check_records(file: &str, records: &[CalRecord]) -> Result<(), InputError
             records.len()
         );
     }
-    if let Some(first) = records.first() {
-        if records.len() > 1 && records.iter().all(|r| r.angle_deg == first.angle_deg) {
-            bail!(
-                "{file}: every record has angle_deg = {}; expected at least two different angles \
+    if let Some(first) = records.first()
+        && records.len() > 1
+        && records.iter().all(|r| r.angle_deg == first.angle_deg)
+    {
+        bail!(
+            "{file}: every record has angle_deg = {}; expected at least two different angles \
                  (one angle makes the design matrix rank-deficient)",
-                first.angle_deg
-            );
-        }
+            first.angle_deg
+        );
     }
     Ok(())
 }

@@ -522,17 +522,17 @@ pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warni
             ),
         });
     }
-    if let SensorGeometry::Inclined { mount_deg } = geometry {
-        if mount_deg.abs() < 2.0 {
-            warnings.push(Warning {
-                code: WarningCode::MountLooksLikeRadians,
-                message: format!(
-                    "the mount angle is {mount_deg}°, below 2°: is it in radians \
+    if let SensorGeometry::Inclined { mount_deg } = geometry
+        && mount_deg.abs() < 2.0
+    {
+        warnings.push(Warning {
+            code: WarningCode::MountLooksLikeRadians,
+            message: format!(
+                "the mount angle is {mount_deg}°, below 2°: is it in radians \
                      ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
-                    mount_deg.to_degrees()
-                ),
-            });
-        }
+                mount_deg.to_degrees()
+            ),
+        });
     }
     warnings
 }
@@ -570,19 +570,19 @@ fn check_config(cfg: &RecordedConfig) -> Result<(), RecordedError> {
             cfg.rate_tolerance
         )));
     }
-    if let Some(f) = cfg.spin_hz {
-        if !(f.is_finite() && f > 0.0) {
-            return Err(RecordedError::Config(format!(
-                "spin rate {f}: expected a finite number > 0 (Hz)"
-            )));
-        }
+    if let Some(f) = cfg.spin_hz
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(RecordedError::Config(format!(
+            "spin rate {f}: expected a finite number > 0 (Hz)"
+        )));
     }
-    if let Some(o) = cfg.roll_offset_deg {
-        if !o.is_finite() {
-            return Err(RecordedError::Config(format!(
-                "roll offset {o}: expected a finite angle in degrees"
-            )));
-        }
+    if let Some(o) = cfg.roll_offset_deg
+        && !o.is_finite()
+    {
+        return Err(RecordedError::Config(format!(
+            "roll offset {o}: expected a finite angle in degrees"
+        )));
     }
     Ok(())
 }
@@ -784,18 +784,18 @@ pub fn analyze_recording(
             calibration: cal,
         });
     }
-    if n_rates == 1 {
-        if let Some(j) = &rates[0].calibration.joint_mount {
-            warnings.push(Warning {
-                code: WarningCode::OneRateJointFit,
-                message: format!(
-                    "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
+    if n_rates == 1
+        && let Some(j) = &rates[0].calibration.joint_mount
+    {
+        warnings.push(Warning {
+            code: WarningCode::OneRateJointFit,
+            message: format!(
+                "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
                      roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
                      to tell them apart",
-                    j.mount_deg.value, j.mount_deg.std_error
-                ),
-            });
-        }
+                j.mount_deg.value, j.mount_deg.std_error
+            ),
+        });
     }
     // Frequency analysis.
     let frequency = match cfg.calibration.geometry {

@@ -148,7 +148,7 @@ impl StreamingReducer {
         // Peel to an index that is a multiple of 8, then whole groups of 8
         // (the lanes stay in registers), then the tail.
         while let Some((&v, tail)) = rest.split_first() {
-            if i % 8 == 0 && tail.len() >= 7 {
+            if i.is_multiple_of(8) && tail.len() >= 7 {
                 break;
             }
             self.one(i, v, y0);
@@ -198,10 +198,11 @@ impl StreamingReducer {
         } else {
             check.iter().any(|c| *c != 0.0)
         };
-        if self.first_bad.is_none() && suspect {
-            if let Some(j) = samples.iter().position(|v| !v.is_finite()) {
-                self.first_bad = Some((self.seen + j, samples[j]));
-            }
+        if self.first_bad.is_none()
+            && suspect
+            && let Some(j) = samples.iter().position(|v| !v.is_finite())
+        {
+            self.first_bad = Some((self.seen + j, samples[j]));
         }
         for &v in tail {
             self.one(i, v, y0);

@@ -147,7 +147,7 @@ pub mod packed {
     /// 8-byte values.
     pub fn decode(s: &str) -> Result<Vec<f64>, String> {
         let b = s.as_bytes();
-        if b.len() % 4 != 0 {
+        if !b.len().is_multiple_of(4) {
             return Err(format!(
                 "packed values: length {} is not a multiple of 4",
                 b.len()

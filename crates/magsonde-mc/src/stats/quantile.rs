@@ -85,7 +85,7 @@ impl Default for QuantileConfig {
 impl QuantileConfig {
     /// Check the capacity.
     pub fn validate(&self) -> Result<(), StatsError> {
-        if self.capacity < 2 || self.capacity % 2 != 0 {
+        if self.capacity < 2 || !self.capacity.is_multiple_of(2) {
             Err(StatsError::InvalidCapacity(self.capacity))
         } else {
             Ok(())

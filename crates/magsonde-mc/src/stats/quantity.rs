@@ -144,10 +144,10 @@ impl QuantityAccumulator {
     /// (`None` if unknown: bias, RMSE and coverage are then undefined).
     /// Fails for a non-finite truth or an invalid quantile capacity.
     pub fn new(truth: Option<f64>, config: QuantileConfig) -> Result<Self, StatsError> {
-        if let Some(t) = truth {
-            if !t.is_finite() {
-                return Err(StatsError::NonFiniteTruth(t));
-            }
+        if let Some(t) = truth
+            && !t.is_finite()
+        {
+            return Err(StatsError::NonFiniteTruth(t));
         }
         Ok(QuantityAccumulator {
             truth,
