@@ -69,6 +69,9 @@ pub struct SweepPlot {
     pub analytic: Vec<Curve>,
     /// Optional horizontal reference lines (e.g. the true value).
     pub references: Vec<ReferenceLine>,
+    /// What the error bars show, for the note under the figure; `None`:
+    /// "mean ± Monte Carlo error" (a Monte Carlo sweep).
+    pub error_note: Option<String>,
 }
 
 impl SweepPlot {
@@ -269,7 +272,11 @@ impl Draw for SweepPlot {
         if any_band || any_err {
             let mut parts = Vec::new();
             if any_err {
-                parts.push("error bars: mean \u{b1} Monte Carlo error");
+                parts.push(
+                    self.error_note
+                        .as_deref()
+                        .unwrap_or("error bars: mean \u{b1} Monte Carlo error"),
+                );
             }
             if any_band {
                 parts.push("shaded: 2.5\u{2013}97.5 % of the estimates");

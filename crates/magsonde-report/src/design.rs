@@ -431,6 +431,7 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
         series,
         analytic,
         references: vec![],
+        error_note: None,
     };
     out.push(save("design_se", plot.render(&fc))?);
     if let Some(f) = &r.frequency {
@@ -469,6 +470,7 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
                 points: vec![(1.0, TARGET_POWER), (curve.len() as f64, TARGET_POWER)],
             }],
             references: vec![],
+            error_note: None,
         };
         out.push(save("frequency_power", plot.render(&fc))?);
     }

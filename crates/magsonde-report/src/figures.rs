@@ -1198,6 +1198,7 @@ fn sweep_group_figures(
             series,
             analytic,
             references,
+            error_note: None,
         };
         run_figure(
             &format!("sweep-{}{suffix}", q.replace('_', "-")),

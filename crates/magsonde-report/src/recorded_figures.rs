@@ -213,6 +213,9 @@ pub fn recorded_figures(
             series: vec![measured.clone()],
             analytic: curves,
             references: Vec::new(),
+            error_note: Some(
+                "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
+            ),
         };
         out.push(render(
             format!("{stem}-ratio-vs-f"),
@@ -244,6 +247,9 @@ pub fn recorded_figures(
                     },
                 ],
                 references: Vec::new(),
+                error_note: Some(
+                    "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
+                ),
             };
             out.push(render(
                 format!("{stem}-ratio-vs-f-{}", m.name.as_str().replace('_', "-")),
@@ -285,6 +291,9 @@ pub fn recorded_figures(
                     })
                     .collect(),
                 references: Vec::new(),
+                error_note: Some(
+                    "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
+                ),
             };
             out.push(render(
                 format!("{stem}-phase-vs-f"),
@@ -354,6 +363,9 @@ pub fn recorded_figures(
             series,
             analytic: Vec::new(),
             references: Vec::new(),
+            error_note: Some(
+                "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
+            ),
         };
         out.push(render(
             format!("{stem}-{key}-by-rate"),

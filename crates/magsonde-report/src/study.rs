@@ -891,6 +891,7 @@ pub fn phase_lag_figure(
         series,
         analytic,
         references: Vec::new(),
+        error_note: None,
     };
     let cfg = FigureConfig {
         log_x: true,

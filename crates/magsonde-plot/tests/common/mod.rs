@@ -352,6 +352,7 @@ pub fn sweep_plot() -> SweepPlot {
             label: "Truth".into(),
             value: 82.0,
         }],
+        error_note: None,
     }
 }
 
