@@ -22,7 +22,7 @@ if [ -z "$browser" ]; then
 fi
 
 cargo build --release --locked --quiet
-bin=target/release/magsonde
+bin="${CARGO_TARGET_DIR:-target}/release/magsonde"
 "$bin" run scenarios/rolloff-sweep.toml --trials 200 --quiet --out "$out/run" >/dev/null
 "$bin" study --trials 10 --quiet --format svg --out "$out/study" >/dev/null
 

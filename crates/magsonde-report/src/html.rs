@@ -112,6 +112,8 @@ pub fn render_html(
     let mut nav: Vec<(HeadingLevel, String, String)> = Vec::new();
     let mut used = Vec::new();
     let mut heading: Option<(usize, HeadingLevel, String)> = None;
+    // Inside an image: its text events are the `alt` attribute.
+    let mut in_image = false;
     for ev in parser {
         match ev {
             Event::Start(Tag::Heading { level, .. }) => {
@@ -144,12 +146,15 @@ pub fn render_html(
                     "<img src=\"data:{media};base64,{data}\" data-source=\"{}\" alt=\"",
                     escape(&dest_url)
                 ))));
-                heading_text(&mut heading, None);
+                in_image = true;
             }
-            Event::End(TagEnd::Image) => events.push(Event::Html(CowStr::Borrowed("\">"))),
+            Event::End(TagEnd::Image) => {
+                events.push(Event::Html(CowStr::Borrowed("\">")));
+                in_image = false;
+            }
             Event::Text(t) => {
                 heading_text(&mut heading, Some(&t));
-                if in_image(&events) {
+                if in_image {
                     events.push(Event::Html(CowStr::from(escape(&t))));
                 } else {
                     events.push(Event::Text(t));
@@ -207,23 +212,12 @@ fn heading_tag(level: HeadingLevel) -> &'static str {
     }
 }
 
+/// Collect the text of the heading being read, for its anchor and the
+/// navigation list.
 fn heading_text(heading: &mut Option<(usize, HeadingLevel, String)>, text: Option<&str>) {
     if let (Some((_, _, h)), Some(t)) = (heading.as_mut(), text) {
         h.push_str(t);
     }
-}
-
-/// Whether the last opened raw `<img` tag is still waiting for its alt text.
-fn in_image(events: &[Event<'_>]) -> bool {
-    for e in events.iter().rev() {
-        match e {
-            Event::Html(h) if h.starts_with("<img ") => return true,
-            Event::Html(h) if h.as_ref() == "\">" => return false,
-            Event::Html(_) => {}
-            _ => {}
-        }
-    }
-    false
 }
 
 /// The JSON text embedded by [`render_html`], unescaped, or `None` if the page
