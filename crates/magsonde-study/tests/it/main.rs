@@ -5,3 +5,4 @@ mod bad_lab_inputs;
 mod lab_input;
 mod parser_props;
 mod recorded;
+mod simulated_coverage;
