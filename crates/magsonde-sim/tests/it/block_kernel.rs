@@ -143,14 +143,16 @@ fn quantize_block_is_quantize_bit_for_bit() {
     }
 }
 
-struct Case {
-    name: &'static str,
-    sensor: SensorModel,
-    spec: RecordSpec,
-    block_kernel: bool,
+/// One configuration of the kernel tests (shared with `lockstep_kernel`).
+pub(crate) struct Case {
+    pub(crate) name: &'static str,
+    pub(crate) sensor: SensorModel,
+    pub(crate) spec: RecordSpec,
+    pub(crate) block_kernel: bool,
 }
 
-fn cases() -> Vec<Case> {
+/// Every configuration: the block kernel's and the general kernel's.
+pub(crate) fn cases() -> Vec<Case> {
     let base = SensorModel::ideal(
         Geometry::new(75.0).unwrap(),
         Transfer::new(88.77, 82.0).unwrap(),

@@ -2,140 +2,19 @@
 //! `stream_outputs_group`) against the single-record kernels: every record
 //! of a group gives bit for bit the stages, outputs, block boundaries and
 //! random draws of `Simulator::stream_blocks` / `stream_outputs` on its own
-//! stream, for every configuration of `tests/block_kernel.rs` (lock-step
+//! stream, for every configuration of `block_kernel::cases` (lock-step
 //! where the block kernel applies, one record at a time elsewhere), for
 //! group sizes that are and are not multiples of `LANES`, and the streams
 //! are left in the same state.
 
 use magsonde_sim::sim::LANES;
 use magsonde_sim::{
-    Adc, Bandwidth, Discretization, Geometry, InitialState, Noise, NoisePlacement, RecordKey,
-    RecordLength, RecordSpec, RollPhase, Rounding, SensorModel, Simulator, Transfer,
+    Bandwidth, Discretization, Geometry, Noise, RecordKey, RecordLength, RecordSpec, RollPhase,
+    SensorModel, Simulator, Transfer,
 };
 use rand::RngCore;
 
-struct Case {
-    name: &'static str,
-    sensor: SensorModel,
-    spec: RecordSpec,
-    block_kernel: bool,
-}
-
-fn cases() -> Vec<Case> {
-    let base = SensorModel::ideal(
-        Geometry::new(75.0).unwrap(),
-        Transfer::new(88.77, 82.0).unwrap(),
-    );
-    let fo = Bandwidth::first_order(16.0).unwrap();
-    let adc8 = Adc::from_lsb(1.0, Rounding::Nearest)
-        .unwrap()
-        .with_saturation(0.0, 255.0)
-        .unwrap();
-    let spec = RecordSpec::new(0.46, 10.0, 1000.0, RecordLength::Samples(1000))
-        .unwrap()
-        .with_warmup_samples(500)
-        .unwrap()
-        .with_roll_phase(RollPhase::Random)
-        .unwrap();
-    let sigma = Noise::white_sigma(0.5).unwrap();
-    vec![
-        Case {
-            name: "report-mc: matched first order, noise after, ADC",
-            sensor: base
-                .clone()
-                .with_bandwidth(fo, Discretization::MatchedFirstOrder)
-                .with_noise(sigma.clone())
-                .with_adc(Some(adc8.clone())),
-            spec: spec.clone(),
-            block_kernel: true,
-        },
-        Case {
-            name: "exact first order from rest, 8-bit ADC clipping, 333 samples",
-            sensor: SensorModel::ideal(
-                Geometry::new(75.0).unwrap(),
-                Transfer::new(200.0, 300.0).unwrap(),
-            )
-            .with_bandwidth(fo, Discretization::Exact)
-            .with_noise(sigma.clone())
-            .with_adc(Some(
-                Adc::from_bits(8, 0.0, 256.0, Rounding::Floor).unwrap(),
-            )),
-            spec: RecordSpec::new(0.46, 7.3, 977.0, RecordLength::Samples(333))
-                .unwrap()
-                .with_warmup_samples(77)
-                .unwrap()
-                .with_initial_state(InitialState::Rest),
-            block_kernel: true,
-        },
-        Case {
-            name: "no filter, no noise, no ADC, fixed phase",
-            sensor: base.clone(),
-            spec: RecordSpec::new(0.46, 10.0, 160.0, RecordLength::Cycles(2.5))
-                .unwrap()
-                .with_roll_phase(RollPhase::FixedRad(0.3))
-                .unwrap(),
-            block_kernel: true,
-        },
-        Case {
-            name: "Butterworth 5 bilinear, drift, settling, no ADC",
-            sensor: SensorModel::ideal(
-                Geometry::new(60.0).unwrap().with_tilt_deg(3.0).unwrap(),
-                Transfer::new(88.77, 82.0)
-                    .unwrap()
-                    .with_bias_drift(0.2)
-                    .unwrap(),
-            )
-            .with_bandwidth(
-                Bandwidth::butterworth(5, 30.0).unwrap(),
-                Discretization::Bilinear,
-            )
-            .with_noise(sigma.clone()),
-            spec: spec.clone().with_settling_s(0.25).unwrap(),
-            block_kernel: true,
-        },
-        Case {
-            name: "oversampling k = 4 (general kernel)",
-            sensor: base
-                .clone()
-                .with_bandwidth(
-                    Bandwidth::second_order(20.0, 0.5).unwrap(),
-                    Discretization::Exact,
-                )
-                .with_noise(sigma.clone())
-                .with_adc(Some(adc8.clone())),
-            spec: spec.clone().with_oversampling(4).unwrap(),
-            block_kernel: false,
-        },
-        Case {
-            name: "noise before the filter (general kernel)",
-            sensor: base
-                .clone()
-                .with_bandwidth(fo, Discretization::Exact)
-                .with_noise(sigma.clone().with_placement(NoisePlacement::BeforeFilter))
-                .with_adc(Some(adc8.clone())),
-            spec: spec.clone(),
-            block_kernel: false,
-        },
-        Case {
-            name: "jitter and random walk (general kernel)",
-            sensor: base
-                .clone()
-                .with_bandwidth(fo, Discretization::Exact)
-                .with_noise(sigma.clone().with_bias_random_walk(0.3).unwrap())
-                .with_adc(Some(adc8)),
-            spec: spec.clone().with_jitter_s(1e-4).unwrap(),
-            block_kernel: false,
-        },
-        Case {
-            name: "spin-rate change (general kernel)",
-            sensor: base
-                .with_bandwidth(fo, Discretization::Exact)
-                .with_noise(sigma.clone()),
-            spec: spec.with_spin_rate_change(0.7).unwrap(),
-            block_kernel: false,
-        },
-    ]
-}
+use crate::block_kernel::{Case, cases};
 
 /// Per record: (start of each block, the stages of every sample as bits).
 type Blocks = Vec<(Vec<usize>, Vec<[u64; 5]>)>;
