@@ -37,13 +37,20 @@ SCENARIO=${1:?usage: bash magsonde-array.sbatch SCENARIO.toml}
 N=16
 # Extra options for every shard, e.g. MAGSONDE_ARGS="--force --seed 7".
 MAGSONDE_ARGS=${MAGSONDE_ARGS:-}
+# Extra sbatch options for both submissions when this script submits itself;
+# they override the #SBATCH lines above. A node with fewer than 4 CPUs or
+# less than 2G per task never starts a task of the defaults, so give e.g.
+# MAGSONDE_SBATCH_OPTS="--cpus-per-task=1 --mem=500M" (or a --partition).
+MAGSONDE_SBATCH_OPTS=${MAGSONDE_SBATCH_OPTS:-}
 
 if [[ -z "${SLURM_ARRAY_TASK_ID:-}" ]]; then
     # Not inside Slurm: submit the array, then the merge that depends on it.
     mkdir -p logs
-    JOBID=$(sbatch --parsable "$0" "$SCENARIO")
+    # shellcheck disable=SC2086 # split into options on purpose
+    JOBID=$(sbatch --parsable $MAGSONDE_SBATCH_OPTS "$0" "$SCENARIO")
     JOBID=${JOBID%%;*}
-    sbatch --dependency=afterok:"$JOBID" --job-name=magsonde-merge \
+    # shellcheck disable=SC2086
+    sbatch $MAGSONDE_SBATCH_OPTS --dependency=afterok:"$JOBID" --job-name=magsonde-merge \
         --output=logs/magsonde-merge-%j.out \
         --wrap "magsonde merge shards/* --out merged"
     echo "submitted shards as job $JOBID and a merge into merged/ after it"
