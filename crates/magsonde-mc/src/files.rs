@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::RunResult;
 use crate::scenario::Scenario;
+use crate::stats::quantile_type7;
 
 /// Sweep points whose distribution figures are drawn: the first 8.
 pub const MC_MAX_POINTS: usize = 8;
@@ -196,16 +197,6 @@ impl HistogramCollector {
     }
 }
 
-fn quantile_sorted(v: &[f64], p: f64) -> f64 {
-    let h = (v.len() - 1) as f64 * p;
-    let (i, f) = (h.floor() as usize, h - h.floor());
-    if i + 1 < v.len() {
-        v[i] + f * (v[i + 1] - v[i])
-    } else {
-        v[i]
-    }
-}
-
 /// Bin finite samples (`v` non-empty) into equal bins over their range: the
 /// Freedman–Diaconis width h = 2·IQR·n^(−1/3) (Sturges' range/(⌈log₂ n⌉ + 1)
 /// if the IQR is 0), clamped to 8..=120 bins. Each series gets its own bins, so
@@ -227,7 +218,10 @@ pub fn bin_samples(v: &mut [f64]) -> (Vec<f64>, Vec<u64>) {
         let h = if lo == 0.0 { 0.5 } else { lo.abs() * 5e-4 };
         return (vec![lo - h, lo + h], vec![n as u64]);
     }
-    let iqr = quantile_sorted(v, 0.75) - quantile_sorted(v, 0.25);
+    // v is sorted and non-empty and the probabilities are valid, so both
+    // quantiles exist; a NaN would fall back to Sturges' width.
+    let q = |p| quantile_type7(v, p).ok().flatten().unwrap_or(f64::NAN);
+    let iqr = q(0.75) - q(0.25);
     let width = if iqr > 0.0 {
         2.0 * iqr * (n as f64).powf(-1.0 / 3.0)
     } else {

@@ -10,21 +10,20 @@ use crate::frame::{
     Draw, Frame, Glyph, LegendEntry, Style, dashed, draw_frame, palette, render, rgba,
 };
 
-/// Histogram input: raw samples (binned here) or counts already binned by the caller
-/// (e.g. streamed into fixed bins by the Monte Carlo engine).
+/// Histogram input: counts already binned by the caller (e.g. streamed into
+/// bins by the Monte Carlo engine): `counts[i]` observations in
+/// `[edges[i], edges[i + 1])`. `edges` must be finite, strictly increasing and
+/// one longer than `counts`.
+///
+/// The figure does not bin raw samples: choosing bins is statistics, and it has
+/// one home in the caller's library (`magsonde_mc::files::bin_samples` for
+/// magsonde's Monte Carlo figures).
 #[derive(Debug, Clone, PartialEq)]
-pub enum HistogramData {
-    /// Raw samples; non-finite samples are skipped (and noted on the figure). All
-    /// sample series of one figure share the same bins (see [`DistributionPlot::bins`]).
-    Samples(Vec<f64>),
-    /// Pre-binned counts: `counts[i]` observations in `[edges[i], edges[i + 1])`.
-    /// `edges` must be finite, strictly increasing and one longer than `counts`.
-    Binned {
-        /// Bin edges.
-        edges: Vec<f64>,
-        /// Counts per bin.
-        counts: Vec<u64>,
-    },
+pub struct HistogramData {
+    /// Bin edges.
+    pub edges: Vec<f64>,
+    /// Counts per bin.
+    pub counts: Vec<u64>,
 }
 
 /// One histogram of a distribution figure.
@@ -76,21 +75,16 @@ pub struct DistributionPlot {
     pub markers: Vec<ReferenceLine>,
     /// Counts or density.
     pub scale: HistogramScale,
-    /// Number of shared bins for sample series; `None` chooses it by the
-    /// Freedman–Diaconis rule h = 2·IQR·n^(−1/3) on the pooled samples (Sturges' rule
-    /// if the IQR is 0), clamped to 8..=120 bins.
-    pub bins: Option<usize>,
 }
 
 impl DistributionPlot {
     /// Renders the figure.
     ///
     /// # Errors
-    /// [`PlotError::EmptySeries`] without series or for an empty series,
-    /// [`PlotError::NoFiniteData`] for a sample series without finite samples or a
-    /// binned series with zero total count, [`PlotError::InvalidBins`],
-    /// [`PlotError::LengthMismatch`] (edges vs counts), [`PlotError::InvalidParameter`]
-    /// for a non-finite marker or `bins == Some(0)`,
+    /// [`PlotError::EmptySeries`] without series or for a series without bins,
+    /// [`PlotError::NoFiniteData`] for a series with zero total count,
+    /// [`PlotError::InvalidBins`], [`PlotError::LengthMismatch`] (edges vs counts),
+    /// [`PlotError::InvalidParameter`] for a non-finite marker,
     /// [`PlotError::NonPositiveOnLogAxis`] (bars of zero height are simply not drawn
     /// on a log y axis).
     pub fn render(&self, cfg: &FigureConfig) -> Result<Figure> {
@@ -107,66 +101,6 @@ struct Binned {
     n: u64,
     mean: f64,
     sd: f64,
-}
-
-fn quantile_sorted(v: &[f64], p: f64) -> f64 {
-    let h = (v.len() - 1) as f64 * p;
-    let (i, f) = (h.floor() as usize, h - h.floor());
-    if i + 1 < v.len() {
-        v[i] + f * (v[i + 1] - v[i])
-    } else {
-        v[i]
-    }
-}
-
-/// Freedman–Diaconis bin width 2·IQR·n^(−1/3) of sorted samples, or the Sturges
-/// width range/(⌈log₂ n⌉ + 1) when the IQR is 0; `None` for a constant series.
-fn bin_width(sorted: &[f64]) -> Option<f64> {
-    let n = sorted.len() as f64;
-    let range = sorted[sorted.len() - 1] - sorted[0];
-    if range.is_nan() || range <= 0.0 {
-        return None;
-    }
-    let iqr = quantile_sorted(sorted, 0.75) - quantile_sorted(sorted, 0.25);
-    Some(if iqr > 0.0 {
-        2.0 * iqr * n.powf(-1.0 / 3.0)
-    } else {
-        range / (n.log2().ceil() + 1.0)
-    })
-}
-
-/// Shared edges for all sample series: the pooled range split into `bins` bins, or by
-/// default into bins of the smallest per-series Freedman–Diaconis width (so that a
-/// narrow distribution is resolved next to a wide or distant one), 8..=120 bins.
-fn shared_edges(series: &mut [Vec<f64>], bins: Option<usize>) -> Vec<f64> {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    let mut width = f64::INFINITY;
-    for v in series.iter_mut() {
-        v.sort_by(f64::total_cmp);
-        lo = lo.min(v[0]);
-        hi = hi.max(v[v.len() - 1]);
-        if let Some(w) = bin_width(v) {
-            width = width.min(w);
-        }
-    }
-    let (lo, hi) = if hi > lo {
-        (lo, hi)
-    } else {
-        let h = if lo == 0.0 { 0.5 } else { lo.abs() * 1e-3 };
-        (lo - h, hi + h)
-    };
-    let k = bins.unwrap_or_else(|| {
-        let k = if width.is_finite() && width > 0.0 {
-            ((hi - lo) / width).ceil()
-        } else {
-            8.0
-        };
-        (k as usize).clamp(8, 120)
-    });
-    (0..=k)
-        .map(|i| lo + (hi - lo) * i as f64 / k as f64)
-        .collect()
 }
 
 fn mean_sd(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
@@ -186,106 +120,51 @@ fn mean_sd(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
 }
 
 impl DistributionPlot {
-    fn prepare(&self) -> Result<(Vec<Binned>, usize)> {
+    fn prepare(&self) -> Result<Vec<Binned>> {
         if self.series.is_empty() {
             return Err(PlotError::EmptySeries {
                 what: "distribution series".into(),
             });
         }
-        if self.bins == Some(0) {
-            return Err(PlotError::InvalidParameter {
-                name: "bins".into(),
-                value: 0.0,
-                reason: "must be at least 1",
-            });
-        }
         for m in &self.markers {
             crate::frame::require_finite(&format!("marker `{}`", m.label), m.value)?;
         }
-        let mut skipped = 0;
-        let mut pooled: Vec<Vec<f64>> = Vec::new();
-        for s in &self.series {
-            match &s.data {
-                HistogramData::Samples(v) => {
-                    if v.is_empty() {
-                        return Err(PlotError::EmptySeries {
-                            what: format!("series `{}`", s.label),
-                        });
-                    }
-                    let finite: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-                    let kept = finite.len();
-                    if kept == 0 {
-                        return Err(PlotError::NoFiniteData {
-                            what: format!("series `{}`", s.label),
-                            skipped: v.len(),
-                        });
-                    }
-                    skipped += v.len() - kept;
-                    pooled.push(finite);
-                }
-                HistogramData::Binned { edges, counts } => {
-                    if counts.is_empty() {
-                        return Err(PlotError::EmptySeries {
-                            what: format!("series `{}`", s.label),
-                        });
-                    }
-                    if edges.len() != counts.len() + 1 {
-                        return Err(PlotError::LengthMismatch {
-                            what: format!("edges of series `{}`", s.label),
-                            got: edges.len(),
-                            expected: counts.len() + 1,
-                        });
-                    }
-                    if edges.iter().any(|e| !e.is_finite())
-                        || edges.windows(2).any(|w| w[1] <= w[0])
-                    {
-                        return Err(PlotError::InvalidBins {
-                            what: format!("series `{}`", s.label),
-                        });
-                    }
-                    if counts.iter().all(|&c| c == 0) {
-                        return Err(PlotError::NoFiniteData {
-                            what: format!("series `{}` (all counts are 0)", s.label),
-                            skipped: 0,
-                        });
-                    }
-                }
-            }
-        }
-        let shared = if pooled.is_empty() {
-            Vec::new()
-        } else {
-            shared_edges(&mut pooled, self.bins)
-        };
         let mut out = Vec::new();
         for s in &self.series {
-            let (edges, counts, mean, sd) = match &s.data {
-                HistogramData::Samples(v) => {
-                    let k = shared.len() - 1;
-                    let (lo, hi) = (shared[0], shared[k]);
-                    let mut counts = vec![0u64; k];
-                    for &x in v.iter().filter(|x| x.is_finite()) {
-                        let i = (((x - lo) / (hi - lo)) * k as f64).floor();
-                        let i = (i.max(0.0) as usize).min(k - 1);
-                        counts[i] += 1;
-                    }
-                    let (m, sd) = mean_sd(v.iter().filter(|x| x.is_finite()).map(|&x| (x, 1.0)));
-                    (shared.clone(), counts, m, sd)
-                }
-                HistogramData::Binned { edges, counts } => {
-                    let (m, sd) = mean_sd(
-                        edges
-                            .windows(2)
-                            .zip(counts)
-                            .map(|(w, &c)| (0.5 * (w[0] + w[1]), c as f64)),
-                    );
-                    (edges.clone(), counts.clone(), m, sd)
-                }
-            };
+            let HistogramData { edges, counts } = &s.data;
+            if counts.is_empty() {
+                return Err(PlotError::EmptySeries {
+                    what: format!("series `{}`", s.label),
+                });
+            }
+            if edges.len() != counts.len() + 1 {
+                return Err(PlotError::LengthMismatch {
+                    what: format!("edges of series `{}`", s.label),
+                    got: edges.len(),
+                    expected: counts.len() + 1,
+                });
+            }
+            if edges.iter().any(|e| !e.is_finite()) || edges.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(PlotError::InvalidBins {
+                    what: format!("series `{}`", s.label),
+                });
+            }
+            if counts.iter().all(|&c| c == 0) {
+                return Err(PlotError::NoFiniteData {
+                    what: format!("series `{}` (all counts are 0)", s.label),
+                    skipped: 0,
+                });
+            }
+            let (mean, sd) = mean_sd(
+                edges
+                    .windows(2)
+                    .zip(counts)
+                    .map(|(w, &c)| (0.5 * (w[0] + w[1]), c as f64)),
+            );
             let n: u64 = counts.iter().sum();
             let heights = edges
                 .windows(2)
-                .zip(&counts)
+                .zip(counts)
                 .map(|(w, &c)| match self.scale {
                     HistogramScale::Count => c as f64,
                     HistogramScale::Density => c as f64 / (n as f64 * (w[1] - w[0])),
@@ -293,20 +172,20 @@ impl DistributionPlot {
                 .collect();
             out.push(Binned {
                 label: s.label.clone(),
-                edges,
+                edges: edges.clone(),
                 heights,
                 n,
                 mean,
                 sd,
             });
         }
-        Ok((out, skipped))
+        Ok(out)
     }
 }
 
 impl Draw for DistributionPlot {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
-        let (series, skipped) = self.prepare()?;
+        let series = self.prepare()?;
         let y_label = match self.scale {
             HistogramScale::Count => "Count per bin".to_string(),
             HistogramScale::Density => match &self.quantity.unit {
@@ -321,7 +200,6 @@ impl Draw for DistributionPlot {
             y_label,
             st,
         );
-        fr.note_skipped(skipped, "samples");
         fr.x_pad = 0.03;
         if !st.log_y {
             fr.y.add("bar base", 0.0);

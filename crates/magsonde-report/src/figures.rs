@@ -861,7 +861,7 @@ fn distribution_figures(
         }
         s
     };
-    let binned = |h: &StoredHistogram| HistogramData::Binned {
+    let binned = |h: &StoredHistogram| HistogramData {
         edges: h.edges.clone(),
         counts: h.counts.clone(),
     };
@@ -920,7 +920,6 @@ fn distribution_figures(
             series,
             markers,
             scale: HistogramScale::Density,
-            bins: None,
         };
         run_figure(
             &format!("dist-sf-{stem_e}-p{point:03}"),
@@ -960,7 +959,6 @@ fn distribution_figures(
             }],
             markers,
             scale: HistogramScale::Density,
-            bins: None,
         };
         run_figure(
             &format!("dist-ratio-{stem_e}-p{point:03}"),

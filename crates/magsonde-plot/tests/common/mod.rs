@@ -257,19 +257,35 @@ pub fn mc_samples(n: usize) -> (Vec<f64>, Vec<f64>) {
     (avg, amp)
 }
 
+/// Count samples into `k` equal bins over [lo, hi) (values outside are dropped),
+/// as a caller of the figure bins its data.
+pub fn fixed_bins(v: &[f64], lo: f64, hi: f64, k: usize) -> HistogramData {
+    let w = (hi - lo) / k as f64;
+    let edges: Vec<f64> = (0..=k).map(|i| lo + w * i as f64).collect();
+    let mut counts = vec![0u64; k];
+    for &x in v {
+        let i = ((x - lo) / w).floor();
+        if (0.0..k as f64).contains(&i) {
+            counts[i as usize] += 1;
+        }
+    }
+    HistogramData { edges, counts }
+}
+
 pub fn mc_distribution_plot() -> DistributionPlot {
     let (avg, amp) = mc_samples(5000);
+    let (avg, amp) = (fixed_bins(&avg, 78.0, 86.0, 40), fixed_bins(&amp, 64.0, 75.0, 44));
     DistributionPlot {
         dataset: "scenario ds2-rolloff (synthetic test data), 5000 trials".into(),
         quantity: Quantity::new("Scale factor", "bits/G"),
         series: vec![
             HistogramSeries {
                 label: "Average-based".into(),
-                data: HistogramData::Samples(avg),
+                data: avg,
             },
             HistogramSeries {
                 label: "Amplitude-based".into(),
-                data: HistogramData::Samples(amp),
+                data: amp,
             },
         ],
         markers: vec![ReferenceLine {
@@ -277,7 +293,6 @@ pub fn mc_distribution_plot() -> DistributionPlot {
             value: 82.0,
         }],
         scale: HistogramScale::Density,
-        bins: None,
     }
 }
 
@@ -298,14 +313,13 @@ pub fn mc_ratio_plot() -> DistributionPlot {
         quantity: Quantity::dimensionless("Ratio amplitude-based / average-based"),
         series: vec![HistogramSeries {
             label: "Ratio".into(),
-            data: HistogramData::Binned { edges, counts },
+            data: HistogramData { edges, counts },
         }],
         markers: vec![ReferenceLine {
             label: "Ratio of the simulated means 69.5/82".into(),
             value: 69.5 / 82.0,
         }],
         scale: HistogramScale::Count,
-        bins: None,
     }
 }
 

@@ -159,22 +159,16 @@ fn cases() -> Vec<Case> {
             |e| matches!(e, PlotError::EmptySeries { .. }),
         ),
         (
-            "histogram with an empty sample series",
+            "histogram with an empty series",
             Box::new(|c| {
                 let mut p = mc_distribution_plot();
-                p.series[1].data = HistogramData::Samples(vec![]);
+                p.series[1].data = HistogramData {
+                    edges: vec![0.0],
+                    counts: vec![],
+                };
                 p.render(c).map(drop)
             }),
             |e| matches!(e, PlotError::EmptySeries { what } if what.contains("Amplitude-based")),
-        ),
-        (
-            "histogram with only NaN samples",
-            Box::new(|c| {
-                let mut p = mc_distribution_plot();
-                p.series[0].data = HistogramData::Samples(vec![f64::NAN; 3]);
-                p.render(c).map(drop)
-            }),
-            |e| matches!(e, PlotError::NoFiniteData { skipped: 3, .. }),
         ),
         (
             "pre-binned with edges not one longer than counts",
@@ -182,7 +176,7 @@ fn cases() -> Vec<Case> {
                 let mut p = mc_ratio_plot();
                 p.series = vec![HistogramSeries {
                     label: "bad".into(),
-                    data: HistogramData::Binned {
+                    data: HistogramData {
                         edges: vec![0.0, 1.0],
                         counts: vec![1, 2],
                     },
@@ -204,7 +198,7 @@ fn cases() -> Vec<Case> {
             "pre-binned with decreasing edges",
             Box::new(|c| {
                 let mut p = mc_ratio_plot();
-                p.series[0].data = HistogramData::Binned {
+                p.series[0].data = HistogramData {
                     edges: vec![0.0, 2.0, 1.0],
                     counts: vec![1, 2],
                 };
@@ -216,7 +210,7 @@ fn cases() -> Vec<Case> {
             "pre-binned with NaN edge",
             Box::new(|c| {
                 let mut p = mc_ratio_plot();
-                p.series[0].data = HistogramData::Binned {
+                p.series[0].data = HistogramData {
                     edges: vec![0.0, f64::NAN, 1.0],
                     counts: vec![1, 2],
                 };
@@ -228,7 +222,7 @@ fn cases() -> Vec<Case> {
             "pre-binned with all counts 0",
             Box::new(|c| {
                 let mut p = mc_ratio_plot();
-                p.series[0].data = HistogramData::Binned {
+                p.series[0].data = HistogramData {
                     edges: vec![0.0, 1.0, 2.0],
                     counts: vec![0, 0],
                 };
@@ -246,10 +240,13 @@ fn cases() -> Vec<Case> {
             |e| matches!(e, PlotError::InvalidParameter { .. }),
         ),
         (
-            "histogram on a log x axis with negative samples",
+            "histogram on a log x axis with negative edges",
             Box::new(|c| {
                 let mut p = mc_distribution_plot();
-                p.series[0].data = HistogramData::Samples(vec![-1.0, 1.0, 2.0]);
+                p.series[0].data = HistogramData {
+                    edges: vec![-1.0, 1.0, 2.0],
+                    counts: vec![1, 1],
+                };
                 let cfg = FigureConfig {
                     log_x: true,
                     ..c.clone()

@@ -328,11 +328,4 @@ fn non_finite_points_are_skipped_and_noted() {
     assert!(svg_text(&fig).contains("2 observations with non-finite values omitted"));
     let png = plot.render(&FigureConfig::default()).unwrap();
     assert!(coloured_pixels_in_plot_area(&decode(&png)) >= tol::MIN_DRAWN_PIXELS);
-
-    let mut mc = mc_distribution_plot();
-    if let magsonde_plot::HistogramData::Samples(v) = &mut mc.series[0].data {
-        v.push(f64::NAN);
-    }
-    let fig = mc.render(&FigureConfig::with_format(Format::Svg)).unwrap();
-    assert!(svg_text(&fig).contains("1 samples with non-finite values omitted"));
 }
