@@ -26,6 +26,7 @@ use magsonde_est::ols::{self, ExactFit, FitConfig};
 use magsonde_mc::scenario::{ANGLE_SETS, Scenario};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_distr::StandardNormal;
 use serde::Serialize;
 
 mod engine;
@@ -501,13 +502,10 @@ fn optimal_design(
     design::optimal_design(cfg, n, grid, crit).map_err(inp)
 }
 
-/// Standard normal draw by Box–Muller. Kept (rather than `rand_distr`'s
-/// ziggurat) because the record-level check's documented numbers come from
-/// this stream; a switch is a deliberate change of every quoted figure.
+/// Standard normal draw: `rand_distr`'s ziggurat `StandardNormal`, the same
+/// sampler the simulator's noise uses.
 fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    rng.sample(StandardNormal)
 }
 
 fn quantize(y: f64, lsb: f64) -> f64 {
