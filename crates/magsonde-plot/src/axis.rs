@@ -105,6 +105,8 @@ pub struct Axis {
     decimals: usize,
     /// Scientific notation for linear tick labels.
     scientific: bool,
+    /// A categorical axis: category k sits at k, labelled `categories[k]`.
+    categories: Option<Vec<String>>,
 }
 
 impl Axis {
@@ -119,9 +121,28 @@ impl Axis {
             minor: Vec::new(),
             decimals: 0,
             scientific: false,
+            categories: None,
         };
         axis.compute_ticks();
         axis
+    }
+
+    /// A categorical axis of `names`: category k at position k, a tick and its
+    /// name at each, and half a slot of room beyond the first and the last.
+    pub(crate) fn categorical(names: Vec<String>) -> Self {
+        let n = names.len();
+        Self {
+            lo: -0.6,
+            hi: n as f64 - 0.4,
+            log: false,
+            target: n.max(2),
+            integer: true,
+            major: (0..n).map(|k| k as f64).collect(),
+            minor: Vec::new(),
+            decimals: 0,
+            scientific: false,
+            categories: Some(names),
+        }
     }
 
     /// The visible range.
@@ -138,7 +159,11 @@ impl Axis {
     /// fraction `1 − frac` of the new one (head room for a legend).
     pub(crate) fn with_headroom(&self, frac: f64) -> Axis {
         let frac = frac.clamp(0.0, 0.6);
-        if self.log {
+        if self.categories.is_some() {
+            let mut axis = self.clone();
+            axis.hi = self.lo + (self.hi - self.lo) / (1.0 - frac);
+            axis
+        } else if self.log {
             let (a, b) = (self.lo.log10(), self.hi.log10());
             let nb = a + (b - a) / (1.0 - frac);
             Axis::new(self.lo, 10f64.powf(nb), true, self.target, self.integer)
@@ -238,6 +263,14 @@ impl Axis {
 
     /// Formats a tick value for this axis.
     pub(crate) fn format(&self, v: f64) -> String {
+        if let Some(names) = &self.categories {
+            let k = v.round();
+            return if k >= 0.0 && (k - v).abs() < 1e-9 {
+                names.get(k as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            };
+        }
         if self.log && self.major.len() >= 2 {
             return minus(format_general(v));
         }

@@ -299,6 +299,8 @@ pub(crate) struct Frame {
     pub x: Extent,
     pub y: Extent,
     pub x_integer: bool,
+    /// A categorical y axis (category k at y = k) instead of `y`'s extent.
+    pub y_categories: Option<Vec<String>>,
     pub x_pad: f64,
     pub y_pad: f64,
     pub legend: Vec<LegendEntry>,
@@ -319,6 +321,7 @@ impl Frame {
             x: Extent::new(AxisName::X, st.log_x),
             y: Extent::new(AxisName::Y, st.log_y),
             x_integer: false,
+            y_categories: None,
             x_pad: 0.04,
             y_pad: 0.06,
             legend: Vec::new(),
@@ -554,13 +557,16 @@ where
             .max(2.0) as usize,
         frame.x_integer,
     )?;
-    let mut y_axis = frame.y.build(
-        frame.y_pad,
-        ((f64::from(st.height) - 200.0) / (80.0 * st.s))
-            .round()
-            .max(2.0) as usize,
-        false,
-    )?;
+    let mut y_axis = match &frame.y_categories {
+        Some(names) => Axis::categorical(names.clone()),
+        None => frame.y.build(
+            frame.y_pad,
+            ((f64::from(st.height) - 200.0) / (80.0 * st.s))
+                .round()
+                .max(2.0) as usize,
+            false,
+        )?,
+    };
 
     let tick_font = st.tick_font();
     let desc_font = st.desc_font();

@@ -10,8 +10,9 @@
 //! | Residuals vs x / vs observation number, ±2σ and ±3σ (Figs. 1–3) | [`ResidualPlot`] | [`ResidualPlot::render_vs_x`], [`ResidualPlot::render_vs_observation`] |
 //! | Normal Q–Q plot of studentized residuals (Blom positions) | [`ResidualPlot`] | [`ResidualPlot::render_qq`] |
 //! | Cook's distance stems with 4/n; studentized residual vs leverage with 2p/n | [`InfluencePlot`] | [`InfluencePlot::render_cooks`], [`InfluencePlot::render_leverage`] |
-//! | Monte Carlo histograms (samples or pre-binned) with the truth marked; ratio | [`DistributionPlot`] | [`DistributionPlot::render`] |
+//! | Monte Carlo histograms (counts binned by the caller) with the truth marked; ratio | [`DistributionPlot`] | [`DistributionPlot::render`] |
 //! | Sweeps: means, error bars, 2.5–97.5 % bands, analytic curves, log axes | [`SweepPlot`] | [`SweepPlot::render`] |
+//! | Dot plot: values of named categories (e.g. designs) with error bars | [`DotPlot`] | [`DotPlot::render`] |
 //! | A record's ideal / filtered / noisy / quantized output with max, min, mean and sine fit | [`RecordPlot`] | [`RecordPlot::render`] |
 //!
 //! Every figure takes a [`FigureConfig`]: size (default 1200×800), [`Format`], an
@@ -78,6 +79,7 @@
 mod axis;
 mod config;
 mod distribution;
+mod dot;
 mod error;
 mod fit;
 pub mod font;
@@ -93,6 +95,7 @@ pub use config::{Figure, FigureConfig, Format, Quantity};
 pub use distribution::{
     DistributionPlot, HistogramData, HistogramScale, HistogramSeries, ReferenceLine,
 };
+pub use dot::{DotPlot, DotPoint, DotSeries};
 pub use error::{AxisName, PlotError, Result};
 pub use fit::{BandPoint, FitPlot, ObsPoint, PointStatus};
 pub use influence::{InfluencePlot, InfluencePoint};

@@ -1,7 +1,10 @@
 //! The report of `magsonde_study::design`: the text table `magsonde design`
 //! prints, and its figures.
 
-use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
+use magsonde_plot::{
+    Curve, DotPlot, DotPoint, DotSeries, FigureConfig, Format, Quantity, SweepPlot, SweepPoint,
+    SweepSeries,
+};
 use magsonde_study::design::{
     ALPHA, DesignReport, DesignRow, EngineSe, McRate, McSe, RecordNoise, TARGET_POWER,
 };
@@ -313,9 +316,8 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
     let mut out = Vec::new();
     let fc = FigureConfig::with_format(format);
     // Predicted (design theory and, with a scenario, the pilot) and Monte
-    // Carlo se of Sf_amp and Sf_avg per design number.
-    let mut series = Vec::new();
-    let mut analytic = Vec::new();
+    // Carlo se of Sf_amp and Sf_avg, one row per design (a dot plot: the
+    // designs have no order, so no line joins them).
     let pick: [(&str, SePick); 2] = [
         ("Sf_amp", |d| {
             let mc = d
@@ -351,87 +353,69 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
         }),
     ];
     let engine = r.designs.iter().any(|d| d.engine.is_some());
+    let mc_name = if engine {
+        "Engine Monte Carlo"
+    } else {
+        "Record-level Monte Carlo"
+    };
+    let mut series = Vec::new();
     for (label, f) in pick {
-        let vals: Vec<(f64, SeValues)> = r
+        let vals: Vec<(usize, SeValues)> = r
             .designs
             .iter()
             .enumerate()
-            .filter_map(|(i, d)| f(d).map(|v| ((i + 1) as f64, v)))
+            .filter_map(|(i, d)| f(d).map(|v| (i, v)))
             .collect();
-        if vals.is_empty() {
-            continue;
-        }
-        analytic.push(Curve {
-            label: format!("Design theory se({label})"),
-            points: vals.iter().map(|(x, v)| (*x, v.0)).collect(),
-        });
-        let pilot: Vec<(f64, f64)> = vals
+        let dots = |pts: Vec<DotPoint>, name: String| {
+            (!pts.is_empty()).then_some(DotSeries {
+                label: name,
+                points: pts,
+            })
+        };
+        let theory = vals
             .iter()
-            .filter_map(|(x, v)| v.1.map(|p| (*x, p)))
+            .map(|&(k, v)| DotPoint {
+                category: k,
+                value: v.0,
+                error: 0.0,
+            })
             .collect();
-        if !pilot.is_empty() {
-            analytic.push(Curve {
-                label: format!("Pilot (per-angle record sd) se({label})"),
-                points: pilot,
-            });
-        }
-        let pts: Vec<SweepPoint> = vals
+        let pilot = vals
             .iter()
-            .filter_map(|(x, v)| {
-                v.2.map(|(mc, err)| SweepPoint {
-                    x: *x,
-                    mean: mc,
-                    mean_error: err,
-                    band: None,
+            .filter_map(|&(k, v)| {
+                v.1.map(|p| DotPoint {
+                    category: k,
+                    value: p,
+                    error: 0.0,
                 })
             })
             .collect();
-        if !pts.is_empty() {
-            series.push(SweepSeries {
-                label: format!(
-                    "{} sd of {label} (± MC error)",
-                    if engine {
-                        "Engine Monte Carlo"
-                    } else {
-                        "Record-level Monte Carlo"
-                    }
-                ),
-                points: pts,
-            });
-        }
+        let mc = vals
+            .iter()
+            .filter_map(|&(k, v)| {
+                v.2.map(|(mc, err)| DotPoint {
+                    category: k,
+                    value: mc,
+                    error: err,
+                })
+            })
+            .collect();
+        series.extend(
+            [
+                dots(theory, format!("Design theory se({label})")),
+                dots(pilot, format!("Pilot (per-angle record sd) se({label})")),
+                dots(mc, format!("{mc_name} sd of {label} (± MC error)")),
+            ]
+            .into_iter()
+            .flatten(),
+        );
     }
-    if series.is_empty() {
-        // Without Monte Carlo the predicted values are the series.
-        for c in &analytic {
-            series.push(SweepSeries {
-                label: c.label.clone(),
-                points: c
-                    .points
-                    .iter()
-                    .map(|&(x, y)| SweepPoint {
-                        x,
-                        mean: y,
-                        mean_error: 0.0,
-                        band: None,
-                    })
-                    .collect(),
-            });
-        }
-    }
-    let names: Vec<String> = r
-        .designs
-        .iter()
-        .enumerate()
-        .map(|(i, d)| format!("{}={}", i + 1, d.name))
-        .collect();
-    let plot = SweepPlot {
-        dataset: names.join("; "),
-        x: Quantity::dimensionless("Design number"),
-        y: Quantity::new("Standard error of the scale factor", "bits per field unit"),
+    let plot = DotPlot {
+        dataset: format!("{} candidate designs", r.designs.len()),
+        quantity: Quantity::new("Standard error of the scale factor", "bits per field unit"),
+        category_name: "Design".into(),
+        categories: r.designs.iter().map(|d| d.name.clone()).collect(),
         series,
-        analytic,
-        references: vec![],
-        error_note: None,
     };
     out.push(save("design_se", plot.render(&fc))?);
     if let Some(f) = &r.frequency {

@@ -7,9 +7,10 @@
 #![allow(dead_code)]
 
 use magsonde_plot::{
-    BandPoint, Curve, DistributionPlot, FitPlot, HistogramData, HistogramScale, HistogramSeries,
-    InfluencePlot, InfluencePoint, ObsPoint, PointStatus, Quantity, RecordPlot, Reductions,
-    ReferenceLine, ResidualPlot, ResidualPoint, SweepPlot, SweepPoint, SweepSeries,
+    BandPoint, Curve, DistributionPlot, DotPlot, DotPoint, DotSeries, FitPlot, HistogramData,
+    HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint, PointStatus,
+    Quantity, RecordPlot, Reductions, ReferenceLine, ResidualPlot, ResidualPoint, SweepPlot,
+    SweepPoint, SweepSeries,
 };
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
@@ -274,7 +275,10 @@ pub fn fixed_bins(v: &[f64], lo: f64, hi: f64, k: usize) -> HistogramData {
 
 pub fn mc_distribution_plot() -> DistributionPlot {
     let (avg, amp) = mc_samples(5000);
-    let (avg, amp) = (fixed_bins(&avg, 78.0, 86.0, 40), fixed_bins(&amp, 64.0, 75.0, 44));
+    let (avg, amp) = (
+        fixed_bins(&avg, 78.0, 86.0, 40),
+        fixed_bins(&amp, 64.0, 75.0, 44),
+    );
     DistributionPlot {
         dataset: "scenario ds2-rolloff (synthetic test data), 5000 trials".into(),
         quantity: Quantity::new("Scale factor", "bits/G"),
@@ -320,6 +324,54 @@ pub fn mc_ratio_plot() -> DistributionPlot {
             value: 69.5 / 82.0,
         }],
         scale: HistogramScale::Count,
+    }
+}
+
+/// Five named designs: predicted se, and Monte Carlo sd ± MC error for all
+/// but the second.
+pub fn dot_plot() -> DotPlot {
+    let theory = [1.18, 0.80, 0.90, 1.31, 0.78];
+    let mc = [
+        (1.19, 0.02),
+        (0.0, 0.0),
+        (0.88, 0.015),
+        (1.35, 0.021),
+        (0.79, 0.012),
+    ];
+    DotPlot {
+        dataset: "synthetic designs".into(),
+        quantity: Quantity::new("Standard error", "bits/G"),
+        category_name: "Design".into(),
+        categories: vec![
+            "report table 2".into(),
+            "D-optimal N=12".into(),
+            "A-optimal N=12".into(),
+            "report table 1".into(),
+            "extremes + 3 interior".into(),
+        ],
+        series: vec![
+            DotSeries {
+                label: "Theory".into(),
+                points: (0..5)
+                    .map(|k| DotPoint {
+                        category: k,
+                        value: theory[k],
+                        error: 0.0,
+                    })
+                    .collect(),
+            },
+            DotSeries {
+                label: "Monte Carlo (± MC error)".into(),
+                points: (0..5)
+                    .filter(|&k| k != 1)
+                    .map(|k| DotPoint {
+                        category: k,
+                        value: mc[k].0,
+                        error: mc[k].1,
+                    })
+                    .collect(),
+            },
+        ],
     }
 }
 
@@ -445,5 +497,6 @@ pub fn all_figures(
         ("sweep_logx".to_string(), sweep_plot().render(&log_x)?),
         ("sweep_linear".to_string(), sweep_plot().render(cfg)?),
         ("record".to_string(), record_plot().render(cfg)?),
+        ("designs_dot".to_string(), dot_plot().render(cfg)?),
     ])
 }

@@ -264,6 +264,46 @@ fn cases() -> Vec<Case> {
             },
         ),
         (
+            "dot plot without categories",
+            Box::new(|c| {
+                let mut p = dot_plot();
+                p.categories.clear();
+                p.render(c).map(drop)
+            }),
+            |e| matches!(e, PlotError::EmptySeries { .. }),
+        ),
+        (
+            "dot plot with a category index out of range",
+            Box::new(|c| {
+                let mut p = dot_plot();
+                p.series[0].points[0].category = 5;
+                p.render(c).map(drop)
+            }),
+            |e| matches!(e, PlotError::InvalidParameter { value, .. } if *value == 5.0),
+        ),
+        (
+            "dot plot with a negative error",
+            Box::new(|c| {
+                let mut p = dot_plot();
+                p.series[1].points[0].error = -0.1;
+                p.render(c).map(drop)
+            }),
+            |e| matches!(e, PlotError::InvalidParameter { .. }),
+        ),
+        (
+            "dot plot with only NaN values",
+            Box::new(|c| {
+                let mut p = dot_plot();
+                for s in &mut p.series {
+                    for pt in &mut s.points {
+                        pt.value = f64::NAN;
+                    }
+                }
+                p.render(c).map(drop)
+            }),
+            |e| matches!(e, PlotError::NoFiniteData { skipped: 9, .. }),
+        ),
+        (
             "sweep without series",
             Box::new(|c| {
                 let mut p = sweep_plot();

@@ -79,6 +79,7 @@ fn cases() -> Vec<(&'static str, Render, &'static str)> {
             |c| record_plot().render(c),
             "Sensor output over time",
         ),
+        ("dot", |c| dot_plot().render(c), "Standard error by design"),
     ]
 }
 
@@ -328,4 +329,46 @@ fn non_finite_points_are_skipped_and_noted() {
     assert!(svg_text(&fig).contains("2 observations with non-finite values omitted"));
     let png = plot.render(&FigureConfig::default()).unwrap();
     assert!(coloured_pixels_in_plot_area(&decode(&png)) >= tol::MIN_DRAWN_PIXELS);
+}
+
+/// The dot plot names its rows on the vertical axis (first at the top) and
+/// draws no numeric tick there; the value axis has numeric ticks.
+#[test]
+fn dot_plot_names_the_categories_on_the_axis() {
+    let fig = dot_plot()
+        .render(&FigureConfig::with_format(Format::Svg))
+        .unwrap();
+    let svg = svg_text(&fig);
+    let texts = svg_texts(svg);
+    let pos = |name: &str| {
+        texts
+            .iter()
+            .position(|t| t == name)
+            .unwrap_or_else(|| panic!("`{name}` is not a text of the figure"))
+    };
+    let names = ["report table 2", "D-optimal N=12", "A-optimal N=12"];
+    for n in names {
+        pos(n);
+    }
+    // The y attribute of each name's <text>: the first category is highest.
+    let y_of = |name: &str| -> f64 {
+        svg.split("<text")
+            .skip(1)
+            .find_map(|t| {
+                let (attrs, rest) = t.split_once('>')?;
+                let content = rest.split("</text>").next()?.trim();
+                (content == name).then(|| {
+                    let y = attrs.split(" y=\"").nth(1)?;
+                    y[..y.find('"')?].parse::<f64>().ok()
+                })?
+            })
+            .unwrap_or_else(|| panic!("no y for `{name}`"))
+    };
+    let ys: Vec<f64> = names.iter().map(|n| y_of(n)).collect();
+    assert!(ys[0] < ys[1] && ys[1] < ys[2], "rows top to bottom: {ys:?}");
+    assert!(has_text(svg, "Design"));
+    assert!(
+        texts.iter().filter(|t| t.parse::<f64>().is_ok()).count() >= 3,
+        "numeric ticks on the value axis: {texts:?}"
+    );
 }

@@ -25,8 +25,8 @@ use magsonde_est::design::{
 use magsonde_est::ols::{self, ExactFit, FitConfig};
 use magsonde_mc::scenario::{ANGLE_SETS, Scenario};
 use rand::{Rng, SeedableRng};
-use rand_xoshiro::Xoshiro256PlusPlus;
 use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 
 mod engine;
