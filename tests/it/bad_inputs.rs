@@ -284,7 +284,7 @@ const CASES: &[Case] = &[
         &["invalid value '-3' for '--trials <TRIALS>'"],
     ),
     c("scn_ok.toml", &["run", "{f}", "--bogus"], 2, &["--bogus"]),
-    // --- Shards, merge and resume (more in tests/shard_cli.rs, tests/resume_cli.rs) ---
+    // --- Shards, merge and resume (more in tests/it/shard_cli.rs, tests/it/resume_cli.rs) ---
     c(
         "scn_ok.toml",
         &["run", "{f}", "--out", "{out}", "--quiet", "--shard", "3/2"],

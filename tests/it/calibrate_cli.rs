@@ -33,7 +33,7 @@ fn f(v: &serde_json::Value) -> f64 {
 }
 
 /// The report's choices for each data set, and what the CLI must print for
-/// them (printed precision; see crates/magsonde-est/tests/report_arl_mr_524.rs
+/// them (printed precision; see crates/magsonde-est/tests/it/report_arl_mr_524.rs
 /// for the numbers the report prints differently and why).
 #[test]
 fn reproduces_the_report_through_the_cli() {

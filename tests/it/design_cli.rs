@@ -49,7 +49,7 @@ fn predictions_and_monte_carlo_without_quantization() {
     // LSB 0: the linear theory is exact, so every Monte Carlo sd must agree.
     let r = json(&["design", "--json", "--lsb", "0", "--verify-trials", "1000"]);
     let t2 = design(&r, "arl-mr-524-table-2");
-    // numpy: sigma 0.5, no quantization (crates/magsonde-est/tests/design.rs script with sig2 = 0.25).
+    // numpy: sigma 0.5, no quantization (crates/magsonde-est/tests/it/design.rs script with sig2 = 0.25).
     let se_b = f(&t2["prediction"]["se_bias"]);
     let expect_b = 0.1669599166053484 * (0.25f64 / (0.25 + 1.0 / 12.0)).sqrt();
     assert!(

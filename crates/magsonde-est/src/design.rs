@@ -937,7 +937,7 @@ pub fn ratio_test_power_inflated(
 /// from 0 to δ²/2 + 12·√(δ²/2) + 40 (the Poisson tail beyond is below 1e-16).
 /// It is hand-written because statrs has no noncentral t; it agrees with
 /// `scipy.stats.nct.cdf` to 1e-10 (`crates/magsonde-est/tests/reference/nct_reference.py`,
-/// values in `crates/magsonde-est/tests/design_power.rs`).
+/// values in `crates/magsonde-est/tests/it/design_power.rs`).
 ///
 /// # References
 /// - R. V. Lenth (1989), "Algorithm AS 243: Cumulative distribution function

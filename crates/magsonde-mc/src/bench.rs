@@ -26,7 +26,7 @@
 //! This is *not* the engine: no configuration, no general features, no
 //! intervals or diagnostics. `magsonde bench` times it next to the engine on
 //! the same machine and in the same process (docs/performance.md), and the
-//! test `tests/bench_reference.rs` checks that its ratio agrees
+//! test `crates/magsonde-mc/tests/it/bench_reference.rs` checks that its ratio agrees
 //! statistically with the engine's. Its random streams use the same
 //! [`RecordKey`] seeding as the engine, but the draws are not the same
 //! sequence (the phasor and the rounding differ in the last bits), so the
@@ -317,7 +317,7 @@ impl ReferenceWorkload {
     /// [`ReferenceWorkload::trial`]: the same numbers up to the last bits of
     /// the phasor, not bit for bit (the phase of a block is computed the
     /// same way, so in practice they agree exactly; the test
-    /// `tests/bench_reference.rs` compares them).
+    /// `crates/magsonde-mc/tests/it/bench_reference.rs` compares them).
     ///
     /// This is the yardstick the engine is measured against (issue 15):
     /// the serial [`ReferenceWorkload::trial`] spends most of a warm-up

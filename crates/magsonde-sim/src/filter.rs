@@ -62,7 +62,7 @@
 //! Reference values computed with Python's `cmath` from the closed forms
 //! `(1−a)z⁻¹/(1−az⁻¹)`, `(1−a)/(1−az⁻¹)` (`a = e^{−ωcT}`) and
 //! `ωc'/(s+ωc')` at `s = (2/T)(z−1)/(z+1)`.
-//! These numbers are reproduced by the tests in `tests/filter_response.rs`.
+//! These numbers are reproduced by the tests in `crates/magsonde-sim/tests/it/filter_response.rs`.
 //!
 //! # Why hand-written
 //!

@@ -35,7 +35,7 @@
 //! Generation streams with no allocation. Two kernels, both monomorphized
 //! per record over the filter order `Ss<N>` and the ADC presence, compute
 //! the same chain and give bit-identical output with the same random draws
-//! (tested in `tests/block_kernel.rs`):
+//! (tested in `crates/magsonde-sim/tests/it/block_kernel.rs`):
 //!
 //! - the **block kernel**, for constant spin rate, no jitter, no random walk,
 //!   no oversampling and no before-filter noise (every report-like record).

@@ -18,7 +18,7 @@
 //! other estimator calls `calibrate`. Both paths give the same results as
 //! buffering every record and calling `reduce_record` and `calibrate` (the
 //! reductions bit for bit, the lean calibration to rounding), see
-//! `tests/engine_lean_calibration.rs`. The buffers, reducers and record
+//! `crates/magsonde-mc/tests/it/engine_lean_calibration.rs`. The buffers, reducers and record
 //! lists are allocated once per chunk.
 
 mod lines;

@@ -20,7 +20,7 @@
 //! in sample order, and the same quantizer over the same block of kept
 //! samples. Only the order *across* lanes changes, and the lanes share
 //! nothing, so every record, stage and random draw is bit for bit what
-//! [`Simulator::stream_blocks`] gives (`tests/lockstep_kernel.rs`). Rust
+//! [`Simulator::stream_blocks`] gives (`crates/magsonde-sim/tests/it/lockstep_kernel.rs`). Rust
 //! never contracts a multiply and an add into an FMA on its own, so the
 //! results do not depend on the vector width the compiler picks either.
 //!

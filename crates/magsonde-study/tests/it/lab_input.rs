@@ -249,7 +249,7 @@ fn run_sheets_read_one_file_per_record() {
 
 #[test]
 fn default_reading_keeps_the_existing_messages() {
-    // The forms tests/bad_inputs.rs checks through the CLI.
+    // The forms tests/it/bad_inputs.rs checks through the CLI.
     let e = parse(
         Path::new("t.csv"),
         "record,angle_deg,t_s,output\n0.5,0,0,1\n",

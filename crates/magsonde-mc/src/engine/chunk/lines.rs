@@ -19,7 +19,7 @@
 //! n − 1 df), then exactly the scaling and the delta-method ratio with its
 //! Welch–Satterthwaite df of `calibrate`. They agree with `calibrate` to
 //! rounding (QR vs closed form, ≈ 1e-13 relative); the test
-//! `tests/engine_lean_calibration.rs` checks every trial of a report-like run
+//! `crates/magsonde-mc/tests/it/engine_lean_calibration.rs` checks every trial of a report-like run
 //! against `calibrate` on the same reduced records.
 //!
 //! Whenever `calibrate` might do anything else, the lean form declines
