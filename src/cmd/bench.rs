@@ -31,26 +31,16 @@ use std::time::Instant;
 
 use anyhow::Context;
 use magsonde_mc::bench::ReferenceWorkload;
+use magsonde_mc::bench::results::{BenchReport, BenchTimes};
 use magsonde_mc::engine::{self, EngineConfig, NoObserver, RunResult};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
-use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 
 /// The embedded reference workload.
 pub const REPORT_MC: &str = include_str!("../../scenarios/bench/report-mc.toml");
-
-/// Target: engine trials/s on one thread over the lock-step hand loop's.
-pub const TARGET_ENGINE_OVER_LOOP: f64 = 1.0;
-/// Target: the lock-step hand loop's trials/s over the serial loop's.
-pub const TARGET_LOCKSTEP_OVER_SERIAL: f64 = 1.8;
-/// The target of issue 8, kept for comparison: engine trials/s on one
-/// thread over the serial hand loop's.
-pub const TARGET_ENGINE_OVER_SERIAL: f64 = 0.8;
-/// Target: engine trials/s on two threads over one thread.
-pub const TARGET_SCALING_2T: f64 = 1.9;
 
 /// Arguments of `magsonde bench`.
 #[derive(Debug, clap::Args)]
@@ -70,51 +60,6 @@ pub struct BenchArgs {
     /// Print the results as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Time per simulated sample (warm-up included), wall clock and process CPU.
-#[derive(Debug, Serialize)]
-struct Figure {
-    wall_ns_per_sample: f64,
-    /// `None` where per-thread CPU times are not available.
-    cpu_ns_per_sample: Option<f64>,
-}
-
-/// One verdict.
-#[derive(Debug, Serialize)]
-struct Check {
-    what: &'static str,
-    value: f64,
-    target: f64,
-    pass: bool,
-}
-
-/// Everything `magsonde bench` reports.
-#[derive(Debug, Serialize)]
-struct BenchReport {
-    workload: &'static str,
-    samples_per_trial: usize,
-    repeat: u32,
-    threads: usize,
-    load_average_before: Option<String>,
-    load_average_after: Option<String>,
-    reference_loop: Figure,
-    reference_loop_trials_per_s: f64,
-    reference_serial_loop: Figure,
-    reference_serial_loop_trials_per_s: f64,
-    generator_block_kernel: Figure,
-    generator_lockstep_group: Figure,
-    generator_general_kernel: Figure,
-    engine_1_thread: Figure,
-    engine_1_thread_trials_per_s: f64,
-    engine_n_threads: Figure,
-    engine_n_threads_trials_per_s: f64,
-    engine_trials: u64,
-    loop_trials: u64,
-    ratio_mean_engine: Option<f64>,
-    ratio_mean_loop: f64,
-    peak_rss_mib: Option<f64>,
-    checks: Vec<Check>,
 }
 
 fn proc_field(file: &str, key: &str) -> Option<String> {
@@ -276,197 +221,33 @@ pub fn run(args: &BenchArgs) -> CliResult {
             .find(|row| row.quantity == "ratio")
             .and_then(|row| row.mean)
     });
-    let lt = args.loop_trials as f64;
-    let et = args.trials as f64;
-    let samples_loop = lt * per_trial as f64;
-    let samples_engine = et * per_trial as f64;
-    let ns = |t: f64, samples: f64| t * 1e9 / samples;
-    let fig = |t: (f64, f64), samples: f64| Figure {
-        wall_ns_per_sample: ns(t.0, samples),
-        cpu_ns_per_sample: t.1.is_finite().then(|| ns(t.1, samples)),
-    };
-    let loop_tps = lt / t_loop.0;
-    let serial_tps = lt / t_serial.0;
-    let (e1, en) = (et / t_1.0, et / t_n.0);
-    // CPU-time form of the first ratio: immune to waiting for a core.
-    let cpu_ratio =
-        (t_loop.1.is_finite() && t_1.1.is_finite()).then(|| (t_loop.1 / lt) / (t_1.1 / et));
-    let lockstep_cpu =
-        (t_loop.1.is_finite() && t_serial.1.is_finite()).then(|| t_serial.1 / t_loop.1);
-    let mut checks = vec![Check {
-        what: "lock-step loop / serial loop (trials/s, wall)",
-        value: loop_tps / serial_tps,
-        target: TARGET_LOCKSTEP_OVER_SERIAL,
-        pass: loop_tps / serial_tps >= TARGET_LOCKSTEP_OVER_SERIAL,
-    }];
-    if let Some(v) = lockstep_cpu {
-        checks.push(Check {
-            what: "lock-step loop / serial loop (trials per CPU-s)",
-            value: v,
-            target: TARGET_LOCKSTEP_OVER_SERIAL,
-            pass: v >= TARGET_LOCKSTEP_OVER_SERIAL,
-        });
-    }
-    checks.push(Check {
-        what: "engine on 1 thread / lock-step loop (trials/s, wall)",
-        value: e1 / loop_tps,
-        target: TARGET_ENGINE_OVER_LOOP,
-        pass: e1 / loop_tps >= TARGET_ENGINE_OVER_LOOP,
-    });
-    if let Some(v) = cpu_ratio {
-        checks.push(Check {
-            what: "engine on 1 thread / lock-step loop (trials per CPU-s)",
-            value: v,
-            target: TARGET_ENGINE_OVER_LOOP,
-            pass: v >= TARGET_ENGINE_OVER_LOOP,
-        });
-    }
-    if t_serial.1.is_finite() && t_1.1.is_finite() {
-        let v = (t_serial.1 / lt) / (t_1.1 / et);
-        checks.push(Check {
-            what: "engine on 1 thread / serial loop (trials per CPU-s)",
-            value: v,
-            target: TARGET_ENGINE_OVER_SERIAL,
-            pass: v >= TARGET_ENGINE_OVER_SERIAL,
-        });
-    }
-    if threads == 2 {
-        checks.push(Check {
-            what: "engine on 2 threads / on 1 thread (trials/s, wall)",
-            value: en / e1,
-            target: TARGET_SCALING_2T,
-            pass: en / e1 >= TARGET_SCALING_2T,
-        });
-    }
-    let report = BenchReport {
+    let report = BenchReport::new(BenchTimes {
         workload: "report-mc (scenarios/bench/report-mc.toml)",
         samples_per_trial: per_trial,
         repeat: args.repeat,
         threads,
-        load_average_before: load_before,
-        load_average_after: load_after,
-        reference_loop: fig(t_loop, samples_loop),
-        reference_loop_trials_per_s: loop_tps,
-        reference_serial_loop: fig(t_serial, samples_loop),
-        reference_serial_loop_trials_per_s: serial_tps,
-        generator_block_kernel: fig(t_block, samples_loop),
-        generator_lockstep_group: fig(t_group, samples_loop),
-        generator_general_kernel: fig(t_general, samples_loop),
-        engine_1_thread: fig(t_1, samples_engine),
-        engine_1_thread_trials_per_s: e1,
-        engine_n_threads: fig(t_n, samples_engine),
-        engine_n_threads_trials_per_s: en,
         engine_trials: args.trials,
         loop_trials: args.loop_trials,
+        lockstep_loop: t_loop,
+        serial_loop: t_serial,
+        block_kernel: t_block,
+        general_kernel: t_general,
+        lockstep_group: t_group,
+        engine_1: t_1,
+        engine_n: t_n,
         ratio_mean_engine: ratio_engine,
         ratio_mean_loop: ratio_loop,
+        load_average_before: load_before,
+        load_average_after: load_after,
         peak_rss_mib: peak_rss_mib(),
-        checks,
-    };
+    });
     if args.json {
         let text = serde_json::to_string_pretty(&report)
             .context("cannot serialize the report")
             .map_err(CliError::runtime)?;
         println!("{text}");
     } else {
-        print!("{}", format_report(&report));
+        print!("{}", magsonde_report::bench::text(&report));
     }
     Ok(())
-}
-
-fn format_report(r: &BenchReport) -> String {
-    let mut s = String::new();
-    let mut line = |t: String| {
-        s.push_str(&t);
-        s.push('\n');
-    };
-    line(format!(
-        "magsonde bench: {}, {} simulated samples per trial, best of {}",
-        r.workload, r.samples_per_trial, r.repeat
-    ));
-    if let Some(l) = &r.load_average_before {
-        line(format!(
-            "load average before: {l}; after: {}",
-            r.load_average_after.as_deref().unwrap_or("?")
-        ));
-    }
-    line(String::new());
-    line(format!(
-        "{:<32} {:>10} {:>10} {:>12}",
-        "ns per simulated sample", "wall", "CPU", "trials/s"
-    ));
-    let cpu = |f: &Figure| {
-        f.cpu_ns_per_sample
-            .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"))
-    };
-    let rows: [(String, &Figure, Option<f64>); 7] = [
-        (
-            "reference hand loop, lock-step".to_owned(),
-            &r.reference_loop,
-            Some(r.reference_loop_trials_per_s),
-        ),
-        (
-            "reference hand loop, serial".to_owned(),
-            &r.reference_serial_loop,
-            Some(r.reference_serial_loop_trials_per_s),
-        ),
-        (
-            "generator, block kernel".to_owned(),
-            &r.generator_block_kernel,
-            None,
-        ),
-        (
-            "generator, lock-step group".to_owned(),
-            &r.generator_lockstep_group,
-            None,
-        ),
-        (
-            "generator, general kernel".to_owned(),
-            &r.generator_general_kernel,
-            None,
-        ),
-        (
-            "engine, 1 thread".to_owned(),
-            &r.engine_1_thread,
-            Some(r.engine_1_thread_trials_per_s),
-        ),
-        (
-            format!("engine, {} threads", r.threads),
-            &r.engine_n_threads,
-            Some(r.engine_n_threads_trials_per_s),
-        ),
-    ];
-    for (name, f, tps) in rows {
-        line(format!(
-            "{name:<32} {:>10.3} {:>10} {:>12}",
-            f.wall_ns_per_sample,
-            cpu(f),
-            tps.map_or_else(String::new, |v| format!("{v:.0}"))
-        ));
-    }
-    line(format!(
-        "(hand loop and generator: {} trials; engine: {} trials; the general kernel gives the same output; \
-         CPU of the {}-thread engine is the sum over threads)",
-        r.loop_trials, r.engine_trials, r.threads
-    ));
-    line(String::new());
-    for c in &r.checks {
-        line(format!(
-            "{:<56} {:>6.3}  (target >= {:.2})  {}",
-            c.what,
-            c.value,
-            c.target,
-            if c.pass { "PASS" } else { "FAIL" }
-        ));
-    }
-    line(format!(
-        "mean ratio Sf_p2p/Sf_avg: engine {}, loop {:.5}",
-        r.ratio_mean_engine
-            .map_or_else(|| "-".to_owned(), |v| format!("{v:.5}")),
-        r.ratio_mean_loop
-    ));
-    if let Some(m) = r.peak_rss_mib {
-        line(format!("peak resident memory (VmHWM): {m:.1} MiB"));
-    }
-    s
 }

@@ -58,12 +58,15 @@ use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use magsonde_mc::checkpoint::RunIdentity;
 use magsonde_mc::engine::{
-    self, EngineConfig, Observer, Progress, ResumeState, RunOptions, RunResult, Shard, ShardResult,
-    TrialRow,
+    self, EngineConfig, Observer, Progress, ResumeState, RunOptions, RunResult, Shard, TrialRow,
 };
+use magsonde_mc::files::checkpoint::{
+    CHECKPOINT_FILE, CHECKPOINT_FORMAT, Checkpoint, CheckpointOut, TRIALS_PARTIAL,
+};
+use magsonde_mc::files::run::{TRIAL_COLUMNS, push_trial_rows, summary_json};
+use magsonde_mc::files::shard::{SHARD_FILE, SHARD_TRIALS_FILE, ShardFile, TrialsSpan, shard_json};
 use magsonde_mc::scenario::Scenario;
-use magsonde_mc::summary::{SummaryRow, format_table, to_csv};
-use serde::{Deserialize, Serialize};
+use magsonde_mc::summary::to_csv;
 
 use crate::cmd::plot::{FIGURES_DIR, HISTOGRAMS_FILE};
 use crate::error::{CliError, CliResult};
@@ -73,29 +76,6 @@ use magsonde_mc::files::HistogramCollector;
 use magsonde_report::figures::{McFigureConfig, McInputs, mc_figures};
 use magsonde_report::html::HtmlReport;
 
-/// Columns of `trials.csv`, in order.
-pub const TRIAL_COLUMNS: &[&str] = &[
-    "sweep_point",
-    "trial",
-    "estimator",
-    "quantity",
-    "estimate",
-    "ci_low",
-    "ci_high",
-];
-
-/// Name of the checkpoint file in the output directory.
-pub const CHECKPOINT_FILE: &str = "checkpoint.json";
-/// `format` field of checkpoint.json.
-pub const CHECKPOINT_FORMAT: &str = "magsonde-checkpoint";
-/// Name of the shard file in a shard's output directory.
-pub const SHARD_FILE: &str = "shard.json";
-/// `format` field of shard.json.
-pub const SHARD_FORMAT: &str = "magsonde-shard";
-/// A shard's per-trial rows (no header), with `per_trial_output`.
-pub const SHARD_TRIALS_FILE: &str = "shard-trials.csv";
-/// trials.csv while the run goes.
-const TRIALS_PARTIAL: &str = "trials.csv.partial";
 /// The version written into every output and checked on resume and merge.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -181,19 +161,6 @@ impl Write for TrialsFile {
     }
 }
 
-/// Byte range of one chunk's rows in a shard's `shard-trials.csv`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TrialsSpan {
-    /// 0-based sweep point.
-    pub point: usize,
-    /// 0-based chunk of the point.
-    pub chunk: u64,
-    /// First byte.
-    pub start: u64,
-    /// One past the last byte.
-    pub end: u64,
-}
-
 /// Writes checkpoint.json after waves.
 ///
 /// The calling thread only serializes the document into memory (the long
@@ -252,44 +219,6 @@ impl Drop for Checkpointer<'_> {
     }
 }
 
-/// checkpoint.json as written (borrowed parts).
-#[derive(Serialize)]
-struct CheckpointOut<'a> {
-    format: &'static str,
-    run: &'a RunIdentity,
-    figures: Option<&'static str>,
-    trials_csv_bytes: Option<u64>,
-    trials_done: u64,
-    trials_total: u64,
-    state: &'a ResumeState,
-    histograms: Option<&'a HistogramCollector>,
-}
-
-/// checkpoint.json as read.
-#[derive(Deserialize)]
-struct CheckpointIn {
-    run: RunIdentity,
-    figures: Option<String>,
-    trials_csv_bytes: Option<u64>,
-    trials_done: u64,
-    trials_total: u64,
-    state: ResumeState,
-    histograms: Option<HistogramCollector>,
-}
-
-/// The first fields of checkpoint.json or shard.json, read before the rest
-/// so that a file of another version is named as such.
-#[derive(Deserialize)]
-struct Header {
-    format: String,
-    run: HeaderRun,
-}
-
-#[derive(Deserialize)]
-struct HeaderRun {
-    version: String,
-}
-
 fn figure_name(f: FigureFormat) -> &'static str {
     match f {
         FigureFormat::Png => "png",
@@ -306,11 +235,8 @@ struct CliObserver<'a, 'b> {
     spans: Option<(&'a mut Vec<TrialsSpan>, usize)>,
     /// The progress of the last wave.
     last_progress: Option<Progress>,
-}
-
-fn cell(x: Option<f64>) -> String {
-    x.filter(|v| v.is_finite())
-        .map_or_else(String::new, |v| format!("{v:?}"))
+    /// The CSV text of the rows being written.
+    line_buf: String,
 }
 
 impl Observer for CliObserver<'_, '_> {
@@ -342,24 +268,10 @@ impl Observer for CliObserver<'_, '_> {
             return Ok(());
         };
         let start = w.bytes;
-        for r in rows {
-            let (v, lo, hi) = match r.estimate {
-                Some(e) => (Some(e.value), Some(e.interval.low), Some(e.interval.high)),
-                None => (None, None, None),
-            };
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{}",
-                r.sweep_point,
-                r.trial,
-                r.estimator,
-                r.quantity.name(),
-                cell(v),
-                cell(lo),
-                cell(hi)
-            )
+        self.line_buf.clear();
+        push_trial_rows(rows, &mut self.line_buf);
+        w.write_all(self.line_buf.as_bytes())
             .map_err(|e| e.to_string())?;
-        }
         if let (Some((spans, chunk_size)), Some(first)) = (self.spans.as_mut(), rows.first()) {
             spans.push(TrialsSpan {
                 point: first.sweep_point,
@@ -410,8 +322,7 @@ impl Observer for CliObserver<'_, '_> {
         // Sized from the last document (they grow slowly), so the buffer
         // is not doubled past twice the document.
         let mut bytes = Vec::with_capacity((cp.last_len + cp.last_len / 8).max(1 << 16));
-        serde_json::to_writer(&mut bytes, &doc).map_err(|e| e.to_string())?;
-        bytes.push(b'\n');
+        doc.write_into(&mut bytes).map_err(|e| e.to_string())?;
         cp.last_len = bytes.len();
         let path = cp.path.clone();
         cp.writing = Some(
@@ -426,76 +337,6 @@ impl Observer for CliObserver<'_, '_> {
         cp.last_end = Some(Instant::now());
         Ok(())
     }
-}
-
-#[derive(Serialize)]
-struct PointJson<'a> {
-    index: usize,
-    sweep: serde_json::Map<String, serde_json::Value>,
-    trials: u64,
-    filter: &'a engine::FilterTruth,
-    adaptive: &'a Option<engine::AdaptiveOutcome>,
-}
-
-#[derive(Serialize)]
-struct SummaryJson<'a> {
-    program: &'static str,
-    version: &'static str,
-    scenario: &'a str,
-    description: &'a str,
-    seed: u64,
-    trials: Option<u64>,
-    adaptive: Option<&'a magsonde_mc::scenario::AdaptiveSettings>,
-    chunk_size: usize,
-    estimators: &'a [magsonde_mc::analysis::Estimator],
-    points: Vec<PointJson<'a>>,
-    rows: &'a [SummaryRow],
-}
-
-/// summary.json of a run (or of merged shards) of `sc` with engine settings
-/// `cfg`.
-pub fn summary_json(
-    sc: &Scenario,
-    cfg: &EngineConfig,
-    result: &RunResult,
-) -> anyhow::Result<String> {
-    let rows = result.rows();
-    let points = result
-        .points
-        .iter()
-        .map(|p| PointJson {
-            index: p.point.index,
-            sweep: p
-                .point
-                .assignments
-                .iter()
-                .map(|(k, v)| (k.clone(), serde_json::json!(v)))
-                .collect(),
-            trials: p.trials,
-            filter: &p.filter,
-            adaptive: &p.adaptive,
-        })
-        .collect();
-    let doc = SummaryJson {
-        program: "magsonde",
-        version: VERSION,
-        scenario: &sc.name,
-        description: &sc.description,
-        seed: sc.monte_carlo.seed,
-        trials: sc
-            .monte_carlo
-            .adaptive
-            .is_none()
-            .then_some(sc.monte_carlo.trials),
-        adaptive: sc.monte_carlo.adaptive.as_ref(),
-        chunk_size: cfg.chunk_size,
-        estimators: &sc.analysis.estimators,
-        points,
-        rows: &rows,
-    };
-    let mut text = serde_json::to_string_pretty(&doc)?;
-    text.push('\n');
-    Ok(text)
 }
 
 /// How [`run_scenario`] runs a scenario and which figures it draws.
@@ -572,7 +413,7 @@ pub fn write_outputs(
     out: &Path,
     settings: &RunSettings,
 ) -> CliResult<Vec<PathBuf>> {
-    let json = summary_json(sc, cfg, result).map_err(CliError::runtime)?;
+    let json = summary_json(sc, VERSION, cfg.chunk_size, result).map_err(CliError::runtime)?;
     write_text(&out.join("summary.json"), &json)?;
     let csv = to_csv(&result.rows()).map_err(CliError::runtime)?;
     write_text(&out.join("summary.csv"), &csv)?;
@@ -682,6 +523,7 @@ fn execute(
             checkpoint,
             spans: None,
             last_progress: None,
+            line_buf: String::new(),
         };
         let opts = RunOptions {
             pool: Some(&pool),
@@ -779,35 +621,7 @@ fn open_trials(path: &Path, resume_len: Option<u64>) -> CliResult<TrialsFile> {
 
 /// The stdout report of a finished run (or merge).
 pub fn print_report(result: &RunResult, out: &Path) {
-    print!("{}", format_table(&result.rows()));
-    for p in &result.points {
-        let sweep: Vec<String> = p
-            .point
-            .assignments
-            .iter()
-            .map(|(k, v)| format!("{k} = {v}"))
-            .collect();
-        println!(
-            "point {}{}: {} trials, |H(f_spin)| = {:.6}{}",
-            p.point.index,
-            if sweep.is_empty() {
-                String::new()
-            } else {
-                format!(" ({})", sweep.join(", "))
-            },
-            p.trials,
-            p.filter.spin_gain,
-            match p.adaptive {
-                Some(a) if a.stabilized =>
-                    format!(", adaptive: stabilized after {} blocks", a.blocks),
-                Some(a) => format!(
-                    ", adaptive: NOT stabilized ({} blocks, max_trials)",
-                    a.blocks
-                ),
-                None => String::new(),
-            }
-        );
-    }
+    print!("{}", magsonde_report::run::terminal_report(result));
     println!("wrote {}", out.display());
 }
 
@@ -893,31 +707,8 @@ fn resume(dir: &Path, args: &RunArgs) -> CliResult {
         ));
     }
     let text = io::read_text(&cpath)?;
-    let header: Header = serde_json::from_str(&text).map_err(|e| {
-        bad_file(
-            &cpath,
-            format!("not a checkpoint written by `magsonde run` ({e})"),
-        )
-    })?;
-    if header.format != CHECKPOINT_FORMAT {
-        return Err(bad_file(
-            &cpath,
-            format!("format `{}`, expected `{CHECKPOINT_FORMAT}`", header.format),
-        ));
-    }
-    if header.run.version != VERSION {
-        return Err(bad_file(
-            &cpath,
-            format!(
-                "written by magsonde {}, this is magsonde {VERSION}; resume with magsonde {} or rerun",
-                header.run.version, header.run.version
-            ),
-        ));
-    }
-    let cp: CheckpointIn = serde_json::from_str(&text)
-        .map_err(|e| bad_file(&cpath, format!("garbled checkpoint: {e}")))?;
+    let cp = Checkpoint::parse(&text, VERSION).map_err(|e| bad_file(&cpath, e))?;
     drop(text);
-    cp.run.verify_hash().map_err(|e| bad_file(&cpath, e))?;
     let rpath = dir.join("scenario.resolved.toml");
     let resolved = if rpath.is_file() {
         let t = io::read_text(&rpath)?;
@@ -943,39 +734,13 @@ fn resume(dir: &Path, args: &RunArgs) -> CliResult {
         ));
     }
     let cfg = EngineConfig::default();
-    let want = RunIdentity::new(VERSION, &resolved, sc.monte_carlo.seed, cfg.chunk_size);
-    if let Some(m) = want.mismatch(&cp.run) {
-        return Err(bad_file(&cpath, format!("belongs to another run ({m})")));
-    }
-    if sc.monte_carlo.adaptive.is_some() {
-        return Err(bad_file(
-            &cpath,
-            "an adaptive run cannot be resumed; rerun it",
-        ));
-    }
+    cp.check_run(&sc, &resolved, VERSION, cfg.chunk_size)
+        .map_err(|e| bad_file(&cpath, e))?;
     let figures = match cp.figures.as_deref() {
         None => None,
-        Some("png") => Some(FigureFormat::Png),
         Some("svg") => Some(FigureFormat::Svg),
-        Some(other) => {
-            return Err(bad_file(
-                &cpath,
-                format!("figure format `{other}`, expected png or svg"),
-            ));
-        }
+        Some(_) => Some(FigureFormat::Png),
     };
-    if figures.is_some() != cp.histograms.is_some() {
-        return Err(bad_file(
-            &cpath,
-            "figures without histogram data (or the reverse); rerun from the start",
-        ));
-    }
-    if sc.monte_carlo.per_trial_output != cp.trials_csv_bytes.is_some() {
-        return Err(bad_file(
-            &cpath,
-            "per-trial output and the recorded trials.csv length disagree; rerun from the start",
-        ));
-    }
     let partial = dir.join(TRIALS_PARTIAL);
     let done = dir.join("trials.csv");
     if cp.trials_csv_bytes.is_some() && !partial.is_file() && done.is_file() {
@@ -1012,32 +777,11 @@ fn resume(dir: &Path, args: &RunArgs) -> CliResult {
     Ok(())
 }
 
-/// shard.json as written (borrowed parts).
-#[derive(Serialize)]
-struct ShardOut<'a> {
-    format: &'static str,
-    run: &'a RunIdentity,
-    trials_csv: Option<&'a [TrialsSpan]>,
-    result: &'a ShardResult,
-}
-
-/// shard.json as read (its `format` checked by [`read_shard`]).
-#[derive(Debug, Deserialize)]
-pub struct ShardIn {
-    /// The run the shard belongs to.
-    pub run: RunIdentity,
-    /// With per-trial output: the byte range of every chunk's rows in
-    /// shard-trials.csv.
-    pub trials_csv: Option<Vec<TrialsSpan>>,
-    /// The chunk states.
-    pub result: ShardResult,
-}
-
 /// Read and check `dir/shard.json` (format and version; the scenario hash).
 ///
 /// # Errors
 /// Bad input naming the file.
-pub fn read_shard(dir: &Path) -> CliResult<ShardIn> {
+pub fn read_shard(dir: &Path) -> CliResult<ShardFile> {
     let path = dir.join(SHARD_FILE);
     if !path.is_file() {
         return Err(bad_file(
@@ -1046,31 +790,7 @@ pub fn read_shard(dir: &Path) -> CliResult<ShardIn> {
         ));
     }
     let text = io::read_text(&path)?;
-    let header: Header = serde_json::from_str(&text).map_err(|e| {
-        bad_file(
-            &path,
-            format!("not a shard written by `magsonde run --shard` ({e})"),
-        )
-    })?;
-    if header.format != SHARD_FORMAT {
-        return Err(bad_file(
-            &path,
-            format!("format `{}`, expected `{SHARD_FORMAT}`", header.format),
-        ));
-    }
-    if header.run.version != VERSION {
-        return Err(bad_file(
-            &path,
-            format!(
-                "written by magsonde {}, this is magsonde {VERSION}; merge with magsonde {}",
-                header.run.version, header.run.version
-            ),
-        ));
-    }
-    let shard: ShardIn = serde_json::from_str(&text)
-        .map_err(|e| bad_file(&path, format!("garbled shard file: {e}")))?;
-    shard.run.verify_hash().map_err(|e| bad_file(&path, e))?;
-    Ok(shard)
+    ShardFile::parse(&text, VERSION).map_err(|e| bad_file(&path, e))
 }
 
 /// `magsonde run --shard K/N`.
@@ -1107,6 +827,7 @@ fn run_shard(sc: &Scenario, shard: Shard, out: &Path, args: &RunArgs) -> CliResu
             checkpoint: None,
             spans: want_spans.then_some((&mut spans, cfg.chunk_size)),
             last_progress: None,
+            line_buf: String::new(),
         };
         engine::run_shard(&points, &cfg, shard, Some(&pool), &mut obs)
             .map_err(|e| CliError::runtime(anyhow!(e)))?
@@ -1123,17 +844,13 @@ fn run_shard(sc: &Scenario, shard: Shard, out: &Path, args: &RunArgs) -> CliResu
             .with_context(|| format!("cannot rename {}", tmp.display()))
             .map_err(CliError::runtime)?;
     }
-    let doc = ShardOut {
-        format: SHARD_FORMAT,
-        run: &identity,
-        trials_csv: sc.monte_carlo.per_trial_output.then_some(spans.as_slice()),
-        result: &result,
-    };
-    io::write_atomic(&out.join(SHARD_FILE), |w| {
-        serde_json::to_writer(&mut *w, &doc)?;
-        w.write_all(b"\n")?;
-        Ok(())
-    })?;
+    let doc = shard_json(
+        &identity,
+        sc.monte_carlo.per_trial_output.then_some(spans.as_slice()),
+        &result,
+    )
+    .map_err(CliError::runtime)?;
+    write_text(&out.join(SHARD_FILE), &doc)?;
     let (chunks, trials): (usize, u64) = result.points.iter().fold((0, 0), |(c, t), p| {
         (
             c + p.states.len(),

@@ -4,6 +4,10 @@
 //! ([`RunSummary`], built in memory from a run by [`RunSummary::from_run`] or
 //! read from the file).
 //!
+//! The submodules hold the other files of a run: [`run`] (summary.json,
+//! trials.csv), [`checkpoint`] (checkpoint.json, for `--resume`) and
+//! [`shard`] (shard.json and shard-trials.csv, and the merge of shards).
+//!
 //! **Architecture Invariant:** this module only defines types and converts
 //! between them; it never opens a file. The binary reads and writes the text.
 
@@ -13,6 +17,56 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::RunResult;
 use crate::scenario::Scenario;
+
+pub mod checkpoint;
+pub mod run;
+pub mod shard;
+
+/// What is wrong with a file's content; the caller names the file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct FileError(pub String);
+
+/// The first fields of checkpoint.json or shard.json, read before the rest
+/// so that a file of another version is named as such.
+#[derive(Deserialize)]
+struct Header {
+    format: String,
+    run: HeaderRun,
+}
+
+#[derive(Deserialize)]
+struct HeaderRun {
+    version: String,
+}
+
+/// Check the `format` and the program version of a checkpoint or shard
+/// file: `what` says what the file is not when it is no JSON of the
+/// expected shape, `hint(v)` what to do with a file of version `v`.
+fn check_header(
+    text: &str,
+    format: &str,
+    version: &str,
+    what: &str,
+    hint: &dyn Fn(&str) -> String,
+) -> Result<(), FileError> {
+    let header: Header =
+        serde_json::from_str(text).map_err(|e| FileError(format!("{what} ({e})")))?;
+    if header.format != format {
+        return Err(FileError(format!(
+            "format `{}`, expected `{format}`",
+            header.format
+        )));
+    }
+    if header.run.version != version {
+        return Err(FileError(format!(
+            "written by magsonde {}, this is magsonde {version}; {}",
+            header.run.version,
+            hint(&header.run.version)
+        )));
+    }
+    Ok(())
+}
 
 /// Sweep points whose distribution figures are drawn: the first 8.
 pub const MC_MAX_POINTS: usize = 8;

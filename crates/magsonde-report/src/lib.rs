@@ -49,6 +49,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod calibration;
 pub mod design;
 mod error;

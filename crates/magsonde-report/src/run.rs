@@ -71,3 +71,40 @@ pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
     }
     s
 }
+
+/// The terminal report of a finished run (or merge): the summary table, then
+/// one line per sweep point with its assignments, trials, |H(f_spin)| and
+/// the adaptive outcome.
+pub fn terminal_report(result: &RunResult) -> String {
+    let mut s = magsonde_mc::summary::format_table(&result.rows());
+    for p in &result.points {
+        let sweep: Vec<String> = p
+            .point
+            .assignments
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "point {}{}: {} trials, |H(f_spin)| = {:.6}{}",
+            p.point.index,
+            if sweep.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", sweep.join(", "))
+            },
+            p.trials,
+            p.filter.spin_gain,
+            match p.adaptive {
+                Some(a) if a.stabilized =>
+                    format!(", adaptive: stabilized after {} blocks", a.blocks),
+                Some(a) => format!(
+                    ", adaptive: NOT stabilized ({} blocks, max_trials)",
+                    a.blocks
+                ),
+                None => String::new(),
+            }
+        );
+    }
+    s
+}

@@ -1,0 +1,138 @@
+//! `checkpoint.json`: what `magsonde run` keeps in its output directory so
+//! that `magsonde run --resume DIR` can continue an interrupted fixed-count
+//! run. [`CheckpointOut`] is the document as written (borrowed parts),
+//! [`Checkpoint::parse`] reads and checks it, [`Checkpoint::check_run`]
+//! checks it against the scenario it is resumed with.
+
+use serde::{Deserialize, Serialize};
+
+use super::{FileError, HistogramCollector, check_header};
+use crate::checkpoint::RunIdentity;
+use crate::engine::ResumeState;
+use crate::scenario::Scenario;
+
+/// Name of the checkpoint file in the output directory.
+pub const CHECKPOINT_FILE: &str = "checkpoint.json";
+/// `format` field of checkpoint.json.
+pub const CHECKPOINT_FORMAT: &str = "magsonde-checkpoint";
+/// trials.csv while the run goes.
+pub const TRIALS_PARTIAL: &str = "trials.csv.partial";
+/// The figure formats a checkpoint may record.
+pub const FIGURE_FORMATS: [&str; 2] = ["png", "svg"];
+
+/// checkpoint.json as written (borrowed parts).
+#[derive(Debug, Serialize)]
+pub struct CheckpointOut<'a> {
+    /// Always [`CHECKPOINT_FORMAT`].
+    pub format: &'static str,
+    /// The run.
+    pub run: &'a RunIdentity,
+    /// The figure format of the run (one of [`FIGURE_FORMATS`]), or none.
+    pub figures: Option<&'static str>,
+    /// With per-trial output: the byte length of trials.csv.partial.
+    pub trials_csv_bytes: Option<u64>,
+    /// Trials done so far.
+    pub trials_done: u64,
+    /// Trials of the whole run.
+    pub trials_total: u64,
+    /// The engine's state.
+    pub state: &'a ResumeState,
+    /// The histogram data collected so far (with figures).
+    pub histograms: Option<&'a HistogramCollector>,
+}
+
+impl CheckpointOut<'_> {
+    /// Serialize into `bytes` (compact JSON and a final newline).
+    ///
+    /// # Errors
+    /// A serialization failure.
+    pub fn write_into(&self, bytes: &mut Vec<u8>) -> serde_json::Result<()> {
+        serde_json::to_writer(&mut *bytes, self)?;
+        bytes.push(b'\n');
+        Ok(())
+    }
+}
+
+/// checkpoint.json as read.
+#[derive(Debug, Deserialize)]
+pub struct Checkpoint {
+    /// The run.
+    pub run: RunIdentity,
+    /// The figure format (one of [`FIGURE_FORMATS`]), or none.
+    pub figures: Option<String>,
+    /// With per-trial output: the byte length of trials.csv.partial.
+    pub trials_csv_bytes: Option<u64>,
+    /// Trials done.
+    pub trials_done: u64,
+    /// Trials of the whole run.
+    pub trials_total: u64,
+    /// The engine's state.
+    pub state: ResumeState,
+    /// The histogram data collected so far.
+    pub histograms: Option<HistogramCollector>,
+}
+
+impl Checkpoint {
+    /// Parse the text of checkpoint.json written by program `version`:
+    /// the format, the version, the whole document and the scenario hash.
+    ///
+    /// # Errors
+    /// What is wrong (the caller names the file).
+    pub fn parse(text: &str, version: &str) -> Result<Self, FileError> {
+        check_header(
+            text,
+            CHECKPOINT_FORMAT,
+            version,
+            "not a checkpoint written by `magsonde run`",
+            &|v| format!("resume with magsonde {v} or rerun"),
+        )?;
+        let cp: Checkpoint = serde_json::from_str(text)
+            .map_err(|e| FileError(format!("garbled checkpoint: {e}")))?;
+        cp.run.verify_hash().map_err(FileError)?;
+        Ok(cp)
+    }
+
+    /// Check the checkpoint against the scenario `sc` (resolved text
+    /// `resolved`) it is resumed with, by program `version` with chunk size
+    /// `chunk_size`: the same run, not adaptive, a known figure format with
+    /// its histogram data, per-trial output with its byte length.
+    ///
+    /// # Errors
+    /// What is wrong (the caller names the checkpoint file).
+    pub fn check_run(
+        &self,
+        sc: &Scenario,
+        resolved: &str,
+        version: &str,
+        chunk_size: usize,
+    ) -> Result<(), FileError> {
+        let want = RunIdentity::new(version, resolved, sc.monte_carlo.seed, chunk_size);
+        if let Some(m) = want.mismatch(&self.run) {
+            return Err(FileError(format!("belongs to another run ({m})")));
+        }
+        if sc.monte_carlo.adaptive.is_some() {
+            return Err(FileError(
+                "an adaptive run cannot be resumed; rerun it".into(),
+            ));
+        }
+        if let Some(f) = self.figures.as_deref()
+            && !FIGURE_FORMATS.contains(&f)
+        {
+            return Err(FileError(format!(
+                "figure format `{f}`, expected png or svg"
+            )));
+        }
+        if self.figures.is_some() != self.histograms.is_some() {
+            return Err(FileError(
+                "figures without histogram data (or the reverse); rerun from the start".into(),
+            ));
+        }
+        if sc.monte_carlo.per_trial_output != self.trials_csv_bytes.is_some() {
+            return Err(FileError(
+                "per-trial output and the recorded trials.csv length disagree; rerun from the start"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}

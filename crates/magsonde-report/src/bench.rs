@@ -1,0 +1,102 @@
+//! The text table of `magsonde bench` (docs/performance.md).
+
+use magsonde_mc::bench::results::{BenchReport, Figure};
+
+/// The readable report: the ns per simulated sample and trials/s of every
+/// timed item, the verdicts, the mean ratios and the peak memory.
+pub fn text(r: &BenchReport) -> String {
+    let mut s = String::new();
+    let mut line = |t: String| {
+        s.push_str(&t);
+        s.push('\n');
+    };
+    line(format!(
+        "magsonde bench: {}, {} simulated samples per trial, best of {}",
+        r.workload, r.samples_per_trial, r.repeat
+    ));
+    if let Some(l) = &r.load_average_before {
+        line(format!(
+            "load average before: {l}; after: {}",
+            r.load_average_after.as_deref().unwrap_or("?")
+        ));
+    }
+    line(String::new());
+    line(format!(
+        "{:<32} {:>10} {:>10} {:>12}",
+        "ns per simulated sample", "wall", "CPU", "trials/s"
+    ));
+    let cpu = |f: &Figure| {
+        f.cpu_ns_per_sample
+            .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"))
+    };
+    let rows: [(String, &Figure, Option<f64>); 7] = [
+        (
+            "reference hand loop, lock-step".to_owned(),
+            &r.reference_loop,
+            Some(r.reference_loop_trials_per_s),
+        ),
+        (
+            "reference hand loop, serial".to_owned(),
+            &r.reference_serial_loop,
+            Some(r.reference_serial_loop_trials_per_s),
+        ),
+        (
+            "generator, block kernel".to_owned(),
+            &r.generator_block_kernel,
+            None,
+        ),
+        (
+            "generator, lock-step group".to_owned(),
+            &r.generator_lockstep_group,
+            None,
+        ),
+        (
+            "generator, general kernel".to_owned(),
+            &r.generator_general_kernel,
+            None,
+        ),
+        (
+            "engine, 1 thread".to_owned(),
+            &r.engine_1_thread,
+            Some(r.engine_1_thread_trials_per_s),
+        ),
+        (
+            format!("engine, {} threads", r.threads),
+            &r.engine_n_threads,
+            Some(r.engine_n_threads_trials_per_s),
+        ),
+    ];
+    for (name, f, tps) in rows {
+        line(format!(
+            "{name:<32} {:>10.3} {:>10} {:>12}",
+            f.wall_ns_per_sample,
+            cpu(f),
+            tps.map_or_else(String::new, |v| format!("{v:.0}"))
+        ));
+    }
+    line(format!(
+        "(hand loop and generator: {} trials; engine: {} trials; the general kernel gives the same output; \
+         CPU of the {}-thread engine is the sum over threads)",
+        r.loop_trials, r.engine_trials, r.threads
+    ));
+    line(String::new());
+    for c in &r.checks {
+        line(format!(
+            "{:<56} {:>6.3}  (target >= {:.2})  {}",
+            c.what,
+            c.value,
+            c.target,
+            if c.pass { "PASS" } else { "FAIL" }
+        ));
+    }
+    line(format!(
+        "mean ratio Sf_p2p/Sf_avg: engine {}, loop {:.5}",
+        r.ratio_mean_engine
+            .map_or_else(|| "-".to_owned(), |v| format!("{v:.5}")),
+        r.ratio_mean_loop
+    ));
+    if let Some(m) = r.peak_rss_mib {
+        line(format!("peak resident memory (VmHWM): {m:.1} MiB"));
+    }
+    s
+}
