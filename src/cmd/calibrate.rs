@@ -19,29 +19,28 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
-use magsonde_est::calib::{
-    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate_with,
-};
+use magsonde_est::calib::{CalibError, CalibrationConfig, SensorGeometry};
 use magsonde_est::ols::{FitConfig, OlsError};
 use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfig, RobustOptions};
-use magsonde_est::rate_models::{self, Latency, RateAnalysis, RateModelConfig, RatePoint};
+use magsonde_est::rate_models::Latency;
 use magsonde_est::reduce::Reduction;
-use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{FigureFormat, link, render_into, write_html_report};
 use magsonde_mc::checkpoint::scenario_hash;
-use magsonde_report::calibration::text_report;
+use magsonde_report::calibration::{amplitude_axis_name, one_rate_mount_warning, text_report};
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::html::HtmlReport;
 use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_report::run::text_document;
-use magsonde_study::calibration::{ReducedRecord, check_records, parse_reduce, reduce_series};
+use magsonde_study::calibration::{
+    CalibrateJson, RecordedInputJson, RecordedJson, calibrate_one_rate, parse_reduce,
+    prepare_one_rate,
+};
 use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
 use magsonde_study::recorded::{
-    AdcRails, Pooling, RecordedAnalysis, RecordedConfig, RecordedError, Warning, adc_rails_warning,
-    analyze_recording, group_by_rate, input_warnings, orthogonal_slope_warning,
+    Pooling, RecordedConfig, RecordedError, analyze_recording, group_by_rate,
 };
 
 /// Which of the report's sensors the data come from.
@@ -141,34 +140,6 @@ pub struct CalibrateArgs {
     pub manifest: Option<PathBuf>,
 }
 
-/// The whole `--json` output.
-#[derive(Debug, Serialize)]
-struct CalibrateJson<'a> {
-    program: &'static str,
-    version: &'static str,
-    input: InputJson<'a>,
-    /// Per-record reductions (time-series input only).
-    reductions: Option<&'a [ReducedRecord]>,
-    records: &'a [CalRecord],
-    calibration: &'a Calibration,
-    /// Time series at one spin rate: the frequency analysis (verdict `undecided`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    frequency: Option<&'a RateAnalysis>,
-    /// Figure files written with --plots.
-    figures: Vec<String>,
-    /// The sanity checks' warnings (also on stderr).
-    warnings: &'a [Warning],
-}
-
-#[derive(Debug, Serialize)]
-struct InputJson<'a> {
-    file: String,
-    name: &'a str,
-    kind: &'static str,
-    level_reduction: Option<Reduction>,
-    amplitude_reduction: Option<Reduction>,
-}
-
 /// Check the numeric arguments before any file is read: each error names the
 /// argument and the expected form.
 fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
@@ -220,6 +191,16 @@ fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
         bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
     }
     Ok(())
+}
+
+/// The sensor geometry of `--sensor` and `--mount-deg`.
+fn geometry(args: &CalibrateArgs) -> SensorGeometry {
+    match args.sensor {
+        SensorArg::Orthogonal => SensorGeometry::Orthogonal,
+        SensorArg::Inclined => SensorGeometry::Inclined {
+            mount_deg: args.mount_deg,
+        },
+    }
 }
 
 /// The robust-IRLS controls: `--max-iter`, and at the limit the last iterate, unconverged.
@@ -325,30 +306,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
         path.file_stem()
             .map_or_else(|| "data".to_owned(), |s| s.to_string_lossy().into_owned())
     });
-    let (records, reductions, methods) = match &data {
-        Data::Table(rows) => (rows.clone(), None, None),
-        Data::Series(series) => {
-            let (level, amplitude) =
-                parse_reduce(args.reduce.as_deref().unwrap_or("sine3")).map_err(CliError::input)?;
-            let reduced = reduce_series(path, series, args.spin_hz, level, amplitude)
-                .map_err(CliError::input)?;
-            let rows = reduced
-                .iter()
-                .map(|r| CalRecord {
-                    angle_deg: r.angle_deg,
-                    average: r.reduction.average.value,
-                    amplitude: r.reduction.amplitude.value,
-                })
-                .collect();
-            (rows, Some(reduced), Some((level, amplitude)))
-        }
-    };
-    let geometry = match args.sensor {
-        SensorArg::Orthogonal => SensorGeometry::Orthogonal,
-        SensorArg::Inclined => SensorGeometry::Inclined {
-            mount_deg: args.mount_deg,
-        },
-    };
+    let geometry = geometry(args);
     let cfg = CalibrationConfig {
         field: args.field,
         geometry,
@@ -366,24 +324,16 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             .unwrap_or_else(|| args.outliers.clone()),
     };
     let file = path.display().to_string();
-    check_records(&file, &records).map_err(CliError::input)?;
-    // The sanity checks of a recorded experiment, at one rate too.
-    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
-    let mut warnings = input_warnings(&angles, geometry);
-    if let Data::Series(series) = &data {
-        warnings.extend(adc_rails_warning(series, AdcRails::Detect));
-    }
-    if args.sensor == SensorArg::Orthogonal {
-        warnings.extend(orthogonal_slope_warning(&records, &cfg.fit, 0.05, &file));
-    }
-    for w in &warnings {
+    let prepared = prepare_one_rate(path, &data, args.reduce.as_deref(), args.spin_hz, &cfg)
+        .map_err(CliError::input)?;
+    for w in &prepared.warnings {
         if w.message.starts_with(&file) {
             eprintln!("warning: {}", w.message);
         } else {
             eprintln!("warning: {file}: {}", w.message);
         }
     }
-    let cal = calibrate_with(&records, &cfg, &robust_options(args)).map_err(|e| {
+    let result = calibrate_one_rate(&prepared, &cfg, &robust_options(args)).map_err(|e| {
         // A fit that did not converge on valid data is a runtime failure
         // (exit 1); everything else (too few records, a rank-deficient design,
         // an observation number that does not exist) is bad input (exit 2).
@@ -420,6 +370,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             CliError::input(e)
         }
     })?;
+    let cal = &result.calibration;
     let unconverged = cal.robust_unconverged();
     if !unconverged.is_empty() {
         eprintln!(
@@ -430,75 +381,38 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             args.max_iter
         );
     }
-    // A time series at one spin rate: say that the rate cannot tell a roll-off from a
-    // mount error, and which rate to record next.
-    let frequency = match (&reductions, &cal.ratio, args.sensor) {
-        (Some(red), Some(ratio), SensorArg::Inclined)
-            if ratio.ratio.std_error > 0.0 && !red.is_empty() =>
-        {
-            let point = RatePoint::gain(red[0].spin_hz, ratio.ratio.value, ratio.ratio.std_error);
-            let rm = RateModelConfig {
-                nominal_mount_deg: args.mount_deg,
-                conf_level: args.conf_level,
-                ..RateModelConfig::default()
-            };
-            rate_models::analyze(&[point], &rm).ok()
-        }
-        _ => None,
-    };
-    if let (Some(_), Some(j)) = (&frequency, &cal.joint_mount) {
-        eprintln!(
-            "warning: the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
-             roll-off (or Eq 5) reads the same as a mount error: record other spin rates to tell \
-             them apart",
-            j.mount_deg.value, j.mount_deg.std_error
-        );
+    if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
+        eprintln!("warning: {}", one_rate_mount_warning(j));
     }
     let figures = match &args.plots {
         Some(dir) => {
-            let amplitude_name = match methods.map(|m| m.1) {
-                None | Some(Reduction::PeakToPeak) => "Amplitude (max \u{2212} min)/2".to_owned(),
-                Some(Reduction::Rms) => "Amplitude \u{221a}2\u{b7}RMS".to_owned(),
-                Some(r) => format!("Amplitude ({r} fit)"),
-            };
+            let amplitude_name = amplitude_axis_name(prepared.methods.map(|m| m.1));
             let fig_cfg = CalFigureConfig {
                 format: args.format.into(),
                 amplitude_name,
                 ..CalFigureConfig::default()
             };
-            render_into(dir, || calibration_figures(&cal, &name, &fig_cfg))?
+            render_into(dir, || calibration_figures(cal, &name, &fig_cfg))?
         }
         None => Vec::new(),
     };
-    let out = CalibrateJson {
-        program: "magsonde",
-        version: env!("CARGO_PKG_VERSION"),
-        input: InputJson {
-            file,
-            name: &name,
-            kind: if reductions.is_some() {
-                "time_series"
-            } else {
-                "reduced_table"
-            },
-            level_reduction: methods.map(|m| m.0),
-            amplitude_reduction: methods.map(|m| m.1),
-        },
-        reductions: reductions.as_deref(),
-        records: &records,
-        calibration: &cal,
-        frequency: frequency.as_ref(),
-        figures: figures.iter().map(|p| p.display().to_string()).collect(),
-        warnings: &warnings,
-    };
+    let out = CalibrateJson::new(
+        env!("CARGO_PKG_VERSION"),
+        file,
+        &name,
+        &prepared,
+        &result,
+        figures.iter().map(|p| p.display().to_string()).collect(),
+    );
+    let records = &prepared.records;
     let mut text = text_report(
         &name,
         &out.input.file,
-        &records,
-        reductions.as_deref(),
-        &cal,
+        records,
+        prepared.reductions.as_deref(),
+        cal,
     );
-    if let Some(f) = &frequency {
+    if let Some(f) = &result.frequency {
         text.push_str(&magsonde_report::recorded::one_rate_section(f));
     }
     if let Some(dir) = &args.plots {
@@ -547,28 +461,6 @@ fn html_report(
     Ok(())
 }
 
-/// The `--json` output of a multi-rate recording (docs/estimation.md, "Recorded
-/// multi-rate experiments").
-#[derive(Debug, Serialize)]
-struct RecordedJson<'a> {
-    program: &'static str,
-    version: &'static str,
-    input: RecordedInputJson<'a>,
-    #[serde(flatten)]
-    analysis: &'a RecordedAnalysis,
-    /// Figure files written with --plots.
-    figures: Vec<String>,
-}
-
-#[derive(Debug, Serialize)]
-struct RecordedInputJson<'a> {
-    file: &'a str,
-    kind: &'static str,
-    level_reduction: Reduction,
-    amplitude_reduction: Reduction,
-    rate_tolerance: f64,
-}
-
 /// A recorded multi-rate experiment: calibrate each rate, fit the frequency models, print
 /// the per-rate table and the verdict (warnings on stderr).
 fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: &str) -> CliResult {
@@ -578,12 +470,7 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
         .as_ref()
         .map(|_| format!("{args:?}{records:?}"))
         .unwrap_or_default();
-    let geometry = match args.sensor {
-        SensorArg::Orthogonal => SensorGeometry::Orthogonal,
-        SensorArg::Inclined => SensorGeometry::Inclined {
-            mount_deg: args.mount_deg,
-        },
-    };
+    let geometry = geometry(args);
     let (level, amplitude) = match &args.reduce {
         Some(r) => parse_reduce(r).map_err(CliError::input)?,
         None => (Reduction::Sine3, Reduction::Sine3),

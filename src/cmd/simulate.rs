@@ -24,10 +24,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use magsonde_mc::files::simulate::{RECORD_COLUMNS, RecordMeta, SimulateMeta, push_sample_row};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
-use serde::Serialize;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
@@ -36,20 +36,6 @@ use magsonde_report::figures::{RecordFigureConfig, record_figure};
 
 /// Records with a figure under `--plots` (the first ones).
 pub const MAX_RECORD_FIGURES: usize = 12;
-
-/// Columns of `records.csv`, in order.
-pub const RECORD_COLUMNS: &[&str] = &[
-    "record",
-    "angle_deg",
-    "spin_hz",
-    "t_s",
-    "roll_rad",
-    "ideal",
-    "filtered",
-    "noisy",
-    "output",
-    "clipped",
-];
 
 /// Arguments of `magsonde simulate`.
 #[derive(Debug, clap::Args)]
@@ -111,39 +97,6 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     )
 }
 
-#[derive(Serialize)]
-struct RecordMeta {
-    record: usize,
-    angle_deg: f64,
-    true_angle_deg: f64,
-    roll_phase_rad: f64,
-    samples: usize,
-    clipped_count: usize,
-    ideal_dc: f64,
-    ideal_amplitude: f64,
-    filtered_dc: f64,
-    filtered_amplitude: f64,
-}
-
-#[derive(Serialize)]
-struct Meta<'a> {
-    program: &'static str,
-    version: &'static str,
-    scenario_file: &'a str,
-    seed: u64,
-    trial: u64,
-    rng: &'static str,
-    warnings: &'a [String],
-    scenario_resolved: &'a magsonde_mc::scenario::raw::RawScenario,
-    sensor: &'a magsonde_sim::spec::SensorModel,
-    record_spec: &'a magsonde_sim::spec::RecordSpec,
-    filter_gain_at_spin: f64,
-    filter_phase_rad_at_spin: f64,
-    analog_gain_at_spin: Option<f64>,
-    analog_phase_rad_at_spin: Option<f64>,
-    records: Vec<RecordMeta>,
-}
-
 fn simulate(
     scenario: &Scenario,
     file: &str,
@@ -167,6 +120,7 @@ fn simulate(
     let csv_path = out.join("records.csv");
     io::write_atomic(&csv_path, |w| {
         writeln!(w, "{}", RECORD_COLUMNS.join(","))?;
+        let mut line = String::new();
         for (i, &angle) in angles.iter().enumerate() {
             let true_angle = scenario.experiment.true_angle_deg(angle);
             let key = RecordKey::new(seed, 0, trial, i as u64);
@@ -176,66 +130,30 @@ fn simulate(
                 if write_err.is_some() {
                     return;
                 }
-                let values = [s.t_s, s.roll_rad, s.ideal, s.filtered, s.noisy, s.output];
-                if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
-                    write_err = Some(anyhow::anyhow!(
-                        "record {i} sample {} is not finite ({bad}); nothing was written",
-                        s.index
-                    ));
-                    return;
-                }
-                if let Err(e) = writeln!(
-                    w,
-                    "{i},{angle},{spin_hz},{},{},{},{},{},{},{}",
-                    s.t_s,
-                    s.roll_rad,
-                    s.ideal,
-                    s.filtered,
-                    s.noisy,
-                    s.output,
-                    u8::from(s.clipped)
-                ) {
+                line.clear();
+                if let Err(e) = push_sample_row(i, angle, spin_hz, &s, &mut line) {
+                    write_err = Some(anyhow::anyhow!(e));
+                } else if let Err(e) = w.write_all(line.as_bytes()) {
                     write_err = Some(e.into());
                 }
             })?;
             if let Some(e) = write_err {
                 return Err(e);
             }
-            records.push(RecordMeta {
-                record: i,
-                angle_deg: angle,
-                true_angle_deg: true_angle,
-                roll_phase_rad: summary.roll_phase_rad,
-                samples: summary.samples,
-                clipped_count: summary.clipped_count,
-                ideal_dc: sim.ideal_dc_level(true_angle),
-                ideal_amplitude: sim.ideal_amplitude(true_angle),
-                filtered_dc: sim.filtered_dc_level(true_angle),
-                filtered_amplitude: sim.filtered_amplitude(true_angle),
-            });
+            records.push(RecordMeta::new(&sim, i, angle, true_angle, &summary));
         }
         Ok(())
     })?;
 
-    let spin = sim.spin_response();
-    let analog = sim.analog_filter_response(spin_hz).ok();
-    let meta = Meta {
-        program: "magsonde",
-        version: env!("CARGO_PKG_VERSION"),
-        scenario_file: file,
+    let meta = SimulateMeta::new(
+        env!("CARGO_PKG_VERSION"),
+        scenario,
+        file,
+        &sim,
         seed,
         trial,
-        rng: "Xoshiro256++ seeded by SplitMix64 from (seed, sweep point 0, trial, record)",
-        warnings: &scenario.warnings,
-        scenario_resolved: scenario.resolved(),
-        sensor: &scenario.sensor,
-        record_spec: &scenario.experiment.record,
-        filter_gain_at_spin: spin.gain,
-        filter_phase_rad_at_spin: spin.phase_rad,
-        analog_gain_at_spin: analog.map(|r| r.gain),
-        analog_phase_rad_at_spin: analog.map(|r| r.phase_rad),
         records,
-    };
+    );
     io::write_atomic(&out.join("meta.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, &meta)?;
         writeln!(w)?;

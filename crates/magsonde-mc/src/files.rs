@@ -6,7 +6,8 @@
 //!
 //! The submodules hold the other files of a run: [`run`] (summary.json,
 //! trials.csv), [`checkpoint`] (checkpoint.json, for `--resume`) and
-//! [`shard`] (shard.json and shard-trials.csv, and the merge of shards).
+//! [`shard`] (shard.json and shard-trials.csv, and the merge of shards);
+//! [`simulate`] holds those of `magsonde simulate` (records.csv, meta.json).
 //!
 //! **Architecture Invariant:** this module only defines types and converts
 //! between them; it never opens a file. The binary reads and writes the text.
@@ -21,6 +22,7 @@ use crate::scenario::Scenario;
 pub mod checkpoint;
 pub mod run;
 pub mod shard;
+pub mod simulate;
 
 /// What is wrong with a file's content; the caller names the file.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -367,3 +367,25 @@ fn render_observations(s: &mut String, line: &CalLine, f: &LinearFit) {
         );
     }
 }
+
+/// The warning of a one-rate time series with a joint (b, Sf, θ₂) fit: one
+/// spin rate cannot tell a roll-off (or Eq 5) from a mount error.
+pub fn one_rate_mount_warning(j: &magsonde_est::calib::JointMountFit) -> String {
+    format!(
+        "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
+         roll-off (or Eq 5) reads the same as a mount error: record other spin rates to tell \
+         them apart",
+        j.mount_deg.value, j.mount_deg.std_error
+    )
+}
+
+/// The axis name of the amplitude line for the amplitude reduction
+/// (`None`: a reduced table, the report's (max − min)/2).
+pub fn amplitude_axis_name(amplitude: Option<magsonde_est::reduce::Reduction>) -> String {
+    use magsonde_est::reduce::Reduction;
+    match amplitude {
+        None | Some(Reduction::PeakToPeak) => "Amplitude (max \u{2212} min)/2".to_owned(),
+        Some(Reduction::Rms) => "Amplitude \u{221a}2\u{b7}RMS".to_owned(),
+        Some(r) => format!("Amplitude ({r} fit)"),
+    }
+}

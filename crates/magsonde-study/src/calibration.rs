@@ -6,11 +6,19 @@
 
 use std::path::Path;
 
-use magsonde_est::calib::CalRecord;
+use magsonde_est::calib::{
+    CalRecord, CalibError, Calibration, CalibrationConfig, SensorGeometry, calibrate_with,
+};
+use magsonde_est::outliers::RobustOptions;
+use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
 use serde::Serialize;
 
-use crate::input::{InputError, SeriesRecord, sample_rate};
+use crate::input::{Data, InputError, SeriesRecord, sample_rate};
+use crate::recorded::{
+    AdcRails, RecordedAnalysis, Warning, adc_rails_warning, input_warnings,
+    orthogonal_slope_warning,
+};
 
 macro_rules! err {
     ($($t:tt)*) => { InputError { message: format!($($t)*) } };
@@ -157,6 +165,221 @@ pub fn reduce_series(
         });
     }
     Ok(out)
+}
+
+/// A data set ready to calibrate at one spin rate (`magsonde calibrate`
+/// on one file): the records (reduced from a time series, or the table's
+/// rows), the reductions and their methods for a time series, and the
+/// sanity checks' warnings.
+#[derive(Debug, Clone)]
+pub struct PreparedData {
+    /// One calibration record per angle.
+    pub records: Vec<CalRecord>,
+    /// Time series only: the per-record reductions.
+    pub reductions: Option<Vec<ReducedRecord>>,
+    /// Time series only: the (level, amplitude) methods.
+    pub methods: Option<(Reduction, Reduction)>,
+    /// The sanity checks of a recorded experiment, at one rate.
+    pub warnings: Vec<Warning>,
+}
+
+/// Prepare the data read from `path` for calibration with `cfg`: reduce a
+/// time series record by record with `reduce` (the `--reduce` text, default
+/// `sine3`) at the file's or the given `spin_hz`, check the records, and
+/// collect the warnings (angle coverage, ADC rails of a time series, the
+/// orthogonal sensor's amplitude slope).
+///
+/// # Errors
+/// A bad `--reduce`, a record the reduction rejects, or records no
+/// calibration can use; each message names the file.
+pub fn prepare_one_rate(
+    path: &Path,
+    data: &Data,
+    reduce: Option<&str>,
+    spin_hz: Option<f64>,
+    cfg: &CalibrationConfig,
+) -> Result<PreparedData, InputError> {
+    let (records, reductions, methods) = match data {
+        Data::Table(rows) => (rows.clone(), None, None),
+        Data::Series(series) => {
+            let (level, amplitude) = parse_reduce(reduce.unwrap_or("sine3"))?;
+            let reduced = reduce_series(path, series, spin_hz, level, amplitude)?;
+            let rows = reduced
+                .iter()
+                .map(|r| CalRecord {
+                    angle_deg: r.angle_deg,
+                    average: r.reduction.average.value,
+                    amplitude: r.reduction.amplitude.value,
+                })
+                .collect();
+            (rows, Some(reduced), Some((level, amplitude)))
+        }
+    };
+    let file = path.display().to_string();
+    check_records(&file, &records)?;
+    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
+    let mut warnings = input_warnings(&angles, cfg.geometry);
+    if let Data::Series(series) = data {
+        warnings.extend(adc_rails_warning(series, AdcRails::Detect));
+    }
+    if cfg.geometry == SensorGeometry::Orthogonal {
+        warnings.extend(orthogonal_slope_warning(&records, &cfg.fit, 0.05, &file));
+    }
+    Ok(PreparedData {
+        records,
+        reductions,
+        methods,
+        warnings,
+    })
+}
+
+/// A calibration at one spin rate.
+#[derive(Debug, Clone)]
+pub struct OneRateCalibration {
+    /// The calibration.
+    pub calibration: Calibration,
+    /// An inclined sensor's time series: the frequency analysis of the one
+    /// rate (verdict `undecided`, and the rate to record next).
+    pub frequency: Option<RateAnalysis>,
+}
+
+/// Calibrate prepared data with `cfg` and `robust`; for an inclined
+/// sensor's time series with a ratio of non-zero standard error, also the
+/// frequency analysis of the one rate (`est::rate_models`), which says that
+/// one rate cannot tell a roll-off from a mount error.
+///
+/// # Errors
+/// The calibration's error.
+pub fn calibrate_one_rate(
+    data: &PreparedData,
+    cfg: &CalibrationConfig,
+    robust: &RobustOptions,
+) -> Result<OneRateCalibration, CalibError> {
+    let cal = calibrate_with(&data.records, cfg, robust)?;
+    let frequency = match (&data.reductions, &cal.ratio, cfg.geometry) {
+        (Some(red), Some(ratio), SensorGeometry::Inclined { mount_deg })
+            if ratio.ratio.std_error > 0.0 && !red.is_empty() =>
+        {
+            let point = RatePoint::gain(red[0].spin_hz, ratio.ratio.value, ratio.ratio.std_error);
+            let rm = RateModelConfig {
+                nominal_mount_deg: mount_deg,
+                conf_level: cfg.fit.conf_level,
+                ..RateModelConfig::default()
+            };
+            rate_models::analyze(&[point], &rm).ok()
+        }
+        _ => None,
+    };
+    Ok(OneRateCalibration {
+        calibration: cal,
+        frequency,
+    })
+}
+
+/// The input part of `magsonde calibrate --json` for one data set.
+#[derive(Debug, Serialize)]
+pub struct InputJson<'a> {
+    /// The file.
+    pub file: String,
+    /// The data set's name.
+    pub name: &'a str,
+    /// `time_series` or `reduced_table`.
+    pub kind: &'static str,
+    /// Time series: the level reduction.
+    pub level_reduction: Option<Reduction>,
+    /// Time series: the amplitude reduction.
+    pub amplitude_reduction: Option<Reduction>,
+}
+
+/// The whole `magsonde calibrate --json` output of one data set (schema in
+/// docs/estimation.md).
+#[derive(Debug, Serialize)]
+pub struct CalibrateJson<'a> {
+    /// Always `magsonde`.
+    pub program: &'static str,
+    /// Program version.
+    pub version: &'a str,
+    /// The input.
+    pub input: InputJson<'a>,
+    /// Per-record reductions (time-series input only).
+    pub reductions: Option<&'a [ReducedRecord]>,
+    /// The calibration records.
+    pub records: &'a [CalRecord],
+    /// The calibration.
+    pub calibration: &'a Calibration,
+    /// Time series at one spin rate: the frequency analysis (verdict `undecided`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<&'a RateAnalysis>,
+    /// Figure files written with --plots.
+    pub figures: Vec<String>,
+    /// The sanity checks' warnings.
+    pub warnings: &'a [Warning],
+}
+
+impl<'a> CalibrateJson<'a> {
+    /// The document of `data` calibrated as `result`, read from `file`.
+    pub fn new(
+        version: &'a str,
+        file: String,
+        name: &'a str,
+        data: &'a PreparedData,
+        result: &'a OneRateCalibration,
+        figures: Vec<String>,
+    ) -> Self {
+        CalibrateJson {
+            program: "magsonde",
+            version,
+            input: InputJson {
+                file,
+                name,
+                kind: if data.reductions.is_some() {
+                    "time_series"
+                } else {
+                    "reduced_table"
+                },
+                level_reduction: data.methods.map(|m| m.0),
+                amplitude_reduction: data.methods.map(|m| m.1),
+            },
+            reductions: data.reductions.as_deref(),
+            records: &data.records,
+            calibration: &result.calibration,
+            frequency: result.frequency.as_ref(),
+            figures,
+            warnings: &data.warnings,
+        }
+    }
+}
+
+/// The input part of the `--json` output of a multi-rate recording.
+#[derive(Debug, Serialize)]
+pub struct RecordedInputJson<'a> {
+    /// The file(s) or run sheet.
+    pub file: &'a str,
+    /// Always `time_series`.
+    pub kind: &'static str,
+    /// The level reduction.
+    pub level_reduction: Reduction,
+    /// The amplitude reduction.
+    pub amplitude_reduction: Reduction,
+    /// Relative tolerance of one rate.
+    pub rate_tolerance: f64,
+}
+
+/// The `--json` output of a multi-rate recording (docs/estimation.md,
+/// "Recorded multi-rate experiments").
+#[derive(Debug, Serialize)]
+pub struct RecordedJson<'a> {
+    /// Always `magsonde`.
+    pub program: &'static str,
+    /// Program version.
+    pub version: &'a str,
+    /// The input.
+    pub input: RecordedInputJson<'a>,
+    /// The analysis.
+    #[serde(flatten)]
+    pub analysis: &'a RecordedAnalysis,
+    /// Figure files written with --plots.
+    pub figures: Vec<String>,
 }
 
 #[cfg(test)]
