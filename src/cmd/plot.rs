@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use magsonde_mc::scenario::Scenario;
+use magsonde_mc::sweep::PointParams;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
@@ -143,6 +144,12 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
         "the scenario.resolved.toml written by `magsonde run`",
     )?;
     let sc = Scenario::parse(&rpath.display().to_string(), &rtext).map_err(CliError::input)?;
+    let point_params = sc
+        .points()
+        .map_err(CliError::input)?
+        .iter()
+        .map(|(_, p)| PointParams::of(p))
+        .collect();
     let hpath = run_dir.join(FIGURES_DIR).join(HISTOGRAMS_FILE);
     let tpath = run_dir.join("trials.csv");
     let histograms = if hpath.is_file() {
@@ -192,7 +199,7 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
     };
     Ok(McInputs {
         summary,
-        sweep: SweepMeta::from_scenario(&sc),
+        sweep: SweepMeta::from_scenario(&sc, point_params),
         histograms,
     })
 }

@@ -170,6 +170,76 @@ impl SweepPoint {
     }
 }
 
+/// The typed parameters of a sweep point, as resolved from its scenario
+/// (swept or not): what downstream code reads instead of looking up a
+/// dotted path among the point's assignments.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PointParams {
+    /// Nominal spin frequency f_spin (Hz).
+    pub spin_hz: f64,
+    /// Sample rate fs (Hz).
+    pub sample_rate_hz: f64,
+    /// The analog roll-off of the sensor.
+    pub bandwidth: magsonde_sim::filter::Bandwidth,
+}
+
+impl PointParams {
+    /// The parameters of the resolved scenario `sc`.
+    pub fn of(sc: &crate::scenario::Scenario) -> Self {
+        PointParams {
+            spin_hz: sc.experiment.record.spin_hz(),
+            sample_rate_hz: sc.experiment.record.fs_hz(),
+            bandwidth: sc.sensor.bandwidth,
+        }
+    }
+
+    /// The cutoff (natural) frequency of the roll-off (Hz); `None` without
+    /// one.
+    pub fn cutoff_hz(&self) -> Option<f64> {
+        use magsonde_sim::filter::Bandwidth;
+        match self.bandwidth {
+            Bandwidth::None => None,
+            Bandwidth::FirstOrder { fc_hz }
+            | Bandwidth::SecondOrder { fc_hz, .. }
+            | Bandwidth::Butterworth { fc_hz, .. } => Some(fc_hz),
+        }
+    }
+
+    /// The value of `param` at this point (`None`: a cutoff without a
+    /// roll-off).
+    pub fn get(&self, param: PointParam) -> Option<f64> {
+        match param {
+            PointParam::SpinHz => Some(self.spin_hz),
+            PointParam::SampleRateHz => Some(self.sample_rate_hz),
+            PointParam::CutoffHz => self.cutoff_hz(),
+        }
+    }
+}
+
+/// A swept path with a typed meaning in [`PointParams`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PointParam {
+    /// `experiment.spin_hz`.
+    SpinHz,
+    /// `experiment.sample_rate_hz`.
+    SampleRateHz,
+    /// `sensor.bandwidth.cutoff_hz`.
+    CutoffHz,
+}
+
+impl PointParam {
+    /// The parameter a `[[sweep.param]]` path (the scenario file's syntax)
+    /// sets, if it is one of the typed ones.
+    pub fn from_path(path: &str) -> Option<Self> {
+        match path {
+            "experiment.spin_hz" => Some(PointParam::SpinHz),
+            "experiment.sample_rate_hz" => Some(PointParam::SampleRateHz),
+            "sensor.bandwidth.cutoff_hz" => Some(PointParam::CutoffHz),
+            _ => None,
+        }
+    }
+}
+
 /// Errors in a `[sweep]` table or while applying a sweep point.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SweepError {

@@ -56,7 +56,7 @@ use magsonde_mc::files::{
 };
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::scenario::raw::RawFilterModel;
-use magsonde_mc::sweep::{RawSweepScale, SweepMode};
+use magsonde_mc::sweep::{PointParam, PointParams, RawSweepScale, SweepMode};
 use magsonde_plot::{
     BandPoint, Curve, DistributionPlot, Figure, FigureConfig, FitPlot, Format, HistogramData,
     HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint, PlotError,
@@ -622,6 +622,8 @@ pub struct SweepAxis {
     pub path: String,
     /// `scale = "log"` in the scenario.
     pub log: bool,
+    /// The typed parameter the path sets, if it is one.
+    pub param: Option<PointParam>,
 }
 
 /// The sweep and filter of the resolved scenario.
@@ -638,13 +640,15 @@ pub struct SweepMeta {
     pub first_order_cutoff_hz: Option<f64>,
     /// Whether the sensor has any roll-off at all.
     pub has_filter: bool,
-    /// Spin frequency of the unswept scenario.
-    pub spin_hz: f64,
+    /// Per sweep point (by index), its typed parameters.
+    pub params: Vec<PointParams>,
 }
 
 impl SweepMeta {
-    /// The sweep of the resolved scenario `sc`, `None` without a sweep.
-    pub fn from_scenario(sc: &Scenario) -> Option<SweepMeta> {
+    /// The sweep of the resolved scenario `sc` with the typed parameters of
+    /// its points (from the run's results, or from `Scenario::points`),
+    /// `None` without a sweep.
+    pub fn from_scenario(sc: &Scenario, params: Vec<PointParams>) -> Option<SweepMeta> {
         let sweep = sc.sweep.as_ref()?;
         let raw = sc.resolved();
         let scales: Vec<bool> = raw
@@ -664,6 +668,7 @@ impl SweepMeta {
             .map(|(i, p)| SweepAxis {
                 path: p.path.clone(),
                 log: scales.get(i).copied().unwrap_or(false),
+                param: PointParam::from_path(&p.path),
             })
             .collect();
         let values = sweep
@@ -684,7 +689,7 @@ impl SweepMeta {
             values,
             first_order_cutoff_hz: bw.and_then(|b| b.cutoff_hz).filter(|_| first_order),
             has_filter: model != RawFilterModel::None,
-            spin_hz: raw.experiment.spin_hz,
+            params,
         })
     }
 }
@@ -721,12 +726,12 @@ fn fmt_value(v: f64) -> String {
     }
 }
 
-/// The x axis of a sweep figure: a name for the well-known paths.
-fn axis_quantity(path: &str) -> Quantity {
-    match path {
-        "experiment.spin_hz" => Quantity::new("Spin frequency f_spin", "Hz"),
-        "sensor.bandwidth.cutoff_hz" => Quantity::new("Filter cutoff fc", "Hz"),
-        _ => Quantity::dimensionless(path),
+/// The x axis of a sweep figure: a name for the well-known parameters.
+fn axis_quantity(axis: &SweepAxis) -> Quantity {
+    match axis.param {
+        Some(PointParam::SpinHz) => Quantity::new("Spin frequency f_spin", "Hz"),
+        Some(PointParam::CutoffHz) => Quantity::new("Filter cutoff fc", "Hz"),
+        _ => Quantity::dimensionless(&axis.path),
     }
 }
 
@@ -758,7 +763,7 @@ impl McInputs {
     ) -> Self {
         McInputs {
             summary: RunSummary::from_run(sc, result),
-            sweep: SweepMeta::from_scenario(sc),
+            sweep: SweepMeta::from_scenario(sc, result.points.iter().map(|p| p.params).collect()),
             histograms,
         }
     }
@@ -1023,21 +1028,18 @@ fn analog_curve(
     scale: f64,
     prefix: &str,
 ) -> Option<Curve> {
-    let fc0 = s.first_order_cutoff_hz?;
-    let x_path = s.axes.first()?.path.as_str();
-    // The other parameter's value at this group, if it is the spin or cutoff.
-    let other = |path: &str| -> Option<Option<f64>> {
-        let k = s.axes.iter().position(|a| a.path == path)?;
+    s.first_order_cutoff_hz?;
+    let x_param = s.axes.first()?.param?;
+    // The other parameter's value at this group: `None` if it varies with x
+    // (a zip sweep), so that there is no single analog curve.
+    let other = |param: PointParam| -> Option<f64> {
         let vals: Vec<f64> = group
             .iter()
-            .filter_map(|&i| s.values.get(i).and_then(|v| v.get(k)).copied())
+            .filter_map(|&i| s.params.get(i).and_then(|p| p.get(param)))
             .collect();
-        // Varies with x in a zip sweep: no single analog curve.
-        Some(
-            vals.first()
-                .copied()
-                .filter(|f| vals.iter().all(|v| v == f)),
-        )
+        vals.first()
+            .copied()
+            .filter(|f| vals.iter().all(|v| v == f))
     };
     let xs: Vec<f64> = group
         .iter()
@@ -1048,22 +1050,16 @@ fn analog_curve(
     if !(lo.is_finite() && hi.is_finite()) {
         return None;
     }
-    let (gain, label): (Box<dyn Fn(f64) -> f64>, String) = match x_path {
-        "experiment.spin_hz" => {
-            let fc = match other("sensor.bandwidth.cutoff_hz") {
-                None => fc0,
-                Some(v) => v?,
-            };
+    let (gain, label): (Box<dyn Fn(f64) -> f64>, String) = match x_param {
+        PointParam::SpinHz => {
+            let fc = other(PointParam::CutoffHz)?;
             (
                 Box::new(move |f: f64| first_order_gain_at(f, fc)),
                 format!("analog |H| = 1/√(1 + (f/fc)²), fc = {} Hz", fmt_value(fc)),
             )
         }
-        "sensor.bandwidth.cutoff_hz" => {
-            let f = match other("experiment.spin_hz") {
-                None => s.spin_hz,
-                Some(v) => v?,
-            };
+        PointParam::CutoffHz => {
+            let f = other(PointParam::SpinHz)?;
             (
                 Box::new(move |fc: f64| first_order_gain_at(f, fc)),
                 format!(
@@ -1072,7 +1068,7 @@ fn analog_curve(
                 ),
             )
         }
-        _ => return None,
+        PointParam::SampleRateHz => return None,
     };
     let log = log_x && lo > 0.0;
     let points = (0..CURVE_POINTS)
@@ -1193,7 +1189,7 @@ fn sweep_group_figures(
         );
         let plot = SweepPlot {
             dataset,
-            x: axis_quantity(&x_axis.path),
+            x: axis_quantity(x_axis),
             y: Quantity::dimensionless(quantity_label(q)),
             series,
             analytic,

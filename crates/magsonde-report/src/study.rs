@@ -761,12 +761,12 @@ fn write_signature(s: &mut String, links: &RunLinks<'_>, what: &str) {
     }
     let _ = writeln!(s);
     for p in &run.result.points {
-        let fsp = run.point_spin_hz(&p.point);
+        let fsp = p.params.spin_hz;
         let _ = write!(
             s,
             "| {} | {} | {} |",
             fmt_num(fsp),
-            f(run.point_fs_hz(&p.point) / fsp, 2),
+            f(p.params.sample_rate_hz / fsp, 2),
             f(p.filter.spin_gain, 4)
         );
         for e in ests {

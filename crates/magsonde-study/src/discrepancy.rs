@@ -38,7 +38,6 @@ use magsonde_est::reduce::{Reduction, Series, sine_fit_3};
 use magsonde_mc::engine::RunResult;
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::SummaryRow;
-use magsonde_mc::sweep::SweepPoint;
 use magsonde_sim::{Bandwidth, Noise, RecordKey, Simulator};
 
 use crate::input::{self, Data};
@@ -285,22 +284,6 @@ impl HypothesisRun {
             .find(|x| x.estimator == est && x.quantity == q)
     }
 
-    /// The spin frequency of a sweep point (the point's value, else the scenario's).
-    pub fn point_spin_hz(&self, p: &SweepPoint) -> f64 {
-        p.assignments
-            .iter()
-            .find(|(k, _)| k == "experiment.spin_hz")
-            .map_or(self.scenario.experiment.record.spin_hz(), |(_, v)| *v)
-    }
-
-    /// The sample rate of a sweep point.
-    pub fn point_fs_hz(&self, p: &SweepPoint) -> f64 {
-        p.assignments
-            .iter()
-            .find(|(k, _)| k == "experiment.sample_rate_hz")
-            .map_or(self.scenario.experiment.record.fs_hz(), |(_, v)| *v)
-    }
-
     /// The estimator whose level and amplitude are both the three-parameter sine fit.
     pub fn sine3_estimator(&self) -> Option<&str> {
         self.scenario
@@ -321,7 +304,7 @@ impl HypothesisRun {
             if let Some(r) = self.row(p.point.index, est, "sf_amplitude")
                 && let Some(m) = r.mean
             {
-                fx.push(self.point_spin_hz(&p.point));
+                fx.push(p.params.spin_hz);
                 amp.push(m);
                 se.push(r.mc_se_mean.unwrap_or(0.0));
             }
@@ -626,11 +609,7 @@ pub fn signature(run: &HypothesisRun) -> Vec<Signature> {
             .iter()
             .filter_map(|p| {
                 let r = run.row(p.point.index, &e.name, "ratio")?;
-                Some((
-                    run.point_spin_hz(&p.point),
-                    r.mean?,
-                    r.mc_se_mean.unwrap_or(0.0),
-                ))
+                Some((p.params.spin_hz, r.mean?, r.mc_se_mean.unwrap_or(0.0)))
             })
             .collect();
         let (Some(&first), Some(&last)) = (vals.first(), vals.last()) else {

@@ -96,7 +96,7 @@ use crate::analysis::{Quantity, QuantityEstimate};
 use crate::scenario::Scenario;
 use crate::stats::{QuantileConfig, QuantityAccumulator, QuantitySummary, StatsError};
 use crate::summary::SummaryRow;
-use crate::sweep::SweepPoint;
+use crate::sweep::{PointParams, SweepPoint};
 
 mod chunk;
 mod resume;
@@ -225,6 +225,9 @@ pub struct PointResult {
     pub point: SweepPoint,
     /// Trials run.
     pub trials: u64,
+    /// The point's typed parameters (spin rate, sample rate, roll-off), as
+    /// resolved from its scenario.
+    pub params: PointParams,
     /// Filter response at the point's spin frequency.
     pub filter: FilterTruth,
     /// Outcome of adaptive stopping, if used.
@@ -632,6 +635,7 @@ fn run_fixed(
         out.push(PointResult {
             point: point.clone(),
             trials: sc.monte_carlo.trials,
+            params: PointParams::of(sc),
             filter: plan.filter_truth(),
             adaptive: None,
             rows: plan.rows(point, sc, &fin.summaries),
@@ -737,6 +741,7 @@ fn run_adaptive(
         out.push(PointResult {
             point: point.clone(),
             trials,
+            params: PointParams::of(sc),
             filter: plan.filter_truth(),
             adaptive,
             rows: plan.rows(point, sc, &summaries),

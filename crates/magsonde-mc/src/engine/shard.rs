@@ -14,7 +14,7 @@ use super::{
 };
 use crate::scenario::Scenario;
 use crate::stats::{QuantityAccumulator, QuantitySummary};
-use crate::sweep::SweepPoint;
+use crate::sweep::{PointParams, SweepPoint};
 
 /// One shard of a run: the chunks i with i mod N = K of every sweep point
 /// (`K/N`, 0 ≤ K < N). The chunk grid is the single run's, so every trial
@@ -340,6 +340,7 @@ pub fn merge_shards(
         out.push(PointResult {
             point: point.clone(),
             trials,
+            params: PointParams::of(sc),
             filter: plan.filter_truth(),
             adaptive: None,
             rows: plan.rows(point, sc, &summaries),
