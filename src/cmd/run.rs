@@ -61,7 +61,8 @@ use magsonde_mc::engine::{
     self, EngineConfig, Observer, Progress, ResumeState, RunOptions, RunResult, Shard, TrialRow,
 };
 use magsonde_mc::files::checkpoint::{
-    CHECKPOINT_FILE, CHECKPOINT_FORMAT, Checkpoint, CheckpointOut, TRIALS_PARTIAL,
+    CHECKPOINT_FILE, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, Checkpoint, CheckpointOut,
+    TRIALS_PARTIAL,
 };
 use magsonde_mc::files::run::{TRIAL_COLUMNS, push_trial_rows, summary_json};
 use magsonde_mc::files::shard::{SHARD_FILE, SHARD_TRIALS_FILE, ShardFile, TrialsSpan, shard_json};
@@ -311,6 +312,7 @@ impl Observer for CliObserver<'_, '_> {
             .map_or((0, 0), |p| (p.trials_done, p.trials_total));
         let doc = CheckpointOut {
             format: CHECKPOINT_FORMAT,
+            format_version: CHECKPOINT_VERSION,
             run: cp.run,
             figures: cp.figures.map(figure_name),
             trials_csv_bytes,

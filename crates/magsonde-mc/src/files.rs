@@ -34,6 +34,9 @@ pub struct FileError(pub String);
 #[derive(Deserialize)]
 struct Header {
     format: String,
+    /// Absent in the files of version 1.
+    #[serde(default)]
+    format_version: Option<u32>,
     run: HeaderRun,
 }
 
@@ -42,12 +45,13 @@ struct HeaderRun {
     version: String,
 }
 
-/// Check the `format` and the program version of a checkpoint or shard
-/// file: `what` says what the file is not when it is no JSON of the
-/// expected shape, `hint(v)` what to do with a file of version `v`.
+/// Check the `format`, the `format_version` and the program version of a
+/// checkpoint or shard file: `what` says what the file is not when it is no
+/// JSON of the expected shape, `hint(v)` what to do with a file of program
+/// version `v`.
 fn check_header(
     text: &str,
-    format: &str,
+    (format, format_version): (&str, u32),
     version: &str,
     what: &str,
     hint: &dyn Fn(&str) -> String,
@@ -58,6 +62,19 @@ fn check_header(
         return Err(FileError(format!(
             "format `{}`, expected `{format}`",
             header.format
+        )));
+    }
+    let found = header.format_version.unwrap_or(1);
+    if found != format_version {
+        return Err(FileError(format!(
+            "`{format}` format version {found}{}, expected version {format_version} \
+             (its accumulators lack what this magsonde computes); it cannot be used, \
+             rerun from the start",
+            if header.format_version.is_none() {
+                " (no `format_version` field)"
+            } else {
+                ""
+            }
         )));
     }
     if header.run.version != version {

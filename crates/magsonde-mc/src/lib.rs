@@ -91,7 +91,7 @@
 //!
 //! let row = SummaryRow::from_accumulator(&SweepPoint::unswept(), "ols", "scale_factor", &total);
 //! let csv = to_csv(&[row])?;
-//! assert!(csv.starts_with("sweep_point,estimator,quantity,truth,n,n_failed,mean,sd,"));
+//! assert!(csv.starts_with("sweep_point,estimator,quantity,truth,noise_free,n,n_failed,mean,sd,"));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!

@@ -23,9 +23,11 @@ use serde::ser::{Serialize, SerializeMap, Serializer};
 use crate::stats::{QuantityAccumulator, QuantitySummary};
 use crate::sweep::SweepPoint;
 
-/// One (sweep point, estimator, quantity) row. See [`QuantitySummary`] for
-/// the formulas. Floats that are `None` (or, if set by hand, non-finite) are
-/// written as null / empty.
+/// One (sweep point, estimator, quantity) row: which (point, estimator,
+/// quantity) it is, and its [`QuantitySummary`] (the formulas are there).
+/// The summary's fields read through the row (`row.mean`, `Deref`). Floats
+/// that are `None` (or, if set by hand, non-finite) are written as null /
+/// empty.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SummaryRow {
     /// 0-based sweep point index.
@@ -36,36 +38,16 @@ pub struct SummaryRow {
     pub estimator: String,
     /// Estimated quantity name.
     pub quantity: String,
-    /// Truth θ.
-    pub truth: Option<f64>,
-    /// Trials with a finite estimate.
-    pub n: u64,
-    /// Failed trials.
-    pub n_failed: u64,
-    /// Mean.
-    pub mean: Option<f64>,
-    /// Sample standard deviation.
-    pub sd: Option<f64>,
-    /// Mean − truth.
-    pub bias: Option<f64>,
-    /// Root-mean-square error.
-    pub rmse: Option<f64>,
-    /// Monte Carlo standard error of the mean, sd/√n.
-    pub mc_se_mean: Option<f64>,
-    /// 2.5 % quantile.
-    pub q025: Option<f64>,
-    /// Median.
-    pub q50: Option<f64>,
-    /// 97.5 % quantile.
-    pub q975: Option<f64>,
-    /// Rank-error bound of the quantiles as a fraction of n (0 = exact).
-    pub quantile_rank_error: Option<f64>,
-    /// Coverage of the estimator's confidence interval.
-    pub coverage: Option<f64>,
-    /// Trials with a valid interval.
-    pub coverage_n: u64,
-    /// Binomial standard error of the coverage.
-    pub coverage_se: Option<f64>,
+    /// The statistics.
+    pub stats: QuantitySummary,
+}
+
+impl std::ops::Deref for SummaryRow {
+    type Target = QuantitySummary;
+
+    fn deref(&self) -> &QuantitySummary {
+        &self.stats
+    }
 }
 
 impl SummaryRow {
@@ -81,21 +63,7 @@ impl SummaryRow {
             sweep: point.assignments.clone(),
             estimator: estimator.to_owned(),
             quantity: quantity.to_owned(),
-            truth: s.truth,
-            n: s.n,
-            n_failed: s.n_failed,
-            mean: s.mean,
-            sd: s.sd,
-            bias: s.bias,
-            rmse: s.rmse,
-            mc_se_mean: s.mc_se_mean,
-            q025: s.q025,
-            q50: s.q50,
-            q975: s.q975,
-            quantile_rank_error: s.quantile_rank_error,
-            coverage: s.coverage,
-            coverage_n: s.coverage_n,
-            coverage_se: s.coverage_se,
+            stats: *s,
         }
     }
 
@@ -162,6 +130,11 @@ pub const COLUMNS: &[Column] = &[
         get: |r| Cell::Float(r.truth),
     },
     Column {
+        name: "noise_free",
+        description: "noise-free value θ₀: the estimate on the noise-free record",
+        get: |r| Cell::Float(r.noise_free),
+    },
+    Column {
         name: "n",
         description: "trials with a finite estimate",
         get: |r| Cell::Int(r.n),
@@ -185,6 +158,11 @@ pub const COLUMNS: &[Column] = &[
         name: "bias",
         description: "mean − truth",
         get: |r| Cell::Float(r.bias),
+    },
+    Column {
+        name: "bias_vs_noise_free",
+        description: "mean − noise_free",
+        get: |r| Cell::Float(r.bias_vs_noise_free),
     },
     Column {
         name: "rmse",
@@ -230,6 +208,11 @@ pub const COLUMNS: &[Column] = &[
         name: "coverage_se",
         description: "binomial standard error of the coverage",
         get: |r| Cell::Float(r.coverage_se),
+    },
+    Column {
+        name: "coverage_vs_noise_free",
+        description: "fraction of the same intervals containing the noise-free value",
+        get: |r| Cell::Float(r.coverage_vs_noise_free),
     },
 ];
 
@@ -391,16 +374,19 @@ fn table_cells(rows: &[SummaryRow]) -> (Vec<String>, Vec<Vec<String>>, [usize; 2
             "estimator",
             "quantity",
             "truth",
+            "noise_free",
             "n",
             "failed",
             "mean",
             "sd",
             "bias",
+            "bias_nf",
             "rmse",
             "q2.5%",
             "q50%",
             "q97.5%",
             "coverage",
+            "coverage_nf",
         ]
         .map(String::from),
     );
@@ -415,10 +401,20 @@ fn table_cells(rows: &[SummaryRow]) -> (Vec<String>, Vec<Vec<String>>, [usize; 2
             cells.push(r.estimator.clone());
             cells.push(r.quantity.clone());
             cells.push(format_number(r.truth, SIG));
+            cells.push(format_number(r.noise_free, SIG));
             cells.push(r.n.to_string());
             cells.push(r.n_failed.to_string());
             for v in [
-                r.mean, r.sd, r.bias, r.rmse, r.q025, r.q50, r.q975, r.coverage,
+                r.mean,
+                r.sd,
+                r.bias,
+                r.bias_vs_noise_free,
+                r.rmse,
+                r.q025,
+                r.q50,
+                r.q975,
+                r.coverage,
+                r.coverage_vs_noise_free,
             ] {
                 cells.push(format_number(v, SIG));
             }
@@ -429,8 +425,10 @@ fn table_cells(rows: &[SummaryRow]) -> (Vec<String>, Vec<Vec<String>>, [usize; 2
 }
 
 /// A fixed-width text table of the rows for the terminal: sweep values,
-/// estimator, quantity, truth, n, failed, mean, sd, bias, RMSE, the 2.5 %,
-/// 50 % and 97.5 % quantiles and the coverage, with 5 significant digits.
+/// estimator, quantity, truth, noise-free value, n, failed, mean, sd, bias
+/// (against the truth and the noise-free value), RMSE, the 2.5 %, 50 % and
+/// 97.5 % quantiles and the coverage (of the truth and of the noise-free
+/// value), with 5 significant digits.
 pub fn format_table(rows: &[SummaryRow]) -> String {
     let (header, body, text_columns) = table_cells(rows);
     let widths: Vec<usize> = (0..header.len())

@@ -29,8 +29,11 @@ use magsonde_est::calib::{CalRecord, CalibrationConfig};
 use magsonde_est::reduce::{
     RecordReduction, ReduceError, ReductionConfig, Series, StreamingReducer, reduce_record,
 };
+use magsonde_sim::error::SimError;
+use magsonde_sim::noise::Noise;
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
+use magsonde_sim::spec::RollPhase;
 
 use super::{EngineError, FilterTruth, TrialRow};
 use crate::analysis::{self, Quantity};
@@ -53,6 +56,8 @@ pub(super) struct PointPlan<'a> {
     /// (estimator index, quantity) of every accumulator, in output order.
     pub(super) slots: Vec<(usize, Quantity)>,
     truths: Vec<Option<f64>>,
+    /// Per slot: the estimate on the noise-free records ([`noise_free_values`]).
+    noise_free: Vec<Option<f64>>,
     quantiles: QuantileConfig,
     /// Per estimator: a streaming reducer template, or `None` (buffered).
     streaming: Vec<Option<StreamingReducer>>,
@@ -101,6 +106,7 @@ impl<'a> PointPlan<'a> {
             .zip(&calibrations)
             .map(|(e, c)| lines::LeanCalibration::new(e, c, &angles))
             .collect();
+        let noise_free = noise_free_values(index, sc, &slots, &reductions, &calibrations)?;
         Ok(PointPlan {
             index,
             seed: sc.monte_carlo.seed,
@@ -113,6 +119,7 @@ impl<'a> PointPlan<'a> {
             calibrations,
             slots,
             truths,
+            noise_free,
             quantiles,
             streaming,
             lean,
@@ -122,7 +129,12 @@ impl<'a> PointPlan<'a> {
     pub(super) fn empty_accs(&self) -> Result<Vec<QuantityAccumulator>, EngineError> {
         self.truths
             .iter()
-            .map(|&t| QuantityAccumulator::new(t, self.quantiles).map_err(EngineError::from))
+            .zip(&self.noise_free)
+            .map(|(&t, &nf)| {
+                QuantityAccumulator::new(t, self.quantiles)
+                    .and_then(|a| a.with_noise_free(nf))
+                    .map_err(EngineError::from)
+            })
             .collect()
     }
 
@@ -252,6 +264,88 @@ impl<'a> PointPlan<'a> {
         }
         Ok(ChunkOut { accs, rows })
     }
+}
+
+/// The sensor and record of `sc` with every random draw off: no white
+/// noise and no bias random walk, no clock jitter, and a random roll phase
+/// replaced by φ₀ = 0. Everything deterministic stays as configured
+/// (transfer, roll-off and its discretization, warm-up, oversampling, the
+/// ADC's quantization and saturation).
+pub(crate) fn noise_free_simulator(sc: &Scenario) -> Result<Simulator, SimError> {
+    let sensor = sc.sensor.clone().with_noise(Noise::none());
+    let mut record = sc.experiment.record.clone().with_jitter_s(0.0)?;
+    if record.roll_phase() == RollPhase::Random {
+        record = record.with_roll_phase(RollPhase::FixedRad(0.0))?;
+    }
+    Simulator::new(sensor, record)
+}
+
+/// Per slot, the estimate on the noise-free records of point `index`: each
+/// record simulated by [`noise_free_simulator`] at the angles of a trial,
+/// reduced and calibrated by the estimator exactly as a trial is (through
+/// `reduce_record` and `calibrate`, which agree with the streaming and lean
+/// paths). `None` where a reduction or the calibration fails, or the value
+/// is not finite. The chain makes no random draw, so the values depend
+/// neither on the seed nor on the trial (a test checks it).
+fn noise_free_values(
+    index: usize,
+    sc: &Scenario,
+    slots: &[(usize, Quantity)],
+    reductions: &[ReductionConfig],
+    calibrations: &[CalibrationConfig],
+) -> Result<Vec<Option<f64>>, EngineError> {
+    let sim_err = |error| EngineError::Simulator {
+        point: index,
+        error,
+    };
+    let sim = noise_free_simulator(sc).map_err(sim_err)?;
+    let fs = sc.experiment.record.fs_hz();
+    let ests = &sc.analysis.estimators;
+    let mut records: Vec<Option<Vec<CalRecord>>> = vec![Some(Vec::new()); ests.len()];
+    let mut buf = Vec::with_capacity(sim.kept_samples());
+    // A fixed stream, which the chain does not consume.
+    let mut rng = RecordKey::new(0, 0, 0, 0).rng();
+    for &angle in &sc.experiment.record_angles() {
+        buf.clear();
+        sim.stream_outputs(angle + sc.experiment.angle_offset_deg, &mut rng, |out| {
+            buf.extend_from_slice(out)
+        })
+        .map_err(sim_err)?;
+        let series = Series::new(&buf, fs);
+        for (e, red) in reductions.iter().enumerate() {
+            let reduced = match &series {
+                Ok(series) => reduce_record(series, red).ok(),
+                Err(_) => None,
+            };
+            records[e] = match (records[e].take(), reduced) {
+                (Some(mut list), Some(rr)) => {
+                    list.push(CalRecord {
+                        angle_deg: angle,
+                        average: rr.average.value,
+                        amplitude: rr.amplitude.value,
+                    });
+                    Some(list)
+                }
+                _ => None,
+            };
+        }
+    }
+    let cals: Vec<Option<magsonde_est::calib::Calibration>> = ests
+        .iter()
+        .zip(&records)
+        .zip(calibrations)
+        .map(|((est, r), cfg)| r.as_ref().and_then(|r| est.calibrate(r, cfg).ok()))
+        .collect();
+    Ok(slots
+        .iter()
+        .map(|&(e, q)| {
+            cals[e]
+                .as_ref()
+                .and_then(|c| analysis::extract(c, q))
+                .map(|x| x.value)
+                .filter(|v| v.is_finite())
+        })
+        .collect())
 }
 
 /// One estimator's calibration of one trial.

@@ -15,6 +15,10 @@ use crate::scenario::Scenario;
 pub const CHECKPOINT_FILE: &str = "checkpoint.json";
 /// `format` field of checkpoint.json.
 pub const CHECKPOINT_FORMAT: &str = "magsonde-checkpoint";
+/// `format_version` field of checkpoint.json. Version 2 added the
+/// noise-free value and the coverage against it to every accumulator and
+/// summary; version 1 files (no `format_version` field) are refused.
+pub const CHECKPOINT_VERSION: u32 = 2;
 /// trials.csv while the run goes.
 pub const TRIALS_PARTIAL: &str = "trials.csv.partial";
 /// The figure formats a checkpoint may record.
@@ -25,6 +29,8 @@ pub const FIGURE_FORMATS: [&str; 2] = ["png", "svg"];
 pub struct CheckpointOut<'a> {
     /// Always [`CHECKPOINT_FORMAT`].
     pub format: &'static str,
+    /// Always [`CHECKPOINT_VERSION`].
+    pub format_version: u32,
     /// The run.
     pub run: &'a RunIdentity,
     /// The figure format of the run (one of [`FIGURE_FORMATS`]), or none.
@@ -81,7 +87,7 @@ impl Checkpoint {
     pub fn parse(text: &str, version: &str) -> Result<Self, FileError> {
         check_header(
             text,
-            CHECKPOINT_FORMAT,
+            (CHECKPOINT_FORMAT, CHECKPOINT_VERSION),
             version,
             "not a checkpoint written by `magsonde run`",
             &|v| format!("resume with magsonde {v} or rerun"),

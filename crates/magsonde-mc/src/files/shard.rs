@@ -16,6 +16,9 @@ use crate::engine::{RunResult, ShardResult};
 pub const SHARD_FILE: &str = "shard.json";
 /// `format` field of shard.json.
 pub const SHARD_FORMAT: &str = "magsonde-shard";
+/// `format_version` field of shard.json (2: the accumulators hold the
+/// noise-free value; version 1 files have no such field and are refused).
+pub const SHARD_VERSION: u32 = 2;
 /// A shard's per-trial rows (no header), with `per_trial_output`.
 pub const SHARD_TRIALS_FILE: &str = "shard-trials.csv";
 
@@ -36,6 +39,7 @@ pub struct TrialsSpan {
 #[derive(Debug, Serialize)]
 struct ShardOut<'a> {
     format: &'static str,
+    format_version: u32,
     run: &'a RunIdentity,
     trials_csv: Option<&'a [TrialsSpan]>,
     result: &'a ShardResult,
@@ -54,6 +58,7 @@ pub fn shard_json(
 ) -> serde_json::Result<String> {
     let mut text = serde_json::to_string(&ShardOut {
         format: SHARD_FORMAT,
+        format_version: SHARD_VERSION,
         run,
         trials_csv,
         result,
@@ -83,7 +88,7 @@ impl ShardFile {
     pub fn parse(text: &str, version: &str) -> Result<Self, FileError> {
         check_header(
             text,
-            SHARD_FORMAT,
+            (SHARD_FORMAT, SHARD_VERSION),
             version,
             "not a shard written by `magsonde run --shard`",
             &|v| format!("merge with magsonde {v}"),

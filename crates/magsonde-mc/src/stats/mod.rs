@@ -47,4 +47,12 @@ pub enum StatsError {
         /// Truth of the accumulator merged from.
         right: Option<f64>,
     },
+    /// Two accumulators for different noise-free values were merged.
+    #[error("cannot merge accumulators with different noise-free values ({left:?} and {right:?})")]
+    NoiseFreeMismatch {
+        /// Noise-free value of the accumulator merged into.
+        left: Option<f64>,
+        /// Noise-free value of the accumulator merged from.
+        right: Option<f64>,
+    },
 }

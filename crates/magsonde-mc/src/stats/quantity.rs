@@ -10,6 +10,12 @@ pub const REPORTED_PROBABILITIES: [f64; 3] = [0.025, 0.5, 0.975];
 /// Streaming accumulator for one (sweep point, estimator, quantity): moments,
 /// quantiles, interval coverage and failed trials.
 ///
+/// Coverage is counted against two targets: the truth θ (the sensor's
+/// parameter) and, when set with [`with_noise_free`](Self::with_noise_free),
+/// the noise-free value θ₀ (the estimator on the same chain with every
+/// random draw off: what it converges to as the noise vanishes; see
+/// docs/montecarlo.md).
+///
 /// Feed each trial with [`push`](Self::push) (estimate and, if the estimator
 /// gave one, its confidence interval) or [`push_failed`](Self::push_failed)
 /// (the estimator returned an error). A non-finite estimate also counts as a
@@ -31,9 +37,12 @@ pub const REPORTED_PROBABILITIES: [f64; 3] = [0.025, 0.5, 0.975];
 pub struct QuantityAccumulator {
     #[serde(with = "bits::option")]
     truth: Option<f64>,
+    #[serde(with = "bits::option")]
+    noise_free: Option<f64>,
     moments: Moments,
     quantiles: QuantileSketch,
     coverage: Coverage,
+    coverage_noise_free: Coverage,
     failed: u64,
 }
 
@@ -42,9 +51,12 @@ pub struct QuantityAccumulator {
 struct RawAccumulator {
     #[serde(with = "bits::option")]
     truth: Option<f64>,
+    #[serde(with = "bits::option")]
+    noise_free: Option<f64>,
     moments: Moments,
     quantiles: QuantileSketch,
     coverage: Coverage,
+    coverage_noise_free: Coverage,
     failed: u64,
 }
 
@@ -53,6 +65,9 @@ impl TryFrom<RawAccumulator> for QuantityAccumulator {
 
     fn try_from(r: RawAccumulator) -> Result<Self, String> {
         if let Some(t) = r.truth.filter(|t| !t.is_finite()) {
+            return Err(StatsError::NonFiniteTruth(t).to_string());
+        }
+        if let Some(t) = r.noise_free.filter(|t| !t.is_finite()) {
             return Err(StatsError::NonFiniteTruth(t).to_string());
         }
         if r.moments.count() != r.quantiles.count() {
@@ -64,9 +79,11 @@ impl TryFrom<RawAccumulator> for QuantityAccumulator {
         }
         Ok(QuantityAccumulator {
             truth: r.truth,
+            noise_free: r.noise_free,
             moments: r.moments,
             quantiles: r.quantiles,
             coverage: r.coverage,
+            coverage_noise_free: r.coverage_noise_free,
             failed: r.failed,
         })
     }
@@ -85,6 +102,9 @@ impl TryFrom<RawAccumulator> for QuantityAccumulator {
 /// ```
 ///
 /// Legend: `xᵢ` the finite estimates, `n` their number, `θ` the truth.
+/// Against the noise-free value θ₀ (when known): `bias_vs_noise_free` =
+/// x̄ − θ₀ and `coverage_vs_noise_free` = the fraction of valid intervals
+/// containing θ₀ (over the same `coverage_n` intervals).
 ///
 /// serde writes every float as its IEEE-754 bit pattern
 /// ([`bits`](super::bits)), so a checkpointed summary reads back exactly.
@@ -93,6 +113,9 @@ pub struct QuantitySummary {
     /// Truth θ, if known.
     #[serde(with = "bits::option")]
     pub truth: Option<f64>,
+    /// Noise-free value θ₀: the estimate on the noise-free record, if known.
+    #[serde(with = "bits::option")]
+    pub noise_free: Option<f64>,
     /// n: trials with a finite estimate.
     pub n: u64,
     /// Trials that failed or gave a non-finite estimate.
@@ -106,6 +129,9 @@ pub struct QuantitySummary {
     /// x̄ − θ.
     #[serde(with = "bits::option")]
     pub bias: Option<f64>,
+    /// x̄ − θ₀.
+    #[serde(with = "bits::option")]
+    pub bias_vs_noise_free: Option<f64>,
     /// Root-mean-square error against θ.
     #[serde(with = "bits::option")]
     pub rmse: Option<f64>,
@@ -133,6 +159,9 @@ pub struct QuantitySummary {
     /// Binomial standard error of the coverage.
     #[serde(with = "bits::option")]
     pub coverage_se: Option<f64>,
+    /// Fraction of valid intervals containing θ₀.
+    #[serde(with = "bits::option")]
+    pub coverage_vs_noise_free: Option<f64>,
 }
 
 fn finite(x: Option<f64>) -> Option<f64> {
@@ -151,11 +180,31 @@ impl QuantityAccumulator {
         }
         Ok(QuantityAccumulator {
             truth,
+            noise_free: None,
             moments: Moments::new(),
             quantiles: QuantileSketch::new(config)?,
             coverage: Coverage::new(),
+            coverage_noise_free: Coverage::new(),
             failed: 0,
         })
+    }
+
+    /// The same empty accumulator with the noise-free value θ₀ (`None`:
+    /// unknown, so bias and coverage against it are undefined). Fails for a
+    /// non-finite value; call it before any [`push`](Self::push).
+    pub fn with_noise_free(mut self, noise_free: Option<f64>) -> Result<Self, StatsError> {
+        if let Some(t) = noise_free
+            && !t.is_finite()
+        {
+            return Err(StatsError::NonFiniteTruth(t));
+        }
+        self.noise_free = noise_free;
+        Ok(self)
+    }
+
+    /// The noise-free value θ₀.
+    pub fn noise_free(&self) -> Option<f64> {
+        self.noise_free
     }
 
     /// The truth θ.
@@ -176,6 +225,9 @@ impl QuantityAccumulator {
         if let (Some(iv), Some(t)) = (interval, self.truth) {
             self.coverage.push(iv, t);
         }
+        if let (Some(iv), Some(t)) = (interval, self.noise_free) {
+            self.coverage_noise_free.push(iv, t);
+        }
     }
 
     /// Record a trial whose estimator failed.
@@ -186,20 +238,27 @@ impl QuantityAccumulator {
     /// Fold another accumulator (for the same quantity) into this one.
     /// Fails if the truths differ.
     pub fn merge(&mut self, other: &QuantityAccumulator) -> Result<(), StatsError> {
-        let same = match (self.truth, other.truth) {
+        let same = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (None, None) => true,
             (Some(a), Some(b)) => a.to_bits() == b.to_bits(),
             _ => false,
         };
-        if !same {
+        if !same(self.truth, other.truth) {
             return Err(StatsError::TruthMismatch {
                 left: self.truth,
                 right: other.truth,
             });
         }
+        if !same(self.noise_free, other.noise_free) {
+            return Err(StatsError::NoiseFreeMismatch {
+                left: self.noise_free,
+                right: other.noise_free,
+            });
+        }
         self.moments.merge(&other.moments);
         self.quantiles.merge(&other.quantiles);
         self.coverage.merge(&other.coverage);
+        self.coverage_noise_free.merge(&other.coverage_noise_free);
         self.failed += other.failed;
         Ok(())
     }
@@ -229,9 +288,14 @@ impl QuantityAccumulator {
         &self.quantiles
     }
 
-    /// Coverage counter.
+    /// Coverage counter (against the truth).
     pub fn coverage(&self) -> &Coverage {
         &self.coverage
+    }
+
+    /// Coverage counter against the noise-free value.
+    pub fn coverage_noise_free(&self) -> &Coverage {
+        &self.coverage_noise_free
     }
 
     /// The p-quantile of the estimates (see [`QuantileSketch::quantile`]).
@@ -256,11 +320,13 @@ impl QuantityAccumulator {
             .unwrap_or_else(|_| vec![None; 3]);
         QuantitySummary {
             truth: self.truth,
+            noise_free: self.noise_free,
             n,
             n_failed: self.failed,
             mean,
             sd,
             bias,
+            bias_vs_noise_free: finite(mean.zip(self.noise_free).map(|(x, t)| x - t)),
             rmse,
             mc_se_mean: finite(m.sem()),
             q025: finite(q[0]),
@@ -270,6 +336,7 @@ impl QuantityAccumulator {
             coverage: self.coverage.fraction(),
             coverage_n: self.coverage.trials(),
             coverage_se: self.coverage.standard_error(),
+            coverage_vs_noise_free: self.coverage_noise_free.fraction(),
         }
     }
 }

@@ -81,8 +81,8 @@ fn csv_header_and_json_keys_come_from_one_list() {
 #[test]
 fn undefined_values_are_empty_or_null_never_nan() {
     let mut bad = row(0, &[1.0], None); // sd, bias, rmse, coverage undefined
-    bad.mean = Some(f64::NAN); // even if set by hand
-    bad.q50 = Some(f64::INFINITY);
+    bad.stats.mean = Some(f64::NAN); // even if set by hand
+    bad.stats.q50 = Some(f64::INFINITY);
     bad.sweep[1].1 = f64::NEG_INFINITY;
     let csv = to_csv(std::slice::from_ref(&bad)).unwrap();
     let json = to_json(std::slice::from_ref(&bad)).unwrap();
