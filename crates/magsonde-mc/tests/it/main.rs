@@ -11,6 +11,7 @@ mod engine_adaptive;
 mod engine_batched_points;
 mod engine_coverage;
 mod engine_lean_calibration;
+mod engine_noise_free;
 mod engine_scenario_errors;
 mod engine_truth;
 mod fuzz_props;
