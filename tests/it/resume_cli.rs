@@ -170,6 +170,24 @@ fn killed_run_resumes_to_identical_outputs() {
             ],
         ),
         (
+            // A checkpoint of format version 1 (before the noise-free
+            // statistics): no `format_version` field.
+            "old format",
+            |d| {
+                let p = d.join("checkpoint.json");
+                let t = std::fs::read_to_string(&p).unwrap();
+                let v = "\"format_version\":2,";
+                assert!(t.contains(v));
+                std::fs::write(&p, t.replacen(v, "", 1)).unwrap();
+            },
+            &[
+                "checkpoint.json",
+                "format version 1",
+                "expected version 2",
+                "rerun from the start",
+            ],
+        ),
+        (
             "truncated trials",
             |d| {
                 let p = d.join("trials.csv.partial");

@@ -82,12 +82,18 @@ fn noise_free_amplitude_is_the_attenuated_one() {
     let r = run_with(3, 1);
     let gain = r.points[0].filter.spin_gain;
     let analog = first_order_gain_at(10.0, 10.0);
-    assert!(((gain - analog) / analog).abs() < tol::ANALOG_REL, "{gain} vs {analog}");
+    assert!(
+        ((gain - analog) / analog).abs() < tol::ANALOG_REL,
+        "{gain} vs {analog}"
+    );
     let want = gain * 82.0;
     let sine = row(&r, "sine", "sf_amplitude");
     assert_eq!(sine.truth, Some(82.0));
     let nf = sine.noise_free.expect("noise-free sine3 amplitude");
-    assert!(((nf - want) / want).abs() < tol::SINE3_REL, "{nf} vs {want}");
+    assert!(
+        ((nf - want) / want).abs() < tol::SINE3_REL,
+        "{nf} vs {want}"
+    );
     let p2p = row(&r, "report", "sf_amplitude").noise_free.expect("p2p");
     assert!(p2p <= want * (1.0 + 1e-12) && ((p2p - want) / want).abs() < tol::P2P_REL);
     // The average line passes the DC level unattenuated: its noise-free value
@@ -126,7 +132,10 @@ fn coverage_of_the_noise_free_value_is_nominal_under_rolloff() {
     let n = s.coverage_n as f64;
     assert!(n >= 390.0);
     let cov_truth = s.coverage.expect("coverage");
-    assert!(cov_truth <= tol::COVERAGE_TRUTH_MAX, "vs truth: {cov_truth}");
+    assert!(
+        cov_truth <= tol::COVERAGE_TRUTH_MAX,
+        "vs truth: {cov_truth}"
+    );
     let cov = s.coverage_vs_noise_free.expect("coverage vs noise-free");
     let se = (0.95 * 0.05 / n).sqrt();
     assert!(
