@@ -4,6 +4,11 @@
 //! ([`RunSummary`], built in memory from a run by [`RunSummary::from_run`] or
 //! read from the file).
 //!
+//! The submodules hold the other files of a run: [`run`] (summary.json,
+//! trials.csv), [`checkpoint`] (checkpoint.json, for `--resume`) and
+//! [`shard`] (shard.json and shard-trials.csv, and the merge of shards);
+//! [`simulate`] holds those of `magsonde simulate` (records.csv, meta.json).
+//!
 //! **Architecture Invariant:** this module only defines types and converts
 //! between them; it never opens a file. The binary reads and writes the text.
 
@@ -14,6 +19,74 @@ use serde::{Deserialize, Serialize};
 use crate::engine::RunResult;
 use crate::scenario::Scenario;
 use crate::stats::quantile_type7;
+
+pub mod checkpoint;
+pub mod run;
+pub mod shard;
+pub mod simulate;
+
+/// What is wrong with a file's content; the caller names the file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct FileError(pub String);
+
+/// The first fields of checkpoint.json or shard.json, read before the rest
+/// so that a file of another version is named as such.
+#[derive(Deserialize)]
+struct Header {
+    format: String,
+    /// Absent in the files of version 1.
+    #[serde(default)]
+    format_version: Option<u32>,
+    run: HeaderRun,
+}
+
+#[derive(Deserialize)]
+struct HeaderRun {
+    version: String,
+}
+
+/// Check the `format`, the `format_version` and the program version of a
+/// checkpoint or shard file: `what` says what the file is not when it is no
+/// JSON of the expected shape, `hint(v)` what to do with a file of program
+/// version `v`.
+fn check_header(
+    text: &str,
+    (format, format_version): (&str, u32),
+    version: &str,
+    what: &str,
+    hint: &dyn Fn(&str) -> String,
+) -> Result<(), FileError> {
+    let header: Header =
+        serde_json::from_str(text).map_err(|e| FileError(format!("{what} ({e})")))?;
+    if header.format != format {
+        return Err(FileError(format!(
+            "format `{}`, expected `{format}`",
+            header.format
+        )));
+    }
+    let found = header.format_version.unwrap_or(1);
+    if found != format_version {
+        return Err(FileError(format!(
+            "`{format}` format version {found}{}, expected version {format_version} \
+             (its accumulators lack what this magsonde computes); it cannot be used, \
+             rerun from the start",
+            if header.format_version.is_none() {
+                " (no `format_version` field)"
+            } else {
+                ""
+            }
+        )));
+    }
+    if header.run.version != version {
+        return Err(FileError(format!(
+            "written by magsonde {}, this is magsonde {version}; {}",
+            header.run.version,
+            hint(&header.run.version)
+        )));
+    }
+    Ok(())
+}
 
 /// Sweep points whose distribution figures are drawn: the first 8.
 pub const MC_MAX_POINTS: usize = 8;
