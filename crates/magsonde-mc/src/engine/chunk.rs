@@ -266,27 +266,51 @@ impl<'a> PointPlan<'a> {
     }
 }
 
+/// Roll phases at which a random-phase point's noise-free records are
+/// simulated: K = [`NOISE_FREE_PHASES`] equally spaced phases 2π(k + ½)/K.
+pub const NOISE_FREE_PHASES: usize = 64;
+
 /// The sensor and record of `sc` with every random draw off: no white
 /// noise and no bias random walk, no clock jitter, and a random roll phase
-/// replaced by φ₀ = 0. Everything deterministic stays as configured
+/// replaced by `phase` (rad). Everything deterministic stays as configured
 /// (transfer, roll-off and its discretization, warm-up, oversampling, the
 /// ADC's quantization and saturation).
-pub(crate) fn noise_free_simulator(sc: &Scenario) -> Result<Simulator, SimError> {
+pub(crate) fn noise_free_simulator(sc: &Scenario, phase: f64) -> Result<Simulator, SimError> {
     let sensor = sc.sensor.clone().with_noise(Noise::none());
     let mut record = sc.experiment.record.clone().with_jitter_s(0.0)?;
     if record.roll_phase() == RollPhase::Random {
-        record = record.with_roll_phase(RollPhase::FixedRad(0.0))?;
+        record = record.with_roll_phase(RollPhase::FixedRad(phase))?;
     }
     Simulator::new(sensor, record)
 }
 
 /// Per slot, the estimate on the noise-free records of point `index`: each
 /// record simulated by [`noise_free_simulator`] at the angles of a trial,
-/// reduced and calibrated by the estimator exactly as a trial is (through
-/// `reduce_record` and `calibrate`, which agree with the streaming and lean
-/// paths). `None` where a reduction or the calibration fails, or the value
-/// is not finite. The chain makes no random draw, so the values depend
-/// neither on the seed nor on the trial (a test checks it).
+/// reduced by the estimator exactly as a trial is (`reduce_record`, which
+/// agrees with the streaming path), and the reduced records calibrated
+/// (`calibrate`, which agrees with the lean path). `None` where a reduction
+/// or the calibration fails, or the value is not finite.
+///
+/// With a random roll phase the reduced values (average and amplitude) of
+/// each record are the mean over the K = [`NOISE_FREE_PHASES`] phases
+/// φₖ = 2π(k + ½)/K (the midpoint rule):
+///
+/// ```text
+/// ȳᵢ = (1/K) Σₖ yᵢ(φₖ)          (record i, reduced value y, noise off)
+/// ```
+///
+/// since each trial draws an independent phase per record, this is the
+/// expectation the trials' reduced values converge to as the noise vanishes
+/// (to the accuracy of the K-point rule: for a (max − min)/2 amplitude with
+/// n samples per cycle, whose exact mean is A·(n/π)·sin(π/n), 4·10⁻⁴
+/// relative at n = 16; smooth reductions converge much faster), and the calibration's lines are
+/// linear in the y's, so the noise-free slopes, biases and scale factors
+/// are the trials' limits too; the ratio is the ratio of those limits. A
+/// (max − min)/2 amplitude of a record whose samples lock to the spin cycle
+/// depends on the phase (the samples hit the crests or not), which a single
+/// phase would not show. With a fixed phase that phase is used. The chain
+/// makes no random draw, so the values depend neither on the seed nor on
+/// the trial (a test checks it).
 fn noise_free_values(
     index: usize,
     sc: &Scenario,
@@ -298,31 +322,55 @@ fn noise_free_values(
         point: index,
         error,
     };
-    let sim = noise_free_simulator(sc).map_err(sim_err)?;
+    let phases: Vec<f64> = if sc.experiment.record.roll_phase() == RollPhase::Random {
+        (0..NOISE_FREE_PHASES)
+            .map(|k| std::f64::consts::TAU * (k as f64 + 0.5) / NOISE_FREE_PHASES as f64)
+            .collect()
+    } else {
+        vec![0.0]
+    };
+    let sims = phases
+        .iter()
+        .map(|&p| noise_free_simulator(sc, p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(sim_err)?;
     let fs = sc.experiment.record.fs_hz();
     let ests = &sc.analysis.estimators;
     let mut records: Vec<Option<Vec<CalRecord>>> = vec![Some(Vec::new()); ests.len()];
-    let mut buf = Vec::with_capacity(sim.kept_samples());
+    let mut buf = Vec::new();
     // A fixed stream, which the chain does not consume.
     let mut rng = RecordKey::new(0, 0, 0, 0).rng();
     for &angle in &sc.experiment.record_angles() {
-        buf.clear();
-        sim.stream_outputs(angle + sc.experiment.angle_offset_deg, &mut rng, |out| {
-            buf.extend_from_slice(out)
-        })
-        .map_err(sim_err)?;
-        let series = Series::new(&buf, fs);
-        for (e, red) in reductions.iter().enumerate() {
-            let reduced = match &series {
-                Ok(series) => reduce_record(series, red).ok(),
-                Err(_) => None,
-            };
-            records[e] = match (records[e].take(), reduced) {
-                (Some(mut list), Some(rr)) => {
+        // Per estimator: the sums of the reduced values over the phases.
+        let mut sums: Vec<Option<(f64, f64)>> = vec![Some((0.0, 0.0)); ests.len()];
+        for sim in &sims {
+            buf.clear();
+            sim.stream_outputs(angle + sc.experiment.angle_offset_deg, &mut rng, |out| {
+                buf.extend_from_slice(out)
+            })
+            .map_err(sim_err)?;
+            let series = Series::new(&buf, fs);
+            for (e, red) in reductions.iter().enumerate() {
+                let reduced = match &series {
+                    Ok(series) => reduce_record(series, red).ok(),
+                    Err(_) => None,
+                };
+                sums[e] = match (sums[e], reduced) {
+                    (Some((a, m)), Some(rr)) => {
+                        Some((a + rr.average.value, m + rr.amplitude.value))
+                    }
+                    _ => None,
+                };
+            }
+        }
+        let k = sims.len() as f64;
+        for (list, sum) in records.iter_mut().zip(&sums) {
+            *list = match (list.take(), sum) {
+                (Some(mut list), Some((a, m))) => {
                     list.push(CalRecord {
                         angle_deg: angle,
-                        average: rr.average.value,
-                        amplitude: rr.amplitude.value,
+                        average: a / k,
+                        amplitude: m / k,
                     });
                     Some(list)
                 }

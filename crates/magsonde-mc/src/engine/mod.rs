@@ -526,10 +526,21 @@ fn run_fixed(
         trials_total: trials_total(points),
     };
     let want_rows = obs.wants_trial_rows();
-    let plans = points
-        .iter()
-        .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles))
-        .collect::<Result<Vec<_>, _>>()?;
+    // The plans (each with its noise-free calibration) are built in
+    // parallel; collected in point order, so the first error is the first
+    // point's whatever the thread count.
+    let build = || -> Vec<Result<PointPlan<'_>, EngineError>> {
+        points
+            .par_iter()
+            .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles))
+            .collect()
+    };
+    let plans = match opts.pool {
+        Some(p) => p.install(build),
+        None => build(),
+    }
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
     let n_chunks: Vec<u64> = points
         .iter()
         .map(|(_, sc)| chunk_count(sc.monte_carlo.trials, cfg.chunk_size))

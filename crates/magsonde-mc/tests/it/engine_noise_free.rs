@@ -143,3 +143,53 @@ fn coverage_of_the_noise_free_value_is_nominal_under_rolloff() {
         "vs noise-free: {cov} (n = {n})"
     );
 }
+
+/// With a random roll phase the noise-free value is the mean over phases:
+/// with n = 8 samples per cycle locked to the spin (no filter, no ADC), the
+/// (max − min)/2 amplitude of A·cos(φ + 2πj/n) is A·cos(δ), δ ∈ [−π/n, π/n]
+/// the distance of φ to the nearest sample, so its mean over a uniform φ is
+/// A·(n/π)·sin(π/n) = 0.97450·A. At the single phase φ₀ = 0 it would be A.
+#[test]
+fn random_phase_noise_free_p2p_is_the_phase_mean() {
+    const LOCKED: &str = r#"
+[sensor]
+bias = 100.0
+scale_factor = 50.0
+mount_deg = 75.0
+noise = { sigma = 0.5 }
+[experiment]
+field = 1.0
+angles_deg = [30.0, 60.0, 90.0, 120.0, 150.0]
+spin_hz = 10.0
+sample_rate_hz = 80.0
+cycles = 4
+roll_phase_deg = "random"
+[monte_carlo]
+trials = 2
+seed = 1
+[[analysis.estimator]]
+name = "report"
+"#;
+    /// The midpoint rule over 64 phases (8 per period of the amplitude in φ)
+    /// vs the exact mean of cos(δ): below 1e-3 relative.
+    const PHASE_MEAN_REL: f64 = 1e-3;
+    let sc = Scenario::parse("locked.toml", LOCKED).expect("valid scenario");
+    let r = run(
+        &sc.points().expect("points"),
+        &EngineConfig::default(),
+        &mut NoObserver,
+    )
+    .expect("run");
+    let n = 8.0_f64;
+    let want = 50.0 * (n / std::f64::consts::PI) * (std::f64::consts::PI / n).sin();
+    let nf = row(&r, "report", "sf_amplitude")
+        .noise_free
+        .expect("noise-free p2p");
+    assert!(
+        ((nf - want) / want).abs() < PHASE_MEAN_REL,
+        "noise-free p2p scale factor {nf} vs the phase mean {want} (φ₀ = 0 would give 50)"
+    );
+    // The level is phase-free: the mean of whole cycles.
+    let avg = row(&r, "report", "sf_average").noise_free.expect("average");
+    assert!((avg - 50.0).abs() < 1e-9, "{avg}");
+}
