@@ -18,30 +18,25 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::bail;
-use magsonde_est::calib::{CalibError, CalibrationConfig, SensorGeometry};
-use magsonde_est::ols::{FitConfig, OlsError};
-use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfig, RobustOptions};
-use magsonde_est::rate_models::Latency;
-use magsonde_est::reduce::Reduction;
+use magsonde_est::outliers::OutlierPolicy;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{FigureFormat, link, render_into, write_html_report};
 use magsonde_mc::checkpoint::scenario_hash;
-use magsonde_report::calibration::{amplitude_axis_name, one_rate_mount_warning, text_report};
+use magsonde_report::calibration::{
+    amplitude_axis_name, one_rate_mount_warning, one_rate_report, robust_unconverged_warning,
+};
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::html::HtmlReport;
 use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_report::run::text_document;
 use magsonde_study::calibration::{
-    CalibrateJson, RecordedInputJson, RecordedJson, calibrate_one_rate, parse_reduce,
-    prepare_one_rate,
+    CalibrateJson, CalibrateRequest, Failure, RecordedInputJson, RecordedJson, Sensor, Workflow,
+    calibrate_one_rate, prepare_one_rate,
 };
-use magsonde_study::input::{self as table, ColumnMap, Data, ReadConfig};
-use magsonde_study::recorded::{
-    Pooling, RecordedConfig, RecordedError, analyze_recording, group_by_rate,
-};
+use magsonde_study::input::{self as table, Data};
+use magsonde_study::recorded::{Pooling, analyze_recording};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -140,113 +135,53 @@ pub struct CalibrateArgs {
     pub manifest: Option<PathBuf>,
 }
 
-/// Check the numeric arguments before any file is read: each error names the
-/// argument and the expected form.
-fn check_args(args: &CalibrateArgs) -> anyhow::Result<()> {
-    if !(args.field.is_finite() && args.field > 0.0) {
-        bail!(
-            "--field {}: expected the field magnitude |M| as a finite number > 0",
-            args.field
-        );
-    }
-    if !(args.conf_level > 0.0 && args.conf_level < 1.0) {
-        bail!(
-            "--conf-level {}: expected a confidence level strictly between 0 and 1, such as 0.95",
-            args.conf_level
-        );
-    }
-    if args.sensor == SensorArg::Inclined {
-        let m = args.mount_deg;
-        let r = m.to_radians();
-        if !m.is_finite() || r.sin().abs() < 1e-9 || r.cos().abs() < 1e-9 {
-            bail!(
-                "--mount-deg {m}: expected a finite mount angle θ2 with non-zero sine and cosine \
-                 (not 0°, 90° or 180°); use --sensor orthogonal for θ2 = 90°"
-            );
+impl CalibrateArgs {
+    /// The library's request: the options as typed values.
+    fn request(&self) -> CalibrateRequest {
+        CalibrateRequest {
+            sensor: match self.sensor {
+                SensorArg::Orthogonal => Sensor::Orthogonal,
+                SensorArg::Inclined => Sensor::Inclined,
+            },
+            mount_deg: self.mount_deg,
+            field: self.field,
+            outliers: self.outliers.clone(),
+            outliers_average: self.outliers_average.clone(),
+            outliers_amplitude: self.outliers_amplitude.clone(),
+            reduce: self.reduce.clone(),
+            spin_hz: self.spin_hz,
+            conf_level: self.conf_level,
+            rate_tolerance: self.rate_tolerance,
+            pooling: if self.pool {
+                Pooling::AlsoPooled
+            } else {
+                Pooling::PerRate
+            },
+            roll_offset_deg: self.roll_offset_deg,
+            latency: self.latency.clone(),
+            max_iter: self.max_iter,
+            delimiter: self.delimiter.clone(),
+            columns: self.columns.clone(),
+            time_unit: self.time_unit.clone(),
         }
     }
-    if let Some(f) = args.spin_hz
-        && !(f.is_finite() && f > 0.0)
-    {
-        bail!("--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)");
-    }
-    if let Some(r) = &args.reduce {
-        parse_reduce(r)?;
-    }
-    if !(args.rate_tolerance.is_finite() && (0.0..0.5).contains(&args.rate_tolerance)) {
-        bail!(
-            "--rate-tolerance {}: expected a relative tolerance in [0, 0.5), such as 0.01",
-            args.rate_tolerance
-        );
-    }
-    if args.max_iter < 2 {
-        bail!(
-            "--max-iter {}: expected an iteration limit of at least 2 (the OLS start counts as one)",
-            args.max_iter
-        );
-    }
-    if let Some(o) = args.roll_offset_deg
-        && !o.is_finite()
-    {
-        bail!("--roll-offset-deg {o}: expected a finite angle in degrees");
-    }
-    Ok(())
 }
 
-/// The sensor geometry of `--sensor` and `--mount-deg`.
-fn geometry(args: &CalibrateArgs) -> SensorGeometry {
-    match args.sensor {
-        SensorArg::Orthogonal => SensorGeometry::Orthogonal,
-        SensorArg::Inclined => SensorGeometry::Inclined {
-            mount_deg: args.mount_deg,
-        },
+/// A failed calibration as a bad-input or runtime error.
+fn failed(f: Failure, label: &str, e: impl std::error::Error + Send + Sync + 'static) -> CliError {
+    let e = anyhow::Error::new(e).context(format!("{label}: cannot calibrate{}", f.hint));
+    if f.runtime {
+        CliError::runtime(e)
+    } else {
+        CliError::input(e)
     }
-}
-
-/// The robust-IRLS controls: `--max-iter`, and at the limit the last iterate, unconverged.
-fn robust_options(args: &CalibrateArgs) -> RobustOptions {
-    RobustOptions {
-        config: RobustConfig {
-            maxiter: args.max_iter,
-            ..RobustConfig::default()
-        },
-        on_max_iter: OnMaxIter::ReturnUnconverged,
-    }
-}
-
-/// The lab-file options.
-fn read_config(args: &CalibrateArgs) -> anyhow::Result<ReadConfig> {
-    let delimiter = match args.delimiter.as_deref() {
-        None => None,
-        Some(",") => Some(b','),
-        Some(";") => Some(b';'),
-        Some("tab") | Some("\t") => Some(b'\t'),
-        Some(d) => bail!("--delimiter {d}: expected one of `,` `;` `tab`"),
-    };
-    let columns = match &args.columns {
-        Some(c) => c
-            .parse()
-            .map_err(|e: table::InputError| anyhow::anyhow!("--columns {c}: {e}"))?,
-        None => ColumnMap::default(),
-    };
-    let time_unit = match &args.time_unit {
-        Some(u) => Some(
-            u.parse()
-                .map_err(|e: table::InputError| anyhow::anyhow!("--time-unit {u}: {e}"))?,
-        ),
-        None => None,
-    };
-    Ok(ReadConfig {
-        delimiter,
-        columns,
-        time_unit,
-    })
 }
 
 /// Run `magsonde calibrate`.
 pub fn run(args: &CalibrateArgs) -> CliResult {
-    check_args(args).map_err(CliError::input)?;
-    let read_cfg = read_config(args).map_err(CliError::input)?;
+    let req = args.request();
+    req.validate().map_err(CliError::input)?;
+    let read_cfg = req.read_config().map_err(CliError::input)?;
     if let Some(m) = &args.manifest {
         if !args.data.is_empty() {
             return Err(CliError::input(anyhow::anyhow!(
@@ -259,7 +194,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             io::read_text(p).map_err(|e| e.to_string())
         })
         .map_err(CliError::input)?;
-        return run_recorded(args, records, &m.display().to_string());
+        return run_recorded(args, &req, records, &m.display().to_string());
     }
     if args.data.len() > 1 {
         let mut records = Vec::new();
@@ -281,49 +216,22 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(" ");
-        return run_recorded(args, records, &label);
+        return run_recorded(args, &req, records, &label);
     }
     let path = &args.data[0];
+    let file = path.display().to_string();
     let text = io::read_text(path)?;
     let data = table::parse_with(path, &text, &read_cfg).map_err(CliError::input)?;
-    if let Data::Series(series) = &data {
-        if let (Some(given), Some(r)) = (args.spin_hz, series.iter().find(|r| r.spin_hz.is_some()))
-        {
-            return Err(CliError::input(anyhow::anyhow!(
-                "{}:{}: --spin-hz {given} is given but the file has a spin_hz column ({} Hz); \
-                 drop --spin-hz, or the column, to say which is right",
-                path.display(),
-                r.first_line,
-                r.spin_hz.unwrap_or(given)
-            )));
-        }
-        let spins: Vec<f64> = series.iter().filter_map(|r| r.spin_hz).collect();
-        if spins.len() == series.len() && group_by_rate(&spins, args.rate_tolerance).len() > 1 {
-            return run_recorded(args, series.clone(), &path.display().to_string());
-        }
+    if req.workflow(&file, &data).map_err(CliError::input)? == Workflow::Recorded
+        && let Data::Series(series) = data
+    {
+        return run_recorded(args, &req, series, &file);
     }
     let name = args.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map_or_else(|| "data".to_owned(), |s| s.to_string_lossy().into_owned())
     });
-    let geometry = geometry(args);
-    let cfg = CalibrationConfig {
-        field: args.field,
-        geometry,
-        fit: FitConfig {
-            conf_level: args.conf_level,
-            ..FitConfig::default()
-        },
-        average_outliers: args
-            .outliers_average
-            .clone()
-            .unwrap_or_else(|| args.outliers.clone()),
-        amplitude_outliers: args
-            .outliers_amplitude
-            .clone()
-            .unwrap_or_else(|| args.outliers.clone()),
-    };
-    let file = path.display().to_string();
+    let cfg = req.calibration_config();
     let prepared = prepare_one_rate(path, &data, args.reduce.as_deref(), args.spin_hz, &cfg)
         .map_err(CliError::input)?;
     for w in &prepared.warnings {
@@ -333,53 +241,11 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             eprintln!("warning: {file}: {}", w.message);
         }
     }
-    let result = calibrate_one_rate(&prepared, &cfg, &robust_options(args)).map_err(|e| {
-        // A fit that did not converge on valid data is a runtime failure
-        // (exit 1); everything else (too few records, a rank-deficient design,
-        // an observation number that does not exist) is bad input (exit 2).
-        let runtime = matches!(
-            &e,
-            CalibError::Outliers {
-                error: OutlierError::NotConverged { .. },
-                ..
-            }
-        );
-        let perfect = matches!(
-            &e,
-            CalibError::Fit {
-                error: OlsError::PerfectFit,
-                ..
-            } | CalibError::Outliers {
-                error: OutlierError::Fit {
-                    source: OlsError::PerfectFit,
-                    ..
-                },
-                ..
-            }
-        );
-        let hint = if perfect {
-            " (the data lie exactly on a line, so no uncertainty can be estimated; \
-             expected measured, noisy data, not exact values)"
-        } else {
-            ""
-        };
-        let e = anyhow::Error::new(e).context(format!("{file}: cannot calibrate{hint}"));
-        if runtime {
-            CliError::runtime(e)
-        } else {
-            CliError::input(e)
-        }
-    })?;
+    let result = calibrate_one_rate(&prepared, &cfg, &req.robust_options())
+        .map_err(|e| failed(Failure::of(&e), &file, e))?;
     let cal = &result.calibration;
-    let unconverged = cal.robust_unconverged();
-    if !unconverged.is_empty() {
-        eprintln!(
-            "warning: {file}: robust IRLS of the {} line(s) did not converge in {} iterations; \
-             the estimates are its last iterate (converged: false): raise --max-iter or use \
-             another outlier policy",
-            unconverged.join(", "),
-            args.max_iter
-        );
+    if let Some(w) = robust_unconverged_warning(&file, &cal.robust_unconverged(), args.max_iter) {
+        eprintln!("{w}");
     }
     if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
         eprintln!("warning: {}", one_rate_mount_warning(j));
@@ -405,30 +271,36 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
         figures.iter().map(|p| p.display().to_string()).collect(),
     );
     let records = &prepared.records;
-    let mut text = text_report(
-        &name,
-        &out.input.file,
-        records,
-        prepared.reductions.as_deref(),
-        cal,
-    );
-    if let Some(f) = &result.frequency {
-        text.push_str(&magsonde_report::recorded::one_rate_section(f));
-    }
+    let text = one_rate_report(&name, &out.input.file, &prepared, &result);
+    let inputs = args.plots.as_ref().map(|_| format!("{args:?}{records:?}"));
+    finish(args, &name, &text, &figures, &out, inputs.as_deref())
+}
+
+/// Write report.html (with `--plots`) and print the JSON or the text report.
+fn finish(
+    args: &CalibrateArgs,
+    name: &str,
+    text: &str,
+    figures: &[PathBuf],
+    out: &impl serde::Serialize,
+    inputs: Option<&str>,
+) -> CliResult {
     if let Some(dir) = &args.plots {
-        let json = serde_json::to_string(&out).map_err(CliError::runtime)?;
-        let inputs = format!("{args:?}{records:?}");
-        html_report(
+        let json = serde_json::to_string(out).map_err(CliError::runtime)?;
+        let title = format!("magsonde calibrate — {name}");
+        let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
+        write_html_report(
             dir,
-            &format!("magsonde calibrate — {name}"),
-            &text,
-            &figures,
-            &json,
-            &inputs,
+            &HtmlReport {
+                title: &title,
+                markdown: &text_document(&title, text, &links),
+                results_json: &json,
+                inputs_hash: &scenario_hash(inputs.unwrap_or_default()),
+            },
         )?;
     }
     if args.json {
-        let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
+        let text = serde_json::to_string_pretty(out).map_err(CliError::runtime)?;
         println!("{text}");
     } else {
         print!("{text}");
@@ -439,89 +311,19 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     Ok(())
 }
 
-/// Write `dir/report.html` around a text report and its figures.
-fn html_report(
-    dir: &Path,
-    title: &str,
-    text: &str,
-    figures: &[PathBuf],
-    json: &str,
-    inputs: &str,
-) -> CliResult {
-    let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
-    write_html_report(
-        dir,
-        &HtmlReport {
-            title,
-            markdown: &text_document(title, text, &links),
-            results_json: json,
-            inputs_hash: &scenario_hash(inputs),
-        },
-    )?;
-    Ok(())
-}
-
 /// A recorded multi-rate experiment: calibrate each rate, fit the frequency models, print
 /// the per-rate table and the verdict (warnings on stderr).
-fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: &str) -> CliResult {
+fn run_recorded(
+    args: &CalibrateArgs,
+    req: &CalibrateRequest,
+    records: Vec<table::SeriesRecord>,
+    label: &str,
+) -> CliResult {
     // The hash of report.html's inputs: the options and every sample read.
-    let inputs_text = args
-        .plots
-        .as_ref()
-        .map(|_| format!("{args:?}{records:?}"))
-        .unwrap_or_default();
-    let geometry = geometry(args);
-    let (level, amplitude) = match &args.reduce {
-        Some(r) => parse_reduce(r).map_err(CliError::input)?,
-        None => (Reduction::Sine3, Reduction::Sine3),
-    };
-    let mut cfg = RecordedConfig::new(geometry);
-    cfg.calibration.field = args.field;
-    cfg.calibration.fit.conf_level = args.conf_level;
-    cfg.calibration.average_outliers = args
-        .outliers_average
-        .clone()
-        .unwrap_or_else(|| args.outliers.clone());
-    cfg.calibration.amplitude_outliers = args
-        .outliers_amplitude
-        .clone()
-        .unwrap_or_else(|| args.outliers.clone());
-    cfg.level = level;
-    cfg.amplitude = amplitude;
-    cfg.rate_tolerance = args.rate_tolerance;
-    cfg.spin_hz = args.spin_hz;
-    cfg.roll_offset_deg = args.roll_offset_deg;
-    cfg.rate_models.conf_level = args.conf_level;
-    cfg.rate_models.latency = match args.latency.as_str() {
-        "free" => Latency::Free,
-        t => match t.parse::<f64>() {
-            Ok(seconds) if seconds.is_finite() => Latency::Fixed { seconds },
-            _ => {
-                return Err(CliError::input(anyhow::anyhow!(
-                    "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
-                )));
-            }
-        },
-    };
-    cfg.robust = robust_options(args);
-    cfg.pooling = if args.pool {
-        Pooling::AlsoPooled
-    } else {
-        Pooling::PerRate
-    };
-    let analysis = analyze_recording(&records, &cfg).map_err(|e| {
-        let runtime = matches!(
-            &e,
-            RecordedError::Calibrate { error, .. } | RecordedError::CalibratePooled { error, .. }
-                if matches!(**error, CalibError::Outliers { error: OutlierError::NotConverged { .. }, .. })
-        );
-        let e = anyhow::Error::new(e).context(format!("{label}: cannot calibrate"));
-        if runtime {
-            CliError::runtime(e)
-        } else {
-            CliError::input(e)
-        }
-    })?;
+    let inputs = args.plots.as_ref().map(|_| format!("{args:?}{records:?}"));
+    let cfg = req.recorded_config().map_err(CliError::input)?;
+    let analysis = analyze_recording(&records, &cfg)
+        .map_err(|e| failed(Failure::of_recorded(&e), label, e))?;
     for w in &analysis.warnings {
         eprintln!("warning: {}", w.message);
     }
@@ -553,8 +355,8 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
         input: RecordedInputJson {
             file: label,
             kind: "time_series",
-            level_reduction: level,
-            amplitude_reduction: amplitude,
+            level_reduction: cfg.level,
+            amplitude_reduction: cfg.amplitude,
             rate_tolerance: args.rate_tolerance,
         },
         analysis: &analysis,
@@ -562,25 +364,5 @@ fn run_recorded(args: &CalibrateArgs, records: Vec<table::SeriesRecord>, label: 
     };
     let name = args.name.clone().unwrap_or_else(|| label.to_owned());
     let text = magsonde_report::recorded::text_section(&name, &analysis);
-    if let Some(dir) = &args.plots {
-        let json = serde_json::to_string(&out).map_err(CliError::runtime)?;
-        html_report(
-            dir,
-            &format!("magsonde calibrate — {name}"),
-            &text,
-            &figures,
-            &json,
-            &inputs_text,
-        )?;
-    }
-    if args.json {
-        let text = serde_json::to_string_pretty(&out).map_err(CliError::runtime)?;
-        println!("{text}");
-    } else {
-        print!("{text}");
-        if let Some(dir) = &args.plots {
-            println!("\n{} figures written to {}", figures.len(), dir.display());
-        }
-    }
-    Ok(())
+    finish(args, &name, &text, &figures, &out, inputs.as_deref())
 }

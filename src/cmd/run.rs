@@ -52,20 +52,22 @@
 use std::fs;
 use std::io::{IsTerminal, Seek, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::sync::Arc;
 
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use magsonde_mc::checkpoint::RunIdentity;
 use magsonde_mc::engine::{
-    self, EngineConfig, Observer, Progress, ResumeState, RunOptions, RunResult, Shard, TrialRow,
+    self, EngineConfig, Progress, ResumeState, RunOptions, RunResult, Shard,
 };
 use magsonde_mc::files::checkpoint::{
-    CHECKPOINT_FILE, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, Checkpoint, CheckpointOut,
-    TRIALS_PARTIAL,
+    CHECKPOINT_FILE, Checkpoint, ResumeError, TRIALS_PARTIAL, no_checkpoint_reason,
 };
-use magsonde_mc::files::run::{TRIAL_COLUMNS, push_trial_rows, summary_json};
-use magsonde_mc::files::shard::{SHARD_FILE, SHARD_TRIALS_FILE, ShardFile, TrialsSpan, shard_json};
+use magsonde_mc::files::run::summary_json;
+use magsonde_mc::files::session::{
+    BackgroundWriter, Checkpointing, RecorderConfig, RunRecorder, RunSink, TrialsStart,
+};
+use magsonde_mc::files::shard::{SHARD_FILE, SHARD_TRIALS_FILE, ShardFile, shard_json};
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::to_csv;
 
@@ -136,113 +138,14 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
     })
 }
 
-/// `trials.csv.partial` (or a shard's rows) with a byte count.
-struct TrialsFile {
-    w: std::io::BufWriter<fs::File>,
-    bytes: u64,
-}
-
-impl TrialsFile {
-    /// Flush and sync; the byte length on disk is then `self.bytes`.
-    fn sync(&mut self) -> anyhow::Result<()> {
-        self.w.flush()?;
-        self.w.get_ref().sync_data()?;
-        Ok(())
-    }
-}
-
-impl Write for TrialsFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.w.write(buf)?;
-        self.bytes += n as u64;
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.w.flush()
-    }
-}
-
-/// Writes checkpoint.json after waves.
-///
-/// The calling thread only serializes the document into memory (the long
-/// runs of stored values in the compact base64 form of
-/// `magsonde_mc::stats::bits::packed`); the file is written, synced and
-/// renamed into place by a writer thread while the next wave runs, so the
-/// workers never wait on the disk. At most one write is in flight: a wave
-/// that ends while the previous checkpoint is still being written is not
-/// checkpointed (the next one is). The serialization is throttled so that
-/// it costs at most about a tenth of the calling thread's time (at least
-/// 9 × its last cost between two). [`Checkpointer::finish`] waits for the
-/// last write and reports its error.
-struct Checkpointer<'a> {
-    path: PathBuf,
-    run: &'a RunIdentity,
-    figures: Option<FigureFormat>,
-    last_end: Option<Instant>,
-    last_cost: Duration,
-    /// Length of the last document (bytes).
-    last_len: usize,
-    writing: Option<std::thread::JoinHandle<Result<(), String>>>,
-}
-
-impl Checkpointer<'_> {
-    /// Whether a write is still in flight; a finished one is joined and its
-    /// error returned.
-    fn busy(&mut self) -> Result<bool, String> {
-        match &self.writing {
-            Some(h) if !h.is_finished() => Ok(true),
-            Some(_) => {
-                let h = self.writing.take().expect("checked");
-                h.join()
-                    .map_err(|_| "the checkpoint writer panicked".to_owned())??;
-                Ok(false)
-            }
-            None => Ok(false),
-        }
-    }
-
-    /// Waits for the write in flight, if any.
-    fn finish(&mut self) -> Result<(), String> {
-        match self.writing.take() {
-            Some(h) => h
-                .join()
-                .map_err(|_| "the checkpoint writer panicked".to_owned())?,
-            None => Ok(()),
-        }
-    }
-}
-
-impl Drop for Checkpointer<'_> {
-    fn drop(&mut self) {
-        // A run that fails still leaves its last checkpoint complete on
-        // disk (its error, if any, is moot next to the run's own).
-        let _ = self.finish();
-    }
-}
-
-fn figure_name(f: FigureFormat) -> &'static str {
-    match f {
-        FigureFormat::Png => "png",
-        FigureFormat::Svg => "svg",
-    }
-}
-
-struct CliObserver<'a, 'b> {
+/// The binary's side of a run: the trials file and the progress bar.
+struct CliSink {
     bar: Option<ProgressBar>,
-    trials: Option<&'a mut TrialsFile>,
-    hist: Option<&'b mut HistogramCollector>,
-    checkpoint: Option<Checkpointer<'a>>,
-    /// For a shard: the byte range of every chunk's rows.
-    spans: Option<(&'a mut Vec<TrialsSpan>, usize)>,
-    /// The progress of the last wave.
-    last_progress: Option<Progress>,
-    /// The CSV text of the rows being written.
-    line_buf: String,
+    trials: Option<std::io::BufWriter<fs::File>>,
 }
 
-impl Observer for CliObserver<'_, '_> {
+impl RunSink for CliSink {
     fn progress(&mut self, p: &Progress) {
-        self.last_progress = Some(*p);
         if let Some(bar) = &self.bar {
             bar.set_length(p.trials_total);
             bar.set_position(p.trials_done);
@@ -250,94 +153,48 @@ impl Observer for CliObserver<'_, '_> {
         }
     }
 
-    fn wants_trial_rows(&self) -> bool {
-        self.trials.is_some() || self.hist.is_some()
+    fn append_trials(&mut self, bytes: &[u8]) -> Result<(), String> {
+        match self.trials.as_mut() {
+            Some(w) => w.write_all(bytes).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
     }
 
-    fn trial_rows(&mut self, rows: &[TrialRow]) -> Result<(), String> {
-        if let Some(h) = self.hist.as_mut() {
-            for r in rows {
-                h.push(
-                    r.sweep_point,
-                    &r.estimator,
-                    r.quantity.name(),
-                    r.estimate.map(|e| e.value),
-                );
-            }
+    fn sync_trials(&mut self) -> Result<(), String> {
+        match self.trials.as_mut() {
+            Some(w) => sync(w).map_err(|e| e.to_string()),
+            None => Ok(()),
         }
-        let Some(w) = self.trials.as_mut() else {
-            return Ok(());
-        };
-        let start = w.bytes;
-        self.line_buf.clear();
-        push_trial_rows(rows, &mut self.line_buf);
-        w.write_all(self.line_buf.as_bytes())
-            .map_err(|e| e.to_string())?;
-        if let (Some((spans, chunk_size)), Some(first)) = (self.spans.as_mut(), rows.first()) {
-            spans.push(TrialsSpan {
-                point: first.sweep_point,
-                chunk: first.trial / *chunk_size as u64,
-                start,
-                end: w.bytes,
-            });
-        }
-        Ok(())
     }
+}
 
-    fn checkpoint(&mut self, state: &ResumeState) -> Result<(), String> {
-        let Some(cp) = self.checkpoint.as_mut() else {
-            return Ok(());
-        };
-        if cp.busy()? {
-            return Ok(());
-        }
-        // Serialize when the time since the last serialization is at least
-        // 9 times what it took: at most ~10 % of the calling thread.
-        if let Some(end) = cp.last_end
-            && end.elapsed() < cp.last_cost * 9
-        {
-            return Ok(());
-        }
-        let t0 = Instant::now();
-        let trials_csv_bytes = match self.trials.as_mut() {
-            Some(t) => {
-                t.sync()
-                    .map_err(|e| format!("cannot flush {TRIALS_PARTIAL}: {e}"))?;
-                Some(t.bytes)
-            }
-            None => None,
-        };
-        let (done, total) = self
-            .last_progress
-            .map_or((0, 0), |p| (p.trials_done, p.trials_total));
-        let doc = CheckpointOut {
-            format: CHECKPOINT_FORMAT,
-            format_version: CHECKPOINT_VERSION,
-            run: cp.run,
-            figures: cp.figures.map(figure_name),
-            trials_csv_bytes,
-            trials_done: done,
-            trials_total: total,
-            state,
-            histograms: self.hist.as_deref(),
-        };
-        // Sized from the last document (they grow slowly), so the buffer
-        // is not doubled past twice the document.
-        let mut bytes = Vec::with_capacity((cp.last_len + cp.last_len / 8).max(1 << 16));
-        doc.write_into(&mut bytes).map_err(|e| e.to_string())?;
-        cp.last_len = bytes.len();
-        let path = cp.path.clone();
-        cp.writing = Some(
-            std::thread::Builder::new()
-                .name("checkpoint".into())
-                .spawn(move || {
-                    io::write_atomic(&path, |w| Ok(w.write_all(&bytes)?)).map_err(|e| e.to_string())
-                })
-                .map_err(|e| format!("cannot start the checkpoint writer: {e}"))?,
-        );
-        cp.last_cost = t0.elapsed();
-        cp.last_end = Some(Instant::now());
-        Ok(())
+/// Flush and sync a trials file.
+fn sync(w: &mut std::io::BufWriter<fs::File>) -> std::io::Result<()> {
+    w.flush()?;
+    w.get_ref().sync_data()
+}
+
+/// Finish the sink: clear the bar, sync the trials file and rename `from` to `to`.
+fn close_sink(sink: CliSink, from: &Path, to: &Path) -> CliResult {
+    if let Some(bar) = &sink.bar {
+        bar.finish_and_clear();
+    }
+    if let Some(mut w) = sink.trials {
+        sync(&mut w)
+            .with_context(|| format!("cannot write {}", from.display()))
+            .map_err(CliError::runtime)?;
+        drop(w);
+        fs::rename(from, to)
+            .with_context(|| format!("cannot rename {} to {}", from.display(), to.display()))
+            .map_err(CliError::runtime)?;
+    }
+    Ok(())
+}
+
+fn figure_name(f: FigureFormat) -> &'static str {
+    match f {
+        FigureFormat::Png => "png",
+        FigureFormat::Svg => "svg",
     }
 }
 
@@ -500,63 +357,51 @@ fn execute(
     let pool = thread_pool(settings.threads)?;
     let cfg = EngineConfig::default();
     let identity = RunIdentity::new(VERSION, resolved, sc.monte_carlo.seed, cfg.chunk_size);
-    let bar = progress_bar(settings.progress_bar);
-    let mut hist = start.hist;
     let partial = out.join(TRIALS_PARTIAL);
-    let mut trials = if sc.monte_carlo.per_trial_output {
-        Some(open_trials(&partial, start.trials_bytes)?)
-    } else {
-        None
+    let per_trial = sc.monte_carlo.per_trial_output;
+    let sink = CliSink {
+        bar: progress_bar(settings.progress_bar),
+        trials: per_trial
+            .then(|| open_trials(&partial, start.trials_bytes))
+            .transpose()?,
     };
-    let checkpoint = sc.monte_carlo.adaptive.is_none().then(|| Checkpointer {
-        path: out.join(CHECKPOINT_FILE),
+    let cpath = out.join(CHECKPOINT_FILE);
+    let write_path = cpath.clone();
+    let checkpoint = sc.monte_carlo.adaptive.is_none().then(|| Checkpointing {
         run: &identity,
-        figures: settings.figures,
-        last_end: None,
-        last_cost: Duration::ZERO,
-        last_len: 0,
-        writing: None,
+        figures: settings.figures.map(figure_name),
+        writer: BackgroundWriter::new(Arc::new(move |bytes: &[u8]| {
+            io::write_atomic(&write_path, |w| Ok(w.write_all(bytes)?)).map_err(|e| e.to_string())
+        })),
     });
-    let result = {
-        let mut obs = CliObserver {
-            bar: bar.clone(),
-            trials: trials.as_mut(),
-            hist: hist.as_mut(),
-            checkpoint,
-            spans: None,
-            last_progress: None,
-            line_buf: String::new(),
-        };
-        let opts = RunOptions {
-            pool: Some(&pool),
-            resume: start.state.as_ref(),
-        };
-        let result = engine::run_with(&points, &cfg, &opts, &mut obs).map_err(|e| match e {
-            // A state that does not fit the scenario: a bad checkpoint.
-            engine::EngineError::Resume(_) => bad_file(&out.join(CHECKPOINT_FILE), e),
-            e => CliError::runtime(anyhow!(e)),
-        })?;
-        // The last checkpoint write ends before the outputs replace it.
-        if let Some(cp) = obs.checkpoint.as_mut() {
-            cp.finish()
-                .map_err(|e| CliError::runtime(anyhow!("writing the checkpoint failed: {e}")))?;
-        }
-        result
+    let rec_cfg = RecorderConfig {
+        trials: per_trial.then_some(
+            start
+                .trials_bytes
+                .map_or(TrialsStart::Header, TrialsStart::Resume),
+        ),
+        histograms: start.hist,
+        checkpoint,
+        spans: None,
     };
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
-    }
-    if let Some(mut t) = trials {
-        t.sync()
-            .with_context(|| format!("cannot write {}", partial.display()))
-            .map_err(CliError::runtime)?;
-        drop(t);
-        fs::rename(&partial, out.join("trials.csv"))
-            .with_context(|| format!("cannot rename {} to trials.csv", partial.display()))
-            .map_err(CliError::runtime)?;
-    }
-    let figures = write_outputs(sc, &cfg, &result, hist, out, settings)?;
-    remove_if_present(&out.join(CHECKPOINT_FILE))?;
+    let mut rec = RunRecorder::new(sink, rec_cfg)
+        .map_err(|e| CliError::runtime(anyhow!("cannot write {}: {e}", partial.display())))?;
+    let opts = RunOptions {
+        pool: Some(&pool),
+        resume: start.state.as_ref(),
+    };
+    let result = engine::run_with(&points, &cfg, &opts, &mut rec).map_err(|e| match e {
+        // A state that does not fit the scenario: a bad checkpoint.
+        engine::EngineError::Resume(_) => bad_file(&cpath, e),
+        e => CliError::runtime(anyhow!(e)),
+    })?;
+    // The last checkpoint write ends before the outputs replace it.
+    let recorded = rec
+        .finish()
+        .map_err(|e| CliError::runtime(anyhow!("writing the checkpoint failed: {e}")))?;
+    close_sink(recorded.sink, &partial, &out.join("trials.csv"))?;
+    let figures = write_outputs(sc, &cfg, &result, recorded.histograms, out, settings)?;
+    remove_if_present(&cpath)?;
     remove_stale_temporaries(out);
     Ok(RunOutcome { result, figures })
 }
@@ -574,51 +419,37 @@ fn remove_stale_temporaries(out: &Path) {
     }
 }
 
-/// Open trials.csv.partial: a new file with the header, or (resuming) the
-/// existing one truncated to `resume_len` bytes.
-fn open_trials(path: &Path, resume_len: Option<u64>) -> CliResult<TrialsFile> {
+/// Open trials.csv.partial: a new file (the recorder writes the header), or
+/// (resuming) the existing one truncated to `resume_len` bytes.
+fn open_trials(path: &Path, resume_len: Option<u64>) -> CliResult<std::io::BufWriter<fs::File>> {
     let runtime = |e: anyhow::Error| CliError::runtime(e);
-    match resume_len {
-        None => {
-            let f = fs::File::create(path)
-                .with_context(|| format!("cannot create {}", path.display()))
-                .map_err(runtime)?;
-            let mut t = TrialsFile {
-                w: std::io::BufWriter::new(f),
-                bytes: 0,
-            };
-            writeln!(t, "{}", TRIAL_COLUMNS.join(","))
-                .with_context(|| format!("cannot write {}", path.display()))
-                .map_err(runtime)?;
-            Ok(t)
-        }
-        Some(len) => {
-            let mut f = fs::OpenOptions::new()
-                .write(true)
-                .open(path)
-                .with_context(|| format!("cannot open {}", path.display()))
-                .map_err(runtime)?;
-            let have = f
-                .metadata()
-                .with_context(|| format!("cannot read {}", path.display()))
-                .map_err(runtime)?
-                .len();
-            if have < len {
-                return Err(CliError::input(anyhow!(
-                    "{}: {have} bytes, but the checkpoint recorded {len}; the file was truncated or replaced, rerun from the start",
-                    path.display()
-                )));
-            }
-            f.set_len(len)
-                .and_then(|()| f.seek(std::io::SeekFrom::Start(len)).map(|_| ()))
-                .with_context(|| format!("cannot truncate {}", path.display()))
-                .map_err(runtime)?;
-            Ok(TrialsFile {
-                w: std::io::BufWriter::new(f),
-                bytes: len,
-            })
-        }
+    let Some(len) = resume_len else {
+        let f = fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))
+            .map_err(runtime)?;
+        return Ok(std::io::BufWriter::new(f));
+    };
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .with_context(|| format!("cannot open {}", path.display()))
+        .map_err(runtime)?;
+    let have = f
+        .metadata()
+        .with_context(|| format!("cannot read {}", path.display()))
+        .map_err(runtime)?
+        .len();
+    if have < len {
+        return Err(CliError::input(anyhow!(
+            "{}: {have} bytes, but the checkpoint recorded {len}; the file was truncated or replaced, rerun from the start",
+            path.display()
+        )));
     }
+    f.set_len(len)
+        .and_then(|()| f.seek(std::io::SeekFrom::Start(len)).map(|_| ()))
+        .with_context(|| format!("cannot truncate {}", path.display()))
+        .map_err(runtime)?;
+    Ok(std::io::BufWriter::new(f))
 }
 
 /// The stdout report of a finished run (or merge).
@@ -685,59 +516,28 @@ fn bad_file(path: &Path, what: impl std::fmt::Display) -> CliError {
 /// `magsonde run --resume DIR`.
 fn resume(dir: &Path, args: &RunArgs) -> CliResult {
     let cpath = dir.join(CHECKPOINT_FILE);
+    let rpath = dir.join("scenario.resolved.toml");
     if !cpath.is_file() {
-        let resolved = dir.join("scenario.resolved.toml");
-        let adaptive = io::read_text(&resolved)
+        let adaptive = io::read_text(&rpath)
             .ok()
-            .and_then(|t| Scenario::parse(&resolved.display().to_string(), &t).ok())
+            .and_then(|t| Scenario::parse(&rpath.display().to_string(), &t).ok())
             .is_some_and(|sc| sc.monte_carlo.adaptive.is_some());
-        if adaptive && !dir.join("summary.json").is_file() {
-            return Err(bad_file(
-                &cpath,
-                "no checkpoint: an adaptive run (`[monte_carlo.adaptive]`) writes none and cannot be resumed; rerun it",
-            ));
-        }
-        if dir.join("summary.json").is_file() {
-            return Err(bad_file(
-                &cpath,
-                "no checkpoint, and summary.json exists: the run in this directory is complete, nothing to resume",
-            ));
-        }
-        return Err(bad_file(
-            &cpath,
-            "no checkpoint; expected the output directory of an interrupted `magsonde run`",
-        ));
+        let complete = dir.join("summary.json").is_file();
+        return Err(bad_file(&cpath, no_checkpoint_reason(adaptive, complete)));
     }
     let text = io::read_text(&cpath)?;
     let cp = Checkpoint::parse(&text, VERSION).map_err(|e| bad_file(&cpath, e))?;
     drop(text);
-    let rpath = dir.join("scenario.resolved.toml");
-    let resolved = if rpath.is_file() {
-        let t = io::read_text(&rpath)?;
-        let h = magsonde_mc::checkpoint::scenario_hash(&t);
-        if h != cp.run.scenario_hash {
-            return Err(bad_file(
-                &rpath,
-                format!(
-                    "hash {h} differs from the checkpoint's {}: the scenario was edited after the run started; rerun instead",
-                    cp.run.scenario_hash
-                ),
-            ));
-        }
-        t
-    } else {
-        cp.run.scenario_toml.clone()
-    };
-    let sc = Scenario::parse(&rpath.display().to_string(), &resolved).map_err(CliError::input)?;
-    if sc.resolved_toml().map_err(CliError::runtime)? != resolved {
-        return Err(bad_file(
-            &rpath,
-            "does not resolve to itself; expected the scenario.resolved.toml written by `magsonde run`",
-        ));
-    }
-    let cfg = EngineConfig::default();
-    cp.check_run(&sc, &resolved, VERSION, cfg.chunk_size)
-        .map_err(|e| bad_file(&cpath, e))?;
+    let on_disk = rpath.is_file().then(|| io::read_text(&rpath)).transpose()?;
+    let chunk_size = EngineConfig::default().chunk_size;
+    let (resolved, sc) = cp
+        .resume_scenario(&rpath.display().to_string(), on_disk, VERSION, chunk_size)
+        .map_err(|e| match e {
+            ResumeError::Resolved(m) => bad_file(&rpath, m),
+            ResumeError::Scenario(e) => CliError::input(e),
+            ResumeError::Checkpoint(e) => bad_file(&cpath, e),
+            ResumeError::Serialize(e) => CliError::runtime(e),
+        })?;
     let figures = match cp.figures.as_deref() {
         None => None,
         Some("svg") => Some(FigureFormat::Svg),
@@ -804,48 +604,34 @@ fn run_shard(sc: &Scenario, shard: Shard, out: &Path, args: &RunArgs) -> CliResu
     let pool = thread_pool(args.threads)?;
     let cfg = EngineConfig::default();
     let identity = RunIdentity::new(VERSION, &resolved, sc.monte_carlo.seed, cfg.chunk_size);
-    let bar = progress_bar(!args.quiet);
     let tpath = out.join(SHARD_TRIALS_FILE);
     let tmp = out.join(format!(".{SHARD_TRIALS_FILE}.partial"));
-    let mut trials = if sc.monte_carlo.per_trial_output {
-        let f = fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))
-            .map_err(CliError::runtime)?;
-        Some(TrialsFile {
-            w: std::io::BufWriter::new(f),
-            bytes: 0,
-        })
-    } else {
+    let per_trial = sc.monte_carlo.per_trial_output;
+    if !per_trial {
         remove_if_present(&tpath)?;
-        None
-    };
-    let mut spans = Vec::new();
-    let result = {
-        let want_spans = trials.is_some();
-        let mut obs = CliObserver {
-            bar: bar.clone(),
-            trials: trials.as_mut(),
-            hist: None,
-            checkpoint: None,
-            spans: want_spans.then_some((&mut spans, cfg.chunk_size)),
-            last_progress: None,
-            line_buf: String::new(),
-        };
-        engine::run_shard(&points, &cfg, shard, Some(&pool), &mut obs)
-            .map_err(|e| CliError::runtime(anyhow!(e)))?
-    };
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
     }
-    if let Some(mut t) = trials {
-        t.sync()
-            .with_context(|| format!("cannot write {}", tmp.display()))
-            .map_err(CliError::runtime)?;
-        drop(t);
-        fs::rename(&tmp, &tpath)
-            .with_context(|| format!("cannot rename {}", tmp.display()))
-            .map_err(CliError::runtime)?;
-    }
+    let sink = CliSink {
+        bar: progress_bar(!args.quiet),
+        trials: per_trial
+            .then(|| {
+                fs::File::create(&tmp)
+                    .map(std::io::BufWriter::new)
+                    .with_context(|| format!("cannot create {}", tmp.display()))
+                    .map_err(CliError::runtime)
+            })
+            .transpose()?,
+    };
+    let rec_cfg = RecorderConfig {
+        trials: per_trial.then_some(TrialsStart::Bare),
+        spans: per_trial.then_some(cfg.chunk_size),
+        ..RecorderConfig::default()
+    };
+    let mut rec = RunRecorder::new(sink, rec_cfg).map_err(|e| CliError::runtime(anyhow!(e)))?;
+    let result = engine::run_shard(&points, &cfg, shard, Some(&pool), &mut rec)
+        .map_err(|e| CliError::runtime(anyhow!(e)))?;
+    let recorded = rec.finish().map_err(|e| CliError::runtime(anyhow!(e)))?;
+    close_sink(recorded.sink, &tmp, &tpath)?;
+    let spans = recorded.spans;
     let doc = shard_json(
         &identity,
         sc.monte_carlo.per_trial_output.then_some(spans.as_slice()),

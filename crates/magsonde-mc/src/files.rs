@@ -22,6 +22,7 @@ use crate::stats::quantile_type7;
 
 pub mod checkpoint;
 pub mod run;
+pub mod session;
 pub mod shard;
 pub mod simulate;
 

@@ -5,12 +5,48 @@ use std::fmt::Write as _;
 use magsonde_est::calib::{CalLine, CalRecord, Calibration, Estimate, SensorGeometry};
 use magsonde_est::ols::LinearFit;
 use magsonde_est::outliers::{AfterFit, PolicyOutcome};
-use magsonde_study::calibration::ReducedRecord;
+use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
 
 use crate::format::{capitalize, cell, opt_cell, p_value};
 
 const RULE: &str = "==============================================================================";
 const THIN: &str = "------------------------------------------------------------------------------";
+
+/// The readable report of a one-rate calibration ([`text_report`] and, with
+/// a frequency analysis, its one-rate section).
+#[must_use]
+pub fn one_rate_report(
+    name: &str,
+    file: &str,
+    prepared: &PreparedData,
+    result: &OneRateCalibration,
+) -> String {
+    let mut text = text_report(
+        name,
+        file,
+        &prepared.records,
+        prepared.reductions.as_deref(),
+        &result.calibration,
+    );
+    if let Some(f) = &result.frequency {
+        text.push_str(&crate::recorded::one_rate_section(f));
+    }
+    text
+}
+
+/// The warning for robust fits of `lines` that stopped at the iteration
+/// limit `max_iter` (`None` when there are none).
+#[must_use]
+pub fn robust_unconverged_warning(file: &str, lines: &[&str], max_iter: usize) -> Option<String> {
+    (!lines.is_empty()).then(|| {
+        format!(
+            "warning: {file}: robust IRLS of the {} line(s) did not converge in {max_iter} iterations; \
+             the estimates are its last iterate (converged: false): raise --max-iter or use \
+             another outlier policy",
+            lines.join(", "),
+        )
+    })
+}
 
 /// The readable report of one calibration: the reductions of a time
 /// series, a statsmodels-like table per fitted line, the flagged

@@ -4,6 +4,10 @@
 //! `magsonde_est::calib::calibrate`; `magsonde_report::calibration` renders
 //! the readable report.
 
+mod request;
+
+pub use request::{CalibrateRequest, Failure, RequestError, Sensor, Workflow};
+
 use std::path::Path;
 
 use magsonde_est::calib::{

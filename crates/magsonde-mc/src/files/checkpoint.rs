@@ -142,3 +142,78 @@ impl Checkpoint {
         Ok(())
     }
 }
+
+/// Why `--resume` finds no checkpoint in a directory, from what the
+/// directory holds: whether its scenario is adaptive and whether the run is
+/// complete (summary.json exists).
+#[must_use]
+pub fn no_checkpoint_reason(adaptive: bool, complete: bool) -> &'static str {
+    match (adaptive, complete) {
+        (true, false) => {
+            "no checkpoint: an adaptive run (`[monte_carlo.adaptive]`) writes none and cannot be resumed; rerun it"
+        }
+        (_, true) => {
+            "no checkpoint, and summary.json exists: the run in this directory is complete, nothing to resume"
+        }
+        (false, false) => {
+            "no checkpoint; expected the output directory of an interrupted `magsonde run`"
+        }
+    }
+}
+
+/// What is wrong with a run to resume.
+#[derive(Debug, thiserror::Error)]
+pub enum ResumeError {
+    /// scenario.resolved.toml does not fit (the caller names it).
+    #[error("{0}")]
+    Resolved(String),
+    /// The resolved scenario does not parse.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The checkpoint does not fit the scenario (the caller names it).
+    #[error(transparent)]
+    Checkpoint(#[from] FileError),
+    /// The scenario cannot be serialized (a bug, not bad input).
+    #[error(transparent)]
+    Serialize(#[from] toml::ser::Error),
+}
+
+impl Checkpoint {
+    /// The scenario to resume: `on_disk`, the text of scenario.resolved.toml
+    /// (named `file`) if it exists, else the checkpoint's copy; checked
+    /// against the checkpoint's hash, parsed, checked to resolve to itself
+    /// and checked with [`check_run`](Self::check_run). Returns the resolved
+    /// text and the scenario.
+    ///
+    /// # Errors
+    /// [`ResumeError`] says which file is wrong.
+    pub fn resume_scenario(
+        &self,
+        file: &str,
+        on_disk: Option<String>,
+        version: &str,
+        chunk_size: usize,
+    ) -> Result<(String, Scenario), ResumeError> {
+        let resolved = match on_disk {
+            Some(t) => {
+                let h = crate::checkpoint::scenario_hash(&t);
+                if h != self.run.scenario_hash {
+                    return Err(ResumeError::Resolved(format!(
+                        "hash {h} differs from the checkpoint's {}: the scenario was edited after the run started; rerun instead",
+                        self.run.scenario_hash
+                    )));
+                }
+                t
+            }
+            None => self.run.scenario_toml.clone(),
+        };
+        let sc = Scenario::parse(file, &resolved)?;
+        if sc.resolved_toml()? != resolved {
+            return Err(ResumeError::Resolved(
+                "does not resolve to itself; expected the scenario.resolved.toml written by `magsonde run`".into(),
+            ));
+        }
+        self.check_run(&sc, &resolved, version, chunk_size)?;
+        Ok((resolved, sc))
+    }
+}

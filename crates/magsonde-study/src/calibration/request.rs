@@ -1,0 +1,357 @@
+//! [`CalibrateRequest`]: the options of `magsonde calibrate` as typed values,
+//! their validation, the configurations they make and the choice of
+//! workflow. Error messages name the options as the command spells them.
+
+use magsonde_est::calib::{CalibError, CalibrationConfig, SensorGeometry};
+use magsonde_est::ols::{FitConfig, OlsError};
+use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfig, RobustOptions};
+use magsonde_est::rate_models::Latency;
+use magsonde_est::reduce::Reduction;
+
+use super::parse_reduce;
+use crate::input::{ColumnMap, Data, InputError, ReadConfig};
+use crate::recorded::{Pooling, RecordedConfig, RecordedError, group_by_rate};
+
+/// Which of the report's sensors the data come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sensor {
+    /// Orthogonal to the spin axis (Eq 3).
+    Orthogonal,
+    /// At [`CalibrateRequest::mount_deg`] to the spin axis (Eq 4/5).
+    Inclined,
+}
+
+/// The options of one calibration (`magsonde calibrate`).
+#[derive(Debug, Clone)]
+pub struct CalibrateRequest {
+    /// Sensor geometry.
+    pub sensor: Sensor,
+    /// Nominal mount angle θ2 of an inclined sensor (degrees).
+    pub mount_deg: f64,
+    /// Field magnitude |M|.
+    pub field: f64,
+    /// Outlier policy of both lines.
+    pub outliers: OutlierPolicy,
+    /// Outlier policy of the average line (overrides `outliers`).
+    pub outliers_average: Option<OutlierPolicy>,
+    /// Outlier policy of the amplitude line (overrides `outliers`).
+    pub outliers_amplitude: Option<OutlierPolicy>,
+    /// Reduction names of a time series ([`parse_reduce`]); `None`: sine3.
+    pub reduce: Option<String>,
+    /// Spin frequency (Hz) of a time series without a spin_hz column.
+    pub spin_hz: Option<f64>,
+    /// Confidence level of every interval.
+    pub conf_level: f64,
+    /// Records whose spin rates differ by at most this fraction are one rate.
+    pub rate_tolerance: f64,
+    /// Also calibrate a multi-rate recording as one pooled set.
+    pub pooling: Pooling,
+    /// Known encoder offset of the roll reference (degrees).
+    pub roll_offset_deg: Option<f64>,
+    /// Latency of the phase model: `free` or seconds.
+    pub latency: String,
+    /// Iteration limit of robust IRLS.
+    pub max_iter: usize,
+    /// Field delimiter of the data files: `,`, `;` or `tab`.
+    pub delimiter: Option<String>,
+    /// Column renames OURS=THEIRS.
+    pub columns: Option<String>,
+    /// Unit of the time column.
+    pub time_unit: Option<String>,
+}
+
+/// What is wrong with a [`CalibrateRequest`] or its data.
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// An option out of range (the message names it).
+    #[error("{0}")]
+    Option(String),
+    /// A reduction name that does not parse.
+    #[error(transparent)]
+    Input(#[from] InputError),
+}
+
+/// Which workflow a data set takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Workflow {
+    /// One spin rate: the one-rate calibration.
+    OneRate,
+    /// Records at several spin rates: a recorded multi-rate experiment.
+    Recorded,
+}
+
+fn bad(m: String) -> RequestError {
+    RequestError::Option(m)
+}
+
+impl CalibrateRequest {
+    /// Check the numeric options before any file is read.
+    ///
+    /// # Errors
+    /// The first option out of range, named with its expected form.
+    pub fn validate(&self) -> Result<(), RequestError> {
+        if !(self.field.is_finite() && self.field > 0.0) {
+            return Err(bad(format!(
+                "--field {}: expected the field magnitude |M| as a finite number > 0",
+                self.field
+            )));
+        }
+        if !(self.conf_level > 0.0 && self.conf_level < 1.0) {
+            return Err(bad(format!(
+                "--conf-level {}: expected a confidence level strictly between 0 and 1, such as 0.95",
+                self.conf_level
+            )));
+        }
+        if self.sensor == Sensor::Inclined {
+            let m = self.mount_deg;
+            let r = m.to_radians();
+            if !m.is_finite() || r.sin().abs() < 1e-9 || r.cos().abs() < 1e-9 {
+                return Err(bad(format!(
+                    "--mount-deg {m}: expected a finite mount angle θ2 with non-zero sine and cosine \
+                     (not 0°, 90° or 180°); use --sensor orthogonal for θ2 = 90°"
+                )));
+            }
+        }
+        if let Some(f) = self.spin_hz
+            && !(f.is_finite() && f > 0.0)
+        {
+            return Err(bad(format!(
+                "--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)"
+            )));
+        }
+        if let Some(r) = &self.reduce {
+            parse_reduce(r)?;
+        }
+        if !(self.rate_tolerance.is_finite() && (0.0..0.5).contains(&self.rate_tolerance)) {
+            return Err(bad(format!(
+                "--rate-tolerance {}: expected a relative tolerance in [0, 0.5), such as 0.01",
+                self.rate_tolerance
+            )));
+        }
+        if self.max_iter < 2 {
+            return Err(bad(format!(
+                "--max-iter {}: expected an iteration limit of at least 2 (the OLS start counts as one)",
+                self.max_iter
+            )));
+        }
+        if let Some(o) = self.roll_offset_deg
+            && !o.is_finite()
+        {
+            return Err(bad(format!(
+                "--roll-offset-deg {o}: expected a finite angle in degrees"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The lab-file options.
+    ///
+    /// # Errors
+    /// A delimiter, column map or time unit that does not parse.
+    pub fn read_config(&self) -> Result<ReadConfig, RequestError> {
+        let delimiter = match self.delimiter.as_deref() {
+            None => None,
+            Some(",") => Some(b','),
+            Some(";") => Some(b';'),
+            Some("tab") | Some("\t") => Some(b'\t'),
+            Some(d) => {
+                return Err(bad(format!(
+                    "--delimiter {d}: expected one of `,` `;` `tab`"
+                )));
+            }
+        };
+        let columns = match &self.columns {
+            Some(c) => c
+                .parse()
+                .map_err(|e: InputError| bad(format!("--columns {c}: {e}")))?,
+            None => ColumnMap::default(),
+        };
+        let time_unit = match &self.time_unit {
+            Some(u) => Some(
+                u.parse()
+                    .map_err(|e: InputError| bad(format!("--time-unit {u}: {e}")))?,
+            ),
+            None => None,
+        };
+        Ok(ReadConfig {
+            delimiter,
+            columns,
+            time_unit,
+        })
+    }
+
+    /// The sensor geometry.
+    #[must_use]
+    pub fn geometry(&self) -> SensorGeometry {
+        match self.sensor {
+            Sensor::Orthogonal => SensorGeometry::Orthogonal,
+            Sensor::Inclined => SensorGeometry::Inclined {
+                mount_deg: self.mount_deg,
+            },
+        }
+    }
+
+    /// The robust-IRLS controls: the iteration limit, and at the limit the
+    /// last iterate, unconverged.
+    #[must_use]
+    pub fn robust_options(&self) -> RobustOptions {
+        RobustOptions {
+            config: RobustConfig {
+                maxiter: self.max_iter,
+                ..RobustConfig::default()
+            },
+            on_max_iter: OnMaxIter::ReturnUnconverged,
+        }
+    }
+
+    /// The calibration of one data set.
+    #[must_use]
+    pub fn calibration_config(&self) -> CalibrationConfig {
+        CalibrationConfig {
+            field: self.field,
+            geometry: self.geometry(),
+            fit: FitConfig {
+                conf_level: self.conf_level,
+                ..FitConfig::default()
+            },
+            average_outliers: self
+                .outliers_average
+                .clone()
+                .unwrap_or_else(|| self.outliers.clone()),
+            amplitude_outliers: self
+                .outliers_amplitude
+                .clone()
+                .unwrap_or_else(|| self.outliers.clone()),
+        }
+    }
+
+    /// The (level, amplitude) reductions: [`parse_reduce`], default sine3.
+    ///
+    /// # Errors
+    /// Names that do not parse.
+    pub fn reductions(&self) -> Result<(Reduction, Reduction), RequestError> {
+        Ok(match &self.reduce {
+            Some(r) => parse_reduce(r)?,
+            None => (Reduction::Sine3, Reduction::Sine3),
+        })
+    }
+
+    /// The configuration of a recorded multi-rate experiment.
+    ///
+    /// # Errors
+    /// Reductions or a latency that do not parse.
+    pub fn recorded_config(&self) -> Result<RecordedConfig, RequestError> {
+        let (level, amplitude) = self.reductions()?;
+        let mut cfg = RecordedConfig::new(self.geometry());
+        cfg.calibration = self.calibration_config();
+        cfg.level = level;
+        cfg.amplitude = amplitude;
+        cfg.rate_tolerance = self.rate_tolerance;
+        cfg.spin_hz = self.spin_hz;
+        cfg.roll_offset_deg = self.roll_offset_deg;
+        cfg.rate_models.conf_level = self.conf_level;
+        cfg.rate_models.latency = match self.latency.as_str() {
+            "free" => Latency::Free,
+            t => match t.parse::<f64>() {
+                Ok(seconds) if seconds.is_finite() => Latency::Fixed { seconds },
+                _ => {
+                    return Err(bad(format!(
+                        "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
+                    )));
+                }
+            },
+        };
+        cfg.robust = self.robust_options();
+        cfg.pooling = self.pooling;
+        Ok(cfg)
+    }
+
+    /// The workflow of one data file `file`: a time series whose records
+    /// all carry spin rates that fall into several groups is a recorded
+    /// experiment, anything else one rate.
+    ///
+    /// # Errors
+    /// [`spin_hz`](Self::spin_hz) given for a file with a spin_hz column.
+    pub fn workflow(&self, file: &str, data: &Data) -> Result<Workflow, RequestError> {
+        let Data::Series(series) = data else {
+            return Ok(Workflow::OneRate);
+        };
+        if let (Some(given), Some(r)) = (self.spin_hz, series.iter().find(|r| r.spin_hz.is_some()))
+        {
+            return Err(bad(format!(
+                "{file}:{}: --spin-hz {given} is given but the file has a spin_hz column ({} Hz); \
+                 drop --spin-hz, or the column, to say which is right",
+                r.first_line,
+                r.spin_hz.unwrap_or(given)
+            )));
+        }
+        let spins: Vec<f64> = series.iter().filter_map(|r| r.spin_hz).collect();
+        Ok(
+            if spins.len() == series.len() && group_by_rate(&spins, self.rate_tolerance).len() > 1 {
+                Workflow::Recorded
+            } else {
+                Workflow::OneRate
+            },
+        )
+    }
+}
+
+/// How a calibration failed: `runtime` for a fit that did not converge on
+/// valid data (everything else is bad input), and a hint for the message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Failure {
+    /// A runtime failure, not bad input.
+    pub runtime: bool,
+    /// Appended to "cannot calibrate" (empty or starting with a space).
+    pub hint: &'static str,
+}
+
+impl Failure {
+    /// The failure of a one-rate calibration.
+    #[must_use]
+    pub fn of(e: &CalibError) -> Self {
+        let perfect = matches!(
+            e,
+            CalibError::Fit {
+                error: OlsError::PerfectFit,
+                ..
+            } | CalibError::Outliers {
+                error: OutlierError::Fit {
+                    source: OlsError::PerfectFit,
+                    ..
+                },
+                ..
+            }
+        );
+        Self {
+            runtime: not_converged(e),
+            hint: if perfect {
+                " (the data lie exactly on a line, so no uncertainty can be estimated; \
+                 expected measured, noisy data, not exact values)"
+            } else {
+                ""
+            },
+        }
+    }
+
+    /// The failure of a recorded multi-rate experiment.
+    #[must_use]
+    pub fn of_recorded(e: &RecordedError) -> Self {
+        let runtime = matches!(
+            e,
+            RecordedError::Calibrate { error, .. } | RecordedError::CalibratePooled { error, .. }
+                if not_converged(error)
+        );
+        Self { runtime, hint: "" }
+    }
+}
+
+fn not_converged(e: &CalibError) -> bool {
+    matches!(
+        e,
+        CalibError::Outliers {
+            error: OutlierError::NotConverged { .. },
+            ..
+        }
+    )
+}
