@@ -26,16 +26,10 @@
 //! The verdicts are reported, not enforced: the exit code is 0 unless the
 //! benchmark itself fails.
 
-use std::hint::black_box;
-use std::time::Instant;
-
 use anyhow::Context;
-use magsonde_mc::bench::ReferenceWorkload;
-use magsonde_mc::bench::results::{BenchReport, BenchTimes};
-use magsonde_mc::engine::{self, EngineConfig, NoObserver, RunResult};
+use magsonde_mc::bench::measure::{BenchPlan, measure};
+use magsonde_mc::bench::results::BenchReport;
 use magsonde_mc::scenario::Scenario;
-use magsonde_sim::rng::RecordKey;
-use magsonde_sim::sim::Simulator;
 
 use crate::error::{CliError, CliResult};
 
@@ -93,33 +87,6 @@ fn process_cpu_s() -> Option<f64> {
 }
 
 /// Wall and CPU time of one timed item.
-struct Timer {
-    wall: Instant,
-    cpu: Option<f64>,
-}
-
-impl Timer {
-    fn start() -> Self {
-        Timer {
-            cpu: process_cpu_s(),
-            wall: Instant::now(),
-        }
-    }
-
-    /// Keeps the best (smallest) wall and CPU times in `slot`.
-    fn stop(self, slot: &mut (f64, f64)) {
-        let wall = self.wall.elapsed().as_secs_f64();
-        let cpu = match (self.cpu, process_cpu_s()) {
-            (Some(a), Some(b)) => b - a,
-            _ => f64::NAN,
-        };
-        slot.0 = slot.0.min(wall);
-        // f64::min ignores a NaN.
-        slot.1 = slot.1.min(cpu);
-    }
-}
-
-/// Run `magsonde bench`.
 pub fn run(args: &BenchArgs) -> CliResult {
     if args.trials == 0 || args.loop_trials == 0 || args.repeat == 0 {
         return Err(CliError::input(anyhow::anyhow!(
@@ -136,111 +103,18 @@ pub fn run(args: &BenchArgs) -> CliResult {
         .map_err(CliError::runtime)?;
     sc.override_monte_carlo(Some(args.trials), None)
         .map_err(CliError::runtime)?;
-    let points = sc.points().map_err(CliError::runtime)?;
-    let pool = |n: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .context("cannot start the worker threads")
-            .map_err(CliError::runtime)
-    };
-    let pool_1 = pool(1)?;
-    let pool_n = pool(args.threads.unwrap_or(0))?;
-    let threads = pool_n.current_num_threads();
-    let sim = Simulator::new(sc.sensor.clone(), sc.experiment.record.clone())
-        .map_err(CliError::runtime)?;
-    let general = sim.clone().with_general_kernel();
-    let reference = ReferenceWorkload::report_mc();
-    let per_trial = reference.samples_per_trial();
-    let angles = sc.experiment.record_angles();
-    let cfg = EngineConfig::default();
-    let load_before = proc_field("/proc/loadavg", "");
-
-    let inf = (f64::INFINITY, f64::INFINITY);
-    let (mut t_loop, mut t_block, mut t_general, mut t_1, mut t_n) = (inf, inf, inf, inf, inf);
-    let mut t_serial = inf;
-    let mut t_group = inf;
-    let mut ratio_loop = 0.0;
-    let mut last: Option<RunResult> = None;
-    for _ in 0..args.repeat {
-        let t = Timer::start();
-        let mut sum = 0.0;
-        for i in 0..args.loop_trials {
-            sum += black_box(reference.trial_lockstep(sc.monte_carlo.seed, i)).ratio;
-        }
-        t.stop(&mut t_loop);
-        ratio_loop = sum / args.loop_trials as f64;
-
-        let t = Timer::start();
-        let mut sum = 0.0;
-        for i in 0..args.loop_trials {
-            sum += black_box(reference.trial(sc.monte_carlo.seed, i)).ratio;
-        }
-        t.stop(&mut t_serial);
-        black_box(sum);
-
-        for (slot, s) in [(&mut t_block, &sim), (&mut t_general, &general)] {
-            let t = Timer::start();
-            let mut acc = 0.0;
-            for i in 0..args.loop_trials {
-                for (r, &angle) in angles.iter().enumerate() {
-                    let mut rng = RecordKey::new(1, 0, i, r as u64).rng();
-                    s.stream_outputs(angle, &mut rng, |out| acc += out.iter().sum::<f64>())
-                        .map_err(CliError::runtime)?;
-                }
-            }
-            black_box(acc);
-            t.stop(slot);
-        }
-
-        let t = Timer::start();
-        let mut acc = 0.0;
-        let mut rngs = Vec::with_capacity(angles.len());
-        for i in 0..args.loop_trials {
-            rngs.clear();
-            rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
-            sim.stream_outputs_group(&angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
-                .map_err(CliError::runtime)?;
-        }
-        black_box(acc);
-        t.stop(&mut t_group);
-
-        for (slot, p) in [(&mut t_1, &pool_1), (&mut t_n, &pool_n)] {
-            let t = Timer::start();
-            let res = engine::run_in_pool(p, &points, &cfg, &mut NoObserver)
-                .map_err(CliError::runtime)?;
-            t.stop(slot);
-            last = Some(res);
-        }
-    }
-    let load_after = proc_field("/proc/loadavg", "");
-    let ratio_engine = last.as_ref().and_then(|r| {
-        r.points[0]
-            .rows
-            .iter()
-            .find(|row| row.quantity == "ratio")
-            .and_then(|row| row.mean)
-    });
-    let report = BenchReport::new(BenchTimes {
-        workload: "report-mc (scenarios/bench/report-mc.toml)",
-        samples_per_trial: per_trial,
-        repeat: args.repeat,
-        threads,
-        engine_trials: args.trials,
+    let plan = BenchPlan {
+        trials: args.trials,
         loop_trials: args.loop_trials,
-        lockstep_loop: t_loop,
-        serial_loop: t_serial,
-        block_kernel: t_block,
-        general_kernel: t_general,
-        lockstep_group: t_group,
-        engine_1: t_1,
-        engine_n: t_n,
-        ratio_mean_engine: ratio_engine,
-        ratio_mean_loop: ratio_loop,
-        load_average_before: load_before,
-        load_average_after: load_after,
-        peak_rss_mib: peak_rss_mib(),
-    });
+        repeat: args.repeat,
+        threads: args.threads,
+    };
+    let load_before = proc_field("/proc/loadavg", "");
+    let mut times = measure(&sc, &plan, &process_cpu_s).map_err(CliError::runtime)?;
+    times.load_average_before = load_before;
+    times.load_average_after = proc_field("/proc/loadavg", "");
+    times.peak_rss_mib = peak_rss_mib();
+    let report = BenchReport::new(times);
     if args.json {
         let text = serde_json::to_string_pretty(&report)
             .context("cannot serialize the report")

@@ -38,6 +38,7 @@
 //! - G. Marsaglia, W. W. Tsang, "The ziggurat method for generating random
 //!   variables", *J. Stat. Softw.* 5(8), 2000 (`rand_distr::StandardNormal`).
 
+pub mod measure;
 pub mod results;
 
 use std::f64::consts::TAU;
