@@ -23,17 +23,10 @@ use magsonde_mc::sweep::PointParams;
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{FigureFormat, render_into};
-use magsonde_mc::files::{
-    HISTOGRAMS_FORMAT, HISTOGRAMS_VERSION, HistogramCollector, HistogramFile, MC_HIST_CAP,
-    MC_MAX_POINTS, RunSummary,
-};
+use magsonde_mc::files::{HistogramFile, MC_HIST_CAP, MC_MAX_POINTS, RunSummary};
 use magsonde_report::figures::{McFigureConfig, McInputs, SweepMeta, mc_figures};
 
-/// Name of the histogram file inside the figure folder of a run.
-pub const HISTOGRAMS_FILE: &str = "histograms.json";
-
-/// Name of the figure folder inside a run directory.
-pub const FIGURES_DIR: &str = "figures";
+pub use magsonde_mc::files::{FIGURES_DIR, HISTOGRAMS_FILE};
 
 /// Arguments of `magsonde plot`.
 #[derive(Debug, clap::Args)]
@@ -74,55 +67,6 @@ fn read_required(path: &Path, what: &str) -> CliResult<String> {
     io::read_text(path)
 }
 
-/// Rebuild the histograms from trials.csv (same cap, points and bins as `run`).
-fn histograms_from_trials(path: &Path) -> CliResult<HistogramFile> {
-    let expected = "expected trials.csv written by `magsonde run` \
-                    (sweep_point,trial,estimator,quantity,estimate,ci_low,ci_high)";
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| bad(path, expected, e))?;
-    let headers = rdr.headers().map_err(|e| bad(path, expected, e))?.clone();
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad(path, expected, format!("no column `{name}`")))
-    };
-    let (ip, ie, iq, iv) = (
-        col("sweep_point")?,
-        col("estimator")?,
-        col("quantity")?,
-        col("estimate")?,
-    );
-    let mut coll = HistogramCollector::new();
-    for (line, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| bad(path, expected, e))?;
-        let at = |i: usize| rec.get(i).unwrap_or("");
-        let point: usize = at(ip).parse().map_err(|e| {
-            bad(
-                path,
-                expected,
-                format!("line {}: sweep_point `{}`: {e}", line + 2, at(ip)),
-            )
-        })?;
-        if !HistogramCollector::wants(point, at(iq)) {
-            continue;
-        }
-        let v = at(iv);
-        let value = if v.is_empty() {
-            None
-        } else {
-            Some(v.parse::<f64>().map_err(|e| {
-                bad(
-                    path,
-                    expected,
-                    format!("line {}: estimate `{v}`: {e}", line + 2),
-                )
-            })?)
-        };
-        coll.push(point, at(ie), at(iq), value);
-    }
-    Ok(coll.finish())
-}
-
 /// Read everything the Monte Carlo figures of `run_dir` are drawn from.
 ///
 /// # Errors
@@ -154,33 +98,8 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
     let tpath = run_dir.join("trials.csv");
     let histograms = if hpath.is_file() {
         let expected = "expected the histograms.json written by `magsonde run`";
-        let h: HistogramFile =
-            serde_json::from_str(&io::read_text(&hpath)?).map_err(|e| bad(&hpath, expected, e))?;
-        if h.format != HISTOGRAMS_FORMAT || h.version != HISTOGRAMS_VERSION {
-            return Err(bad(
-                &hpath,
-                expected,
-                format!(
-                    "format `{}` version {}, expected `{HISTOGRAMS_FORMAT}` version {HISTOGRAMS_VERSION}",
-                    h.format, h.version
-                ),
-            ));
-        }
-        for s in &h.histograms {
-            let ok = s.edges.len() == s.counts.len() + 1
-                && s.edges.iter().all(|e| e.is_finite())
-                && s.edges.windows(2).all(|w| w[1] > w[0]);
-            if !ok {
-                return Err(bad(
-                    &hpath,
-                    expected,
-                    format!(
-                        "histogram of point {} {} {}: edges must be finite, increasing and one more than counts",
-                        s.sweep_point, s.estimator, s.quantity
-                    ),
-                ));
-            }
-        }
+        let h =
+            HistogramFile::parse(&io::read_text(&hpath)?).map_err(|e| bad(&hpath, expected, e))?;
         Some(h)
     } else if tpath.is_file() {
         eprintln!(
@@ -188,7 +107,10 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
             hpath.display(),
             tpath.display()
         );
-        Some(histograms_from_trials(&tpath)?)
+        let expected = "expected trials.csv written by `magsonde run` \
+                        (sweep_point,trial,estimator,quantity,estimate,ci_low,ci_high)";
+        let f = std::fs::File::open(&tpath).map_err(|e| bad(&tpath, expected, e))?;
+        Some(HistogramFile::from_trials_csv(f).map_err(|e| bad(&tpath, expected, e))?)
     } else {
         eprintln!(
             "note: neither {} nor {} exists: the distribution figures cannot be redrawn; drawing the sweep figures only",

@@ -3,7 +3,7 @@
 //!
 //! Outputs, in `DIR` (default `out/<scenario name>`):
 //! - `records.csv`: one row per kept sample, with the columns of
-//!   [`RECORD_COLUMNS`];
+//!   [`magsonde_mc::files::simulate::RECORD_COLUMNS`];
 //! - `meta.json`: the scenario as resolved (every default filled in), the
 //!   validated sensor and record models, the seed and trial, per-record truth
 //!   (ideal and filtered DC level and amplitude, filter gain and phase at the
@@ -24,7 +24,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use magsonde_mc::files::simulate::{RECORD_COLUMNS, RecordMeta, SimulateMeta, push_sample_row};
+use magsonde_mc::files::simulate::{SimulateMeta, write_records};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
@@ -112,36 +112,11 @@ fn simulate(
     let sim = Simulator::new(scenario.sensor.clone(), scenario.experiment.record.clone())
         .with_context(|| format!("{file}: the sensor and experiment cannot be simulated"))
         .map_err(CliError::input)?;
-    let spin_hz = scenario.experiment.record.spin_hz();
     let angles = scenario.experiment.record_angles();
     io::ensure_dir(out)?;
-
-    let mut records = Vec::with_capacity(angles.len());
-    let csv_path = out.join("records.csv");
-    io::write_atomic(&csv_path, |w| {
-        writeln!(w, "{}", RECORD_COLUMNS.join(","))?;
-        let mut line = String::new();
-        for (i, &angle) in angles.iter().enumerate() {
-            let true_angle = scenario.experiment.true_angle_deg(angle);
-            let key = RecordKey::new(seed, 0, trial, i as u64);
-            let mut rng = key.rng();
-            let mut write_err: Option<anyhow::Error> = None;
-            let summary = sim.stream(true_angle, &mut rng, |s| {
-                if write_err.is_some() {
-                    return;
-                }
-                line.clear();
-                if let Err(e) = push_sample_row(i, angle, spin_hz, &s, &mut line) {
-                    write_err = Some(anyhow::anyhow!(e));
-                } else if let Err(e) = w.write_all(line.as_bytes()) {
-                    write_err = Some(e.into());
-                }
-            })?;
-            if let Some(e) = write_err {
-                return Err(e);
-            }
-            records.push(RecordMeta::new(&sim, i, angle, true_angle, &summary));
-        }
+    let mut records = Vec::new();
+    io::write_atomic(&out.join("records.csv"), |w| {
+        records = write_records(scenario, &sim, seed, trial, w)?;
         Ok(())
     })?;
 

@@ -429,3 +429,82 @@ impl RunSummary {
         }
     }
 }
+
+/// Name of the histogram data file in the figures directory.
+pub const HISTOGRAMS_FILE: &str = "histograms.json";
+/// Name of the figures directory in a run's output directory.
+pub const FIGURES_DIR: &str = "figures";
+
+impl HistogramFile {
+    /// Parse histograms.json: the document, its format and version, and
+    /// every histogram's edges.
+    ///
+    /// # Errors
+    /// What is wrong (the caller names the file and the expected form).
+    pub fn parse(text: &str) -> Result<Self, FileError> {
+        let h: HistogramFile = serde_json::from_str(text).map_err(|e| FileError(e.to_string()))?;
+        if h.format != HISTOGRAMS_FORMAT || h.version != HISTOGRAMS_VERSION {
+            return Err(FileError(format!(
+                "format `{}` version {}, expected `{HISTOGRAMS_FORMAT}` version {HISTOGRAMS_VERSION}",
+                h.format, h.version
+            )));
+        }
+        for s in &h.histograms {
+            let ok = s.edges.len() == s.counts.len() + 1
+                && s.edges.iter().all(|e| e.is_finite())
+                && s.edges.windows(2).all(|w| w[1] > w[0]);
+            if !ok {
+                return Err(FileError(format!(
+                    "histogram of point {} {} {}: edges must be finite, increasing and one more than counts",
+                    s.sweep_point, s.estimator, s.quantity
+                )));
+            }
+        }
+        Ok(h)
+    }
+
+    /// The histogram data rebuilt from the rows of trials.csv read from
+    /// `r`, as [`HistogramCollector`] collects them during a run.
+    ///
+    /// # Errors
+    /// What is wrong (the caller names the file and the expected form).
+    pub fn from_trials_csv<R: std::io::Read>(r: R) -> Result<Self, FileError> {
+        let e = |e: csv::Error| FileError(e.to_string());
+        let mut rdr = csv::Reader::from_reader(r);
+        let headers = rdr.headers().map_err(e)?.clone();
+        let col = |name: &str| {
+            headers
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| FileError(format!("no column `{name}`")))
+        };
+        let (ip, ie, iq, iv) = (
+            col("sweep_point")?,
+            col("estimator")?,
+            col("quantity")?,
+            col("estimate")?,
+        );
+        let mut coll = HistogramCollector::new();
+        for (line, rec) in rdr.records().enumerate() {
+            let rec = rec.map_err(e)?;
+            let at = |i: usize| rec.get(i).unwrap_or("");
+            let point: usize = at(ip).parse().map_err(|e| {
+                FileError(format!("line {}: sweep_point `{}`: {e}", line + 2, at(ip)))
+            })?;
+            if !HistogramCollector::wants(point, at(iq)) {
+                continue;
+            }
+            let v = at(iv);
+            let value =
+                if v.is_empty() {
+                    None
+                } else {
+                    Some(v.parse::<f64>().map_err(|e| {
+                        FileError(format!("line {}: estimate `{v}`: {e}", line + 2))
+                    })?)
+                };
+            coll.push(point, at(ie), at(iq), value);
+        }
+        Ok(coll.finish())
+    }
+}

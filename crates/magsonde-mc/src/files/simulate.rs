@@ -156,3 +156,58 @@ impl<'a> SimulateMeta<'a> {
         }
     }
 }
+
+/// Why [`write_records`] stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteRecordsError {
+    /// The writer failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// The simulation failed.
+    #[error(transparent)]
+    Sim(#[from] magsonde_sim::SimError),
+    /// A sample that is not finite ([`push_sample_row`]).
+    #[error("{0}")]
+    Row(String),
+}
+
+/// Simulate every record of `scenario` for (`seed`, `trial`) with `sim` and
+/// write records.csv (the header, then a row per kept sample) into `w`;
+/// returns each record's meta.json entry.
+///
+/// # Errors
+/// [`WriteRecordsError`]; the writer may hold part of the file.
+pub fn write_records(
+    scenario: &Scenario,
+    sim: &Simulator,
+    seed: u64,
+    trial: u64,
+    w: &mut dyn std::io::Write,
+) -> Result<Vec<RecordMeta>, WriteRecordsError> {
+    let spin_hz = scenario.experiment.record.spin_hz();
+    let angles = scenario.experiment.record_angles();
+    let mut records = Vec::with_capacity(angles.len());
+    writeln!(w, "{}", RECORD_COLUMNS.join(","))?;
+    let mut line = String::new();
+    for (i, &angle) in angles.iter().enumerate() {
+        let true_angle = scenario.experiment.true_angle_deg(angle);
+        let mut rng = magsonde_sim::rng::RecordKey::new(seed, 0, trial, i as u64).rng();
+        let mut write_err: Option<WriteRecordsError> = None;
+        let summary = sim.stream(true_angle, &mut rng, |s| {
+            if write_err.is_some() {
+                return;
+            }
+            line.clear();
+            if let Err(e) = push_sample_row(i, angle, spin_hz, &s, &mut line) {
+                write_err = Some(WriteRecordsError::Row(e));
+            } else if let Err(e) = w.write_all(line.as_bytes()) {
+                write_err = Some(e.into());
+            }
+        })?;
+        if let Some(e) = write_err {
+            return Err(e);
+        }
+        records.push(RecordMeta::new(sim, i, angle, true_angle, &summary));
+    }
+    Ok(records)
+}
