@@ -19,9 +19,8 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-use magsonde_mc::checkpoint::RunIdentity;
 use magsonde_mc::engine::{self, EngineConfig, ShardResult};
-use magsonde_mc::scenario::Scenario;
+use magsonde_mc::files::checkpoint::ResumeError;
 
 use magsonde_mc::files::run::TRIAL_COLUMNS;
 use magsonde_mc::files::shard::{
@@ -29,7 +28,7 @@ use magsonde_mc::files::shard::{
     check_trial_rows, merged_histograms, order_shards, trials_pieces,
 };
 
-use crate::cmd::run::{RunSettings, VERSION, print_report, read_shard, write_outputs};
+use crate::cmd::run::{RunSettings, VERSION, Workers, print_report, read_shard, write_outputs};
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::FigureFormat;
@@ -112,32 +111,21 @@ pub fn run(args: &MergeArgs) -> CliResult {
     let mut slots: Vec<Option<(PathBuf, ShardFile)>> = shards.into_iter().map(Some).collect();
     let shards: Vec<(PathBuf, ShardFile)> = order.iter().filter_map(|&i| slots[i].take()).collect();
     let dir0 = shards[0].0.clone();
-    let run0 = shards[0].1.run.clone();
     let file0 = dir0.join(SHARD_FILE);
-    let sc = Scenario::parse(
-        &format!("{} (scenario)", file0.display()),
-        &run0.scenario_toml,
-    )
-    .map_err(CliError::input)?;
-    if sc.resolved_toml().map_err(CliError::runtime)? != run0.scenario_toml {
-        return Err(bad(
-            &file0,
-            "its scenario does not resolve to itself; expected a shard written by `magsonde run --shard`",
-        ));
-    }
     let cfg = EngineConfig::default();
-    let want = RunIdentity::new(
-        VERSION,
-        &run0.scenario_toml,
-        sc.monte_carlo.seed,
-        cfg.chunk_size,
-    );
-    if let Some(m) = want.mismatch(&run0) {
-        return Err(bad(
-            &file0,
-            format!("does not match its own scenario ({m})"),
-        ));
-    }
+    let sc = shards[0]
+        .1
+        .scenario(
+            &format!("{} (scenario)", file0.display()),
+            VERSION,
+            cfg.chunk_size,
+        )
+        .map_err(|e| match e {
+            ResumeError::Resolved(m) => bad(&file0, m),
+            ResumeError::Scenario(e) => CliError::input(e),
+            ResumeError::Checkpoint(e) => bad(&file0, e),
+            ResumeError::Serialize(e) => CliError::runtime(e),
+        })?;
     let points = sc.points().map_err(CliError::input)?;
     let (dirs, (spans, results)): (Vec<PathBuf>, (Vec<_>, Vec<ShardResult>)) = shards
         .into_iter()
@@ -157,7 +145,7 @@ pub fn run(args: &MergeArgs) -> CliResult {
         merge_trials(&out, &dirs, &spans, &results)?;
     }
     let settings = RunSettings {
-        threads: None,
+        workers: Workers::CurrentPool,
         progress_bar: false,
         figures: (!args.no_plots).then_some(args.format),
         distributions: true,

@@ -201,8 +201,8 @@ fn figure_name(f: FigureFormat) -> &'static str {
 /// How [`run_scenario`] runs a scenario and which figures it draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunSettings {
-    /// Worker threads; `None` = all cores. Results do not depend on it.
-    pub threads: Option<usize>,
+    /// Where the engine runs. Results do not depend on it.
+    pub workers: Workers,
     /// Show the progress bar (only when stderr is a terminal).
     pub progress_bar: bool,
     /// Draw the figures into `DIR/figures/` in this format (and write
@@ -214,6 +214,15 @@ pub struct RunSettings {
     pub distributions: bool,
 }
 
+/// Where [`run_scenario`] runs the engine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Workers {
+    /// A pool of its own with this many threads (`None`: all cores).
+    Threads(Option<usize>),
+    /// The current rayon pool (the caller's `install`).
+    CurrentPool,
+}
+
 /// What [`run_scenario`] produced.
 #[derive(Debug)]
 pub struct RunOutcome {
@@ -223,7 +232,8 @@ pub struct RunOutcome {
     pub figures: Vec<PathBuf>,
 }
 
-fn thread_pool(threads: Option<usize>) -> CliResult<rayon::ThreadPool> {
+/// A rayon pool of `threads` workers (`None`: all cores).
+pub fn thread_pool(threads: Option<usize>) -> CliResult<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -354,7 +364,10 @@ fn execute(
     start: Start,
 ) -> CliResult<RunOutcome> {
     let points = sc.points().map_err(CliError::input)?;
-    let pool = thread_pool(settings.threads)?;
+    let pool = match settings.workers {
+        Workers::Threads(n) => Some(thread_pool(n)?),
+        Workers::CurrentPool => None,
+    };
     let cfg = EngineConfig::default();
     let identity = RunIdentity::new(VERSION, resolved, sc.monte_carlo.seed, cfg.chunk_size);
     let partial = out.join(TRIALS_PARTIAL);
@@ -387,7 +400,7 @@ fn execute(
     let mut rec = RunRecorder::new(sink, rec_cfg)
         .map_err(|e| CliError::runtime(anyhow!("cannot write {}: {e}", partial.display())))?;
     let opts = RunOptions {
-        pool: Some(&pool),
+        pool: pool.as_ref(),
         resume: start.state.as_ref(),
     };
     let result = engine::run_with(&points, &cfg, &opts, &mut rec).map_err(|e| match e {
@@ -499,7 +512,7 @@ pub fn run(args: &RunArgs) -> CliResult {
         return run_shard(&sc, shard, &out, args);
     }
     let settings = RunSettings {
-        threads: args.threads,
+        workers: Workers::Threads(args.threads),
         progress_bar: !args.quiet,
         figures: (!args.no_plots).then_some(args.format),
         distributions: true,
@@ -564,7 +577,7 @@ fn resume(dir: &Path, args: &RunArgs) -> CliResult {
         cp.trials_total
     );
     let settings = RunSettings {
-        threads: args.threads,
+        workers: Workers::Threads(args.threads),
         progress_bar: !args.quiet,
         figures,
         distributions: true,
@@ -639,16 +652,7 @@ fn run_shard(sc: &Scenario, shard: Shard, out: &Path, args: &RunArgs) -> CliResu
     )
     .map_err(CliError::runtime)?;
     write_text(&out.join(SHARD_FILE), &doc)?;
-    let (chunks, trials): (usize, u64) = result.points.iter().fold((0, 0), |(c, t), p| {
-        (
-            c + p.states.len(),
-            t + p
-                .states
-                .iter()
-                .map(|s| s.accs.first().map_or(0, |a| a.trials()))
-                .sum::<u64>(),
-        )
-    });
+    let (chunks, trials) = result.totals();
     println!(
         "shard {shard}: {chunks} chunks, {trials} trials over {} sweep points",
         result.points.len()

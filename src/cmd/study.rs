@@ -50,7 +50,9 @@ use magsonde_report::study::{
 };
 use magsonde_study::discrepancy::{self, Hypothesis, HypothesisRun, TrialPolicy};
 
-use crate::cmd::run::{RunSettings, run_scenario};
+use rayon::prelude::*;
+
+use crate::cmd::run::{RunOutcome, RunSettings, Workers, run_scenario, thread_pool};
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::plots::{FigureFormat, link, render_into, write_html_report};
@@ -146,39 +148,46 @@ pub fn run(args: &StudyArgs) -> CliResult {
     progress.say("inverse fits of data sets 2 and 4");
     let inverse = discrepancy::inverse_fits(&rep).map_err(CliError::runtime)?;
 
-    // 3. Hypotheses.
-    let mut runs = Vec::new();
-    for (hypothesis, scenario) in
-        discrepancy::hypothesis_scenarios(trials).map_err(CliError::runtime)?
-    {
-        let stem = hypothesis.stem();
-        let dir = out.join("hypotheses").join(stem);
+    // 3. Hypotheses: every scenario at once on one pool; the results (and
+    // so every file) do not depend on the thread count or the order.
+    let scenarios = discrepancy::hypothesis_scenarios(trials).map_err(CliError::runtime)?;
+    for (hypothesis, scenario) in &scenarios {
         progress.say(&format!(
-            "hypothesis {stem}: {} sweep point(s), {} trials each",
+            "hypothesis {}: {} sweep point(s), {} trials each",
+            hypothesis.stem(),
             scenario
                 .sweep
                 .as_ref()
                 .map_or(1, magsonde_mc::sweep::Sweep::len),
             scenario.monte_carlo.trials
         ));
-        let settings = RunSettings {
-            threads: args.threads,
-            progress_bar: false,
-            figures: Some(args.format),
-            distributions: false,
-        };
-        let outcome = run_scenario(&scenario, &dir, &settings)?;
-        let figures: Vec<String> = outcome.figures.iter().map(|p| link(&out, p)).collect();
-        runs.push((
-            HypothesisRun {
-                hypothesis,
-                scenario,
-                result: outcome.result,
-            },
-            link(&out, &dir),
-            figures,
-        ));
     }
+    let settings = RunSettings {
+        workers: Workers::CurrentPool,
+        progress_bar: false,
+        figures: Some(args.format),
+        distributions: false,
+    };
+    let dir_of = |h: Hypothesis| out.join("hypotheses").join(h.stem());
+    let outcomes: Vec<CliResult<RunOutcome>> = thread_pool(args.threads)?.install(|| {
+        scenarios
+            .par_iter()
+            .map(|(h, sc)| run_scenario(sc, &dir_of(*h), &settings))
+            .collect()
+    });
+    let mut runs = Vec::with_capacity(scenarios.len());
+    for ((hypothesis, scenario), outcome) in scenarios.into_iter().zip(outcomes) {
+        let outcome = outcome?;
+        let figures: Vec<String> = outcome.figures.iter().map(|p| link(&out, p)).collect();
+        let dir = link(&out, &dir_of(hypothesis));
+        let run = HypothesisRun {
+            hypothesis,
+            scenario,
+            result: outcome.result,
+        };
+        runs.push((run, dir, figures));
+    }
+    progress.say("hypotheses done");
 
     // 4. Frequency experiment: the phase lag.
     let mut lag = None;

@@ -124,6 +124,23 @@ pub struct ShardResult {
     pub points: Vec<ShardPoint>,
 }
 
+impl ShardResult {
+    /// The chunks the shard ran and their trials, over every sweep point.
+    #[must_use]
+    pub fn totals(&self) -> (usize, u64) {
+        self.points.iter().fold((0, 0), |(c, t), p| {
+            (
+                c + p.states.len(),
+                t + p
+                    .states
+                    .iter()
+                    .map(|s| s.accs.first().map_or(0, |a| a.trials()))
+                    .sum::<u64>(),
+            )
+        })
+    }
+}
+
 /// Run one shard of a fixed-count run: at every sweep point the chunks i with
 /// i mod N = K ([`Shard`]), each into fresh accumulators, handed back per
 /// chunk (nothing is merged: the moment merge is not associative to the last

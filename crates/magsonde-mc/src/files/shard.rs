@@ -8,9 +8,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::ResumeError;
 use super::{FileError, HistogramCollector, MC_MAX_POINTS, check_header};
 use crate::checkpoint::RunIdentity;
 use crate::engine::{RunResult, ShardResult};
+use crate::scenario::Scenario;
 
 /// Name of the shard file in a shard's output directory.
 pub const SHARD_FILE: &str = "shard.json";
@@ -77,6 +79,37 @@ pub struct ShardFile {
     pub trials_csv: Option<Vec<TrialsSpan>>,
     /// The chunk states.
     pub result: ShardResult,
+}
+
+impl ShardFile {
+    /// The scenario of the run, from the shard's copy (named `file`):
+    /// parsed, checked to resolve to itself and to match the shard's run
+    /// identity for program `version` and chunk size `chunk_size`.
+    ///
+    /// # Errors
+    /// [`ResumeError::Resolved`] for a shard whose scenario does not fit it
+    /// (the caller names shard.json).
+    pub fn scenario(
+        &self,
+        file: &str,
+        version: &str,
+        chunk_size: usize,
+    ) -> Result<Scenario, ResumeError> {
+        let toml = &self.run.scenario_toml;
+        let sc = Scenario::parse(file, toml)?;
+        if sc.resolved_toml()? != *toml {
+            return Err(ResumeError::Resolved(
+                "its scenario does not resolve to itself; expected a shard written by `magsonde run --shard`".into(),
+            ));
+        }
+        let want = RunIdentity::new(version, toml, sc.monte_carlo.seed, chunk_size);
+        if let Some(m) = want.mismatch(&self.run) {
+            return Err(ResumeError::Resolved(format!(
+                "does not match its own scenario ({m})"
+            )));
+        }
+        Ok(sc)
+    }
 }
 
 impl ShardFile {
