@@ -5,7 +5,6 @@
 //! terminal and exit codes. Exit codes: 0 success, 2 bad input (file, key,
 //! argument), 1 runtime failure.
 
-mod budget;
 mod cmd;
 mod error;
 mod io;

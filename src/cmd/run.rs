@@ -56,6 +56,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
+use magsonde_mc::budget::check_run;
 use magsonde_mc::checkpoint::RunIdentity;
 use magsonde_mc::engine::{
     self, EngineConfig, Progress, ResumeState, RunOptions, RunResult, Shard,
@@ -499,7 +500,9 @@ pub fn run(args: &RunArgs) -> CliResult {
     // Validate the sweep points and the size of the work before anything is
     // written.
     let points = sc.points().map_err(CliError::input)?;
-    crate::budget::check_run(&file, &points, args.force).map_err(CliError::input)?;
+    if !args.force {
+        check_run(&file, &points).map_err(CliError::input)?;
+    }
     drop(points);
     for w in &sc.warnings {
         eprintln!("warning: {file}: {w}");

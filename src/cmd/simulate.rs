@@ -24,6 +24,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use magsonde_mc::budget::check_simulate;
 use magsonde_mc::files::simulate::{SimulateMeta, write_records};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::rng::RecordKey;
@@ -78,7 +79,9 @@ pub fn run(args: &SimulateArgs) -> CliResult {
     let text = io::read_text(&args.scenario)?;
     let file = args.scenario.display().to_string();
     let scenario = Scenario::parse(&file, &text).map_err(CliError::input)?;
-    crate::budget::check_simulate(&file, &scenario, args.force).map_err(CliError::input)?;
+    if !args.force {
+        check_simulate(&file, &scenario).map_err(CliError::input)?;
+    }
     let out = args
         .out
         .clone()

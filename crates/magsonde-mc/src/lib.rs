@@ -113,6 +113,7 @@
 pub mod adaptive;
 pub mod analysis;
 pub mod bench;
+pub mod budget;
 pub mod checkpoint;
 pub mod design_check;
 pub mod engine;

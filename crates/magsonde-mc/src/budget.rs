@@ -1,4 +1,4 @@
-//! Up-front work limits: a scenario whose run would simulate an absurd number
+//! Up-front work limits of the `magsonde` binary: a scenario whose run would simulate an absurd number
 //! of samples, or whose `records.csv` would fill a disk, is refused before any
 //! work starts (bad input, exit 2), with the estimate, unless `--force`.
 //!
@@ -17,8 +17,14 @@
 //! `records.csv` row per kept sample; its size is estimated at
 //! [`BYTES_PER_CSV_ROW`] bytes a row.
 
-use anyhow::anyhow;
-use magsonde_mc::scenario::Scenario;
+use crate::scenario::Scenario;
+use crate::sweep::SweepPoint;
+
+/// A run or simulation over the limits: the estimate, the limit and how to
+/// go on.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct BudgetError(pub String);
 
 /// Most simulated samples (internal filter steps) a run may take without
 /// `--force`: 10¹², several hours on a fast machine.
@@ -49,20 +55,16 @@ fn trials(sc: &Scenario) -> f64 {
 }
 
 /// Refuse a `magsonde run` of these sweep points whose estimated work exceeds
-/// [`MAX_SIMULATED_SAMPLES`], unless `force`.
+/// [`MAX_SIMULATED_SAMPLES`] (the caller skips it for `--force`).
 ///
 /// # Errors
 /// The estimate, the limit and how to go on.
-pub fn check_run(
-    file: &str,
-    points: &[(magsonde_mc::sweep::SweepPoint, Scenario)],
-    force: bool,
-) -> anyhow::Result<()> {
+pub fn check_run(file: &str, points: &[(SweepPoint, Scenario)]) -> Result<(), BudgetError> {
     let total: f64 = points
         .iter()
         .map(|(_, sc)| trials(sc) * samples_per_trial(sc))
         .sum();
-    if total > MAX_SIMULATED_SAMPLES && !force {
+    if total > MAX_SIMULATED_SAMPLES {
         let first = points.first().map(|(_, sc)| sc);
         let detail = first.map_or_else(String::new, |sc| {
             let rec = &sc.experiment.record;
@@ -76,41 +78,39 @@ pub fn check_run(
                 rec.oversampling()
             )
         });
-        return Err(anyhow!(
+        return Err(BudgetError(format!(
             "{file}: the run would simulate about {total:.3e} samples{detail}, more than the limit of \
              {MAX_SIMULATED_SAMPLES:.0e}; expected fewer trials (`--trials N` or `monte_carlo.trials`), \
              shorter records or fewer sweep points, or pass --force to run it anyway"
-        ));
+        )));
     }
     Ok(())
 }
 
 /// Refuse a `magsonde simulate` whose work exceeds [`MAX_SIMULATED_SAMPLES`]
-/// or whose `records.csv` would exceed [`MAX_RECORDS_CSV_BYTES`], unless `force`.
+/// or whose `records.csv` would exceed [`MAX_RECORDS_CSV_BYTES`] (the caller
+/// skips it for `--force`).
 ///
 /// # Errors
 /// The estimate, the limit and how to go on.
-pub fn check_simulate(file: &str, sc: &Scenario, force: bool) -> anyhow::Result<()> {
-    if force {
-        return Ok(());
-    }
+pub fn check_simulate(file: &str, sc: &Scenario) -> Result<(), BudgetError> {
     let total = samples_per_trial(sc);
     if total > MAX_SIMULATED_SAMPLES {
-        return Err(anyhow!(
+        return Err(BudgetError(format!(
             "{file}: simulating the records would take about {total:.3e} samples, more than the limit of \
              {MAX_SIMULATED_SAMPLES:.0e}; expected shorter records or fewer angles, or pass --force"
-        ));
+        )));
     }
     let records =
         sc.experiment.angles_deg.len() as f64 * f64::from(sc.experiment.records_per_angle);
     let bytes = records * sc.experiment.record.kept_samples() as f64 * BYTES_PER_CSV_ROW;
     if bytes > MAX_RECORDS_CSV_BYTES {
-        return Err(anyhow!(
+        return Err(BudgetError(format!(
             "{file}: records.csv would be about {bytes:.3e} bytes ({records} records × {} samples × ~{BYTES_PER_CSV_ROW} bytes a row), \
              more than the limit of {MAX_RECORDS_CSV_BYTES:.0e} bytes; expected shorter records (`experiment.cycles` or \
              `experiment.samples`) or fewer angles, or pass --force",
             sc.experiment.record.kept_samples()
-        ));
+        )));
     }
     Ok(())
 }
