@@ -405,3 +405,97 @@ fn adaptive_runs_cannot_be_sharded_or_resumed() {
     run(&pts, &cfg(), &mut rec).unwrap();
     assert!(rec.checkpoints.is_empty());
 }
+
+/// The sink of the recorder tests: the trials text in memory.
+#[derive(Default)]
+struct MemSink {
+    trials: Vec<u8>,
+    synced: usize,
+}
+
+impl magsonde_mc::files::session::RunSink for MemSink {
+    fn append_trials(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.trials.extend_from_slice(bytes);
+        Ok(())
+    }
+    fn sync_trials(&mut self) -> Result<(), String> {
+        self.synced = self.trials.len();
+        Ok(())
+    }
+}
+
+/// The run recorder writes trials.csv with its header, checkpoints the
+/// length synced so far, and a checkpoint it writes resumes to the same rows.
+#[test]
+fn run_recorder_writes_trials_and_checkpoints() {
+    use magsonde_mc::checkpoint::RunIdentity;
+    use magsonde_mc::files::checkpoint::Checkpoint;
+    use magsonde_mc::files::run::TRIAL_COLUMNS;
+    use magsonde_mc::files::session::{
+        BackgroundWriter, Checkpointing, RecorderConfig, RunRecorder, TrialsStart,
+    };
+    use std::sync::{Arc, Mutex};
+
+    let pts = points();
+    let cfg = cfg();
+    let identity = RunIdentity::new("test", SCENARIO, pts[0].1.monte_carlo.seed, cfg.chunk_size);
+    let docs: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let sink_docs = Arc::clone(&docs);
+    let rec_cfg = RecorderConfig {
+        trials: Some(TrialsStart::Header),
+        checkpoint: Some(Checkpointing {
+            run: &identity,
+            figures: None,
+            writer: BackgroundWriter::new(Arc::new(move |b: &[u8]| {
+                sink_docs.lock().unwrap().push(b.to_vec());
+                Ok(())
+            })),
+        }),
+        ..RecorderConfig::default()
+    };
+    let mut rec = RunRecorder::new(MemSink::default(), rec_cfg).unwrap();
+    let opts = RunOptions::default();
+    run_with(&pts, &cfg, &opts, &mut rec).unwrap();
+    let recorded = rec.finish().unwrap();
+    let text = String::from_utf8(recorded.sink.trials).unwrap();
+    let header = format!("{}\n", TRIAL_COLUMNS.join(","));
+    assert!(text.starts_with(&header));
+    // 3 points × 130 trials × 2 estimators × at least one quantity.
+    assert!(text.lines().count() > 3 * 130 * 2);
+    let docs = docs.lock().unwrap();
+    // The first wave is always checkpointed (nothing to throttle yet).
+    assert!(!docs.is_empty());
+    let cp = Checkpoint::parse(std::str::from_utf8(&docs[0]).unwrap(), "test").unwrap();
+    let len = cp.trials_csv_bytes.unwrap() as usize;
+    assert!(len > header.len() && len <= text.len());
+    assert!(text[..len].ends_with('\n'));
+}
+
+/// A shard's recorder records each chunk's byte range of its rows.
+#[test]
+fn run_recorder_records_shard_spans() {
+    use magsonde_mc::files::session::{RecorderConfig, RunRecorder, TrialsStart};
+
+    let pts = points();
+    let cfg = cfg();
+    let rec_cfg = RecorderConfig {
+        trials: Some(TrialsStart::Bare),
+        spans: Some(cfg.chunk_size),
+        ..RecorderConfig::default()
+    };
+    let mut rec = RunRecorder::new(MemSink::default(), rec_cfg).unwrap();
+    let shard: Shard = "1/3".parse().unwrap();
+    run_shard(&pts, &cfg, shard, None, &mut rec).unwrap();
+    let recorded = rec.finish().unwrap();
+    let spans = recorded.spans;
+    assert!(!spans.is_empty());
+    assert_eq!(spans[0].start, 0);
+    for w in spans.windows(2) {
+        assert_eq!(w[0].end, w[1].start);
+    }
+    assert_eq!(
+        spans.last().unwrap().end as usize,
+        recorded.sink.trials.len()
+    );
+    assert!(spans.iter().all(|s| s.chunk % 3 == 1));
+}
