@@ -113,7 +113,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_plots: bool,
     /// Run even when the estimated work exceeds the limit of
-    /// `crate::budget::MAX_SIMULATED_SAMPLES` (10^12 simulated samples).
+    /// `magsonde_mc::budget::MAX_SIMULATED_SAMPLES` (10^12 simulated samples).
     #[arg(long)]
     pub force: bool,
     /// Continue the interrupted run in DIR from DIR/checkpoint.json (same
