@@ -81,3 +81,40 @@ fn no_form_holds_a_non_finite_number() {
         FiellerSet::WholeLine
     );
 }
+
+#[test]
+fn a_zero_discriminant_with_an_insignificant_denominator_is_the_whole_line() {
+    // s_a = v_a = 0 and A = s_v² − q² v_v = 0.01 − 4 < 0: B = C = 0, so D = 0 exactly,
+    // the third form (A ≤ 0, D ≤ 0). By the definition every ρ satisfies
+    // (0 − ρ s_v)² ≤ q² ρ² v_v, i.e. ρ² A ≤ 0: the whole line, not a complement of an
+    // empty interval.
+    let (s_a, v_a, s_v, v_v, q, k) = (0.0, 0.0, 0.1, 1.0, 2.0, 1.0);
+    assert_eq!(
+        FiellerSet::for_ratio(s_a, v_a, s_v, v_v, q, k),
+        FiellerSet::WholeLine
+    );
+    for rho in [-1e6, -1.0, 0.0, 0.5, 1e6] {
+        assert!(in_set_by_definition(rho, s_a, v_a, s_v, v_v, q, k));
+    }
+}
+
+#[test]
+fn a_bounded_interval_with_one_overflowing_end_is_the_whole_line() {
+    // C = s_a² − q² v_a = 1 − 4·0.25 = 0, so one root is 0 and the other is
+    // −B/A = 2 s_a s_v / (s_v² − q² v_v) ≈ 2e100; times k = 1e300 it overflows.
+    // The bounded interval [0, ≈2e400] is reported as the whole line, its superset.
+    let (s_a, v_a, s_v, v_v, q, k): (f64, f64, f64, f64, f64, f64) =
+        (1.0, 0.25, 1e-100, 1e-210, 2.0, 1e300);
+    let a = s_v * s_v - q * q * v_v;
+    assert!(a > 0.0 && (2.0 * s_a * s_v / a * k).is_infinite());
+    assert_eq!(
+        FiellerSet::for_ratio(s_a, v_a, s_v, v_v, q, k),
+        FiellerSet::WholeLine
+    );
+    // The same ratio with k = 1e-300: both ends finite, a bounded interval from 0.
+    let set = FiellerSet::for_ratio(s_a, v_a, s_v, v_v, q, 1e-300);
+    let (low, high) = set.bounded().unwrap();
+    assert_eq!(low, 0.0);
+    let want = 2.0 * s_a * s_v / a * 1e-300;
+    assert!((high - want).abs() <= 1e-12 * want, "{set:?} vs {want}");
+}

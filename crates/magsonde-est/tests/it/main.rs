@@ -1,7 +1,10 @@
 //! The integration tests of magsonde-est in one binary (one link step), a module
 //! per former test file.
 
+mod calib_closed_forms;
+mod calib_errors;
 mod calib_reference;
+mod calib_robust;
 #[path = "../common/mod.rs"]
 mod common;
 mod design;
