@@ -221,16 +221,11 @@ impl Checkpointer<'_> {
     /// Whether a write is still in flight; a finished one is joined and its
     /// error returned.
     fn busy(&mut self) -> Result<bool, String> {
-        match &self.writing {
-            Some(h) if !h.is_finished() => Ok(true),
-            Some(_) => {
-                let h = self.writing.take().expect("checked");
-                h.join()
-                    .map_err(|_| "the checkpoint writer panicked".to_owned())??;
-                Ok(false)
-            }
-            None => Ok(false),
+        if let Some(h) = self.writing.take_if(|h| h.is_finished()) {
+            h.join()
+                .map_err(|_| "the checkpoint writer panicked".to_owned())??;
         }
+        Ok(self.writing.is_some())
     }
 
     /// Waits for the write in flight, if any.

@@ -1,5 +1,10 @@
 //! The integration tests of the magsonde binary (each test runs the CLI as a user would) in one binary (one link step), a module
 //! per former test file.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "example code: a panic with a message is its error report"
+)]
 
 mod bad_inputs;
 mod bench_cli;

@@ -1,4 +1,9 @@
 //! Throughput of the record reductions (`cargo bench -p magsonde-est --bench reduce`).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "bench code: a panic is how it reports a failure"
+)]
 
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
 use magsonde_est::reduce::{

@@ -1063,7 +1063,7 @@ fn bisect(mut a: f64, mut b: f64, f: &dyn Fn(f64) -> f64) -> f64 {
 }
 
 fn std_normal() -> Normal {
-    Normal::new(0.0, 1.0).expect("standard normal")
+    Normal::standard()
 }
 
 fn chi2_sf(x: f64, dof: usize) -> f64 {
@@ -1423,7 +1423,9 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
         z * z
     };
     if lrt.p_value < cfg.alpha {
-        let best = best_rolloff(a).expect("first_order_scaled is fitted");
+        // `sc` is a roll-off model, so `best_rolloff` finds one unless a criterion is
+        // NaN; then the scaled first-order fit that the test used is the choice.
+        let best = best_rolloff(a).unwrap_or(sc);
         // Evidence: separate gain-only and phase-only tests.
         let sub = |use_gain: bool, use_phase: bool| -> bool {
             let mut c = spec(ModelName::Constant, false);

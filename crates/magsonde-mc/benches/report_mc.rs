@@ -10,6 +10,11 @@
 //! Throughput is in simulated samples (warm-up included) for the loop and
 //! the generator, in trials for the engine. `magsonde bench` reports the same
 //! figures and their ratios in one run (docs/performance.md).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "bench code: a panic is how it reports a failure"
+)]
 
 use criterion::{Criterion, Throughput, black_box, criterion_group, criterion_main};
 use magsonde_mc::bench::ReferenceWorkload;

@@ -325,16 +325,15 @@ impl ReferenceWorkload {
     pub fn trial_lockstep(&self, seed: u64, trial: u64) -> ReferenceTrial {
         let n = self.angles_deg.len();
         let mut reduced = Vec::with_capacity(n);
-        let mut chunks = self.angles_deg.chunks_exact(LOCKSTEP_LANES);
+        let (groups, rest) = self.angles_deg.as_chunks::<LOCKSTEP_LANES>();
         let mut r0 = 0u64;
-        for group in &mut chunks {
-            let angles: &[f64; LOCKSTEP_LANES] = group.try_into().expect("exact chunk");
+        for angles in groups {
             let mut rngs: [_; LOCKSTEP_LANES] =
                 std::array::from_fn(|i| RecordKey::new(seed, 0, trial, r0 + i as u64).rng());
             reduced.extend_from_slice(&self.records_lockstep(angles, &mut rngs));
             r0 += LOCKSTEP_LANES as u64;
         }
-        for &angle in chunks.remainder() {
+        for &angle in rest {
             let mut rng = RecordKey::new(seed, 0, trial, r0).rng();
             reduced.push(self.record(angle, &mut rng));
             r0 += 1;

@@ -6,6 +6,11 @@
 //! ```
 
 #[path = "../tests/common/mod.rs"]
+#[allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "the integration tests' sample data, shared with them"
+)]
 mod common;
 
 use magsonde_plot::{Figure, FigureConfig, Format};

@@ -1,6 +1,11 @@
 //! ns/sample of a report-like record: fs 1000 Hz, spin 10 Hz, first-order
 //! fc 16 Hz (ZOH), σ 0.5 after the filter, 8-bit nearest rounding,
 //! 500 warm-up + 1000 kept samples.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "bench code: a panic is how it reports a failure"
+)]
 
 use criterion::{Criterion, Throughput, black_box, criterion_group, criterion_main};
 use magsonde_sim::{

@@ -849,8 +849,9 @@ impl Simulator {
         }
         let mut r0 = 0;
         if self.uses_block_kernel() {
-            for (ga, gr) in angles.chunks_exact(LANES).zip(rngs.chunks_exact_mut(LANES)) {
-                let ga: &[f64; LANES] = ga.try_into().expect("exact chunk");
+            // The remainder runs below, one record at a time.
+            let (groups, _) = angles.as_chunks::<LANES>();
+            for (ga, gr) in groups.iter().zip(rngs.chunks_exact_mut(LANES)) {
                 self.lanes_group::<FULL, R, _>(ga, gr, flags, |r, ph, b| emit(r0 + r, ph, b));
                 r0 += LANES;
             }

@@ -54,7 +54,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("  spin_hz   n   Sf_avg    Sf_amp    R        U(R)     lag_deg  U(lag)");
             for r in &a.rates {
                 let row = &r.row;
-                let ratio = row.ratio.unwrap();
+                let ratio = row
+                    .ratio
+                    .ok_or_else(|| format!("{name}: no ratio at {} Hz", row.spin_hz))?;
                 let (lag, ul) = row
                     .phase_lag_deg
                     .map_or((f64::NAN, f64::NAN), |p| (p.value, p.u));

@@ -310,7 +310,9 @@ fn number(
     rec: &csv::StringRecord,
     name: &str,
 ) -> Result<f64, InputError> {
-    let i = sheet.col(name).expect("column checked");
+    let i = sheet
+        .col(name)
+        .ok_or_else(|| err!("{file}: missing column `{name}`"))?;
     let cell = rec.get(i).unwrap_or("");
     let v: f64 = cell.parse().map_err(|_| {
         err!(
@@ -387,7 +389,9 @@ pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, Inp
         |line: u64, rec: &csv::StringRecord, name: &str| number(file, &sheet, line, rec, name);
     if is_series {
         let roll = roll_column(file, &sheet)?;
-        let rcol = sheet.col("record").expect("checked");
+        let Some(rcol) = sheet.col("record") else {
+            bail!("{file}: missing column `record`");
+        };
         let mut records: Vec<SeriesRecord> = Vec::new();
         let mut index: BTreeMap<String, usize> = BTreeMap::new();
         for (line, rec) in &sheet.rows {
@@ -534,7 +538,9 @@ pub fn parse_manifest(
     };
     let sheet = read_sheet(mfile, text, &mcfg, &check)?;
     let dir = manifest.parent().unwrap_or(Path::new(""));
-    let fcol = sheet.col("file").expect("checked");
+    let Some(fcol) = sheet.col("file") else {
+        bail!("{mfile}: missing column `file`");
+    };
     // The whole sheet is checked before any data file is asked for.
     let mut rows = Vec::with_capacity(sheet.rows.len());
     let mut seen: BTreeMap<String, u64> = BTreeMap::new();

@@ -802,9 +802,7 @@ pub fn analyze_recording(
         SensorGeometry::Orthogonal => None,
         SensorGeometry::Inclined { mount_deg } => {
             let level = cfg.calibration.fit.conf_level;
-            let z = Normal::new(0.0, 1.0)
-                .expect("standard normal")
-                .inverse_cdf(0.5 + level / 2.0);
+            let z = Normal::standard().inverse_cdf(0.5 + level / 2.0);
             let mut points = Vec::new();
             let mut prev: Option<f64> = None;
             // `rates` is in ascending rate order, as the phase unwrapping needs.

@@ -605,6 +605,11 @@ fn run_fixed(
                 None => start_point(k)?,
             };
             for _ in a..b {
+                #[expect(
+                    clippy::expect_used,
+                    reason = "run_wave returns one result per entry of `chunks`, which holds \
+                              chunks a..b of every entry of `batch`"
+                )]
                 let (res, (_, r)) = outs.next().expect("one result per chunk");
                 let chunk_out = res?;
                 fold_into(&mut cc.totals, &chunk_out.accs)?;

@@ -75,6 +75,10 @@ pub mod packed {
 
     /// `x` as base64 of its little-endian bit patterns. Three values (24
     /// bytes) make 32 digits; the output is the only allocation.
+    #[expect(
+        clippy::expect_used,
+        reason = "every byte pushed is a digit of ALPHABET or `=`, so the text is ASCII"
+    )]
     pub fn encode(x: &[f64]) -> String {
         let mut out = Vec::with_capacity((x.len() * 8).div_ceil(3) * 4);
         let mut triples = x.chunks_exact(3);
@@ -181,9 +185,12 @@ pub mod packed {
                 bytes.len()
             ));
         }
+        // The length is a multiple of 8, so there is no remainder.
         let out: Vec<f64> = bytes
-            .chunks_exact(8)
-            .map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().expect("8 bytes"))))
+            .as_chunks::<8>()
+            .0
+            .iter()
+            .map(|c| f64::from_bits(u64::from_le_bytes(*c)))
             .collect();
         // Canonical: the same values encode to the same text.
         if encode(&out) != s {

@@ -1,5 +1,10 @@
 //! The integration tests of magsonde-sim in one binary (one link step), a module
 //! per former test file.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test code: a panic is how it reports a failure"
+)]
 
 mod adc;
 mod block_kernel;
