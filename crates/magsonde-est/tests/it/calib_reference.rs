@@ -118,6 +118,32 @@ fn joint_mount_fit_matches_scipy_nonlinear_least_squares() {
         REL_ITERATIVE,
         "se θ2",
     );
+    // The whole covariance of (b, Sf, θ₂ in radians) from the same scipy fit, rerun
+    // with the analytic Jacobian of the residuals (`jac=`; the default finite
+    // differences are good to only ~1e-6 in the small correlation b–Sf). The
+    // off-diagonal entries carry the signs of the delta method's Jacobian.
+    let cov = [
+        [
+            0.015073772442441622,
+            0.0008170848618676326,
+            -3.673424858741129e-05,
+        ],
+        [
+            0.0008170848618676306,
+            0.5297126807335121,
+            0.0019345545260952596,
+        ],
+        [
+            -3.6734248587410894e-05,
+            0.0019345545260952596,
+            2.7085307449289134e-05,
+        ],
+    ];
+    for (r, (got, want)) in j.cov.iter().zip(cov).enumerate() {
+        for (c, (&g, w)) in got.iter().zip(want).enumerate() {
+            close(g, w, REL_ITERATIVE, &format!("cov[{r}][{c}]"));
+        }
+    }
 }
 
 #[test]
