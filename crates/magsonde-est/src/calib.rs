@@ -716,14 +716,16 @@ fn bias_mean(
 /// slopes alone:
 ///
 /// ```text
-/// R  = s_amp / |s_avg| · cot θ₂
-/// u₁ = cot²θ₂ · se(s_amp)² / s_avg²,   u₂ = cot²θ₂ · s_amp² · se(s_avg)² / s_avg⁴
+/// R  = s_amp / |s_avg| · k,          k = |cos θ₂| / sin θ₂
+/// u₁ = k² · se(s_amp)² / s_avg²,      u₂ = k² · s_amp² · se(s_avg)² / s_avg⁴
 /// se(R) = √(u₁ + u₂),   ν = (u₁ + u₂)² / (u₁²/ν_amp + u₂²/ν_avg)   (Welch–Satterthwaite)
 /// ```
 ///
 /// Legend: `s_avg`, `s_amp` the slopes of the average and amplitude lines,
 /// `se(·)` their standard errors, `ν_avg`, `ν_amp` their residual degrees of
-/// freedom, θ₂ the mount angle. When u₁ = u₂ = 0 (both lines exact) ν is
+/// freedom, θ₂ the mount angle. k is cot θ₂ for 0° < θ₂ < 90° and keeps
+/// R = Sf_amp/|Sf_avg| (with Sf_avg = s_avg/(|M| cos θ₂) and Sf_amp =
+/// s_amp/(|M| sin θ₂)) for a mount angle in any quadrant. When u₁ = u₂ = 0 (both lines exact) ν is
 /// min(ν_amp, ν_avg). Each slope is `(value, std_error, df)`.
 ///
 /// Returns `(R, se(R), ν)` without checking them for finiteness (the caller
@@ -761,7 +763,9 @@ pub fn ratio_delta(
     if sv == 0.0 {
         return None;
     }
-    let k = 1.0 / th2.tan();
+    // R = Sf_amp/|Sf_avg| = (s_amp/|s_avg|)·|cos θ₂|/sin θ₂ (Sf_avg = s_avg/(|M| cos θ₂),
+    // Sf_amp = s_amp/(|M| sin θ₂)); cot θ₂ only where cos θ₂ > 0.
+    let k = th2.cos().abs() / th2.sin();
     let r = sa / sv * k;
     // ∂R/∂s_amp = k/s_avg, ∂R/∂s_avg = −k s_amp/s_avg²
     let u1 = k * k * vaa / (sv * sv);
@@ -785,7 +789,9 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
     })?;
     let (sv, va) = (avg.slope.value.abs(), avg.slope.std_error.powi(2));
     let (sa, vaa) = (amp.slope.value, amp.slope.std_error.powi(2));
-    let k = 1.0 / th2.tan();
+    // R = Sf_amp/|Sf_avg| = (s_amp/|s_avg|)·|cos θ₂|/sin θ₂ (Sf_avg = s_avg/(|M| cos θ₂),
+    // Sf_amp = s_amp/(|M| sin θ₂)); cot θ₂ only where cos θ₂ > 0.
+    let k = th2.cos().abs() / th2.sin();
     if !(r.is_finite() && se.is_finite() && nu.is_finite() && nu > 0.0) {
         return Err(CalibError::Undefined(format!(
             "the scale-factor ratio overflows (R = {r}, std error {se}, df {nu}); expected slopes \

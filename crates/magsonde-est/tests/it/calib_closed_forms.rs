@@ -200,6 +200,28 @@ fn a_mount_angle_past_90_degrees_mirrors_the_axial_scale_factor_and_its_interval
         c75.sf_amplitude.value,
         REF_RTOL,
     );
+    // The ratio is Sf_amp/|Sf_avg| in every quadrant: the same at 105° as at
+    // 75° (|Sf_avg| and Sf_amp are), and positive.
+    let (r105, r75) = (c105.ratio.unwrap(), c75.ratio.unwrap());
+    assert_scalar(
+        "R = Sf_amp/|Sf_avg|",
+        r105.ratio.value,
+        c105.sf_amplitude.value / sf.value.abs(),
+        REF_RTOL,
+    );
+    assert_scalar(
+        "R at 105° vs 75°",
+        r105.ratio.value,
+        r75.ratio.value,
+        REF_RTOL,
+    );
+    assert_scalar(
+        "se(R) at 105° vs 75°",
+        r105.ratio.std_error,
+        r75.ratio.std_error,
+        REF_RTOL,
+    );
+    assert!(r105.ratio.value > 0.0, "{:?}", r105.ratio);
 }
 
 /// Solves the weighted normal equations `(XᵀWX) β = XᵀWy` by Gaussian
