@@ -567,20 +567,13 @@ fn fit_line(x: &[f64], y: &[f64]) -> DesignResult<ols::LinearFit> {
     ols::fit_line(x, y, &mc_fit_config()).map_err(|e| DesignError::Runtime(e.to_string()))
 }
 
-/// (R̂, se(R̂), Welch df) from the two line fits.
+/// (R̂, se(R̂), Welch df) from the two line fits: `calib::ratio_delta`, the
+/// calibration's own delta method. An average slope of exactly 0 (which
+/// noise never gives) has no ratio: NaN, which rejects nothing.
 fn ratio_of(avg: &ols::LinearFit, amp: &ols::LinearFit, mount_deg: f64) -> (f64, f64, f64) {
-    let t = mount_deg.to_radians().tan().abs();
-    let (sa, sp) = (avg.params[1], amp.params[1]);
-    let r = (sp / sa.abs()) / t;
-    let u1 = (r * amp.bse[1] / sp).powi(2);
-    let u2 = (r * avg.bse[1] / sa).powi(2);
-    let den = u1 * u1 / amp.df_resid as f64 + u2 * u2 / avg.df_resid as f64;
-    let df = if den > 0.0 {
-        (u1 + u2).powi(2) / den
-    } else {
-        (amp.df_resid + avg.df_resid) as f64
-    };
-    (r, (u1 + u2).sqrt(), df)
+    let slope = |f: &ols::LinearFit| (f.params[1], f.bse[1], f.df_resid as f64);
+    magsonde_est::calib::ratio_delta(slope(avg), slope(amp), mount_deg.to_radians())
+        .unwrap_or((f64::NAN, f64::NAN, f64::NAN))
 }
 
 fn mc_se(values: &[f64], predicted: f64, truth: f64) -> McSe {
