@@ -920,7 +920,7 @@ pub fn fit_robust(
 }
 
 /// Median as numpy computes it (mean of the two middle values for even length).
-fn median(v: &mut [f64]) -> f64 {
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n % 2 == 1 {

@@ -1549,22 +1549,14 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
     )
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
     let cst = a.by(ModelName::Constant)?;
     let roll = best_rolloff(a)?;
-    let sg = median(&mut obs.wr.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>());
-    let sp = (!obs.wp.is_empty())
-        .then(|| median(&mut obs.wp.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>()));
+    let sg =
+        crate::outliers::median(&mut obs.wr.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>());
+    let sp = (!obs.wp.is_empty()).then(|| {
+        crate::outliers::median(&mut obs.wp.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>())
+    });
     let rates = cfg.candidate_rates_hz.clone().unwrap_or_else(|| {
         let fmin = obs.f.iter().cloned().fold(f64::INFINITY, f64::min) / 4.0;
         let fmax = obs.f_ref * 4.0;

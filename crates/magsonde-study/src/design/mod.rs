@@ -572,8 +572,11 @@ fn fit_line(x: &[f64], y: &[f64]) -> DesignResult<ols::LinearFit> {
 /// noise never gives) has no ratio: NaN, which rejects nothing.
 fn ratio_of(avg: &ols::LinearFit, amp: &ols::LinearFit, mount_deg: f64) -> (f64, f64, f64) {
     let slope = |f: &ols::LinearFit| (f.params[1], f.bse[1], f.df_resid as f64);
-    magsonde_est::calib::ratio_delta(slope(avg), slope(amp), mount_deg.to_radians())
-        .unwrap_or((f64::NAN, f64::NAN, f64::NAN))
+    magsonde_est::calib::ratio_delta(slope(avg), slope(amp), mount_deg.to_radians()).unwrap_or((
+        f64::NAN,
+        f64::NAN,
+        f64::NAN,
+    ))
 }
 
 fn mc_se(values: &[f64], predicted: f64, truth: f64) -> McSe {
