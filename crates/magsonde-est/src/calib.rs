@@ -103,6 +103,18 @@ pub struct CalRecord {
     pub amplitude: f64,
 }
 
+impl CalRecord {
+    /// The record at θm = `angle_deg` from its reduction: the reduced level
+    /// as the average, the reduced amplitude as the amplitude.
+    pub fn from_reduction(angle_deg: f64, r: &crate::reduce::RecordReduction) -> Self {
+        CalRecord {
+            angle_deg,
+            average: r.average.value,
+            amplitude: r.amplitude.value,
+        }
+    }
+}
+
 /// Which of the report's sensors is being calibrated.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

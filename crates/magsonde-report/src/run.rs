@@ -29,12 +29,7 @@ pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String
         "\n## Sweep points\n\n| point | sweep | trials | \\|H(f_spin)\\| |\n|---|---|---|---|"
     );
     for p in &result.points {
-        let sweep: Vec<String> = p
-            .point
-            .assignments
-            .iter()
-            .map(|(k, v)| format!("{k} = {v}"))
-            .collect();
+        let sweep = assignments(p);
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} |",
@@ -48,13 +43,7 @@ pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String
             crate::format::num(p.filter.spin_gain, 6)
         );
     }
-    if !figures.is_empty() {
-        let _ = writeln!(s, "\n## Figures\n");
-        for f in figures {
-            let name = f.rsplit('/').next().unwrap_or(f);
-            let _ = writeln!(s, "![{name}]({f})\n");
-        }
-    }
+    figure_section(&mut s, figures);
     s
 }
 
@@ -62,13 +51,7 @@ pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String
 /// the title, the text as a code block, and the figures.
 pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
     let mut s = format!("# {title}\n\n## Report\n\n```text\n{text}```\n");
-    if !figures.is_empty() {
-        s.push_str("\n## Figures\n\n");
-        for f in figures {
-            let name = f.rsplit('/').next().unwrap_or(f);
-            let _ = writeln!(s, "![{name}]({f})\n");
-        }
-    }
+    figure_section(&mut s, figures);
     s
 }
 
@@ -78,12 +61,7 @@ pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
 pub fn terminal_report(result: &RunResult) -> String {
     let mut s = magsonde_mc::summary::format_table(&result.rows());
     for p in &result.points {
-        let sweep: Vec<String> = p
-            .point
-            .assignments
-            .iter()
-            .map(|(k, v)| format!("{k} = {v}"))
-            .collect();
+        let sweep = assignments(p);
         let _ = writeln!(
             s,
             "point {}{}: {} trials, |H(f_spin)| = {:.6}{}",
@@ -107,4 +85,24 @@ pub fn terminal_report(result: &RunResult) -> String {
         );
     }
     s
+}
+
+/// A sweep point's assignments, `key = value` each.
+fn assignments(p: &magsonde_mc::engine::PointResult) -> Vec<String> {
+    p.point
+        .assignments
+        .iter()
+        .map(|(k, v)| format!("{k} = {v}"))
+        .collect()
+}
+
+/// The "Figures" section of a Markdown document: one image per link.
+fn figure_section(s: &mut String, figures: &[String]) {
+    if !figures.is_empty() {
+        s.push_str("\n## Figures\n\n");
+        for f in figures {
+            let name = f.rsplit('/').next().unwrap_or(f);
+            let _ = writeln!(s, "![{name}]({f})\n");
+        }
+    }
 }

@@ -210,11 +210,7 @@ pub fn prepare_one_rate(
             let reduced = reduce_series(path, series, spin_hz, level, amplitude)?;
             let rows = reduced
                 .iter()
-                .map(|r| CalRecord {
-                    angle_deg: r.angle_deg,
-                    average: r.reduction.average.value,
-                    amplitude: r.reduction.amplitude.value,
-                })
+                .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
                 .collect();
             (rows, Some(reduced), Some((level, amplitude)))
         }

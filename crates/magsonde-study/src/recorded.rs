@@ -717,11 +717,7 @@ pub fn analyze_recording(
         let recs: Vec<ReducedRecord> = g.iter().map(|&i| reduced[i].clone()).collect();
         let cal_records: Vec<CalRecord> = recs
             .iter()
-            .map(|r| CalRecord {
-                angle_deg: r.angle_deg,
-                average: r.reduction.average.value,
-                amplitude: r.reduction.amplitude.value,
-            })
+            .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
             .collect();
         let ccfg = records_config(&cal_records, cfg);
         let cal = calib::calibrate_with(&cal_records, &ccfg, &cfg.robust).map_err(|error| {

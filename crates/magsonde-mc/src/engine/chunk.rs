@@ -220,11 +220,7 @@ impl<'a> PointPlan<'a> {
                             (None, None) => unreachable!("buffered when any reducer is missing"),
                         };
                     match reduced {
-                        Ok(rr) => records[e].push(CalRecord {
-                            angle_deg: angle,
-                            average: rr.average.value,
-                            amplitude: rr.amplitude.value,
-                        }),
+                        Ok(rr) => records[e].push(CalRecord::from_reduction(angle, &rr)),
                         Err(_) => ok[e] = false,
                     }
                 }
