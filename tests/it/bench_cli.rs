@@ -3,11 +3,7 @@
 //! close to each other), and bad arguments are bad input (exit 2). No
 //! assertion on speed: figures depend on the machine (docs/performance.md).
 
-use std::process::Command;
-
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
+use crate::common::magsonde;
 
 #[test]
 fn small_bench_reports_every_figure() {

@@ -9,6 +9,7 @@
 mod bad_inputs;
 mod bench_cli;
 mod calibrate_cli;
+mod common;
 mod design_cli;
 #[path = "../html_check/mod.rs"]
 mod html_check;

@@ -7,13 +7,10 @@
 //! overall limit, until checkpoint.json records some but not all trials, then
 //! kills the process.
 
+use crate::common::magsonde;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
 
 /// 4 sweep points × 24 000 trials = 12 waves of 16 chunks of 500 trials:
 /// a second or more in the test profile, so there is time to kill it midway

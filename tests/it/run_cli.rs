@@ -1,42 +1,9 @@
 //! `magsonde run` end to end: outputs, thread-count independence, bad input.
 
+use crate::common::magsonde;
 use std::path::Path;
-use std::process::Command;
 
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
-
-const SCENARIO: &str = r#"
-name = "cli"
-[sensor]
-bias = 88.77
-scale_factor_axial = 82.0
-scale_factor_transverse = 69.5
-mount_deg = 75.0
-noise = { sigma = 0.5 }
-bandwidth = { model = "first_order", cutoff_hz = 16.0 }
-[experiment]
-field = 0.46
-angles_deg = [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0]
-spin_hz = 10.0
-sample_rate_hz = 160.0
-cycles = 2
-[monte_carlo]
-trials = 1700
-per_trial_output = true
-[[analysis.estimator]]
-name = "report"
-[[analysis.estimator]]
-name = "sine"
-level = "sine3"
-amplitude = "sine3"
-joint = true
-[sweep]
-[[sweep.param]]
-path = "experiment.spin_hz"
-values = [5.0, 10.0]
-"#;
+use crate::common::TWO_POINT_SCENARIO as SCENARIO;
 
 fn run(dir: &Path, file: &Path, extra: &[&str]) -> std::process::Output {
     magsonde()

@@ -2,8 +2,9 @@
 //! decode at 1200×800 with content in the plot area, SVG, `--no-plots`, and
 //! byte-identical redraws from the saved results.
 
+use crate::common::magsonde;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// 5 significant digits, as `magsonde_mc::summary::format_number`.
 fn magsonde_mc_format(v: f64) -> String {
@@ -16,10 +17,6 @@ fn magsonde_mc_format(v: f64) -> String {
     } else {
         format!("{v:.4e}")
     }
-}
-
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
 }
 
 /// 3-point log sweep (2, 6.3, 20 Hz) of the spin frequency under a 16 Hz first-order roll-off,

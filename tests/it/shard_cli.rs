@@ -3,45 +3,11 @@
 //! reference), and shard sets that do not form one complete run are refused
 //! with exit 2 naming the directory.
 
+use crate::common::magsonde;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
-
-/// 2 sweep points × 1700 trials = 4 chunks of 500 (the last partial) each;
-/// two estimators (one with the joint fit); per-trial output.
-const SCENARIO: &str = r#"
-name = "shards"
-[sensor]
-bias = 88.77
-scale_factor_axial = 82.0
-scale_factor_transverse = 69.5
-mount_deg = 75.0
-noise = { sigma = 0.5 }
-bandwidth = { model = "first_order", cutoff_hz = 16.0 }
-[experiment]
-field = 0.46
-angles_deg = [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0]
-spin_hz = 10.0
-sample_rate_hz = 160.0
-cycles = 2
-[monte_carlo]
-trials = 1700
-per_trial_output = true
-[[analysis.estimator]]
-name = "report"
-[[analysis.estimator]]
-name = "sine"
-level = "sine3"
-amplitude = "sine3"
-joint = true
-[sweep]
-[[sweep.param]]
-path = "experiment.spin_hz"
-values = [5.0, 10.0]
-"#;
+use crate::common::TWO_POINT_SCENARIO as SCENARIO;
 
 fn ok(args: &[&str]) -> Output {
     let o = magsonde().args(args).output().expect("run magsonde");

@@ -1,11 +1,7 @@
 //! `magsonde simulate` end to end: files, determinism, and bad input.
 
+use crate::common::magsonde;
 use std::path::Path;
-use std::process::Command;
-
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
 
 fn repo(path: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -7,13 +7,9 @@
 //! to keep the test profile fast on two cores; the Monte Carlo numbers are then
 //! noisy, so only their presence is checked.
 
+use crate::common::magsonde;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
-
-fn magsonde() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_magsonde"))
-}
 
 /// Largest accepted phase-lag deviation from the discrete filter's phase
 /// (radians); `magsonde_study`'s own tolerance is 1e-6.
