@@ -27,10 +27,12 @@
 //! # Memory
 //!
 //! Per quantity, one accumulator (bounded: moments, coverage counts and a
-//! quantile sketch). Chunks run in waves of [`EngineConfig::wave_chunks`]
-//! chunks; the per-trial rows of a wave (only when an [`Observer`] asks for
-//! them) are handed to [`Observer::trial_rows`] in trial order as the wave
-//! completes, then dropped. Each chunk reuses one sample buffer and one
+//! quantile sketch). Chunks are reported in waves of
+//! [`EngineConfig::wave_chunks`] chunks; the per-trial rows of a wave (only
+//! when an [`Observer`] asks for them) are handed to [`Observer::trial_rows`]
+//! in trial order as the wave completes, then dropped. The workers run at
+//! most max(`wave_chunks`, 2 × threads) chunks ahead of the fold, so at
+//! most that many chunks' rows are held. Each chunk reuses one sample buffer and one
 //! reduced-record list per estimator for all its trials; no allocation per
 //! sample.
 //!
@@ -99,6 +101,7 @@ use crate::summary::SummaryRow;
 use crate::sweep::{PointParams, SweepPoint};
 
 mod chunk;
+mod ordered;
 mod resume;
 mod shard;
 
@@ -111,7 +114,8 @@ pub use shard::{ChunkState, Shard, ShardPoint, ShardResult, merge_shards, run_sh
 /// identical for any thread count at a fixed chunk size.
 pub const DEFAULT_CHUNK_SIZE: usize = 500;
 
-/// Default chunks per wave (bounds the per-trial rows held in memory).
+/// Default chunks per wave (with the thread count, bounds the per-trial
+/// rows held in memory).
 pub const DEFAULT_WAVE_CHUNKS: usize = 16;
 
 /// Engine settings.
@@ -120,7 +124,9 @@ pub struct EngineConfig {
     /// Trials per chunk (≥ 1). Changing it changes the last bits of the
     /// means and variances (merge order), nothing else.
     pub chunk_size: usize,
-    /// Chunks run in parallel per wave (≥ 1); does not affect the results.
+    /// Chunks per wave (≥ 1): the observer is called after each wave, and
+    /// at least this many chunks run ahead of the fold. Does not affect the
+    /// results.
     pub wave_chunks: usize,
     /// Quantile sketch settings of every accumulator.
     pub quantiles: QuantileConfig,
@@ -506,6 +512,13 @@ fn trials_total(points: &[(SweepPoint, Scenario)]) -> u64 {
 /// accumulators) are those of one point at a time, and the observer sees
 /// the same calls in the same order with the same states, so the results
 /// and checkpoints are the same bits.
+///
+/// The chunks themselves do not wait for a wave's end: every remaining
+/// chunk of every point is handed to the pool in fold order through the
+/// pipeline of [`ordered`], which keeps max(`wave_chunks`, 2 × threads)
+/// chunks running ahead of the fold. The waves above are only the points
+/// at which the observer is called; a thread that finishes its last chunk
+/// of a wave starts on the next wave's at once.
 fn run_fixed(
     points: &[(SweepPoint, Scenario)],
     cfg: &EngineConfig,
@@ -565,87 +578,100 @@ fn run_fixed(
         });
     };
     let w = cfg.wave_chunks as u64;
-    let mut cur = state.current.take();
-    while state.finished.len() < points.len() {
-        let i = state.finished.len();
-        let c = match cur.take() {
-            Some(c) => c,
-            None => start_point(i)?,
-        };
-        if c.chunks_done == n_chunks[i] {
-            // No chunks left (zero trials, or resumed exactly at its end).
-            finish(&mut state, c);
-            continue;
-        }
-        // The batch: the next waves (point, chunks a..b) while they fit.
-        let mut batch: Vec<(usize, u64, u64)> = Vec::new();
-        let (mut k, mut next, mut total) = (i, c.chunks_done, 0u64);
-        while k < points.len() {
-            if next >= n_chunks[k] {
-                k += 1;
-                next = 0;
-                continue;
-            }
-            let end = next.saturating_add(w).min(n_chunks[k]);
-            if !batch.is_empty() && total + (end - next) > w {
-                break;
-            }
-            batch.push((k, next, end));
-            total += end - next;
-            next = end;
-        }
-        let chunks: Vec<(usize, Range<u64>)> = batch
-            .iter()
-            .flat_map(|&(k, a, b)| {
-                let trials = points[k].1.monte_carlo.trials;
-                (a..b).map(move |ch| (k, chunk_range(ch, cfg.chunk_size, trials)))
-            })
-            .collect();
-        let mut outs = run_wave(&plans, &chunks, want_rows, opts.pool)
-            .into_iter()
-            .zip(&chunks);
-        let mut c = Some(c);
-        for &(k, a, b) in &batch {
-            // Every point before this wave's is merged (or has no chunks).
-            while state.finished.len() < k {
-                let done = match c.take() {
-                    Some(done) => done,
-                    None => start_point(state.finished.len())?,
+    // Every chunk still to run, in the order they are folded: the rest of
+    // the current point's, then every later point's. The pipeline runs them
+    // ahead of the loop below, which folds and reports them batch by batch.
+    let first = state.finished.len();
+    let done0 = state.current.as_ref().map_or(0, |c| c.chunks_done);
+    let chunks: Vec<(usize, Range<u64>)> = (first..points.len())
+        .flat_map(|k| {
+            let from = if k == first { done0 } else { 0 };
+            let trials = points[k].1.monte_carlo.trials;
+            (from..n_chunks[k]).map(move |ch| (k, chunk_range(ch, cfg.chunk_size, trials)))
+        })
+        .collect();
+    let threads = opts
+        .pool
+        .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
+    let window = cfg.wave_chunks.max(2 * threads);
+    let slots = ordered::Slots::default();
+    let state =
+        ordered::in_place_scope_fifo(opts.pool, |scope| -> Result<ResumeState, EngineError> {
+            let mut feed =
+                ordered::Ordered::new(scope, opts.pool, &plans, &chunks, &slots, want_rows, window);
+            let mut cur = state.current.take();
+            while state.finished.len() < points.len() {
+                let i = state.finished.len();
+                let c = match cur.take() {
+                    Some(c) => c,
+                    None => start_point(i)?,
                 };
-                finish(&mut state, done);
-            }
-            let mut cc = match c.take() {
-                Some(cc) => cc,
-                None => start_point(k)?,
-            };
-            for _ in a..b {
-                #[expect(
-                    clippy::expect_used,
-                    reason = "run_wave returns one result per entry of `chunks`, which holds \
-                              chunks a..b of every entry of `batch`"
-                )]
-                let (res, (_, r)) = outs.next().expect("one result per chunk");
-                let chunk_out = res?;
-                fold_into(&mut cc.totals, &chunk_out.accs)?;
-                if want_rows {
-                    obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
+                if c.chunks_done == n_chunks[i] {
+                    // No chunks left (zero trials, or resumed exactly at its end).
+                    finish(&mut state, c);
+                    continue;
                 }
-                cc.chunks_done += 1;
-                progress.trials_done += r.end - r.start;
+                // The batch: the next waves (point, chunks a..b) while they fit.
+                let mut batch: Vec<(usize, u64, u64)> = Vec::new();
+                let (mut k, mut next, mut total) = (i, c.chunks_done, 0u64);
+                while k < points.len() {
+                    if next >= n_chunks[k] {
+                        k += 1;
+                        next = 0;
+                        continue;
+                    }
+                    let end = next.saturating_add(w).min(n_chunks[k]);
+                    if !batch.is_empty() && total + (end - next) > w {
+                        break;
+                    }
+                    batch.push((k, next, end));
+                    total += end - next;
+                    next = end;
+                }
+                let mut c = Some(c);
+                for &(k, a, b) in &batch {
+                    // Every point before this wave's is merged (or has no chunks).
+                    while state.finished.len() < k {
+                        let done = match c.take() {
+                            Some(done) => done,
+                            None => start_point(state.finished.len())?,
+                        };
+                        finish(&mut state, done);
+                    }
+                    let mut cc = match c.take() {
+                        Some(cc) => cc,
+                        None => start_point(k)?,
+                    };
+                    for ch in a..b {
+                        let r = chunk_range(ch, cfg.chunk_size, points[k].1.monte_carlo.trials);
+                        let Some(res) = feed.next() else {
+                            return Err(EngineError::Config(
+                                "internal: the chunk pipeline ended before the batch".into(),
+                            ));
+                        };
+                        let chunk_out = res?;
+                        fold_into(&mut cc.totals, &chunk_out.accs)?;
+                        if want_rows {
+                            obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
+                        }
+                        cc.chunks_done += 1;
+                        progress.trials_done += r.end - r.start;
+                    }
+                    progress.point = k;
+                    obs.progress(&progress);
+                    if cc.chunks_done == n_chunks[k] {
+                        finish(&mut state, cc);
+                        obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+                    } else {
+                        state.current = Some(cc);
+                        obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
+                        c = state.current.take();
+                    }
+                }
+                cur = c;
             }
-            progress.point = k;
-            obs.progress(&progress);
-            if cc.chunks_done == n_chunks[k] {
-                finish(&mut state, cc);
-                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-            } else {
-                state.current = Some(cc);
-                obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-                c = state.current.take();
-            }
-        }
-        cur = c;
-    }
+            Ok(state)
+        })?;
     let mut out = Vec::with_capacity(points.len());
     for (((point, sc), plan), fin) in points.iter().zip(&plans).zip(&state.finished) {
         out.push(PointResult {
@@ -658,25 +684,6 @@ fn run_fixed(
         });
     }
     Ok(RunResult { points: out })
-}
-
-/// Run the chunks `wave` (of the points `plans[k]`) in parallel; results in
-/// the order of `wave`.
-fn run_wave(
-    plans: &[PointPlan<'_>],
-    wave: &[(usize, Range<u64>)],
-    want_rows: bool,
-    pool: Option<&rayon::ThreadPool>,
-) -> Vec<Result<ChunkOut, EngineError>> {
-    let work = || -> Vec<Result<ChunkOut, EngineError>> {
-        wave.par_iter()
-            .map(|(k, r)| plans[*k].run_chunk(r.clone(), want_rows))
-            .collect()
-    };
-    match pool {
-        Some(p) => p.install(work),
-        None => work(),
-    }
 }
 
 fn run_adaptive(

@@ -2,7 +2,8 @@
 //! one parallel batch, `engine::run_fixed`): the results are those of every
 //! point run on its own, for 1 and 2 threads, and the observer sees one
 //! progress call and one checkpoint per wave of each point, with the rows
-//! in (point, trial) order, exactly as when the points run one by one.
+//! in (point, trial) order, exactly as when the points run one by one; and
+//! the chunk pipeline gives the same run wherever its consumer runs.
 
 use magsonde_mc::engine::{
     EngineConfig, NoObserver, Observer, Progress, ResumeState, TrialRow, run_in_pool,
@@ -112,4 +113,46 @@ fn batched_points_equal_points_run_alone() {
     let mut sorted = rec1.rows.clone();
     sorted.sort();
     assert_eq!(sorted, rec1.rows, "rows in (point, trial) order");
+}
+
+/// The chunk pipeline (`engine::ordered`) with its consumer on a worker of
+/// the pool, as when `study` runs its scenarios as tasks of one pool: four
+/// runs at once on two threads, each waiting for its chunks while running
+/// the others', neither deadlock nor differ from a run whose consumer is
+/// not a worker. The narrowest window (`wave_chunks: 1` on one thread:
+/// two chunks ahead) gives the same bits and rows too.
+#[test]
+fn consumers_on_pool_workers_and_any_window_give_the_same_run() {
+    let pts = Scenario::parse("batched.toml", SCENARIO)
+        .unwrap()
+        .points()
+        .unwrap();
+    let p2 = pool(2);
+    let mut outside = Recorder::default();
+    let reference = run_in_pool(&p2, &pts, &cfg(), &mut outside).unwrap();
+    let runs: Vec<(String, Recorder)> = p2.install(|| {
+        use rayon::prelude::*;
+        (0..4)
+            .into_par_iter()
+            .map(|_| {
+                let mut rec = Recorder::default();
+                let r = run_in_pool(&p2, &pts, &cfg(), &mut rec).unwrap();
+                (format!("{r:?}"), rec)
+            })
+            .collect()
+    });
+    for (r, rec) in &runs {
+        assert_eq!(r, &format!("{reference:?}"));
+        assert_eq!(rec.rows, outside.rows);
+        assert_eq!(rec.checkpoints, outside.checkpoints);
+        assert_eq!(rec.progress, outside.progress);
+    }
+    let narrow = EngineConfig {
+        wave_chunks: 1,
+        ..cfg()
+    };
+    let mut rec = Recorder::default();
+    let r = run_in_pool(&pool(1), &pts, &narrow, &mut rec).unwrap();
+    assert_eq!(format!("{r:?}"), format!("{reference:?}"));
+    assert_eq!(rec.rows, outside.rows);
 }
