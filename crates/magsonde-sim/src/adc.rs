@@ -99,13 +99,19 @@ fn trunc_small(x: f64) -> f64 {
 
 /// Nearest, ties away from zero, for `|x| ≤ 2^51`; bit for bit
 /// [`Rounding::Nearest`]. Round half to even differs from it only at an
-/// exact tie `x = k + ½` (where `x − rne(x) = ±½`), and there `x ± ½` is exact.
+/// exact tie `x = k + ½` that it rounded toward zero, that is where
+/// `x − rne(x) = copysign(½, x)`; there the result is `rne(x) ± 1` (exact,
+/// and never zero). Elsewhere, NaN included, it is `rne(x)`.
+///
+/// Per value: two adds for `rne`, one subtraction, one mask for the sign,
+/// two ORs (`copysign(½, x)`, `copysign(1, x)`), one compare, one AND and
+/// one add: nine vector operations, five fewer than a select between
+/// `x ± ½` and `rne(x)`.
 #[inline(always)]
 fn round_small(x: f64) -> f64 {
     let r = rne_small(x);
-    let tie = (x - r).abs() == 0.5;
-    let away = if x < 0.0 { x - 0.5 } else { x + 0.5 };
-    if tie { away } else { r }
+    let toward_zero_tie = x - r == 0.5_f64.copysign(x);
+    r + flag(toward_zero_tie).copysign(x)
 }
 
 impl Rounding {

@@ -88,6 +88,32 @@ proptest! {
         }
     }
 
+    /// The vectorized block quantizer is the scalar one bit for bit, for
+    /// every rounding mode, at random values, at exact ties k ± ½ of the
+    /// code grid (both signs) and at the one-ulp neighbours of the ties.
+    #[test]
+    fn block_quantizer_matches_scalar(y in -300.0..300.0f64) {
+        let k = y.trunc();
+        let tie = k + 0.5;
+        let xs = [y, -y, tie, -tie, k - 0.5, 0.5 - k, tie.next_up(), tie.next_down(), -0.5, 0.5, 0.0, -0.0];
+        for r in [Rounding::Nearest, Rounding::NearestEven, Rounding::Floor, Rounding::TowardZero] {
+            for adc in [
+                Adc::from_lsb(1.0, r).unwrap().with_saturation(-200.0, 255.0).unwrap(),
+                Adc::from_lsb(0.5, r).unwrap().with_saturation(0.0, 100.0).unwrap(),
+            ] {
+                let mut out = [0.0; 12];
+                let n = adc.quantize_values(&xs, &mut out);
+                let mut want = 0;
+                for (x, o) in xs.iter().zip(&out) {
+                    let q = adc.quantize(*x);
+                    prop_assert_eq!(o.to_bits(), q.value.to_bits(), "{:?} x = {}", r, x);
+                    want += usize::from(q.clipped);
+                }
+                prop_assert_eq!(n, want);
+            }
+        }
+    }
+
     /// Quantization error bounds: nearest |q − x| ≤ LSB/2, floor 0 ≤ x − q < LSB,
     /// toward zero |q| ≤ |x| and |x − q| < LSB (no saturation).
     #[test]
