@@ -22,14 +22,14 @@ pub fn text(r: &BenchReport) -> String {
     }
     line(String::new());
     line(format!(
-        "{:<32} {:>10} {:>10} {:>12}",
+        "{:<38} {:>10} {:>10} {:>12}",
         "ns per simulated sample", "wall", "CPU", "trials/s"
     ));
     let cpu = |f: &Figure| {
         f.cpu_ns_per_sample
             .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"))
     };
-    let rows: [(String, &Figure, Option<f64>); 7] = [
+    let rows: [(String, &Figure, Option<f64>); 9] = [
         (
             "reference hand loop, lock-step".to_owned(),
             &r.reference_loop,
@@ -46,8 +46,13 @@ pub fn text(r: &BenchReport) -> String {
             None,
         ),
         (
-            "generator, lock-step group".to_owned(),
+            format!("generator, lock-step group, {}", r.kernel_path),
             &r.generator_lockstep_group,
+            None,
+        ),
+        (
+            "generator, lock-step group, portable".to_owned(),
+            &r.generator_lockstep_group_portable,
             None,
         ),
         (
@@ -56,9 +61,14 @@ pub fn text(r: &BenchReport) -> String {
             None,
         ),
         (
-            "engine, 1 thread".to_owned(),
+            format!("engine, 1 thread, {}", r.kernel_path),
             &r.engine_1_thread,
             Some(r.engine_1_thread_trials_per_s),
+        ),
+        (
+            "engine, 1 thread, portable".to_owned(),
+            &r.engine_1_thread_portable,
+            Some(r.engine_1_thread_portable_trials_per_s),
         ),
         (
             format!("engine, {} threads", r.threads),
@@ -68,15 +78,16 @@ pub fn text(r: &BenchReport) -> String {
     ];
     for (name, f, tps) in rows {
         line(format!(
-            "{name:<32} {:>10.3} {:>10} {:>12}",
+            "{name:<38} {:>10.3} {:>10} {:>12}",
             f.wall_ns_per_sample,
             cpu(f),
             tps.map_or_else(String::new, |v| format!("{v:.0}"))
         ));
     }
     line(format!(
-        "(hand loop and generator: {} trials; engine: {} trials; the general kernel gives the same output; \
-         CPU of the {}-thread engine is the sum over threads)",
+        "(hand loop and generator: {} trials; engine: {} trials; the general kernel and the portable \
+         kernel give the same output; the hand loops are portable code; CPU of the {}-thread engine is \
+         the sum over threads)",
         r.loop_trials, r.engine_trials, r.threads
     ));
     line(String::new());

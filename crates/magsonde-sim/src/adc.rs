@@ -334,6 +334,13 @@ impl Adc {
     /// [`Adc::quantize`]`(x[i]).value` bit for bit; returns the number
     /// clipped. One branch-free pass.
     pub fn quantize_values(&self, x: &[f64], out: &mut [f64]) -> usize {
+        self.quantize_values_inline(x, out)
+    }
+
+    /// [`Adc::quantize_values`], inlined into its caller (the lock-step
+    /// kernel's AVX2 copy, [`crate::cpu`]).
+    #[inline(always)]
+    pub(crate) fn quantize_values_inline(&self, x: &[f64], out: &mut [f64]) -> usize {
         if !self.block_path() {
             let mut n = 0;
             for (&xi, o) in x.iter().zip(out.iter_mut()) {

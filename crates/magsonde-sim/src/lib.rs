@@ -78,6 +78,7 @@
 #![deny(missing_docs)]
 
 pub mod adc;
+pub mod cpu;
 pub mod error;
 pub mod filter;
 pub mod geometry;
@@ -94,6 +95,7 @@ pub mod transfer;
 mod tol;
 
 pub use adc::{Adc, Quantized, Rounding};
+pub use cpu::CpuPath;
 pub use error::{SimError, SimWarning};
 pub use filter::{
     Bandwidth, DiscreteFilter, Discretization, FilterRunner, FrequencyResponse, InitialState,

@@ -78,6 +78,7 @@ mod lanes;
 pub use lanes::LANES;
 
 use crate::adc::{Adc, floor_fast};
+use crate::cpu::{Avx2, CpuPath};
 use crate::error::{SimError, SimWarning, finite};
 use crate::filter::{
     DiscreteFilter, FilterRunner, FrequencyResponse, Pass, SsLanes, Step, check_freq,
@@ -199,6 +200,8 @@ pub struct Simulator {
     cos_table: Vec<f64>,
     sin_table: Vec<f64>,
     general_only: bool,
+    /// AVX2 for the lock-step kernel, if allowed and available.
+    avx2: Option<Avx2>,
 }
 
 /// Per-record constants.
@@ -328,6 +331,8 @@ trait Quant {
     fn q_block(&self, x: &[f64], out: &mut [f64], clipped: &mut [bool]) -> usize;
     /// Quantizes a block without flags; returns the number clipped.
     fn q_values(&self, x: &[f64], out: &mut [f64]) -> usize;
+    /// [`Quant::q_values`], inlined into the caller.
+    fn q_values_inline(&self, x: &[f64], out: &mut [f64]) -> usize;
 }
 
 struct NoAdc;
@@ -344,6 +349,10 @@ impl Quant for NoAdc {
         out.copy_from_slice(x);
         0
     }
+    #[inline(always)]
+    fn q_values_inline(&self, x: &[f64], out: &mut [f64]) -> usize {
+        self.q_values(x, out)
+    }
 }
 
 impl Quant for Adc {
@@ -354,6 +363,10 @@ impl Quant for Adc {
     #[inline(always)]
     fn q_values(&self, x: &[f64], out: &mut [f64]) -> usize {
         self.quantize_values(x, out)
+    }
+    #[inline(always)]
+    fn q_values_inline(&self, x: &[f64], out: &mut [f64]) -> usize {
+        self.quantize_values_inline(x, out)
     }
 }
 
@@ -588,6 +601,7 @@ impl Simulator {
             cos_table,
             sin_table,
             general_only: false,
+            avx2: Avx2::detect(CpuPath::Auto),
         })
     }
 
@@ -597,6 +611,15 @@ impl Simulator {
     /// that the two agree.
     pub fn with_general_kernel(mut self) -> Self {
         self.general_only = true;
+        self
+    }
+
+    /// The same simulator with the lock-step kernel on instruction set
+    /// `path` ([`CpuPath::Auto`] by default: AVX2 where the processor has
+    /// it). The output is bit for bit the same on every path
+    /// ([`crate::cpu`]).
+    pub fn with_cpu_path(mut self, path: CpuPath) -> Self {
+        self.avx2 = Avx2::detect(path);
         self
     }
 
@@ -908,7 +931,7 @@ impl Simulator {
         macro_rules! go {
             ($filt:expr) => {
                 lanes::run_phasor_lanes::<LANES, FULL, _, _, _, _>(
-                    p, t, $filt, q, rngs, flags, emit,
+                    p, t, $filt, q, rngs, flags, self.avx2, emit,
                 )
             };
         }

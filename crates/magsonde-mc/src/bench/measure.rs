@@ -7,6 +7,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use magsonde_sim::CpuPath;
 use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
 
@@ -91,16 +92,21 @@ pub fn measure(
     let threads = pool_n.current_num_threads();
     let sim = Simulator::new(sc.sensor.clone(), sc.experiment.record.clone()).map_err(err)?;
     let general = sim.clone().with_general_kernel();
+    let portable = sim.clone().with_cpu_path(CpuPath::Portable);
     let reference = ReferenceWorkload::report_mc();
     let angles = sc.experiment.record_angles();
     let cfg = EngineConfig::default();
+    let cfg_portable = EngineConfig {
+        cpu: CpuPath::Portable,
+        ..EngineConfig::default()
+    };
     let seed = sc.monte_carlo.seed;
     let n = plan.loop_trials;
 
     let inf = (f64::INFINITY, f64::INFINITY);
     let (mut t_loop, mut t_block, mut t_general, mut t_1, mut t_n) = (inf, inf, inf, inf, inf);
     let mut t_serial = inf;
-    let mut t_group = inf;
+    let (mut t_group, mut t_group_portable, mut t_1_portable) = (inf, inf, inf);
     let mut ratio_loop = 0.0;
     let mut last: Option<RunResult> = None;
     for _ in 0..plan.repeat {
@@ -134,21 +140,27 @@ pub fn measure(
             t.stop(slot);
         }
 
-        let t = Timer::start(clock);
-        let mut acc = 0.0;
-        let mut rngs = Vec::with_capacity(angles.len());
-        for i in 0..n {
-            rngs.clear();
-            rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
-            sim.stream_outputs_group(&angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
-                .map_err(err)?;
-        }
-        black_box(acc);
-        t.stop(&mut t_group);
-
-        for (slot, p) in [(&mut t_1, &pool_1), (&mut t_n, &pool_n)] {
+        for (slot, s) in [(&mut t_group, &sim), (&mut t_group_portable, &portable)] {
             let t = Timer::start(clock);
-            let res = engine::run_in_pool(p, &points, &cfg, &mut NoObserver).map_err(err)?;
+            let mut acc = 0.0;
+            let mut rngs = Vec::with_capacity(angles.len());
+            for i in 0..n {
+                rngs.clear();
+                rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
+                s.stream_outputs_group(&angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
+                    .map_err(err)?;
+            }
+            black_box(acc);
+            t.stop(slot);
+        }
+
+        for (slot, p, c) in [
+            (&mut t_1, &pool_1, &cfg),
+            (&mut t_1_portable, &pool_1, &cfg_portable),
+            (&mut t_n, &pool_n, &cfg),
+        ] {
+            let t = Timer::start(clock);
+            let res = engine::run_in_pool(p, &points, c, &mut NoObserver).map_err(err)?;
             t.stop(slot);
             last = Some(res);
         }
@@ -173,7 +185,10 @@ pub fn measure(
         block_kernel: t_block,
         general_kernel: t_general,
         lockstep_group: t_group,
+        lockstep_group_portable: t_group_portable,
+        kernel_path: CpuPath::Auto.resolved_name(),
         engine_1: t_1,
+        engine_1_portable: t_1_portable,
         engine_n: t_n,
         ratio_mean_engine: ratio_engine,
         ratio_mean_loop: ratio_loop,

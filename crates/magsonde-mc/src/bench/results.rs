@@ -44,8 +44,15 @@ pub struct BenchTimes {
     pub general_kernel: BestTime,
     /// The generator, lock-step group.
     pub lockstep_group: BestTime,
+    /// The generator, lock-step group, on the portable kernel.
+    pub lockstep_group_portable: BestTime,
+    /// The instruction set of the lock-step kernel by default
+    /// (`magsonde_sim::CpuPath::resolved_name`).
+    pub kernel_path: &'static str,
     /// The engine on one thread.
     pub engine_1: BestTime,
+    /// The engine on one thread, on the portable kernel.
+    pub engine_1_portable: BestTime,
     /// The engine on `threads` threads.
     pub engine_n: BestTime,
     /// The engine's mean ratio Sf_p2p/Sf_avg at the first point.
@@ -121,12 +128,21 @@ pub struct BenchReport {
     pub generator_block_kernel: Figure,
     /// The generator, lock-step group.
     pub generator_lockstep_group: Figure,
+    /// The generator, lock-step group, on the portable kernel.
+    pub generator_lockstep_group_portable: Figure,
+    /// The instruction set of the lock-step kernel by default: `"avx2"`
+    /// or `"portable"`.
+    pub kernel_path: &'static str,
     /// The generator, general kernel.
     pub generator_general_kernel: Figure,
     /// The engine on one thread.
     pub engine_1_thread: Figure,
     /// Its trials/s.
     pub engine_1_thread_trials_per_s: f64,
+    /// The engine on one thread, on the portable kernel.
+    pub engine_1_thread_portable: Figure,
+    /// Its trials/s.
+    pub engine_1_thread_portable_trials_per_s: f64,
     /// The engine on `threads` threads.
     pub engine_n_threads: Figure,
     /// Its trials/s.
@@ -193,6 +209,13 @@ impl BenchReport {
                 TARGET_ENGINE_OVER_LOOP,
             ));
         }
+        if t_loop.1.is_finite() && t.engine_1_portable.1.is_finite() {
+            checks.push(Check::new(
+                "same, the engine on the portable kernel (trials per CPU-s)",
+                (t_loop.1 / lt) / (t.engine_1_portable.1 / et),
+                TARGET_ENGINE_OVER_LOOP,
+            ));
+        }
         if t_serial.1.is_finite() && t_1.1.is_finite() {
             checks.push(Check::new(
                 "engine on 1 thread / serial loop (trials per CPU-s)",
@@ -220,9 +243,13 @@ impl BenchReport {
             reference_serial_loop_trials_per_s: serial_tps,
             generator_block_kernel: fig(t.block_kernel, samples_loop),
             generator_lockstep_group: fig(t.lockstep_group, samples_loop),
+            generator_lockstep_group_portable: fig(t.lockstep_group_portable, samples_loop),
+            kernel_path: t.kernel_path,
             generator_general_kernel: fig(t.general_kernel, samples_loop),
             engine_1_thread: fig(t_1, samples_engine),
             engine_1_thread_trials_per_s: e1,
+            engine_1_thread_portable: fig(t.engine_1_portable, samples_engine),
+            engine_1_thread_portable_trials_per_s: et / t.engine_1_portable.0,
             engine_n_threads: fig(t.engine_n, samples_engine),
             engine_n_threads_trials_per_s: en,
             engine_trials: t.engine_trials,
@@ -252,7 +279,10 @@ mod tests {
             block_kernel: (1.0, cpu),
             general_kernel: (1.0, cpu),
             lockstep_group: (1.0, cpu),
+            lockstep_group_portable: (1.2, cpu * 1.2),
+            kernel_path: "avx2",
             engine_1: (1.5, cpu * 1.5),
+            engine_1_portable: (2.0, cpu * 2.0),
             engine_n: (1.0, cpu * 1.5),
             ratio_mean_engine: None,
             ratio_mean_loop: 0.85,
@@ -268,14 +298,18 @@ mod tests {
         // 100 trials × 1000 samples in 1 s: 10 µs per sample.
         assert_eq!(r.reference_loop.wall_ns_per_sample, 1e4);
         assert_eq!(r.reference_loop_trials_per_s, 100.0);
-        assert_eq!(r.checks.len(), 6);
+        assert_eq!(r.checks.len(), 7);
         // Lock-step over serial: 2.0, passes 1.8.
         assert_eq!(r.checks[0].value, 2.0);
         assert!(r.checks[0].pass);
         // Engine on 1 thread: 200/1.5 trials/s over 100: 1.33 ≥ 1.0.
         assert!((r.checks[2].value - 200.0 / 150.0).abs() < 1e-12);
+        // The portable engine: 200/2 trials per CPU-s over 100: 1.0.
+        assert_eq!(r.checks[4].value, 1.0);
+        assert!(r.checks[4].pass);
+        assert_eq!(r.engine_1_thread_portable_trials_per_s, 100.0);
         // Two threads over one: 1.5 < 1.9.
-        assert!(!r.checks[5].pass);
+        assert!(!r.checks[6].pass);
         // Without CPU times: only the wall-clock verdicts, and no CPU figures.
         let r = BenchReport::new(times(1, f64::NAN));
         assert_eq!(r.checks.len(), 2);

@@ -29,6 +29,7 @@ use magsonde_est::calib::{CalRecord, CalibrationConfig};
 use magsonde_est::reduce::{
     RecordReduction, ReduceError, ReductionConfig, Series, StreamingReducer, reduce_record,
 };
+use magsonde_sim::CpuPath;
 use magsonde_sim::error::SimError;
 use magsonde_sim::noise::Noise;
 use magsonde_sim::rng::RecordKey;
@@ -75,14 +76,14 @@ impl<'a> PointPlan<'a> {
         index: usize,
         sc: &'a Scenario,
         quantiles: QuantileConfig,
+        cpu: CpuPath,
     ) -> Result<Self, EngineError> {
-        let sim =
-            Simulator::new(sc.sensor.clone(), sc.experiment.record.clone()).map_err(|error| {
-                EngineError::Simulator {
-                    point: index,
-                    error,
-                }
-            })?;
+        let sim = Simulator::new(sc.sensor.clone(), sc.experiment.record.clone())
+            .map_err(|error| EngineError::Simulator {
+                point: index,
+                error,
+            })?
+            .with_cpu_path(cpu);
         let spin = sc.experiment.record.spin_hz();
         let field = sc.experiment.record.field_magnitude();
         let ests = &sc.analysis.estimators;

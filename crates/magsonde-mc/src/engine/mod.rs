@@ -87,6 +87,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use magsonde_sim::CpuPath;
 use magsonde_sim::error::SimError;
 use std::ops::Range;
 
@@ -130,6 +131,10 @@ pub struct EngineConfig {
     pub wave_chunks: usize,
     /// Quantile sketch settings of every accumulator.
     pub quantiles: QuantileConfig,
+    /// Instruction set of the simulator's lock-step kernel (default: AVX2
+    /// where the processor has it). Does not affect the results
+    /// ([`magsonde_sim::cpu`]).
+    pub cpu: CpuPath,
 }
 
 impl Default for EngineConfig {
@@ -138,6 +143,7 @@ impl Default for EngineConfig {
             chunk_size: DEFAULT_CHUNK_SIZE,
             wave_chunks: DEFAULT_WAVE_CHUNKS,
             quantiles: QuantileConfig::default(),
+            cpu: CpuPath::Auto,
         }
     }
 }
@@ -545,7 +551,7 @@ fn run_fixed(
     let build = || -> Vec<Result<PointPlan<'_>, EngineError>> {
         points
             .par_iter()
-            .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles))
+            .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu))
             .collect()
     };
     let plans = match opts.pool {
@@ -701,7 +707,7 @@ fn run_adaptive(
     let mut out = Vec::with_capacity(points.len());
     for (i, (point, sc)) in points.iter().enumerate() {
         progress.point = i;
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
         let mut totals = plan.empty_accs()?;
         let (trials, adaptive) = match &sc.monte_carlo.adaptive {
             None => {

@@ -90,7 +90,7 @@ pub(super) fn check_resume(
                 f.index, f.trials, point.index, sc.monte_carlo.trials
             ));
         }
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
         if f.summaries.len() != plan.slots.len() {
             return bad(format!(
                 "sweep point {} holds {} summaries, the scenario has {} (estimator, quantity) pairs",
@@ -110,7 +110,7 @@ pub(super) fn check_resume(
                 c.index, c.chunks_done, point.index
             ));
         }
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
         plan.check_accs(point.index, &c.totals, "the state")?;
         let done = chunk_range(c.chunks_done, cfg.chunk_size, sc.monte_carlo.trials).start;
         if let Some(t) = c.totals.iter().find(|t| t.trials() != done) {

@@ -188,7 +188,7 @@ pub fn run_shard(
     let mut out = Vec::with_capacity(points.len());
     for (i, (point, sc)) in points.iter().enumerate() {
         progress.point = i;
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
         let trials = sc.monte_carlo.trials;
         let n_chunks = chunk_count(trials, cfg.chunk_size);
         let mine: Vec<u64> = (shard.index..n_chunks)
@@ -291,7 +291,7 @@ pub fn merge_shards(
     }
     let mut out = Vec::with_capacity(points.len());
     for (i, (point, sc)) in points.iter().enumerate() {
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles)?;
+        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
         let trials = sc.monte_carlo.trials;
         let n_chunks = chunk_count(trials, cfg.chunk_size);
         let mut totals = plan.empty_accs()?;

@@ -94,3 +94,49 @@ fn lockstep_loop_equals_the_serial_loop() {
     let (a, b) = (w13.trial(7, 3), w13.trial_lockstep(7, 3));
     assert!((a.ratio - b.ratio).abs() <= 1e-12 * a.ratio.abs());
 }
+
+/// The engine on the portable kernel and on the default one (AVX2 where
+/// the processor has it, `magsonde_sim::cpu`) gives the same run, bit for
+/// bit, on the benchmark workload (quantized 8-bit records, four lanes per
+/// kernel call) and on a scenario with a second-order filter and a
+/// bipolar ADC with ties on its grid.
+#[test]
+fn engine_results_do_not_depend_on_the_kernel_path() {
+    use magsonde_sim::CpuPath;
+    let report = include_str!("../../../../scenarios/bench/report-mc.toml")
+        .replace("trials = 200000", "trials = 300");
+    let second_order = r#"
+[sensor]
+bias = 0.0
+scale_factor_axial = 8.0
+scale_factor_transverse = 8.0
+mount_deg = 60.0
+bandwidth = { model = "second_order", cutoff_hz = 25.0, damping = 0.6 }
+noise = { sigma = 0.3 }
+adc = { lsb = 0.5, min = -10.0, max = 10.0 }
+[experiment]
+field = 1.0
+angles_deg = [0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0, 210.0, 240.0]
+spin_hz = 12.0
+sample_rate_hz = 400.0
+cycles = 3
+[monte_carlo]
+trials = 200
+[[analysis.estimator]]
+name = "report"
+"#;
+    for (name, text) in [
+        ("report-mc.toml", report.as_str()),
+        ("second-order.toml", second_order),
+    ] {
+        let points = Scenario::parse(name, text).unwrap().points().unwrap();
+        let run_on = |cpu| {
+            let cfg = EngineConfig {
+                cpu,
+                ..EngineConfig::default()
+            };
+            format!("{:?}", run(&points, &cfg, &mut NoObserver).unwrap())
+        };
+        assert_eq!(run_on(CpuPath::Auto), run_on(CpuPath::Portable), "{name}");
+    }
+}

@@ -38,6 +38,7 @@
 use rand::Rng;
 
 use super::{BLOCK, PhaseFn, Plan, Quant, SampleBlock, normal};
+use crate::cpu::Avx2;
 use crate::filter::LaneStep;
 
 /// Records advanced together by one lock-step kernel call. Four lanes are
@@ -65,9 +66,40 @@ struct LaneStage<const L: usize> {
 /// roll-phase draw). Calls `emit(lane, phase, block)` for every block of
 /// kept samples of every lane, lane by lane within a block. Returns the
 /// clipped count per lane.
+///
+/// With `avx2` the kernel runs in its copy compiled for AVX2, the
+/// quantizer inlined ([`crate::cpu`]); the output is the same bits.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run_phasor_lanes<const L: usize, const FULL: bool, R, F, Q, E>(
+    p: &[Plan; L],
+    tables: (&[f64], &[f64]),
+    filt: F,
+    q: &Q,
+    rngs: &mut [R],
+    flags: bool,
+    avx2: Option<Avx2>,
+    emit: E,
+) -> [usize; L]
+where
+    R: Rng + Clone,
+    F: LaneStep<L>,
+    Q: Quant,
+    E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
+{
+    match avx2 {
+        Some(a) => a.run(
+            #[inline(always)]
+            || lanes_body::<L, FULL, true, R, F, Q, E>(p, tables, filt, q, rngs, flags, emit),
+        ),
+        None => lanes_body::<L, FULL, false, R, F, Q, E>(p, tables, filt, q, rngs, flags, emit),
+    }
+}
+
+/// The kernel; `INLINE_Q` inlines the quantizer (the AVX2 copy).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lanes_body<const L: usize, const FULL: bool, const INLINE_Q: bool, R, F, Q, E>(
     p: &[Plan; L],
     (cos_t, sin_t): (&[f64], &[f64]),
     mut filt: F,
@@ -160,10 +192,13 @@ where
                     );
                     (c, &st.clipped[r][..kept])
                 } else {
-                    (
-                        q.q_values(&st.noisy[r][..kept], &mut st.output[r][..kept]),
-                        &[][..],
-                    )
+                    let (x, out) = (&st.noisy[r][..kept], &mut st.output[r][..kept]);
+                    let c = if INLINE_Q {
+                        q.q_values_inline(x, out)
+                    } else {
+                        q.q_values(x, out)
+                    };
+                    (c, &[][..])
                 };
                 clipped[r] += c;
                 let (ideal, filtered, noisy): (&[f64], &[f64], &[f64]) = if FULL {

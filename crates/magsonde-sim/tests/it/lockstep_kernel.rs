@@ -5,12 +5,13 @@
 //! stream, for every configuration of `block_kernel::cases` (lock-step
 //! where the block kernel applies, one record at a time elsewhere), for
 //! group sizes that are and are not multiples of `LANES`, and the streams
-//! are left in the same state.
+//! are left in the same state; on the AVX2 copy of the kernel (where the
+//! processor has AVX2) and on the portable one alike.
 
 use magsonde_sim::sim::LANES;
 use magsonde_sim::{
-    Bandwidth, Discretization, Geometry, Noise, RecordKey, RecordLength, RecordSpec, RollPhase,
-    SensorModel, Simulator, Transfer,
+    Bandwidth, CpuPath, Discretization, Geometry, Noise, RecordKey, RecordLength, RecordSpec,
+    RollPhase, SensorModel, Simulator, Transfer,
 };
 use rand::RngCore;
 
@@ -81,40 +82,40 @@ fn group_equals_single_records_bit_for_bit() {
                 .unwrap();
                 single_out.push(o);
             }
-            // Together.
-            let mut rngs: Vec<_> = (0..n).map(|r| key(r).rng()).collect();
-            let mut group: Blocks = vec![(Vec::new(), Vec::new()); n];
-            sim.stream_blocks_group(&ang, &mut rngs, |r, b| push(&mut group[r], b))
+            // Together, on every instruction-set path (`magsonde_sim::cpu`).
+            for path in [CpuPath::Auto, CpuPath::Portable] {
+                let sim = sim.clone().with_cpu_path(path);
+                let name = format!("{} ({})", case.name, path.resolved_name());
+                let mut rngs: Vec<_> = (0..n).map(|r| key(r).rng()).collect();
+                let mut group: Blocks = vec![(Vec::new(), Vec::new()); n];
+                sim.stream_blocks_group(&ang, &mut rngs, |r, b| push(&mut group[r], b))
+                    .unwrap();
+                let group_next: Vec<u64> = rngs.iter_mut().map(|g| g.next_u64()).collect();
+                let mut rngs: Vec<_> = (0..n).map(|r| key(r).rng()).collect();
+                let mut group_out: Vec<Vec<u64>> = vec![Vec::new(); n];
+                sim.stream_outputs_group(&ang, &mut rngs, |r, b| {
+                    group_out[r].extend(b.iter().map(|x| x.to_bits()))
+                })
                 .unwrap();
-            let group_next: Vec<u64> = rngs.iter_mut().map(|g| g.next_u64()).collect();
-            let mut rngs: Vec<_> = (0..n).map(|r| key(r).rng()).collect();
-            let mut group_out: Vec<Vec<u64>> = vec![Vec::new(); n];
-            sim.stream_outputs_group(&ang, &mut rngs, |r, b| {
-                group_out[r].extend(b.iter().map(|x| x.to_bits()))
-            })
-            .unwrap();
-            for r in 0..n {
-                assert_eq!(
-                    group[r].0, single[r].0,
-                    "{}: n {n} record {r}: blocks",
-                    case.name
-                );
-                assert!(
-                    group[r].1 == single[r].1,
-                    "{}: n {n} record {r}: stages differ",
-                    case.name
-                );
-                assert!(
-                    group_out[r] == single_out[r],
-                    "{}: n {n} record {r}: outputs differ",
-                    case.name
-                );
+                for r in 0..n {
+                    assert_eq!(
+                        group[r].0, single[r].0,
+                        "{}: n {n} record {r}: blocks",
+                        name
+                    );
+                    assert!(
+                        group[r].1 == single[r].1,
+                        "{}: n {n} record {r}: stages differ",
+                        name
+                    );
+                    assert!(
+                        group_out[r] == single_out[r],
+                        "{}: n {n} record {r}: outputs differ",
+                        name
+                    );
+                }
+                assert_eq!(group_next, single_next, "{}: n {n}: stream states", name);
             }
-            assert_eq!(
-                group_next, single_next,
-                "{}: n {n}: stream states",
-                case.name
-            );
         }
     }
 }
