@@ -26,7 +26,7 @@
 //! This is the workspace's only `unsafe` code: one call of a
 //! `#[target_feature(enable = "avx2")]` function, which is undefined
 //! behaviour on a processor without AVX2. The call is reachable only
-//! through an [`Avx2`] value, and [`Avx2::detect`] makes one only after
+//! through an `Avx2` value, and `Avx2::detect` makes one only after
 //! `is_x86_feature_detected!("avx2")` returned `true` on this processor.
 #![allow(unsafe_code)]
 

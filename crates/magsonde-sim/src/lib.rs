@@ -28,6 +28,10 @@
 //! is visible per sample ([`Sample`]); truth helpers give the exact noise-free DC
 //! level and amplitude, and the filter's discrete and analog responses.
 //!
+//! The lock-step kernel that simulates several records together runs in a
+//! copy compiled for AVX2 where the processor has it, chosen at run time
+//! ([`cpu`], [`CpuPath`]); every path gives the same bits.
+//!
 //! Randomness comes only from the RNG passed in; [`RecordKey`] derives a
 //! reproducible `Xoshiro256PlusPlus` per (seed, sweep point, trial, record).
 //! See `docs/model.md` in the repository for the complete model.
