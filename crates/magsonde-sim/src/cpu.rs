@@ -57,6 +57,7 @@ impl CpuPath {
 /// Proof that the running processor supports AVX2; only [`Avx2::detect`]
 /// makes one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) struct Avx2(());
 
 impl Avx2 {

@@ -852,7 +852,13 @@ impl Simulator {
         R: Rng + Clone,
         E: FnMut(usize, &[f64]),
     {
-        self.group_impl::<false, R, _>(angles, rngs, false, |r, _, b| emit(r, b.output))
+        self.group_impl::<false, R, _>(
+            angles,
+            rngs,
+            false,
+            #[inline(always)]
+            |r, _, b| emit(r, b.output),
+        )
     }
 
     fn group_impl<const FULL: bool, R, E>(
@@ -875,7 +881,13 @@ impl Simulator {
             // The remainder runs below, one record at a time.
             let (groups, _) = angles.as_chunks::<LANES>();
             for (ga, gr) in groups.iter().zip(rngs.chunks_exact_mut(LANES)) {
-                self.lanes_group::<FULL, R, _>(ga, gr, flags, |r, ph, b| emit(r0 + r, ph, b));
+                self.lanes_group::<FULL, R, _>(
+                    ga,
+                    gr,
+                    flags,
+                    #[inline(always)]
+                    |r, ph, b| emit(r0 + r, ph, b),
+                );
                 r0 += LANES;
             }
         }

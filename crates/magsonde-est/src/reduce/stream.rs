@@ -128,6 +128,12 @@ impl StreamingReducer {
     }
 
     /// Appends the next samples of the record.
+    ///
+    /// Always inlined: the simulator's AVX2 kernel hands every block to the
+    /// engine's reducers, and only an inlined `push` is compiled for AVX2
+    /// with it (`magsonde_sim::cpu`). The arithmetic is per lane and in a
+    /// fixed order, so the result is the same bits on every path.
+    #[inline(always)]
     pub fn push(&mut self, samples: &[f64]) {
         let Some(&first) = samples.first() else {
             return;

@@ -191,14 +191,19 @@ impl<'a> PointPlan<'a> {
             // block kernel applies; bit for bit the records one at a time),
             // each block folded into its record's reducers as it comes.
             self.sim
-                .stream_outputs_group(&sim_angles, &mut rngs, |r, out| {
-                    for red in reducers[r].iter_mut().flatten() {
-                        red.push(out);
-                    }
-                    if buffered {
-                        bufs[r].extend_from_slice(out);
-                    }
-                })
+                .stream_outputs_group(
+                    &sim_angles,
+                    &mut rngs,
+                    #[inline(always)]
+                    |r, out| {
+                        for red in reducers[r].iter_mut().flatten() {
+                            red.push(out);
+                        }
+                        if buffered {
+                            bufs[r].extend_from_slice(out);
+                        }
+                    },
+                )
                 .map_err(|error| EngineError::Simulator {
                     point: self.index,
                     error,
