@@ -32,9 +32,9 @@
 //! when an [`Observer`] asks for them) are handed to [`Observer::trial_rows`]
 //! in trial order as the wave completes, then dropped. The workers run at
 //! most max(`wave_chunks`, 2 × threads) chunks ahead of the fold, so at
-//! most that many chunks' rows are held. Each chunk reuses one sample buffer and one
-//! reduced-record list per estimator for all its trials; no allocation per
-//! sample.
+//! most that many chunks' rows are held. Each chunk reuses one sample
+//! buffer and one reduced-record list per estimator for all its trials; no
+//! allocation per sample.
 //!
 //! # Checkpoints, resume and shards
 //!
