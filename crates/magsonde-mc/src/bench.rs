@@ -45,7 +45,7 @@ use std::f64::consts::TAU;
 
 use magsonde_sim::rng::RecordKey;
 use rand::Rng;
-use rand_distr::StandardNormal;
+use rand_distr::{Distribution, StandardNormal};
 
 /// The report-mc parameters the loop hard-codes (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -99,6 +99,31 @@ const MAGIC: f64 = 6_755_399_441_055_744.0;
 fn round_code(x: f64) -> f64 {
     let r = (x + MAGIC) - MAGIC;
     if x - r == 0.5 { r + 1.0 } else { r }
+}
+
+/// `ys[j][r] += σ·z_j` for every step `j`, the deviates `z_j` drawn from
+/// `rng` in order: the deviates of one record of the lock-step loop.
+///
+/// A function of its own, never inlined, that calls
+/// `Distribution::sample` directly: through `Rng::sample` the compiler
+/// inlined the sampler in some builds and not in others, and the same loop
+/// ran at 3.1 or 3.9 ns per sample from one build to the next
+/// (docs/performance.md, third pass). The serial loop calls it the same
+/// way. A local copy of the stream keeps its state in registers for the
+/// whole block.
+#[inline(never)]
+fn add_noise_lane<const L: usize, R: Rng + Clone>(
+    rng: &mut R,
+    ys: &mut [[f64; L]],
+    r: usize,
+    sigma: f64,
+) {
+    let mut g = rng.clone();
+    for yj in ys {
+        let z: f64 = Distribution::sample(&StandardNormal, &mut g);
+        yj[r] += sigma * z;
+    }
+    *rng = g;
 }
 
 /// One trial of the reference loop.
@@ -196,7 +221,8 @@ impl ReferenceWorkload {
             }
             for (&c, &s) in cos_t[j0..].iter().zip(&sin_t[j0..]) {
                 y = a * y + one_a * (dc + ps * c + pc * s);
-                let z: f64 = rng.sample(StandardNormal);
+                // The sampler called directly, as in `add_noise_lane`.
+                let z: f64 = Distribution::sample(&StandardNormal, rng);
                 let v = y + self.sigma * z;
                 let q = round_code(v.clamp(lo_code - 0.5, hi_code + 0.25));
                 sum += q;
@@ -287,13 +313,7 @@ impl ReferenceWorkload {
                     *yj = y;
                 }
                 for (r, rng) in rngs.iter_mut().enumerate() {
-                    // A local copy keeps the stream's state in registers.
-                    let mut g = rng.clone();
-                    for yj in &mut yb[..kept] {
-                        let z: f64 = g.sample(StandardNormal);
-                        yj[r] += self.sigma * z;
-                    }
-                    *rng = g;
+                    add_noise_lane(rng, &mut yb[..kept], r, self.sigma);
                 }
                 for yj in &yb[..kept] {
                     for r in 0..L {
