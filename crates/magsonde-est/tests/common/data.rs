@@ -1,5 +1,19 @@
 //! The tables of ARL-MR-524 (Thompson 2002) as printed.
 
+use magsonde_est::calib::CalRecord;
+
+/// The rows of a table (`[angle θm, average, amplitude]`) as calibration records.
+pub fn records(table: &[[f64; 3]]) -> Vec<CalRecord> {
+    table
+        .iter()
+        .map(|&[angle_deg, average, amplitude]| CalRecord {
+            angle_deg,
+            average,
+            amplitude,
+        })
+        .collect()
+}
+
 /// Table 2 (Data Set 2, sensor at 75° to the spin axis): angle θm (deg), average, amplitude.
 pub const TABLE2: [[f64; 3]; 12] = [
     [180.0, 79.0, 0.0],

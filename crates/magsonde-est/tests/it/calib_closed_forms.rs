@@ -17,7 +17,7 @@ use magsonde_est::calib::{
 use magsonde_est::ols::{ExactFit, FitConfig, OlsError};
 use magsonde_est::outliers::{DEFAULT_HUBER_C, OutlierError, OutlierPolicy};
 
-use crate::common::data::{TABLE1, TABLE2};
+use crate::common::data::{TABLE1, TABLE2, records};
 use crate::common::tol::{PROP_RTOL, REF_RTOL, assert_scalar};
 
 /// `scipy.stats.t.ppf(0.975, ν)` for ν = 8, 9, 10 (scipy 1.17.1).
@@ -28,14 +28,7 @@ const T975_10: f64 = 2.228138851986274;
 const M: f64 = 0.46;
 
 fn table2() -> Vec<CalRecord> {
-    TABLE2
-        .iter()
-        .map(|&[angle_deg, average, amplitude]| CalRecord {
-            angle_deg,
-            average,
-            amplitude,
-        })
-        .collect()
+    records(&TABLE2)
 }
 
 fn config(mount_deg: f64, average_outliers: OutlierPolicy) -> CalibrationConfig {
@@ -138,14 +131,7 @@ fn scale_factor_intervals_are_the_slope_intervals_over_the_field_component() {
 fn orthogonal_bias_is_the_mean_with_its_t_interval_and_sf_the_slope_over_the_field() {
     // Data set 1: the mean of the ten averages is 83.5, s/√n = 0.129099… (numpy,
     // ddof = 1), on n − 1 = 9 degrees of freedom; Sf = s_amp/|M| with the slope's interval.
-    let recs: Vec<CalRecord> = TABLE1
-        .iter()
-        .map(|&[angle_deg, average, amplitude]| CalRecord {
-            angle_deg,
-            average,
-            amplitude,
-        })
-        .collect();
+    let recs = records(&TABLE1);
     let mut c = config(75.0, OutlierPolicy::None);
     c.geometry = SensorGeometry::Orthogonal;
     let cal = calibrate(&recs, &c).unwrap();

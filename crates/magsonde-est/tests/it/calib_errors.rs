@@ -7,17 +7,10 @@ use magsonde_est::calib::{CalRecord, CalibError, CalibrationConfig, SensorGeomet
 use magsonde_est::ols::{FitConfig, OlsError};
 use magsonde_est::outliers::OutlierPolicy;
 
-use crate::common::data::TABLE2;
+use crate::common::data::{TABLE2, records};
 
 fn table2() -> Vec<CalRecord> {
-    TABLE2
-        .iter()
-        .map(|&[angle_deg, average, amplitude]| CalRecord {
-            angle_deg,
-            average,
-            amplitude,
-        })
-        .collect()
+    records(&TABLE2)
 }
 
 fn cfg(geometry: SensorGeometry) -> CalibrationConfig {

@@ -1,24 +1,13 @@
 //! `Calibration::robust_unconverged` names exactly the lines whose robust
 //! IRLS stopped at its iteration limit under `OnMaxIter::ReturnUnconverged`.
 
-use magsonde_est::calib::{CalRecord, CalibrationConfig, SensorGeometry, calibrate_with};
+use magsonde_est::calib::{CalibrationConfig, SensorGeometry, calibrate_with};
 use magsonde_est::ols::FitConfig;
 use magsonde_est::outliers::{
     DEFAULT_HUBER_C, OnMaxIter, OutlierPolicy, RobustConfig, RobustOptions,
 };
 
-use crate::common::data::{TABLE1, TABLE2};
-
-fn records(table: &[[f64; 3]]) -> Vec<CalRecord> {
-    table
-        .iter()
-        .map(|&[angle_deg, average, amplitude]| CalRecord {
-            angle_deg,
-            average,
-            amplitude,
-        })
-        .collect()
-}
+use crate::common::data::{TABLE1, TABLE2, records};
 
 const HUBER: OutlierPolicy = OutlierPolicy::Huber { c: DEFAULT_HUBER_C };
 
