@@ -21,14 +21,24 @@
 //! paths record by record, bit for bit, and `magsonde bench` runs the
 //! engine both ways).
 //!
+//! The AVX2 copy also draws the noise of its four records together
+//! ([`crate::normal_lanes`]): the four xoshiro256++ streams in the lanes of
+//! AVX2 registers, written with `core::arch` intrinsics (the compiler does
+//! not vectorize the generator on its own), each lane's deviates those of
+//! `rand_distr::StandardNormal` on its stream.
+//!
 //! # Safety
 //!
-//! This is the workspace's only `unsafe` code: one call of a
-//! `#[target_feature(enable = "avx2")]` function, which is undefined
-//! behaviour on a processor without AVX2. The call is reachable only
-//! through an `Avx2` value, and `Avx2::detect` makes one only after
-//! `is_x86_feature_detected!("avx2")` returned `true` on this processor.
+//! This is the workspace's only `unsafe` code: two calls of
+//! `#[target_feature(enable = "avx2")]` functions (the kernel's frame and
+//! the lanes' noise step), which are undefined behaviour on a processor
+//! without AVX2. The calls are reachable only through an `Avx2` value, and
+//! `Avx2::detect` makes one only after `is_x86_feature_detected!("avx2")`
+//! returned `true` on this processor.
 #![allow(unsafe_code)]
+
+use crate::normal_lanes::ZigTable;
+use crate::sim::BLOCK;
 
 /// Which instruction set the simulator's vector kernels may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -98,6 +108,31 @@ impl Avx2 {
         #[cfg(not(target_arch = "x86_64"))]
         {
             f()
+        }
+    }
+
+    /// The lock-step kernel's noise step for four lanes,
+    /// `out[r][k] = y[k][r] + σ·z` with `z` the next `StandardNormal`
+    /// deviate of lane `r`'s stream (state words `w[·][r]`, advanced), in
+    /// AVX2 registers ([`crate::normal_lanes`]).
+    #[inline(always)]
+    pub(crate) fn noisy_lanes(
+        self,
+        w: &mut [[u64; 4]; 4],
+        t: &ZigTable,
+        y: &[[f64; 4]],
+        sigma: f64,
+        out: &mut [[f64; BLOCK]; 4],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: as in `run`: `self` proves that this processor has
+            // AVX2, the one requirement of the function.
+            unsafe { crate::normal_lanes::noisy_lanes_avx2(w, t, y, sigma, out) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            crate::normal_lanes::noisy_lanes_portable(w, t, y, sigma, out)
         }
     }
 }

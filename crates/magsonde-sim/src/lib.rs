@@ -33,7 +33,7 @@
 //! ([`cpu`], [`CpuPath`]); every path gives the same bits.
 //!
 //! Randomness comes only from the RNG passed in; [`RecordKey`] derives a
-//! reproducible `Xoshiro256PlusPlus` per (seed, sweep point, trial, record).
+//! reproducible xoshiro256++ [`RecordRng`] per (seed, sweep point, trial, record).
 //! See `docs/model.md` in the repository for the complete model.
 //!
 //! ## Example
@@ -88,6 +88,7 @@ pub mod filter;
 pub mod geometry;
 mod linalg;
 pub mod noise;
+mod normal_lanes;
 pub mod rng;
 pub mod sim;
 pub mod spec;
@@ -106,7 +107,7 @@ pub use filter::{
 };
 pub use geometry::{Components, Geometry};
 pub use noise::{Noise, NoisePlacement, WhiteNoise, density_to_sigma};
-pub use rng::{RecordKey, record_rng};
+pub use rng::{RecordKey, RecordRng, record_rng};
 pub use sim::{Record, RecordSummary, Sample, SampleBlock, Simulator};
 pub use spec::{ExperimentSpec, RecordLength, RecordSpec, RollPhase, SensorModel};
 pub use transfer::Transfer;

@@ -24,15 +24,26 @@
 //! same generator state, and after the backward pass every seed word depends on
 //! all four key fields (no two keys share a seed word by construction of a
 //! one-field change). The seed words are written little-endian into the 32-byte
-//! seed of `Xoshiro256PlusPlus::from_seed`. (The single key that would map to
-//! the all-zero state, which xoshiro forbids, is handled by `rand_xoshiro` itself
-//! by reseeding from `seed_from_u64(0)`.)
+//! seed of xoshiro256++ ([`RecordRng::from_seed`]). (The single key that would
+//! map to the all-zero state, which xoshiro forbids, reseeds from
+//! `seed_from_u64(0)`, as `rand_xoshiro` does.)
+//!
+//! # The generator
+//!
+//! [`RecordRng`] is xoshiro256++ (Blackman & Vigna): the stream of
+//! `rand_xoshiro::Xoshiro256PlusPlus` for the same seed, bit for bit, in every
+//! method (`next_u32`, `next_u64`, `fill_bytes`, `from_seed`,
+//! `seed_from_u64`; `crates/magsonde-sim/tests/it/record_rng.rs` compares
+//! them, and checks Vigna's reference outputs). It is written here rather
+//! than taken from `rand_xoshiro` for one reason: the lock-step kernel
+//! advances the streams of four records in the lanes of one vector
+//! register, which needs the four state words, and `rand_xoshiro` keeps
+//! them private.
 //!
 //! No global, thread-local or OS-seeded RNG is used anywhere in this crate; the
 //! simulation functions accept any `&mut impl Rng`.
 
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
+use rand::{RngCore, SeedableRng};
 use serde::Serialize;
 
 /// Identifies one record of a Monte Carlo study.
@@ -78,21 +89,113 @@ impl RecordKey {
         [w0, w1, w2, w3]
     }
 
-    /// The record's random stream: a `Xoshiro256PlusPlus` seeded with
+    /// The record's random stream: a [`RecordRng`] seeded with
     /// [`RecordKey::seed_words`].
-    pub fn rng(&self) -> Xoshiro256PlusPlus {
+    pub fn rng(&self) -> RecordRng {
         record_rng(self)
     }
 }
 
-/// Returns the `Xoshiro256PlusPlus` stream of `key` (see the module docs).
-pub fn record_rng(key: &RecordKey) -> Xoshiro256PlusPlus {
+/// Returns the [`RecordRng`] stream of `key` (see the module docs).
+pub fn record_rng(key: &RecordKey) -> RecordRng {
     let words = key.seed_words();
     let mut seed = [0u8; 32];
     for (chunk, w) in seed.chunks_exact_mut(8).zip(words) {
         chunk.copy_from_slice(&w.to_le_bytes());
     }
-    Xoshiro256PlusPlus::from_seed(seed)
+    RecordRng::from_seed(seed)
+}
+
+/// The xoshiro256++ generator of a record (see the module docs): 256 bits
+/// of state `s = (s0, s1, s2, s3)`, never all zero. One step returns
+///
+/// ```text
+/// out = rotl(s0 + s3, 23) + s0
+/// t = s1 << 17;  s2 ^= s0;  s3 ^= s1;  s1 ^= s2;  s0 ^= s3;  s2 ^= t;  s3 = rotl(s3, 45)
+/// ```
+///
+/// (additions modulo 2⁶⁴). `next_u32` is the upper half of `next_u64`.
+///
+/// # References
+/// D. Blackman and S. Vigna, "Scrambled linear pseudorandom number
+/// generators", ACM Trans. Math. Softw. 47 (2021); `xoshiro256plusplus.c`
+/// (public domain), <https://prng.di.unimi.it/>.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordRng {
+    s: [u64; 4],
+}
+
+impl RecordRng {
+    /// The state words `(s0, s1, s2, s3)`, for the lock-step kernel.
+    #[inline(always)]
+    pub(crate) fn words(&self) -> [u64; 4] {
+        self.s
+    }
+
+    /// A generator at state `s` (not all zero: every state a generator
+    /// reaches from a valid one is valid).
+    #[inline(always)]
+    pub(crate) fn from_words(s: [u64; 4]) -> Self {
+        debug_assert!(s != [0; 4], "xoshiro's all-zero state");
+        Self { s }
+    }
+}
+
+impl RngCore for RecordRng {
+    #[inline]
+    fn next_u32(&mut self) -> u32 {
+        // The upper bits, as rand_xoshiro (the lowest have linear dependencies).
+        (self.next_u64() >> 32) as u32
+    }
+
+    #[inline(always)]
+    fn next_u64(&mut self) -> u64 {
+        let s = &mut self.s;
+        let out = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        out
+    }
+
+    #[inline]
+    fn fill_bytes(&mut self, dest: &mut [u8]) {
+        rand::rand_core::impls::fill_bytes_via_next(self, dest);
+    }
+}
+
+impl SeedableRng for RecordRng {
+    type Seed = [u8; 32];
+
+    /// The state is the seed's four little-endian words; the all-zero seed
+    /// gives `seed_from_u64(0)`.
+    fn from_seed(seed: [u8; 32]) -> Self {
+        if seed == [0; 32] {
+            return Self::seed_from_u64(0);
+        }
+        let mut s = [0u64; 4];
+        for (w, chunk) in s.iter_mut().zip(seed.chunks_exact(8)) {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(chunk);
+            *w = u64::from_le_bytes(b);
+        }
+        Self { s }
+    }
+
+    /// The state is four successive SplitMix64 outputs from state `seed`.
+    fn seed_from_u64(seed: u64) -> Self {
+        let mut x = seed;
+        let s = std::array::from_fn(|_| {
+            let w = splitmix64(x);
+            x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            w
+        });
+        Self { s }
+    }
 }
 
 /// One SplitMix64 step applied to state `x`: returns the output for state

@@ -85,6 +85,8 @@ use crate::filter::{
 };
 use crate::geometry::cos_sin_deg;
 use crate::noise::NoisePlacement;
+use crate::normal_lanes;
+use crate::rng::RecordRng;
 use crate::spec::{RecordSpec, RollPhase, SensorModel};
 
 /// Stage outputs of one kept sample (see the [module docs](self)).
@@ -822,17 +824,16 @@ impl Simulator {
     ///
     /// # Panics
     /// If `angles` and `rngs` differ in length (a caller's bug).
-    pub fn stream_blocks_group<R, E>(
+    pub fn stream_blocks_group<E>(
         &self,
         angles: &[f64],
-        rngs: &mut [R],
+        rngs: &mut [RecordRng],
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng + Clone,
         E: FnMut(usize, &SampleBlock<'_>),
     {
-        self.group_impl::<true, R, _>(angles, rngs, true, |r, _, b| emit(r, b))
+        self.group_impl::<true, _>(angles, rngs, true, |r, _, b| emit(r, b))
     }
 
     /// [`Simulator::stream_blocks_group`] for a caller that needs the ADC
@@ -842,17 +843,16 @@ impl Simulator {
     ///
     /// # Panics
     /// If `angles` and `rngs` differ in length (a caller's bug).
-    pub fn stream_outputs_group<R, E>(
+    pub fn stream_outputs_group<E>(
         &self,
         angles: &[f64],
-        rngs: &mut [R],
+        rngs: &mut [RecordRng],
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng + Clone,
         E: FnMut(usize, &[f64]),
     {
-        self.group_impl::<false, R, _>(
+        self.group_impl::<false, _>(
             angles,
             rngs,
             false,
@@ -861,15 +861,14 @@ impl Simulator {
         )
     }
 
-    fn group_impl<const FULL: bool, R, E>(
+    fn group_impl<const FULL: bool, E>(
         &self,
         angles: &[f64],
-        rngs: &mut [R],
+        rngs: &mut [RecordRng],
         flags: bool,
         mut emit: E,
     ) -> Result<(), SimError>
     where
-        R: Rng + Clone,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {
         assert_eq!(angles.len(), rngs.len(), "one stream per record");
@@ -881,7 +880,7 @@ impl Simulator {
             // The remainder runs below, one record at a time.
             let (groups, _) = angles.as_chunks::<LANES>();
             for (ga, gr) in groups.iter().zip(rngs.chunks_exact_mut(LANES)) {
-                self.lanes_group::<FULL, R, _>(
+                self.lanes_group::<FULL, _>(
                     ga,
                     gr,
                     flags,
@@ -900,15 +899,14 @@ impl Simulator {
     /// One lock-step group: the plans (each lane's roll phase from its own
     /// stream, as [`Simulator::stream_blocks`] draws it first), then the
     /// kernel monomorphized over the ADC and the filter order.
-    fn lanes_group<const FULL: bool, R, E>(
+    fn lanes_group<const FULL: bool, E>(
         &self,
         angles: &[f64; LANES],
-        rngs: &mut [R],
+        rngs: &mut [RecordRng],
         flags: bool,
         emit: E,
     ) -> [usize; LANES]
     where
-        R: Rng + Clone,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {
         let plans: [Plan; LANES] = std::array::from_fn(|r| self.plan(angles[r], &mut rngs[r]).0);
@@ -918,33 +916,33 @@ impl Simulator {
             p.a_dc + p.drift * (p.m_rel_start as f64 * p.dt)
         });
         match &self.sensor.adc {
-            Some(adc) => self.lanes_filter::<FULL, _, _, _>(&plans, &dcs, adc, rngs, flags, emit),
-            None => self.lanes_filter::<FULL, _, _, _>(&plans, &dcs, &NoAdc, rngs, flags, emit),
+            Some(adc) => self.lanes_filter::<FULL, _, _>(&plans, &dcs, adc, rngs, flags, emit),
+            None => self.lanes_filter::<FULL, _, _>(&plans, &dcs, &NoAdc, rngs, flags, emit),
         }
     }
 
-    fn lanes_filter<const FULL: bool, R, Q, E>(
+    fn lanes_filter<const FULL: bool, Q, E>(
         &self,
         p: &[Plan; LANES],
         dcs: &[f64; LANES],
         q: &Q,
-        rngs: &mut [R],
+        rngs: &mut [RecordRng],
         flags: bool,
         emit: E,
     ) -> [usize; LANES]
     where
-        R: Rng + Clone,
         Q: Quant,
         E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
     {
         let init = self.spec.initial_state();
         let f = &self.filter;
         let t = (&self.cos_table[..], &self.sin_table[..]);
+        // The AVX2 copy draws the lanes' deviates together where the
+        // ziggurat table could be read back (`normal_lanes`).
+        let avx2 = self.avx2.map(|a| (a, normal_lanes::table()));
         macro_rules! go {
             ($filt:expr) => {
-                lanes::run_phasor_lanes::<LANES, FULL, _, _, _, _>(
-                    p, t, $filt, q, rngs, flags, self.avx2, emit,
-                )
+                lanes::run_phasor_lanes::<FULL, _, _, _>(p, t, $filt, q, rngs, flags, avx2, emit)
             };
         }
         // The orders of `DiscreteFilter::runner`.

@@ -35,19 +35,22 @@
 //! for [`SampleBlock`]; the outputs-only variant (the Monte Carlo engine)
 //! leaves them empty.
 
-use rand::Rng;
-
 use super::{BLOCK, PhaseFn, Plan, Quant, SampleBlock, normal};
 use crate::cpu::Avx2;
 use crate::filter::LaneStep;
+use crate::normal_lanes::ZigTable;
+use crate::rng::RecordRng;
 
 /// Records advanced together by one lock-step kernel call. Four lanes are
 /// two SSE2 vectors or one AVX2 vector of `f64`; more lanes would not fit
 /// the stage buffers in L1 (measured, docs/performance.md).
 pub const LANES: usize = 4;
 
-/// The stage buffers of `L` lanes for one block.
-struct LaneStage<const L: usize> {
+/// The lanes of the kernel (one name for the arrays' length).
+const L: usize = LANES;
+
+/// The stage buffers of the lanes for one block.
+struct LaneStage {
     /// Inputs, step-major.
     u: [[f64; L]; BLOCK],
     /// Filter outputs, step-major.
@@ -60,56 +63,61 @@ struct LaneStage<const L: usize> {
     clipped: [[bool; BLOCK]; L],
 }
 
-/// The lock-step block kernel over `L` lanes with plans `p` (the same
+/// The lock-step block kernel over the lanes with plans `p` (the same
 /// timeline, drift, noise; per-lane amplitudes and phases), filter lanes
-/// `filt` and the lanes' streams `rngs` (length `L`, each already past its
-/// roll-phase draw). Calls `emit(lane, phase, block)` for every block of
-/// kept samples of every lane, lane by lane within a block. Returns the
-/// clipped count per lane.
+/// `filt` and the lanes' streams `rngs` (length [`LANES`], each already
+/// past its roll-phase draw). Calls `emit(lane, phase, block)` for every
+/// block of kept samples of every lane, lane by lane within a block.
+/// Returns the clipped count per lane.
 ///
 /// With `avx2` the kernel runs in its copy compiled for AVX2, the
-/// quantizer inlined ([`crate::cpu`]); the output is the same bits.
+/// quantizer inlined and, given the ziggurat table, the lanes' deviates
+/// drawn together ([`crate::cpu`], [`crate::normal_lanes`]); the output
+/// is the same bits.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn run_phasor_lanes<const L: usize, const FULL: bool, R, F, Q, E>(
+pub(super) fn run_phasor_lanes<const FULL: bool, F, Q, E>(
     p: &[Plan; L],
     tables: (&[f64], &[f64]),
     filt: F,
     q: &Q,
-    rngs: &mut [R],
+    rngs: &mut [RecordRng],
     flags: bool,
-    avx2: Option<Avx2>,
+    avx2: Option<(Avx2, Option<&ZigTable>)>,
     emit: E,
 ) -> [usize; L]
 where
-    R: Rng + Clone,
     F: LaneStep<L>,
     Q: Quant,
     E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
 {
     match avx2 {
-        Some(a) => a.run(
+        Some((a, zig)) => a.run(
             #[inline(always)]
-            || lanes_body::<L, FULL, true, R, F, Q, E>(p, tables, filt, q, rngs, flags, emit),
+            || {
+                let noise = zig.map(|t| (a, t));
+                lanes_body::<FULL, true, F, Q, E>(p, tables, filt, q, rngs, flags, noise, emit)
+            },
         ),
-        None => lanes_body::<L, FULL, false, R, F, Q, E>(p, tables, filt, q, rngs, flags, emit),
+        None => lanes_body::<FULL, false, F, Q, E>(p, tables, filt, q, rngs, flags, None, emit),
     }
 }
 
-/// The kernel; `INLINE_Q` inlines the quantizer (the AVX2 copy).
+/// The kernel; `INLINE_Q` inlines the quantizer (the AVX2 copy); with
+/// `lane_noise` the lanes' deviates are drawn together.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn lanes_body<const L: usize, const FULL: bool, const INLINE_Q: bool, R, F, Q, E>(
+fn lanes_body<const FULL: bool, const INLINE_Q: bool, F, Q, E>(
     p: &[Plan; L],
     (cos_t, sin_t): (&[f64], &[f64]),
     mut filt: F,
     q: &Q,
-    rngs: &mut [R],
+    rngs: &mut [RecordRng],
     flags: bool,
+    lane_noise: Option<(Avx2, &ZigTable)>,
     mut emit: E,
 ) -> [usize; L]
 where
-    R: Rng + Clone,
     F: LaneStep<L>,
     Q: Quant,
     E: FnMut(usize, &PhaseFn, &SampleBlock<'_>),
@@ -118,7 +126,7 @@ where
     let p0 = &p[0];
     let total = p0.n_pre + p0.n_keep;
     let (cos_t, sin_t) = (&cos_t[..BLOCK], &sin_t[..BLOCK]);
-    let mut st: Box<LaneStage<L>> = Box::new(LaneStage {
+    let mut st: Box<LaneStage> = Box::new(LaneStage {
         u: [[0.0; L]; BLOCK],
         y: [[0.0; L]; BLOCK],
         ideal: [[0.0; BLOCK]; L],
@@ -162,22 +170,37 @@ where
         let lo = p0.n_pre.saturating_sub(n).min(len);
         if lo < len {
             let kept = len - lo;
-            for (r, rng) in rngs.iter_mut().enumerate() {
-                let z = &mut st.noisy[r][..kept];
-                if p0.sigma_after > 0.0 {
-                    // A local copy of the stream for the block: its state
-                    // stays in registers (through `&mut` it is stored back
-                    // after every draw), then is written back once.
-                    let mut g = rng.clone();
-                    for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
-                        *zj = yj[r] + p0.sigma_after * normal(&mut g);
-                    }
-                    *rng = g;
-                } else {
-                    for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
-                        *zj = yj[r];
+            match lane_noise {
+                Some((a, t)) if p0.sigma_after > 0.0 => {
+                    let mut w: [[u64; L]; 4] =
+                        std::array::from_fn(|k| std::array::from_fn(|r| rngs[r].words()[k]));
+                    a.noisy_lanes(&mut w, t, &st.y[lo..len], p0.sigma_after, &mut st.noisy);
+                    for (r, rng) in rngs.iter_mut().enumerate() {
+                        *rng = RecordRng::from_words([w[0][r], w[1][r], w[2][r], w[3][r]]);
                     }
                 }
+                _ => {
+                    for (r, rng) in rngs.iter_mut().enumerate() {
+                        let z = &mut st.noisy[r][..kept];
+                        if p0.sigma_after > 0.0 {
+                            // A local copy of the stream for the block: its
+                            // state stays in registers (through `&mut` it is
+                            // stored back after every draw), then is written
+                            // back once.
+                            let mut g = rng.clone();
+                            for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
+                                *zj = yj[r] + p0.sigma_after * normal(&mut g);
+                            }
+                            *rng = g;
+                        } else {
+                            for (zj, yj) in z.iter_mut().zip(&st.y[lo..len]) {
+                                *zj = yj[r];
+                            }
+                        }
+                    }
+                }
+            }
+            for r in 0..L {
                 if FULL {
                     for (k, (uj, yj)) in st.u[lo..len].iter().zip(&st.y[lo..len]).enumerate() {
                         st.ideal[r][k] = uj[r];

@@ -16,4 +16,5 @@ mod ideal_chain;
 mod lockstep_kernel;
 mod noise_stats;
 mod proptests;
+mod record_rng;
 mod validation;
