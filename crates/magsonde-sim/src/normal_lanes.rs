@@ -264,6 +264,7 @@ mod avx2 {
         let three = _mm256_set1_pd(3.0);
         let layer = _mm256_set1_epi64x(0xff);
         let sign = _mm256_set1_pd(-0.0);
+        let sig = _mm256_set1_pd(sigma);
         for (k, yk) in y.iter().enumerate().take(BLOCK) {
             let before = (s0, s1, s2, s3);
             // out = rotl(s0 + s3, 23) + s0, then the state update.
@@ -290,9 +291,10 @@ mod avx2 {
             let next = _mm256_unpackhi_pd(p02, p13);
             let x = _mm256_mul_pd(u, edge);
             let hit = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_andnot_pd(sign, x), next);
-            let mut z = values(x);
             let mask = _mm256_movemask_pd(hit);
-            if mask != 0xf {
+            let z = if mask == 0xf {
+                x
+            } else {
                 // The lanes that hit keep their new state; the others go
                 // back to the state before this output.
                 let h = _mm256_castpd_si256(hit);
@@ -302,11 +304,16 @@ mod avx2 {
                     words(_mm256_blendv_epi8(before.2, s2, h)),
                     words(_mm256_blendv_epi8(before.3, s3, h)),
                 ];
+                let mut z = values(x);
                 slow_lanes(&mut ws, !mask & 0xf, &mut z);
                 (s0, s1, s2, s3) = (load(ws[0]), load(ws[1]), load(ws[2]), load(ws[3]));
-            }
-            for (o, (yr, zr)) in out.iter_mut().zip(yk.iter().zip(z)) {
-                o[k] = yr + sigma * zr;
+                _mm256_set_pd(z[3], z[2], z[1], z[0])
+            };
+            // y + σ·z per lane, a multiply then an add (no FMA).
+            let yv = _mm256_set_pd(yk[3], yk[2], yk[1], yk[0]);
+            let v = values(_mm256_add_pd(yv, _mm256_mul_pd(sig, z)));
+            for (o, vr) in out.iter_mut().zip(v) {
+                o[k] = vr;
             }
         }
         *w = [words(s0), words(s1), words(s2), words(s3)];
