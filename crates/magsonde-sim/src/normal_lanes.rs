@@ -214,11 +214,13 @@ mod avx2 {
     use crate::sim::BLOCK;
 
     #[target_feature(enable = "avx2")]
+    #[inline]
     fn load(a: [u64; 4]) -> __m256i {
         _mm256_set_epi64x(a[3] as i64, a[2] as i64, a[1] as i64, a[0] as i64)
     }
 
     #[target_feature(enable = "avx2")]
+    #[inline]
     fn words(v: __m256i) -> [u64; 4] {
         [
             _mm256_extract_epi64::<0>(v) as u64,
@@ -229,6 +231,7 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
+    #[inline]
     fn values(v: __m256d) -> [f64; 4] {
         let lo = _mm256_castpd256_pd128(v);
         let hi = _mm256_extractf128_pd::<1>(v);
@@ -242,6 +245,7 @@ mod avx2 {
 
     /// `rotl(v, K)` per 64-bit lane (`L = 64 − K`).
     #[target_feature(enable = "avx2")]
+    #[inline]
     fn rotl<const K: i32, const L: i32>(v: __m256i) -> __m256i {
         _mm256_or_si256(_mm256_slli_epi64::<K>(v), _mm256_srli_epi64::<L>(v))
     }
