@@ -22,7 +22,7 @@
 //! engine both ways).
 //!
 //! The AVX2 copy also draws the noise of its four records together
-//! ([`crate::normal_lanes`]): the four xoshiro256++ streams in the lanes of
+//! (`normal_lanes.rs`): the four xoshiro256++ streams in the lanes of
 //! AVX2 registers, written with `core::arch` intrinsics (the compiler does
 //! not vectorize the generator on its own), each lane's deviates those of
 //! `rand_distr::StandardNormal` on its stream.

@@ -1,7 +1,7 @@
 //! Per-record random streams derived from a [`RecordKey`].
 //!
 //! Every record's randomness (noise, random-walk steps, jitter, random roll
-//! phase) comes from one [`Xoshiro256PlusPlus`] whose 256-bit seed is a function
+//! phase) comes from one xoshiro256++ [`RecordRng`] whose 256-bit seed is a function
 //! of the key `(seed, sweep_point, trial, record)` only. Records can therefore be
 //! generated in any order, on any thread, and reproduced one at a time.
 //!
