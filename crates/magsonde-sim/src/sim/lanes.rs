@@ -30,14 +30,15 @@
 //! step-major arrays (`[step][lane]`, what the recursion reads and writes
 //! as vectors), then the deviates of the kept steps into lane-major
 //! `noisy`, then the quantizer per lane and one `emit` per lane. The
-//! deviates: in the AVX2 copy the four lanes' streams advance together in
-//! vector registers ([`crate::normal_lanes`]); in the portable copy (or if
-//! the ziggurat table could not be read back) lane by lane, the lane's
+//! `FULL` variant also transposes `ideal` and `filtered` into lane-major
+//! slices for [`SampleBlock`]; the outputs-only variant (the Monte Carlo
+//! engine) leaves them empty.
+//!
+//! The deviates: in the AVX2 copy the four lanes' streams advance together
+//! in vector registers ([`crate::normal_lanes`]); in the portable copy (or
+//! if the ziggurat table could not be read back) lane by lane, the lane's
 //! generator state in registers for the whole block. Either way each lane
-//! draws `StandardNormal`'s deviates from its own stream in sample order. The `FULL`
-//! variant also transposes `ideal` and `filtered` into lane-major slices
-//! for [`SampleBlock`]; the outputs-only variant (the Monte Carlo engine)
-//! leaves them empty.
+//! draws `StandardNormal`'s deviates from its own stream in sample order.
 
 use super::{BLOCK, PhaseFn, Plan, Quant, SampleBlock, normal};
 use crate::cpu::Avx2;
