@@ -181,7 +181,7 @@ fn slow_lanes(w: &mut [[u64; 4]; 4], miss: i32, z: &mut [f64; 4]) {
 
 /// The lock-step kernel's noise step: `out[r][k] = y[k][r] + σ·z` for
 /// every kept step `k` and lane `r`, `z` the next deviate of lane `r`'s
-/// stream (state words `w[k][r]`, advanced). Portable form: the streams
+/// stream (state words `w[·][r]`, advanced). Portable form: the streams
 /// one after another, the order of [`noisy_lanes_avx2`]'s arithmetic.
 #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
 pub(crate) fn noisy_lanes_portable(
