@@ -807,10 +807,12 @@ impl Simulator {
     }
 
     /// Streams the records at angles `angles[r]` (degrees, finite) from the
-    /// streams `rngs[r]` together, calling `emit(r, block)` for every block
-    /// of kept samples of record `r`: per record exactly the blocks, values
-    /// and random draws of [`Simulator::stream_blocks`]`(angles[r], &mut
-    /// rngs[r], …)`, bit for bit.
+    /// streams `rngs[r]` together (each a [`RecordRng`], whose state words
+    /// the lock-step kernel advances in vector registers), calling
+    /// `emit(r, block)` for every block of kept samples of record `r`: per
+    /// record exactly the blocks, values and random draws of
+    /// [`Simulator::stream_blocks`]`(angles[r], &mut rngs[r], …)`, bit for
+    /// bit.
     ///
     /// With the block kernel ([`Simulator::uses_block_kernel`]) the
     /// records run in groups of [`LANES`] through the lock-step kernel (the
