@@ -73,6 +73,24 @@ impl ZigTable {
     }
 }
 
+/// The state words of four streams, `w[k][lane]` (word `k` of every lane
+/// in one row: one AVX2 register per row).
+pub(crate) fn lane_words(rngs: &[RecordRng]) -> [[u64; 4]; 4] {
+    std::array::from_fn(|k| std::array::from_fn(|l| rngs[l].words()[k]))
+}
+
+/// Lane `l`'s stream from the state words `w` of [`lane_words`].
+pub(crate) fn lane_rng(w: &[[u64; 4]; 4], l: usize) -> RecordRng {
+    RecordRng::from_words([w[0][l], w[1][l], w[2][l], w[3][l]])
+}
+
+/// Writes `g`'s state into lane `l` of `w`.
+fn set_lane(w: &mut [[u64; 4]; 4], l: usize, g: &RecordRng) {
+    for (wk, s) in w.iter_mut().zip(g.words()) {
+        wk[l] = s;
+    }
+}
+
 /// The table read back from `rand_distr` and checked (module docs), once
 /// per process; `None` if `rand_distr` does not sample as described.
 pub(crate) fn table() -> Option<&'static ZigTable> {
@@ -170,11 +188,9 @@ fn draws_like_rand_distr(t: &ZigTable) -> bool {
 fn slow_lanes(w: &mut [[u64; 4]; 4], miss: i32, z: &mut [f64; 4]) {
     for (l, zl) in z.iter_mut().enumerate() {
         if miss & (1 << l) != 0 {
-            let mut g = RecordRng::from_words([w[0][l], w[1][l], w[2][l], w[3][l]]);
+            let mut g = lane_rng(w, l);
             *zl = StandardNormal.sample(&mut g);
-            for (wk, s) in w.iter_mut().zip(g.words()) {
-                wk[l] = s;
-            }
+            set_lane(w, l, &g);
         }
     }
 }
@@ -192,13 +208,11 @@ pub(crate) fn noisy_lanes_portable(
     out: &mut [[f64; crate::sim::BLOCK]; 4],
 ) {
     for (r, o) in out.iter_mut().enumerate() {
-        let mut g = RecordRng::from_words([w[0][r], w[1][r], w[2][r], w[3][r]]);
+        let mut g = lane_rng(w, r);
         for (ok, yk) in o.iter_mut().zip(y) {
             *ok = yk[r] + sigma * lane_deviate(t, &mut g);
         }
-        for (wk, s) in w.iter_mut().zip(g.words()) {
-            wk[r] = s;
-        }
+        set_lane(w, r, &g);
     }
 }
 
@@ -361,8 +375,7 @@ mod tests {
         let (mut tails, mut misses) = (0, 0);
         for sigma in [0.25, 1.0, 3.0] {
             let mut reference = keys.clone();
-            let mut w: [[u64; 4]; 4] =
-                std::array::from_fn(|k| std::array::from_fn(|r| keys[r].words()[k]));
+            let mut w = lane_words(&keys);
             let mut wp = w;
             for block in 0..60 {
                 // A short block now and then, as at the end of a record.
@@ -370,13 +383,11 @@ mod tests {
                 let mut expected = [[0.0; BLOCK]; 4];
                 for (r, g) in reference.iter_mut().enumerate() {
                     for k in 0..n {
-                        let before = g.clone();
                         let b = g.clone().next_u64();
                         if fast(t, b).is_none() {
                             misses += 1;
                             tails += usize::from(b & 0xff == 0);
                         }
-                        *g = before;
                         let z: f64 = StandardNormal.sample(g);
                         expected[r][k] = y[k][r] + sigma * z;
                     }

@@ -43,7 +43,7 @@
 use super::{BLOCK, PhaseFn, Plan, Quant, SampleBlock, normal};
 use crate::cpu::Avx2;
 use crate::filter::LaneStep;
-use crate::normal_lanes::ZigTable;
+use crate::normal_lanes::{ZigTable, lane_rng, lane_words};
 use crate::rng::RecordRng;
 
 /// Records advanced together by one lock-step kernel call. Four lanes are
@@ -177,11 +177,10 @@ where
             let kept = len - lo;
             match lane_noise {
                 Some((a, t)) if p0.sigma_after > 0.0 => {
-                    let mut w: [[u64; L]; 4] =
-                        std::array::from_fn(|k| std::array::from_fn(|r| rngs[r].words()[k]));
+                    let mut w = lane_words(rngs);
                     a.noisy_lanes(&mut w, t, &st.y[lo..len], p0.sigma_after, &mut st.noisy);
                     for (r, rng) in rngs.iter_mut().enumerate() {
-                        *rng = RecordRng::from_words([w[0][r], w[1][r], w[2][r], w[3][r]]);
+                        *rng = lane_rng(&w, r);
                     }
                 }
                 _ => {
