@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Runs the guide's commands with two magsonde binaries and compares every
-# output file and every stdout byte for byte:
+# output file (report.html too) and every stdout byte for byte:
 #   bash .ci/compare-outputs.sh OLD_BINARY NEW_BINARY
 # Used to check that a restructuring changed no output. Files that only the
-# new binary writes (report.html) are listed, not compared. Not part of .ci/run
+# new binary writes are listed, not compared. Not part of .ci/run
 # (it needs two release builds). Exits 1 if anything differs.
 set -u
 old=$(realpath "$1"); new=$(realpath "$2")
@@ -39,6 +39,6 @@ cd "$work" || exit 3
 status=0
 only_new=$(diff -rq old new | grep "^Only in new" || true)
 [ -n "$only_new" ] && printf 'new files (not compared):\n%s\n' "$only_new"
-if diff -rq -x report.html old new | grep -v "^Only in new"; then status=1; fi
+if diff -rq old new | grep -v "^Only in new"; then status=1; fi
 [ $status = 0 ] && echo "IDENTICAL: every output of the old binary is byte-identical in the new one"
 exit $status

@@ -45,5 +45,14 @@ impl fmt::Display for CliError {
     }
 }
 
+impl From<magsonde_workflow::Error> for CliError {
+    fn from(e: magsonde_workflow::Error) -> Self {
+        match e.kind() {
+            magsonde_workflow::ErrorKind::Input => CliError::Input(anyhow::Error::new(e)),
+            magsonde_workflow::ErrorKind::Runtime => CliError::Runtime(anyhow::Error::new(e)),
+        }
+    }
+}
+
 /// Result alias of the binary.
 pub type CliResult<T = ()> = Result<T, CliError>;

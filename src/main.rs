@@ -6,6 +6,7 @@
 //! argument), 1 runtime failure.
 
 mod cmd;
+mod console;
 mod error;
 mod io;
 mod plots;

@@ -1,13 +1,6 @@
-//! Figure files: the `--format` argument and writing the figures that
-//! `magsonde_report::figures` renders in memory.
-
-use std::path::{Path, PathBuf};
+//! The `--format` argument of the figure-drawing commands.
 
 use magsonde_plot::Format;
-use magsonde_report::figures::Rendered;
-
-use crate::error::{CliError, CliResult};
-use crate::io;
 
 /// Figure file format, as given on the command line (`--format png|svg`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -26,54 +19,4 @@ impl From<FigureFormat> for Format {
             FigureFormat::Svg => Format::Svg,
         }
     }
-}
-
-/// Write rendered figures into `dir` (created if needed), each atomically to
-/// `{stem}.{ext}`; returns the paths in order.
-pub fn write_figures(dir: &Path, figures: &[Rendered]) -> CliResult<Vec<PathBuf>> {
-    io::ensure_dir(dir)?;
-    figures
-        .iter()
-        .map(|f| {
-            let path = dir.join(f.file_name());
-            io::write_atomic(&path, |w| {
-                w.write_all(f.figure.as_bytes())?;
-                Ok(())
-            })?;
-            Ok(path)
-        })
-        .collect()
-}
-
-/// Render with `render`, a drawing failure being a runtime error (exit 1),
-/// then write the figures into `dir`.
-pub fn render_into<F>(dir: &Path, render: F) -> CliResult<Vec<PathBuf>>
-where
-    F: FnOnce() -> magsonde_report::Result<Vec<Rendered>>,
-{
-    let figures = render().map_err(CliError::runtime)?;
-    write_figures(dir, &figures)
-}
-
-/// Write `dir/report.html`: the document with every image link (relative to
-/// `dir`) read back from the figure files just written and embedded.
-pub fn write_html_report(
-    dir: &Path,
-    doc: &magsonde_report::html::HtmlReport<'_>,
-) -> CliResult<PathBuf> {
-    let html =
-        magsonde_report::html::render_html(doc, &mut |link| std::fs::read(dir.join(link)).ok())
-            .map_err(CliError::runtime)?;
-    let path = dir.join("report.html");
-    io::write_atomic(&path, |w| Ok(w.write_all(html.as_bytes())?))?;
-    Ok(path)
-}
-
-/// Path of `p` relative to `base` with `/` separators (for report links).
-pub fn link(base: &Path, p: &Path) -> String {
-    let r = p.strip_prefix(base).unwrap_or(p);
-    r.components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/")
 }

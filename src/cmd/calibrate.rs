@@ -21,8 +21,8 @@ use std::path::{Path, PathBuf};
 use magsonde_est::outliers::OutlierPolicy;
 
 use crate::error::{CliError, CliResult};
-use crate::io;
-use crate::plots::{FigureFormat, link, render_into, write_html_report};
+use crate::io::{self, Disk};
+use crate::plots::FigureFormat;
 use magsonde_mc::checkpoint::scenario_hash;
 use magsonde_report::calibration::{
     amplitude_axis_name, one_rate_mount_warning, one_rate_report, robust_unconverged_warning,
@@ -37,6 +37,7 @@ use magsonde_study::calibration::{
 };
 use magsonde_study::input::{self as table, Data};
 use magsonde_study::recorded::{Pooling, analyze_recording};
+use magsonde_workflow::figures::{Album, link};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -191,7 +192,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
         }
         let text = io::read_text(m)?;
         let records = table::parse_manifest(m, &text, &read_cfg, &mut |p: &Path| {
-            io::read_text(p).map_err(|e| e.to_string())
+            io::read_text(p).map_err(|e| CliError::from(e).to_string())
         })
         .map_err(CliError::input)?;
         return run_recorded(args, &req, records, &m.display().to_string());
@@ -250,6 +251,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
         eprintln!("warning: {}", one_rate_mount_warning(j));
     }
+    let mut album = Album::new();
     let figures = match &args.plots {
         Some(dir) => {
             let amplitude_name = amplitude_axis_name(prepared.methods.map(|m| m.1));
@@ -258,7 +260,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
                 amplitude_name,
                 ..CalFigureConfig::default()
             };
-            render_into(dir, || calibration_figures(cal, &name, &fig_cfg))?
+            album.render_into(&Disk, dir, || calibration_figures(cal, &name, &fig_cfg))?
         }
         None => Vec::new(),
     };
@@ -273,7 +275,14 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     let records = &prepared.records;
     let text = one_rate_report(&name, &out.input.file, &prepared, &result);
     let inputs = args.plots.as_ref().map(|_| format!("{args:?}{records:?}"));
-    finish(args, &name, &text, &figures, &out, inputs.as_deref())
+    finish(
+        args,
+        &name,
+        &text,
+        (&figures, &album),
+        &out,
+        inputs.as_deref(),
+    )
 }
 
 /// Write report.html (with `--plots`) and print the JSON or the text report.
@@ -281,7 +290,7 @@ fn finish(
     args: &CalibrateArgs,
     name: &str,
     text: &str,
-    figures: &[PathBuf],
+    (figures, album): (&[PathBuf], &Album),
     out: &impl serde::Serialize,
     inputs: Option<&str>,
 ) -> CliResult {
@@ -289,7 +298,8 @@ fn finish(
         let json = serde_json::to_string(out).map_err(CliError::runtime)?;
         let title = format!("magsonde calibrate — {name}");
         let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
-        write_html_report(
+        album.write_html_report(
+            &Disk,
             dir,
             &HtmlReport {
                 title: &title,
@@ -327,6 +337,7 @@ fn run_recorded(
     for w in &analysis.warnings {
         eprintln!("warning: {}", w.message);
     }
+    let mut album = Album::new();
     let figures = match &args.plots {
         Some(dir) => {
             // File stems: --name, else the one data file's or the run sheet's stem.
@@ -345,7 +356,7 @@ fn run_recorded(
                 format: args.format.into(),
                 ..RecordedFigureConfig::default()
             };
-            render_into(dir, || recorded_figures(&analysis, &stem, &fig_cfg))?
+            album.render_into(&Disk, dir, || recorded_figures(&analysis, &stem, &fig_cfg))?
         }
         None => Vec::new(),
     };
@@ -364,5 +375,12 @@ fn run_recorded(
     };
     let name = args.name.clone().unwrap_or_else(|| label.to_owned());
     let text = magsonde_report::recorded::text_section(&name, &analysis);
-    finish(args, &name, &text, &figures, &out, inputs.as_deref())
+    finish(
+        args,
+        &name,
+        &text,
+        (&figures, &album),
+        &out,
+        inputs.as_deref(),
+    )
 }

@@ -15,11 +15,12 @@ use magsonde_study::design::{
 };
 
 use crate::error::{CliError, CliResult};
-use crate::io;
-use crate::plots::{FigureFormat, link, render_into, write_html_report};
+use crate::io::{self, Disk};
+use crate::plots::FigureFormat;
 use magsonde_mc::checkpoint::scenario_hash;
 use magsonde_report::html::HtmlReport;
 use magsonde_report::run::text_document;
+use magsonde_workflow::figures::{Album, link};
 
 /// How the predictions are checked by Monte Carlo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -178,15 +179,17 @@ pub fn run(args: &DesignArgs) -> CliResult {
     })?;
     if let Some(dir) = &args.out {
         io::ensure_dir(dir)?;
-        io::write_atomic(&dir.join("design.json"), |w| {
+        io::write_atomic(&dir.join("design.json"), &mut |w| {
             serde_json::to_writer_pretty(&mut *w, &report)?;
-            writeln!(w)?;
-            Ok(())
+            writeln!(w)
         })?;
-        let figures = render_into(dir, || design_figures(&report, args.format.into()))?;
+        let mut album = Album::new();
+        let figures =
+            album.render_into(&Disk, dir, || design_figures(&report, args.format.into()))?;
         let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
         let json = serde_json::to_string(&report).map_err(CliError::runtime)?;
-        write_html_report(
+        album.write_html_report(
+            &Disk,
             dir,
             &HtmlReport {
                 title: "magsonde design",

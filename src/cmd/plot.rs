@@ -21,10 +21,11 @@ use magsonde_mc::scenario::Scenario;
 use magsonde_mc::sweep::PointParams;
 
 use crate::error::{CliError, CliResult};
-use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::io::{self, Disk};
+use crate::plots::FigureFormat;
 use magsonde_mc::files::{HistogramFile, MC_HIST_CAP, MC_MAX_POINTS, RunSummary};
 use magsonde_report::figures::{McFigureConfig, McInputs, SweepMeta, mc_figures};
+use magsonde_workflow::figures::Album;
 
 pub use magsonde_mc::files::{FIGURES_DIR, HISTOGRAMS_FILE};
 
@@ -64,7 +65,7 @@ fn read_required(path: &Path, what: &str) -> CliResult<String> {
             path.display()
         )));
     }
-    io::read_text(path)
+    Ok(io::read_text(path)?)
 }
 
 /// Read everything the Monte Carlo figures of `run_dir` are drawn from.
@@ -132,7 +133,7 @@ pub fn load(run_dir: &Path) -> CliResult<McInputs> {
 /// As [`load`] and [`mc_figures`].
 pub fn draw(run_dir: &Path, out: &Path, cfg: &McFigureConfig) -> CliResult<Vec<PathBuf>> {
     let inputs = load(run_dir)?;
-    render_into(out, || mc_figures(&inputs, cfg))
+    Ok(Album::new().render_into(&Disk, out, || mc_figures(&inputs, cfg))?)
 }
 
 /// Run `magsonde plot`.

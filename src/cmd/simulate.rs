@@ -31,9 +31,10 @@ use magsonde_sim::rng::RecordKey;
 use magsonde_sim::sim::Simulator;
 
 use crate::error::{CliError, CliResult};
-use crate::io;
-use crate::plots::{FigureFormat, render_into};
+use crate::io::{self, Disk};
+use crate::plots::FigureFormat;
 use magsonde_report::figures::{RecordFigureConfig, record_figure};
+use magsonde_workflow::figures::Album;
 
 /// Records with a figure under `--plots` (the first ones).
 pub const MAX_RECORD_FIGURES: usize = 12;
@@ -118,8 +119,8 @@ fn simulate(
     let angles = scenario.experiment.record_angles();
     io::ensure_dir(out)?;
     let mut records = Vec::new();
-    io::write_atomic(&out.join("records.csv"), |w| {
-        records = write_records(scenario, &sim, seed, trial, w)?;
+    io::write_atomic(&out.join("records.csv"), &mut |w| {
+        records = write_records(scenario, &sim, seed, trial, w).map_err(std::io::Error::other)?;
         Ok(())
     })?;
 
@@ -132,10 +133,9 @@ fn simulate(
         trial,
         records,
     );
-    io::write_atomic(&out.join("meta.json"), |w| {
+    io::write_atomic(&out.join("meta.json"), &mut |w| {
         serde_json::to_writer_pretty(&mut *w, &meta)?;
-        writeln!(w)?;
-        Ok(())
+        writeln!(w)
     })?;
     eprintln!(
         "wrote {} records ({} samples each) to {}",
@@ -162,7 +162,7 @@ fn simulate(
                 scenario.name
             );
             let stem = format!("record-{i:03}");
-            render_into(&req.dir, || {
+            Album::new().render_into(&Disk, &req.dir, || {
                 Ok(vec![record_figure(&record, &label, &stem, &cfg)?])
             })?;
         }

@@ -1,0 +1,78 @@
+//! magsonde-workflow: magsonde's long workflows end to end, callable from
+//! Rust: a Monte Carlo run with its checkpoints, its resumption and its
+//! shards, the merge of shards, and the discrepancy study.
+//!
+//! - [`run`]: a scenario run into a directory ([`run::run_scenario`]),
+//!   continued from its checkpoint ([`run::resume`]), or one shard of it
+//!   ([`run::run_shard`]);
+//! - [`merge`]: shards folded into the single run's outputs;
+//! - [`study`]: the discrepancy study's report, figures and runs;
+//! - [`store`]: the [`Store`] the workflows read and write through (the
+//!   binary's is the file system; [`MemoryStore`] keeps files in memory);
+//! - [`monitor`]: the [`Monitor`] that hears progress and warnings;
+//! - [`figures`]: figures written through the store and embedded in
+//!   report.html from memory.
+//!
+//! The crate opens no file and prints nothing: every byte goes through the
+//! caller's [`Store`] and every message through its [`Monitor`].
+//!
+//! # Example: a small run, in memory
+//!
+//! ```
+//! use std::path::Path;
+//! use magsonde_mc::scenario::Scenario;
+//! use magsonde_workflow::run::{run_scenario, RunSettings, Workers};
+//! use magsonde_workflow::{MemoryStore, Silent};
+//!
+//! let toml = r#"
+//! name = "tiny"
+//! [sensor]
+//! bias = 88.77
+//! scale_factor = 82.0
+//! mount_deg = 75.0
+//! [experiment]
+//! field = 0.46
+//! angles_deg = [180.0, 0.0, 343.7, 17.4, 238.8, 256.6]
+//! spin_hz = 10.0
+//! sample_rate_hz = 1000.0
+//! cycles = 2
+//! [monte_carlo]
+//! trials = 20
+//! seed = 1
+//! [[analysis.estimator]]
+//! name = "report"
+//! sensor = "inclined"
+//! mount_deg = 75.0
+//! level = "mean"
+//! amplitude = "p2p"
+//! outliers = "none"
+//! "#;
+//! let sc = Scenario::parse("tiny.toml", toml).unwrap();
+//! let store = MemoryStore::new();
+//! let settings = RunSettings {
+//!     workers: Workers::Threads(Some(1)),
+//!     progress: false,
+//!     figures: None,
+//!     distributions: false,
+//! };
+//! let outcome = run_scenario(&store, &Silent, &sc, Path::new("out"), &settings).unwrap();
+//! assert_eq!(outcome.result.points.len(), 1);
+//! assert!(store.get(Path::new("out/summary.json")).is_some());
+//! ```
+#![deny(missing_docs)]
+
+pub mod error;
+pub mod figures;
+pub mod merge;
+pub mod monitor;
+pub mod run;
+pub mod store;
+pub mod study;
+
+pub use error::{Error, ErrorKind, Result};
+pub use monitor::{Monitor, Silent};
+pub use store::{MemoryStore, Store};
+
+/// The program version written into every output and checked on resume and
+/// merge.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

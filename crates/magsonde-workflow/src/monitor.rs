@@ -1,0 +1,32 @@
+//! What a workflow tells the person waiting for it while it works.
+
+use magsonde_mc::engine::Progress;
+
+/// Receives a workflow's progress and messages. The CLI prints them to
+/// stderr (the progress bar only on a terminal); [`Silent`] drops them.
+///
+/// Calls may come from several threads at once (the study runs its
+/// scenarios concurrently), so every method takes `&self`.
+pub trait Monitor: Sync {
+    /// A run's progress after a wave of chunks (only for runs whose
+    /// settings ask for it).
+    fn progress(&self, _progress: &Progress) {}
+
+    /// The run that reported [`Monitor::progress`] has ended.
+    fn progress_done(&self) {}
+
+    /// A step of a long workflow begins ("inverse fits of data sets 2 and 4").
+    fn step(&self, _what: &str) {}
+
+    /// A warning: something the user should know, which does not stop the work.
+    fn warning(&self, _text: &str) {}
+
+    /// A note: what the workflow is doing ("resuming out/x: 500 of 1000 trials done").
+    fn note(&self, _text: &str) {}
+}
+
+/// A monitor that drops everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Silent;
+
+impl Monitor for Silent {}

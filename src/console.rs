@@ -1,0 +1,84 @@
+//! The terminal side of a workflow: its [`Monitor`] prints warnings and
+//! notes to stderr, the study's timed steps unless `--quiet`, and a run's
+//! progress bar with ETA only when stderr is a terminal.
+
+use std::io::IsTerminal;
+use std::sync::OnceLock;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use magsonde_mc::engine::Progress;
+use magsonde_workflow::Monitor;
+
+/// What the console shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConsoleConfig {
+    /// Show the study's steps and the progress bar.
+    pub chatty: bool,
+}
+
+/// Prints a workflow's messages to stderr.
+#[derive(Debug)]
+pub struct Console {
+    cfg: ConsoleConfig,
+    start: Instant,
+    bar: OnceLock<Option<ProgressBar>>,
+}
+
+impl Console {
+    /// A console that starts its clock now.
+    pub fn new(cfg: ConsoleConfig) -> Self {
+        Self {
+            cfg,
+            start: Instant::now(),
+            bar: OnceLock::new(),
+        }
+    }
+
+    /// The progress bar, made at the first progress (none off a terminal).
+    fn bar(&self) -> Option<&ProgressBar> {
+        self.bar
+            .get_or_init(|| {
+                (self.cfg.chatty && std::io::stderr().is_terminal()).then(|| {
+                    let bar = ProgressBar::new(0);
+                    if let Ok(style) = ProgressStyle::with_template(
+                        "{msg} [{bar:40}] {pos}/{len} trials, {elapsed_precise} elapsed, ETA {eta_precise}",
+                    ) {
+                        bar.set_style(style.progress_chars("=> "));
+                    }
+                    bar
+                })
+            })
+            .as_ref()
+    }
+}
+
+impl Monitor for Console {
+    fn progress(&self, p: &Progress) {
+        if let Some(bar) = self.bar() {
+            bar.set_length(p.trials_total);
+            bar.set_position(p.trials_done);
+            bar.set_message(format!("point {}/{}", p.point + 1, p.points));
+        }
+    }
+
+    fn progress_done(&self) {
+        if let Some(Some(bar)) = self.bar.get() {
+            bar.finish_and_clear();
+        }
+    }
+
+    fn step(&self, what: &str) {
+        if self.cfg.chatty {
+            eprintln!("[{:6.1} s] {what}", self.start.elapsed().as_secs_f64());
+        }
+    }
+
+    fn warning(&self, text: &str) {
+        eprintln!("warning: {text}");
+    }
+
+    fn note(&self, text: &str) {
+        eprintln!("{text}");
+    }
+}
