@@ -16,28 +16,17 @@
 //! with their uncertainty and the ratio test. `--json` prints one JSON object
 //! with all of it instead (schema in docs/estimation.md).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use magsonde_est::outliers::OutlierPolicy;
+use magsonde_study::calibration::{CalibrateRequest, Sensor};
+use magsonde_study::recorded::Pooling;
+use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
 
-use crate::error::{CliError, CliResult};
-use crate::io::{self, Disk};
+use crate::console::{Console, ConsoleConfig};
+use crate::error::CliResult;
+use crate::io::Disk;
 use crate::plots::FigureFormat;
-use magsonde_mc::checkpoint::scenario_hash;
-use magsonde_report::calibration::{
-    amplitude_axis_name, one_rate_mount_warning, one_rate_report, robust_unconverged_warning,
-};
-use magsonde_report::figures::{CalFigureConfig, calibration_figures};
-use magsonde_report::html::HtmlReport;
-use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
-use magsonde_report::run::text_document;
-use magsonde_study::calibration::{
-    CalibrateJson, CalibrateRequest, Failure, RecordedInputJson, RecordedJson, Sensor, Workflow,
-    calibrate_one_rate, prepare_one_rate,
-};
-use magsonde_study::input::{self as table, Data};
-use magsonde_study::recorded::{Pooling, analyze_recording};
-use magsonde_workflow::figures::{Album, link};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -168,219 +157,31 @@ impl CalibrateArgs {
     }
 }
 
-/// A failed calibration as a bad-input or runtime error.
-fn failed(f: Failure, label: &str, e: impl std::error::Error + Send + Sync + 'static) -> CliError {
-    let e = anyhow::Error::new(e).context(format!("{label}: cannot calibrate{}", f.hint));
-    if f.runtime {
-        CliError::runtime(e)
-    } else {
-        CliError::input(e)
-    }
-}
-
 /// Run `magsonde calibrate`.
 pub fn run(args: &CalibrateArgs) -> CliResult {
-    let req = args.request();
-    req.validate().map_err(CliError::input)?;
-    let read_cfg = req.read_config().map_err(CliError::input)?;
-    if let Some(m) = &args.manifest {
-        if !args.data.is_empty() {
-            return Err(CliError::input(anyhow::anyhow!(
-                "--manifest {}: give either a run sheet or data files, not both",
-                m.display()
-            )));
-        }
-        let text = io::read_text(m)?;
-        let records = table::parse_manifest(m, &text, &read_cfg, &mut |p: &Path| {
-            io::read_text(p).map_err(|e| CliError::from(e).to_string())
-        })
-        .map_err(CliError::input)?;
-        return run_recorded(args, &req, records, &m.display().to_string());
-    }
-    if args.data.len() > 1 {
-        let mut records = Vec::new();
-        for p in &args.data {
-            let text = io::read_text(p)?;
-            match table::parse_with(p, &text, &read_cfg).map_err(CliError::input)? {
-                Data::Series(s) => records.extend(s),
-                Data::Table(_) => {
-                    return Err(CliError::input(anyhow::anyhow!(
-                        "{}: a reduced table; several files must all be time series",
-                        p.display()
-                    )));
-                }
-            }
-        }
-        let label = args
-            .data
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(" ");
-        return run_recorded(args, &req, records, &label);
-    }
-    let path = &args.data[0];
-    let file = path.display().to_string();
-    let text = io::read_text(path)?;
-    let data = table::parse_with(path, &text, &read_cfg).map_err(CliError::input)?;
-    if req.workflow(&file, &data).map_err(CliError::input)? == Workflow::Recorded
-        && let Data::Series(series) = data
-    {
-        return run_recorded(args, &req, series, &file);
-    }
-    let name = args.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map_or_else(|| "data".to_owned(), |s| s.to_string_lossy().into_owned())
-    });
-    let cfg = req.calibration_config();
-    let prepared = prepare_one_rate(path, &data, args.reduce.as_deref(), args.spin_hz, &cfg)
-        .map_err(CliError::input)?;
-    for w in &prepared.warnings {
-        if w.message.starts_with(&file) {
-            eprintln!("warning: {}", w.message);
-        } else {
-            eprintln!("warning: {file}: {}", w.message);
-        }
-    }
-    let result = calibrate_one_rate(&prepared, &cfg, &req.robust_options())
-        .map_err(|e| failed(Failure::of(&e), &file, e))?;
-    let cal = &result.calibration;
-    if let Some(w) = robust_unconverged_warning(&file, &cal.robust_unconverged(), args.max_iter) {
-        eprintln!("{w}");
-    }
-    if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
-        eprintln!("warning: {}", one_rate_mount_warning(j));
-    }
-    let mut album = Album::new();
-    let figures = match &args.plots {
-        Some(dir) => {
-            let amplitude_name = amplitude_axis_name(prepared.methods.map(|m| m.1));
-            let fig_cfg = CalFigureConfig {
-                format: args.format.into(),
-                amplitude_name,
-                ..CalFigureConfig::default()
-            };
-            album.render_into(&Disk, dir, || calibration_figures(cal, &name, &fig_cfg))?
-        }
-        None => Vec::new(),
-    };
-    let out = CalibrateJson::new(
-        env!("CARGO_PKG_VERSION"),
-        file,
-        &name,
-        &prepared,
-        &result,
-        figures.iter().map(|p| p.display().to_string()).collect(),
-    );
-    let records = &prepared.records;
-    let text = one_rate_report(&name, &out.input.file, &prepared, &result);
-    let inputs = args.plots.as_ref().map(|_| format!("{args:?}{records:?}"));
-    finish(
-        args,
-        &name,
-        &text,
-        (&figures, &album),
-        &out,
-        inputs.as_deref(),
-    )
-}
-
-/// Write report.html (with `--plots`) and print the JSON or the text report.
-fn finish(
-    args: &CalibrateArgs,
-    name: &str,
-    text: &str,
-    (figures, album): (&[PathBuf], &Album),
-    out: &impl serde::Serialize,
-    inputs: Option<&str>,
-) -> CliResult {
-    if let Some(dir) = &args.plots {
-        let json = serde_json::to_string(out).map_err(CliError::runtime)?;
-        let title = format!("magsonde calibrate — {name}");
-        let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
-        album.write_html_report(
-            &Disk,
+    let job = CalibrateJob {
+        request: args.request(),
+        data: args.data.clone(),
+        manifest: args.manifest.clone(),
+        name: args.name.clone(),
+        plots: args.plots.clone().map(|dir| PlotsConfig {
             dir,
-            &HtmlReport {
-                title: &title,
-                markdown: &text_document(&title, text, &links),
-                results_json: &json,
-                inputs_hash: &scenario_hash(inputs.unwrap_or_default()),
-            },
-        )?;
-    }
+            format: args.format.into(),
+        }),
+    };
+    let console = Console::new(ConsoleConfig { chatty: true });
+    let outcome = calibrate(&Disk, &console, &job)?;
     if args.json {
-        let text = serde_json::to_string_pretty(out).map_err(CliError::runtime)?;
-        println!("{text}");
+        println!("{}", outcome.json);
     } else {
-        print!("{text}");
+        print!("{}", outcome.text);
         if let Some(dir) = &args.plots {
-            println!("\n{} figures written to {}", figures.len(), dir.display());
+            println!(
+                "\n{} figures written to {}",
+                outcome.figures.len(),
+                dir.display()
+            );
         }
     }
     Ok(())
-}
-
-/// A recorded multi-rate experiment: calibrate each rate, fit the frequency models, print
-/// the per-rate table and the verdict (warnings on stderr).
-fn run_recorded(
-    args: &CalibrateArgs,
-    req: &CalibrateRequest,
-    records: Vec<table::SeriesRecord>,
-    label: &str,
-) -> CliResult {
-    // The hash of report.html's inputs: the options and every sample read.
-    let inputs = args.plots.as_ref().map(|_| format!("{args:?}{records:?}"));
-    let cfg = req.recorded_config().map_err(CliError::input)?;
-    let analysis = analyze_recording(&records, &cfg)
-        .map_err(|e| failed(Failure::of_recorded(&e), label, e))?;
-    for w in &analysis.warnings {
-        eprintln!("warning: {}", w.message);
-    }
-    let mut album = Album::new();
-    let figures = match &args.plots {
-        Some(dir) => {
-            // File stems: --name, else the one data file's or the run sheet's stem.
-            let stem_of = |p: &Path| {
-                p.file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "recording".to_owned())
-            };
-            let stem = match (&args.name, &args.manifest, args.data.as_slice()) {
-                (Some(n), _, _) => n.clone(),
-                (None, Some(m), _) => stem_of(m),
-                (None, None, [one]) => stem_of(one),
-                _ => "recording".to_owned(),
-            };
-            let fig_cfg = RecordedFigureConfig {
-                format: args.format.into(),
-                ..RecordedFigureConfig::default()
-            };
-            album.render_into(&Disk, dir, || recorded_figures(&analysis, &stem, &fig_cfg))?
-        }
-        None => Vec::new(),
-    };
-    let out = RecordedJson {
-        program: "magsonde",
-        version: env!("CARGO_PKG_VERSION"),
-        input: RecordedInputJson {
-            file: label,
-            kind: "time_series",
-            level_reduction: cfg.level,
-            amplitude_reduction: cfg.amplitude,
-            rate_tolerance: args.rate_tolerance,
-        },
-        analysis: &analysis,
-        figures: figures.iter().map(|p| p.display().to_string()).collect(),
-    };
-    let name = args.name.clone().unwrap_or_else(|| label.to_owned());
-    let text = magsonde_report::recorded::text_section(&name, &analysis);
-    finish(
-        args,
-        &name,
-        &text,
-        (&figures, &album),
-        &out,
-        inputs.as_deref(),
-    )
 }

@@ -61,11 +61,14 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod calibrate;
 pub mod error;
 pub mod figures;
 pub mod merge;
 pub mod monitor;
+pub mod plot;
 pub mod run;
+pub mod simulate;
 pub mod store;
 pub mod study;
 

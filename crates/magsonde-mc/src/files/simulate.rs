@@ -171,6 +171,14 @@ pub enum WriteRecordsError {
     Row(String),
 }
 
+/// The random stream of record `record` of trial `trial` of a simulated
+/// scenario (sweep point 0): [`write_records`] draws record `record` from it,
+/// and so does anything that simulates that record again (a figure of it).
+#[must_use]
+pub fn record_key(seed: u64, trial: u64, record: usize) -> magsonde_sim::rng::RecordKey {
+    magsonde_sim::rng::RecordKey::new(seed, 0, trial, record as u64)
+}
+
 /// Simulate every record of `scenario` for (`seed`, `trial`) with `sim` and
 /// write records.csv (the header, then a row per kept sample) into `w`;
 /// returns each record's meta.json entry.
@@ -191,7 +199,7 @@ pub fn write_records(
     let mut line = String::new();
     for (i, &angle) in angles.iter().enumerate() {
         let true_angle = scenario.experiment.true_angle_deg(angle);
-        let mut rng = magsonde_sim::rng::RecordKey::new(seed, 0, trial, i as u64).rng();
+        let mut rng = record_key(seed, trial, i).rng();
         let mut write_err: Option<WriteRecordsError> = None;
         let summary = sim.stream(true_angle, &mut rng, |s| {
             if write_err.is_some() {

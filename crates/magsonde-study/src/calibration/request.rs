@@ -13,7 +13,8 @@ use crate::input::{ColumnMap, Data, InputError, ReadConfig};
 use crate::recorded::{Pooling, RecordedConfig, RecordedError, group_by_rate};
 
 /// Which of the report's sensors the data come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Sensor {
     /// Orthogonal to the spin axis (Eq 3).
     Orthogonal,
@@ -22,7 +23,7 @@ pub enum Sensor {
 }
 
 /// The options of one calibration (`magsonde calibrate`).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct CalibrateRequest {
     /// Sensor geometry.
     pub sensor: Sensor,

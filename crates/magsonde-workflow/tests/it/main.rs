@@ -7,6 +7,7 @@
     reason = "test code: a panic is how it reports a failure"
 )]
 
+mod calibrate;
 mod common;
 mod run;
 mod study;

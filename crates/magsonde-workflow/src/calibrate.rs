@@ -1,0 +1,374 @@
+//! `magsonde calibrate`: data files in, a calibration out, as a readable
+//! report, its JSON document and (with figures) report.html.
+//!
+//! One file with one spin rate is calibrated as ARL-MR-524 did
+//! (`magsonde_study::calibration`); several files, a run sheet, or a time
+//! series with records at several spin rates are a recorded multi-rate
+//! experiment (`magsonde_study::recorded`): each rate calibrated on its own,
+//! then the frequency analysis and its verdict.
+//!
+//! The inputs hash of report.html is the FNV-1a hash of a canonical JSON
+//! serialization of the inputs ([`InputsDigest`]): the request's options,
+//! the data-set name, and each data file's name and the hash of its bytes.
+//! No output path is in it, so the same data and options give the same hash
+//! wherever the report is written.
+
+use std::path::{Path, PathBuf};
+
+use magsonde_mc::checkpoint::scenario_hash;
+use magsonde_plot::Format;
+use magsonde_report::calibration::{
+    amplitude_axis_name, one_rate_mount_warning, one_rate_report, robust_unconverged_warning,
+};
+use magsonde_report::figures::{CalFigureConfig, calibration_figures};
+use magsonde_report::html::HtmlReport;
+use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
+use magsonde_report::run::text_document;
+use magsonde_study::calibration::{
+    CalibrateJson, CalibrateRequest, Failure, RecordedInputJson, RecordedJson, Workflow,
+    calibrate_one_rate, prepare_one_rate,
+};
+use magsonde_study::input::{self as table, Data, SeriesRecord};
+use magsonde_study::recorded::analyze_recording;
+use serde::Serialize;
+
+use crate::VERSION;
+use crate::error::{Error, Result};
+use crate::figures::{Album, link};
+use crate::monitor::Monitor;
+use crate::store::Store;
+
+/// Where the figures of a calibration go.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotsConfig {
+    /// The figures' directory (report.html is written there too).
+    pub dir: PathBuf,
+    /// Their format.
+    pub format: Format,
+}
+
+/// A calibration to run: the options and the data.
+#[derive(Debug, Clone)]
+pub struct CalibrateJob {
+    /// The options, as typed values.
+    pub request: CalibrateRequest,
+    /// Data files (reduced tables or time series).
+    pub data: Vec<PathBuf>,
+    /// A run sheet (`file,angle_deg,spin_hz`) instead of data files.
+    pub manifest: Option<PathBuf>,
+    /// The data set's name in titles; default: the file's stem (or label).
+    pub name: Option<String>,
+    /// Draw the figures and report.html.
+    pub plots: Option<PlotsConfig>,
+}
+
+/// What a calibration produced.
+#[derive(Debug, Clone)]
+pub struct CalibrateOutcome {
+    /// The readable report.
+    pub text: String,
+    /// The JSON document (pretty-printed), as `--json` prints it.
+    pub json: String,
+    /// The figure files written.
+    pub figures: Vec<PathBuf>,
+}
+
+/// The inputs of a calibration, serialized canonically for report.html's
+/// inputs hash.
+#[derive(Debug, Serialize)]
+pub struct InputsDigest<'a> {
+    /// The options.
+    pub request: &'a CalibrateRequest,
+    /// The data set's name as given.
+    pub name: Option<&'a str>,
+    /// Each file read, in reading order.
+    pub files: &'a [FileDigest],
+}
+
+/// A file read: its name as given and the FNV-1a hash of its text.
+#[derive(Debug, Clone, Serialize)]
+pub struct FileDigest {
+    /// The path as given.
+    pub file: String,
+    /// `fnv1a64:` and 16 hex digits.
+    pub hash: String,
+}
+
+/// Reads the data files through the store and remembers their digests.
+struct Reader<'a> {
+    store: &'a dyn Store,
+    files: Vec<FileDigest>,
+}
+
+impl Reader<'_> {
+    fn read(&mut self, path: &Path) -> Result<String> {
+        let text = self.store.read_text(path)?;
+        self.files.push(FileDigest {
+            file: path.display().to_string(),
+            hash: scenario_hash(&text),
+        });
+        Ok(text)
+    }
+}
+
+/// A failed calibration as a bad-input or runtime error.
+fn failed(f: Failure, label: &str, e: impl std::error::Error + Send + Sync + 'static) -> Error {
+    let what = format!("{label}: cannot calibrate{}", f.hint);
+    if f.runtime {
+        Error::runtime_from(what, e)
+    } else {
+        Error::input_from(what, e)
+    }
+}
+
+/// Run a calibration: read the data, choose the workflow, calibrate, draw.
+///
+/// # Errors
+/// Bad input for options, files and data that cannot be calibrated (the
+/// message names the file and what to do); runtime errors for fits that did
+/// not converge, drawing and storage failures.
+pub fn calibrate(
+    store: &dyn Store,
+    monitor: &dyn Monitor,
+    job: &CalibrateJob,
+) -> Result<CalibrateOutcome> {
+    let req = &job.request;
+    req.validate().map_err(Error::input)?;
+    let read_cfg = req.read_config().map_err(Error::input)?;
+    let mut reader = Reader {
+        store,
+        files: Vec::new(),
+    };
+    if let Some(m) = &job.manifest {
+        if !job.data.is_empty() {
+            return Err(Error::input(format!(
+                "--manifest {}: give either a run sheet or data files, not both",
+                m.display()
+            )));
+        }
+        let text = reader.read(m)?;
+        let records = table::parse_manifest(m, &text, &read_cfg, &mut |p: &Path| {
+            reader.read(p).map_err(|e| chain(&e))
+        })
+        .map_err(Error::input)?;
+        return recorded(&reader, monitor, job, records, &m.display().to_string());
+    }
+    if job.data.len() > 1 {
+        let records = read_series(&mut reader, &job.data, &read_cfg)?;
+        let label = job
+            .data
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" ");
+        return recorded(&reader, monitor, job, records, &label);
+    }
+    let path = job
+        .data
+        .first()
+        .ok_or_else(|| Error::input("expected a data file or --manifest RUNS.csv"))?;
+    let file = path.display().to_string();
+    let text = reader.read(path)?;
+    let data = table::parse_with(path, &text, &read_cfg).map_err(Error::input)?;
+    if req.workflow(&file, &data).map_err(Error::input)? == Workflow::Recorded
+        && let Data::Series(series) = data
+    {
+        return recorded(&reader, monitor, job, series, &file);
+    }
+    one_rate(&reader, monitor, job, path, &data)
+}
+
+/// An error's message with its causes, as one line.
+fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
+/// Several files, every one a time series: their records together.
+fn read_series(
+    reader: &mut Reader<'_>,
+    paths: &[PathBuf],
+    read_cfg: &table::ReadConfig,
+) -> Result<Vec<SeriesRecord>> {
+    let mut records = Vec::new();
+    for p in paths {
+        let text = reader.read(p)?;
+        match table::parse_with(p, &text, read_cfg).map_err(Error::input)? {
+            Data::Series(s) => records.extend(s),
+            Data::Table(_) => {
+                return Err(Error::input(format!(
+                    "{}: a reduced table; several files must all be time series",
+                    p.display()
+                )));
+            }
+        }
+    }
+    Ok(records)
+}
+
+/// One data set at one spin rate.
+fn one_rate(
+    reader: &Reader<'_>,
+    monitor: &dyn Monitor,
+    job: &CalibrateJob,
+    path: &Path,
+    data: &Data,
+) -> Result<CalibrateOutcome> {
+    let req = &job.request;
+    let file = path.display().to_string();
+    let name = job.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map_or_else(|| "data".to_owned(), |s| s.to_string_lossy().into_owned())
+    });
+    let cfg = req.calibration_config();
+    let prepared = prepare_one_rate(path, data, req.reduce.as_deref(), req.spin_hz, &cfg)
+        .map_err(Error::input)?;
+    for w in &prepared.warnings {
+        if w.message.starts_with(&file) {
+            monitor.warning(&w.message);
+        } else {
+            monitor.warning(&format!("{file}: {}", w.message));
+        }
+    }
+    let result = calibrate_one_rate(&prepared, &cfg, &req.robust_options())
+        .map_err(|e| failed(Failure::of(&e), &file, e))?;
+    let cal = &result.calibration;
+    if let Some(w) = robust_unconverged_warning(&file, &cal.robust_unconverged(), req.max_iter) {
+        monitor.note(&w);
+    }
+    if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
+        monitor.warning(&one_rate_mount_warning(j));
+    }
+    let mut album = Album::new();
+    let figures = match &job.plots {
+        Some(plots) => {
+            let fig_cfg = CalFigureConfig {
+                format: plots.format,
+                amplitude_name: amplitude_axis_name(prepared.methods.map(|m| m.1)),
+                ..CalFigureConfig::default()
+            };
+            album.render_into(reader.store, &plots.dir, || {
+                calibration_figures(cal, &name, &fig_cfg)
+            })?
+        }
+        None => Vec::new(),
+    };
+    let out = CalibrateJson::new(
+        VERSION,
+        file,
+        &name,
+        &prepared,
+        &result,
+        figures.iter().map(|p| p.display().to_string()).collect(),
+    );
+    let text = one_rate_report(&name, &out.input.file, &prepared, &result);
+    finish(reader, job, &name, text, (figures, &album), &out)
+}
+
+/// A recorded multi-rate experiment: each rate calibrated, the frequency
+/// models fitted, the per-rate table and the verdict.
+fn recorded(
+    reader: &Reader<'_>,
+    monitor: &dyn Monitor,
+    job: &CalibrateJob,
+    records: Vec<SeriesRecord>,
+    label: &str,
+) -> Result<CalibrateOutcome> {
+    let cfg = job.request.recorded_config().map_err(Error::input)?;
+    let analysis = analyze_recording(&records, &cfg)
+        .map_err(|e| failed(Failure::of_recorded(&e), label, e))?;
+    drop(records);
+    for w in &analysis.warnings {
+        monitor.warning(&w.message);
+    }
+    let mut album = Album::new();
+    let figures = match &job.plots {
+        Some(plots) => {
+            let fig_cfg = RecordedFigureConfig {
+                format: plots.format,
+                ..RecordedFigureConfig::default()
+            };
+            let stem = figure_stem(job);
+            album.render_into(reader.store, &plots.dir, || {
+                recorded_figures(&analysis, &stem, &fig_cfg)
+            })?
+        }
+        None => Vec::new(),
+    };
+    let out = RecordedJson {
+        program: "magsonde",
+        version: VERSION,
+        input: RecordedInputJson {
+            file: label,
+            kind: "time_series",
+            level_reduction: cfg.level,
+            amplitude_reduction: cfg.amplitude,
+            rate_tolerance: job.request.rate_tolerance,
+        },
+        analysis: &analysis,
+        figures: figures.iter().map(|p| p.display().to_string()).collect(),
+    };
+    let name = job.name.clone().unwrap_or_else(|| label.to_owned());
+    let text = magsonde_report::recorded::text_section(&name, &analysis);
+    finish(reader, job, &name, text, (figures, &album), &out)
+}
+
+/// The figures' file stem of a recording: the name, else the one data
+/// file's or the run sheet's stem.
+fn figure_stem(job: &CalibrateJob) -> String {
+    let stem_of = |p: &Path| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "recording".to_owned())
+    };
+    match (&job.name, &job.manifest, job.data.as_slice()) {
+        (Some(n), _, _) => n.clone(),
+        (None, Some(m), _) => stem_of(m),
+        (None, None, [one]) => stem_of(one),
+        _ => "recording".to_owned(),
+    }
+}
+
+/// Write report.html (with figures) and hand back the report and the JSON.
+fn finish(
+    reader: &Reader<'_>,
+    job: &CalibrateJob,
+    name: &str,
+    text: String,
+    (figures, album): (Vec<PathBuf>, &Album),
+    out: &impl Serialize,
+) -> Result<CalibrateOutcome> {
+    if let Some(plots) = &job.plots {
+        let json = serde_json::to_string(out).map_err(Error::runtime)?;
+        let title = format!("magsonde calibrate — {name}");
+        let links: Vec<String> = figures.iter().map(|p| link(&plots.dir, p)).collect();
+        let digest = InputsDigest {
+            request: &job.request,
+            name: job.name.as_deref(),
+            files: &reader.files,
+        };
+        let inputs = serde_json::to_string(&digest).map_err(Error::runtime)?;
+        album.write_html_report(
+            reader.store,
+            &plots.dir,
+            &HtmlReport {
+                title: &title,
+                markdown: &text_document(&title, &text, &links),
+                results_json: &json,
+                inputs_hash: &scenario_hash(&inputs),
+            },
+        )?;
+    }
+    let json = serde_json::to_string_pretty(out).map_err(Error::runtime)?;
+    Ok(CalibrateOutcome {
+        text,
+        json,
+        figures,
+    })
+}

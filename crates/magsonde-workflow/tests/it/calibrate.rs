@@ -1,0 +1,115 @@
+//! Calibrations from files in a store: the report's data set 2, the inputs
+//! hash of report.html, and a simulated recording calibrated end to end.
+
+use std::path::{Path, PathBuf};
+
+use magsonde_est::outliers::OutlierPolicy;
+use magsonde_mc::scenario::Scenario;
+use magsonde_plot::Format;
+use magsonde_study::calibration::{CalibrateRequest, Sensor};
+use magsonde_study::recorded::Pooling;
+use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
+use magsonde_workflow::simulate::{SimulateJob, simulate};
+use magsonde_workflow::{ErrorKind, MemoryStore, Silent};
+
+use crate::common::text;
+
+const DS2: &str = include_str!("../../../../scenarios/data/arl-mr-524-table-2.csv");
+
+fn request() -> CalibrateRequest {
+    CalibrateRequest {
+        sensor: Sensor::Inclined,
+        mount_deg: 75.0,
+        field: 0.46,
+        outliers: OutlierPolicy::None,
+        outliers_average: Some("manual:3,4".parse().unwrap()),
+        outliers_amplitude: None,
+        reduce: None,
+        spin_hz: None,
+        conf_level: 0.95,
+        rate_tolerance: 0.01,
+        pooling: Pooling::PerRate,
+        roll_offset_deg: None,
+        latency: "0".into(),
+        max_iter: 50,
+        delimiter: None,
+        columns: None,
+        time_unit: None,
+    }
+}
+
+fn job(data: &str, plots: Option<&str>) -> CalibrateJob {
+    CalibrateJob {
+        request: request(),
+        data: vec![PathBuf::from(data)],
+        manifest: None,
+        name: None,
+        plots: plots.map(|dir| PlotsConfig {
+            dir: PathBuf::from(dir),
+            format: Format::Svg,
+        }),
+    }
+}
+
+/// The `inputs fnv1a64:…` of a report.html.
+fn inputs_hash(html: &str) -> String {
+    let at = html.find("inputs fnv1a64:").unwrap();
+    html[at..at + 31].to_owned()
+}
+
+#[test]
+fn data_set_2_gives_the_report_s_scale_factors() {
+    let store = MemoryStore::new();
+    store.insert("ds2.csv", DS2);
+    let out = calibrate(&store, &Silent, &job("ds2.csv", None)).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&out.json).unwrap();
+    let cal = &json["calibration"];
+    // ARL-MR-524 Table 2: Sf = 82.0 (average line) and 69.5 (amplitude line).
+    let value = |key: &str| cal[key]["value"].as_f64().unwrap();
+    assert!((value("sf_average") - 82.00).abs() < 0.005);
+    assert!((value("sf_amplitude") - 69.48).abs() < 0.005);
+    assert!((cal["ratio"]["ratio"]["value"].as_f64().unwrap() - 0.8474).abs() < 5e-5);
+}
+
+#[test]
+fn the_inputs_hash_follows_the_data_and_not_the_output_folder() {
+    let store = MemoryStore::new();
+    store.insert("ds2.csv", DS2);
+    calibrate(&store, &Silent, &job("ds2.csv", Some("a"))).unwrap();
+    calibrate(&store, &Silent, &job("ds2.csv", Some("b/c"))).unwrap();
+    let a = inputs_hash(&text(&store, "a/report.html"));
+    assert_eq!(a, inputs_hash(&text(&store, "b/c/report.html")));
+    store.insert("ds2.csv", DS2.replacen("79", "78", 1));
+    calibrate(&store, &Silent, &job("ds2.csv", Some("d"))).unwrap();
+    assert_ne!(a, inputs_hash(&text(&store, "d/report.html")));
+}
+
+#[test]
+fn a_missing_file_is_bad_input_naming_it() {
+    let store = MemoryStore::new();
+    let err = calibrate(&store, &Silent, &job("nowhere.csv", None)).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    assert!(err.to_string().contains("nowhere.csv"), "{err}");
+}
+
+#[test]
+fn a_simulated_recording_calibrates_to_its_truth() {
+    let store = MemoryStore::new();
+    let toml = include_str!("../../../../scenarios/example.toml");
+    let job_sim = SimulateJob {
+        scenario: Scenario::parse("example.toml", toml).unwrap(),
+        file: "example.toml".into(),
+        out: PathBuf::from("sim"),
+        seed: None,
+        trial: 0,
+        plots: None,
+    };
+    simulate(&store, &Silent, &job_sim).unwrap();
+    assert!(store.is_file_at("sim/meta.json"));
+    let mut cal = job("sim/records.csv", None);
+    cal.request.outliers_average = None;
+    cal.request.reduce = Some("sine3".into());
+    let out = calibrate(&store, &Silent, &cal).unwrap();
+    assert!(out.text.contains("sim/records.csv"), "{}", out.text);
+    assert!(store.get(Path::new("sim/records.csv")).is_some());
+}
