@@ -470,6 +470,18 @@ fn occupied_pixels<DB: DrawingBackend>(
     occ.iter().map(|p| chart.backend_coord(p)).collect()
 }
 
+/// How many of `pixels` fall inside `r` grown by `grow` pixels on every side.
+fn covered(r: &Rect, grow: i32, pixels: &[(i32, i32)]) -> usize {
+    let g = Rect {
+        x0: r.x0 - grow,
+        y0: r.y0 - grow,
+        x1: r.x1 + grow,
+        y1: r.y1 + grow,
+    };
+    pixels.iter().filter(|&&p| g.contains(p)).count()
+}
+
+/// The inside corner for the legend that covers the fewest data pixels, and that count.
 fn best_legend_rect(
     plot: &Rect,
     lay: &LegendLayout,
@@ -479,15 +491,7 @@ fn best_legend_rect(
     let grow = m / 2;
     legend_candidates(plot, lay, m)
         .into_iter()
-        .map(|r| {
-            let g = Rect {
-                x0: r.x0 - grow,
-                y0: r.y0 - grow,
-                x1: r.x1 + grow,
-                y1: r.y1 + grow,
-            };
-            (r, pixels.iter().filter(|&&p| g.contains(p)).count())
-        })
+        .map(|r| (r, covered(&r, grow, pixels)))
         .min_by_key(|&(_, n)| n)
         .unwrap_or((*plot, 0))
 }
@@ -507,9 +511,40 @@ where
     F: FnOnce(&mut Chart<'_, DB>, &DrawingArea<DB, Shift>) -> Result<()>,
 {
     root.fill(&WHITE).draw_err()?;
-    let (w, h) = (st.width as i32, st.height as i32);
+    let title_h = draw_titles(root, st, &frame)?;
+    let notes = NotesStrip::measure(st, &frame.notes)?;
+    let area = root.margin(title_h, notes.h, 0, 0);
+    let (x_axis, y_axis) = frame_axes(st, &frame)?;
+    let spec = ChartSpec::new(area, st, x_axis)?;
+    let lay = legend_layout(st, &frame.legend)?;
+    let (mut chart, y_axis, legend_rect) = place_legend(&spec, y_axis, &frame, &lay)?;
+    draw_mesh(&mut chart, st, &frame, &spec.x_axis, &y_axis)?;
 
-    // Title (what is shown) and subtitle (data set), each shrunk until it fits.
+    body(&mut chart, root)?;
+
+    // Frame line around the plot area (top and right as well).
+    let plot = plot_rect(&chart);
+    root.draw(&Rectangle::new(
+        [(plot.x0, plot.y0), (plot.x1, plot.y1)],
+        ShapeStyle::from(RGBAColor(0, 0, 0, 0.6)).stroke_width(1),
+    ))
+    .draw_err()?;
+
+    if let Some(r) = legend_rect {
+        draw_legend(root, st, &frame.legend, &lay, r)?;
+    }
+    draw_point_labels(root, st, &chart, &frame, legend_rect, &plot)?;
+    notes.draw(root, st, &frame.notes)
+}
+
+/// Draws the title (what is shown) and the subtitle (data set), each shrunk until it
+/// fits, and returns the height of the title strip.
+fn draw_titles<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    frame: &Frame,
+) -> Result<i32> {
+    let w = st.width as i32;
     let (title, subtitle) = match &st.title {
         Some(t) => (t.clone(), None),
         None => (frame.title.clone(), frame.subtitle.clone()),
@@ -537,19 +572,52 @@ where
             .draw_err()?;
         y_text += text_size(&f, &text)?.1 + st.px(8.0);
     }
-    let title_h = y_text + st.px(12.0);
+    Ok(y_text + st.px(12.0))
+}
 
-    // Notes strip at the bottom.
-    let nfont = st.note_font();
-    let note_line = text_size(&nfont, "Hg")?.1 + st.px(4.0);
-    let notes_h = if frame.notes.is_empty() {
-        st.px(8.0)
-    } else {
-        note_line * frame.notes.len() as i32 + st.px(12.0)
-    };
-    let area = root.margin(title_h, notes_h, 0, 0);
+/// The notes strip at the bottom: its font, line height and total height.
+struct NotesStrip {
+    font: FontDesc<'static>,
+    line: i32,
+    h: i32,
+}
 
-    // Axes.
+impl NotesStrip {
+    /// Measures the strip for `notes` (a small gap when there are none).
+    fn measure(st: &Style, notes: &[String]) -> Result<Self> {
+        let font = st.note_font();
+        let line = text_size(&font, "Hg")?.1 + st.px(4.0);
+        let h = if notes.is_empty() {
+            st.px(8.0)
+        } else {
+            line * notes.len() as i32 + st.px(12.0)
+        };
+        Ok(Self { font, line, h })
+    }
+
+    /// Draws the notes, one per line, left-aligned in the strip.
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        st: &Style,
+        notes: &[String],
+    ) -> Result<()> {
+        let mut y = st.height as i32 - self.h + st.px(4.0);
+        for n in notes {
+            let style = TextStyle::from(self.font.clone())
+                .color(&palette::GREY)
+                .pos(Pos::new(HPos::Left, VPos::Top));
+            root.draw(&Text::new(n.clone(), (st.px(12.0), y), style))
+                .draw_err()?;
+            y += self.line;
+        }
+        Ok(())
+    }
+}
+
+/// Builds the x and y axes from the frame's extents (or its y categories), with about
+/// one x tick per 125 px and one y tick per 80 px.
+fn frame_axes(st: &Style, frame: &Frame) -> Result<(Axis, Axis)> {
     let x_axis = frame.x.build(
         frame.x_pad,
         ((f64::from(st.width) - 200.0) / (125.0 * st.s))
@@ -557,7 +625,7 @@ where
             .max(2.0) as usize,
         frame.x_integer,
     )?;
-    let mut y_axis = match &frame.y_categories {
+    let y_axis = match &frame.y_categories {
         Some(names) => Axis::categorical(names.clone()),
         None => frame.y.build(
             frame.y_pad,
@@ -567,84 +635,126 @@ where
             false,
         )?,
     };
+    Ok((x_axis, y_axis))
+}
 
-    let tick_font = st.tick_font();
-    let desc_font = st.desc_font();
-    let tick_h = text_size(&tick_font, "0123456789")?.1;
-    let desc_h = text_size(&desc_font, "Hg")?.1;
-    let y_tick_w = |ax: &Axis| -> Result<i32> {
+/// What building the chart needs: the area between title and notes, the x axis and
+/// the tick and axis-description text sizes.
+struct ChartSpec<'s, DB: DrawingBackend> {
+    area: DrawingArea<DB, Shift>,
+    st: &'s Style,
+    x_axis: Axis,
+    tick_font: FontDesc<'static>,
+    tick_h: i32,
+    desc_h: i32,
+}
+
+impl<'s, DB: DrawingBackend> ChartSpec<'s, DB> {
+    /// Measures the tick and description fonts.
+    fn new(area: DrawingArea<DB, Shift>, st: &'s Style, x_axis: Axis) -> Result<Self> {
+        let tick_font = st.tick_font();
+        let desc_font = st.desc_font();
+        let tick_h = text_size(&tick_font, "0123456789")?.1;
+        let desc_h = text_size(&desc_font, "Hg")?.1;
+        Ok(Self {
+            area,
+            st,
+            x_axis,
+            tick_font,
+            tick_h,
+            desc_h,
+        })
+    }
+
+    /// The widest tick label of `ax`, in pixels.
+    fn y_tick_w(&self, ax: &Axis) -> Result<i32> {
         let mut m = 0;
         for &t in ax.ticks() {
-            m = m.max(text_size(&tick_font, &ax.format(t))?.0);
+            m = m.max(text_size(&self.tick_font, &ax.format(t))?.0);
         }
         Ok(m)
-    };
-    let build = |y_axis: &Axis, right: i32| -> Result<Chart<'_, DB>> {
-        let y_area = y_tick_w(y_axis)? + desc_h + st.px(30.0);
-        let x_area = tick_h + desc_h + st.px(26.0);
-        ChartBuilder::on(&area)
+    }
+
+    /// Builds the chart with y axis `y_axis` and a right margin of `right` pixels.
+    fn build(&self, y_axis: &Axis, right: i32) -> Result<Chart<'_, DB>> {
+        let st = self.st;
+        let y_area = self.y_tick_w(y_axis)? + self.desc_h + st.px(30.0);
+        let x_area = self.tick_h + self.desc_h + st.px(26.0);
+        ChartBuilder::on(&self.area)
             .margin_left(st.px(12.0))
             .margin_right(right)
             .margin_top(st.px(4.0))
             .x_label_area_size(x_area)
             .y_label_area_size(y_area)
-            .build_cartesian_2d(x_axis.clone(), y_axis.clone())
+            .build_cartesian_2d(self.x_axis.clone(), y_axis.clone())
             .draw_err()
-    };
-    let right0 = st.px(32.0);
-    let mut chart = build(&y_axis, right0)?;
+    }
+}
 
-    // Legend placement: the emptiest inside corner; if every corner covers data, make
-    // head room above the data, or, for a tall legend, put it outside on the right.
-    let lay = legend_layout(st, &frame.legend)?;
+/// Builds the chart and places the legend: the emptiest inside corner; if every corner
+/// covers data, make head room above the data, or, for a tall legend, put it outside
+/// on the right. Returns the chart, its (possibly heightened) y axis and the legend's
+/// rectangle (none without legend entries).
+fn place_legend<'a, DB: DrawingBackend>(
+    spec: &'a ChartSpec<'_, DB>,
+    y_axis: Axis,
+    frame: &Frame,
+    lay: &LegendLayout,
+) -> Result<(Chart<'a, DB>, Axis, Option<Rect>)> {
+    let st = spec.st;
+    let right0 = st.px(32.0);
+    let chart = spec.build(&y_axis, right0)?;
     let m = st.px(12.0);
-    let mut legend_rect = None;
-    if !frame.legend.is_empty() {
+    if frame.legend.is_empty() {
+        return Ok((chart, y_axis, None));
+    }
+    let plot = plot_rect(&chart);
+    let px = occupied_pixels(&chart, &frame.occupancy);
+    let (r, n) = best_legend_rect(&plot, lay, m, &px);
+    let frac = f64::from(lay.h + 2 * m) / f64::from((plot.y1 - plot.y0).max(1));
+    let outside_ok = lay.w + 2 * m < st.width as i32 * 2 / 5;
+    if n > 0 && frac > 0.28 && outside_ok {
+        let chart = spec.build(&y_axis, lay.w + 2 * m + st.px(8.0))?;
+        let plot = plot_rect(&chart);
+        let r = Rect {
+            x0: plot.x1 + m,
+            y0: plot.y0,
+            x1: plot.x1 + m + lay.w,
+            y1: plot.y0 + lay.h,
+        };
+        Ok((chart, y_axis, Some(r)))
+    } else if n > 0 {
+        let y_axis = y_axis.with_headroom(frac);
+        let chart = spec.build(&y_axis, right0)?;
         let plot = plot_rect(&chart);
         let px = occupied_pixels(&chart, &frame.occupancy);
-        let (mut r, n) = best_legend_rect(&plot, &lay, m, &px);
-        let frac = f64::from(lay.h + 2 * m) / f64::from((plot.y1 - plot.y0).max(1));
-        let outside_ok = lay.w + 2 * m < w * 2 / 5;
-        if n > 0 && frac > 0.28 && outside_ok {
-            chart = build(&y_axis, lay.w + 2 * m + st.px(8.0))?;
-            let plot = plot_rect(&chart);
-            r = Rect {
-                x0: plot.x1 + m,
-                y0: plot.y0,
-                x1: plot.x1 + m + lay.w,
-                y1: plot.y0 + lay.h,
-            };
-        } else if n > 0 {
-            y_axis = y_axis.with_headroom(frac);
-            chart = build(&y_axis, right0)?;
-            let plot = plot_rect(&chart);
-            let px = occupied_pixels(&chart, &frame.occupancy);
-            let cands = legend_candidates(&plot, &lay, m);
-            let grow = m / 2;
-            let count = |r: &Rect| {
-                let g = Rect {
-                    x0: r.x0 - grow,
-                    y0: r.y0 - grow,
-                    x1: r.x1 + grow,
-                    y1: r.y1 + grow,
-                };
-                px.iter().filter(|&&p| g.contains(p)).count()
-            };
-            r = if count(&cands[0]) <= count(&cands[1]) {
-                cands[0]
-            } else {
-                cands[1]
-            };
-        }
-        legend_rect = Some(r);
+        let cands = legend_candidates(&plot, lay, m);
+        let grow = m / 2;
+        let r = if covered(&cands[0], grow, &px) <= covered(&cands[1], grow, &px) {
+            cands[0]
+        } else {
+            cands[1]
+        };
+        Ok((chart, y_axis, Some(r)))
+    } else {
+        Ok((chart, y_axis, Some(r)))
     }
+}
 
+/// Draws the grid, the axes, their tick labels and descriptions.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    frame: &Frame,
+    x_axis: &Axis,
+    y_axis: &Axis,
+) -> Result<()> {
     chart
         .configure_mesh()
         .x_desc(frame.x_label.clone())
         .y_desc(frame.y_label.clone())
-        .label_style(TextStyle::from(tick_font.clone()).color(&palette::INK))
-        .axis_desc_style(TextStyle::from(desc_font.clone()).color(&palette::INK))
+        .label_style(TextStyle::from(st.tick_font()).color(&palette::INK))
+        .axis_desc_style(TextStyle::from(st.desc_font()).color(&palette::INK))
         .x_labels(x_axis.ticks().len() + 1)
         .y_labels(y_axis.ticks().len() + 1)
         .bold_line_style(RGBAColor(0, 0, 0, 0.13).stroke_width(1))
@@ -653,36 +763,24 @@ where
         .set_all_tick_mark_size(st.px(5.0))
         .draw()
         .draw_err()?;
+    Ok(())
+}
 
-    body(&mut chart, root)?;
+/// What a point label should stay clear of: the plot area's edge, rectangles already
+/// taken (legend, earlier labels), the labelled markers and the data samples.
+struct LabelObstacles<'a> {
+    plot: &'a Rect,
+    taken: &'a [Rect],
+    markers: &'a [(i32, i32)],
+    occupied: &'a [(i32, i32)],
+}
 
-    // Frame line around the plot area (top and right as well).
-    let plot = plot_rect(&chart);
-    root.draw(&Rectangle::new(
-        [(plot.x0, plot.y0), (plot.x1, plot.y1)],
-        ShapeStyle::from(RGBAColor(0, 0, 0, 0.6)).stroke_width(1),
-    ))
-    .draw_err()?;
-
-    if let Some(r) = legend_rect {
-        draw_legend(root, st, &frame.legend, &lay, r)?;
-    }
-
-    // Point labels.
-    let mut taken: Vec<Rect> = Vec::new();
-    if let Some(r) = legend_rect {
-        taken.push(r);
-    }
-    let marker_px: Vec<(i32, i32)> = frame
-        .labels
-        .iter()
-        .map(|l| chart.backend_coord(&(l.x, l.y)))
-        .collect();
-    let occ_px = occupied_pixels(&chart, &frame.occupancy);
-    let lfont = st.label_font();
-    for (l, &p) in frame.labels.iter().zip(&marker_px) {
-        let (tw, th) = text_size(&lfont, &l.text)?;
-        let d = st.marker() + st.px(3.0);
+impl LabelObstacles<'_> {
+    /// The best of eight positions around marker `p` for a `tw` × `th` label at
+    /// distance `d`: the lowest score, where leaving the plot costs 10⁶, each overlap
+    /// with a taken rectangle 10⁴, each covered marker 100, each covered data sample 1
+    /// and each step down the preference order 0.5.
+    fn best_rect(&self, p: (i32, i32), tw: i32, th: i32, d: i32) -> Option<(f64, Rect)> {
         let offsets = [
             (d, -d - th),
             (d, d),
@@ -702,17 +800,50 @@ where
                 y1: p.1 + dy + th,
             };
             let mut score = k as f64 * 0.5;
-            if !r.inside(&plot) {
+            if !r.inside(self.plot) {
                 score += 1e6;
             }
-            score += 1e4 * taken.iter().filter(|t| t.overlaps(&r)).count() as f64;
-            score += 100.0 * marker_px.iter().filter(|&&q| r.contains(q)).count() as f64;
-            score += occ_px.iter().filter(|&&q| r.contains(q)).count() as f64;
+            score += 1e4 * self.taken.iter().filter(|t| t.overlaps(&r)).count() as f64;
+            score += 100.0 * self.markers.iter().filter(|&&q| r.contains(q)).count() as f64;
+            score += self.occupied.iter().filter(|&&q| r.contains(q)).count() as f64;
             if best.is_none_or(|(s, _)| score < s) {
                 best = Some((score, r));
             }
         }
-        if let Some((_, r)) = best {
+        best
+    }
+}
+
+/// Draws the point labels, each at its best free position next to its marker.
+fn draw_point_labels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    chart: &Chart<'_, DB>,
+    frame: &Frame,
+    legend_rect: Option<Rect>,
+    plot: &Rect,
+) -> Result<()> {
+    let mut taken: Vec<Rect> = Vec::new();
+    if let Some(r) = legend_rect {
+        taken.push(r);
+    }
+    let marker_px: Vec<(i32, i32)> = frame
+        .labels
+        .iter()
+        .map(|l| chart.backend_coord(&(l.x, l.y)))
+        .collect();
+    let occ_px = occupied_pixels(chart, &frame.occupancy);
+    let lfont = st.label_font();
+    for (l, &p) in frame.labels.iter().zip(&marker_px) {
+        let (tw, th) = text_size(&lfont, &l.text)?;
+        let d = st.marker() + st.px(3.0);
+        let obstacles = LabelObstacles {
+            plot,
+            taken: &taken,
+            markers: &marker_px,
+            occupied: &occ_px,
+        };
+        if let Some((_, r)) = obstacles.best_rect(p, tw, th, d) {
             let style = TextStyle::from(lfont.clone())
                 .color(&l.color)
                 .pos(Pos::new(HPos::Left, VPos::Top));
@@ -720,17 +851,6 @@ where
                 .draw_err()?;
             taken.push(r);
         }
-    }
-
-    // Notes.
-    let mut y = h - notes_h + st.px(4.0);
-    for n in &frame.notes {
-        let style = TextStyle::from(nfont.clone())
-            .color(&palette::GREY)
-            .pos(Pos::new(HPos::Left, VPos::Top));
-        root.draw(&Text::new(n.clone(), (st.px(12.0), y), style))
-            .draw_err()?;
-        y += note_line;
     }
     Ok(())
 }
