@@ -7,8 +7,8 @@ use crate::axis::format_sig;
 use crate::config::{Figure, FigureConfig, Quantity};
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, Glyph, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame, draw_marker,
-    finite_only, in_sentence, palette, render, require_finite, rgba,
+    Chart, Draw, Frame, Glyph, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame,
+    draw_marker, finite_only, in_sentence, palette, render, require_finite, rgba,
 };
 
 /// The role of an observation in a fit.
@@ -123,8 +123,78 @@ pub(crate) fn percent(level: f64) -> String {
     }
 }
 
-impl Draw for FitPlot {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+/// The finite observations and band rows, and how many of each were skipped.
+struct FiniteData {
+    points: Vec<ObsPoint>,
+    skipped: usize,
+    /// Sorted by x.
+    bands: Vec<BandPoint>,
+    skipped_bands: usize,
+}
+
+/// The four band edges as polylines sorted by x.
+struct BandEdges {
+    mean_lo: Vec<(f64, f64)>,
+    mean_hi: Vec<(f64, f64)>,
+    pred_lo: Vec<(f64, f64)>,
+    pred_hi: Vec<(f64, f64)>,
+}
+
+impl BandEdges {
+    /// Splits the band rows into the four edges.
+    fn new(bands: &[BandPoint]) -> Self {
+        Self {
+            mean_lo: bands.iter().map(|b| (b.x, b.mean_lower)).collect(),
+            mean_hi: bands.iter().map(|b| (b.x, b.mean_upper)).collect(),
+            pred_lo: bands.iter().map(|b| (b.x, b.prediction_lower)).collect(),
+            pred_hi: bands.iter().map(|b| (b.x, b.prediction_upper)).collect(),
+        }
+    }
+
+    /// Adds the edges to the frame's extents and occupancy.
+    fn add_to(&self, fr: &mut Frame) {
+        fr.add_line("confidence band", &self.mean_lo);
+        fr.add_line("confidence band", &self.mean_hi);
+        fr.add_line("prediction band", &self.pred_lo);
+        fr.add_line("prediction band", &self.pred_hi);
+    }
+
+    /// Draws the prediction band, the confidence band over it and the prediction
+    /// band's dashed edges.
+    fn draw<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>, st: &Style) -> Result<()> {
+        let poly = |lo: &[(f64, f64)], hi: &[(f64, f64)]| -> Vec<(f64, f64)> {
+            lo.iter().copied().chain(hi.iter().rev().copied()).collect()
+        };
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                poly(&self.pred_lo, &self.pred_hi),
+                rgba(palette::BLUE, 0.10).filled(),
+            )))
+            .draw_err()?;
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                poly(&self.mean_lo, &self.mean_hi),
+                rgba(palette::BLUE, 0.22).filled(),
+            )))
+            .draw_err()?;
+        let edge = ShapeStyle::from(rgba(palette::BLUE, 0.8)).stroke_width(st.thin());
+        dashed(chart, self.pred_lo.clone(), edge, st)?;
+        dashed(chart, self.pred_hi.clone(), edge, st)?;
+        Ok(())
+    }
+}
+
+/// The smallest and largest of `xs` (∞, −∞ when empty).
+fn x_range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
+    xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    })
+}
+
+impl FitPlot {
+    /// Checks that there are points, that slope, intercept and R² are finite and that
+    /// the level is in (0, 1).
+    fn validate(&self) -> Result<()> {
         if self.points.is_empty() {
             return Err(PlotError::EmptySeries {
                 what: "fit points".into(),
@@ -140,6 +210,12 @@ impl Draw for FitPlot {
                 reason: "must be in (0, 1)",
             });
         }
+        Ok(())
+    }
+
+    /// The finite points and the finite band rows sorted by x, each with the number
+    /// skipped.
+    fn finite_data(&self) -> Result<FiniteData> {
         let (points, skipped) = finite_only(&self.points, |p| p.x.is_finite() && p.y.is_finite());
         if points.is_empty() {
             return Err(PlotError::NoFiniteData {
@@ -159,37 +235,30 @@ impl Draw for FitPlot {
             .all(|v| v.is_finite())
         });
         bands.sort_by(|a, b| a.x.total_cmp(&b.x));
+        Ok(FiniteData {
+            points,
+            skipped,
+            bands,
+            skipped_bands,
+        })
+    }
 
-        let what = format!(
-            "{} vs {}: line of best fit",
-            self.y.name,
-            in_sentence(&self.x.name)
-        );
-        let mut fr = Frame::new(what, &self.dataset, self.x.label(), self.y.label(), st);
-        fr.note_skipped(skipped, "observations");
-        fr.note_skipped(skipped_bands, "band rows");
-
-        for p in &points {
-            fr.add_point("observations", p.x, p.y);
-        }
-        // The line spans the fitted points and the band grid.
+    /// The fitted line sampled at 101 points (log-spaced on a log x axis) across the
+    /// fitted points and the band grid (all points when none is fitted):
+    /// y = b₀ + b₁x.
+    fn fit_line(&self, st: &Style, points: &[ObsPoint], bands: &[BandPoint]) -> Vec<(f64, f64)> {
         let xs = points
             .iter()
             .filter(|p| p.status != PointStatus::Removed)
             .map(|p| p.x)
             .chain(bands.iter().map(|b| b.x));
-        let (xmin, xmax) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
+        let (xmin, xmax) = x_range(xs);
         let (xmin, xmax) = if xmin <= xmax {
             (xmin, xmax)
         } else {
-            let all = points.iter().map(|p| p.x);
-            all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                (a.min(x), b.max(x))
-            })
+            x_range(points.iter().map(|p| p.x))
         };
-        let line: Vec<(f64, f64)> = (0..=100)
+        (0..=100)
             .map(|i| {
                 let t = f64::from(i) / 100.0;
                 let x = if st.log_x && xmin > 0.0 {
@@ -199,17 +268,12 @@ impl Draw for FitPlot {
                 };
                 (x, self.intercept + self.slope * x)
             })
-            .collect();
-        fr.add_line("fitted line", &line);
-        let mean_lo: Vec<(f64, f64)> = bands.iter().map(|b| (b.x, b.mean_lower)).collect();
-        let mean_hi: Vec<(f64, f64)> = bands.iter().map(|b| (b.x, b.mean_upper)).collect();
-        let pred_lo: Vec<(f64, f64)> = bands.iter().map(|b| (b.x, b.prediction_lower)).collect();
-        let pred_hi: Vec<(f64, f64)> = bands.iter().map(|b| (b.x, b.prediction_upper)).collect();
-        fr.add_line("confidence band", &mean_lo);
-        fr.add_line("confidence band", &mean_hi);
-        fr.add_line("prediction band", &pred_lo);
-        fr.add_line("prediction band", &pred_hi);
+            .collect()
+    }
 
+    /// Adds the legend rows: observations (and flagged or removed ones when there
+    /// are any), the fit with its equation and R², and the bands when drawn.
+    fn push_legend(&self, fr: &mut Frame, st: &Style, points: &[ObsPoint], bands: &[BandPoint]) {
         let n_fit = points
             .iter()
             .filter(|p| p.status != PointStatus::Removed)
@@ -270,40 +334,78 @@ impl Draw for FitPlot {
                 ],
             ));
         }
+    }
+}
+
+/// Labels flagged and removed points with their observation numbers.
+fn push_labels(fr: &mut Frame, points: &[ObsPoint]) {
+    for p in points {
+        let color = match p.status {
+            PointStatus::Fitted => continue,
+            PointStatus::Flagged => RGBColor(170, 110, 0),
+            PointStatus::Removed => palette::VERMILLION,
+        };
+        fr.labels.push(PointLabel {
+            x: p.x,
+            y: p.y,
+            text: p.obs.to_string(),
+            color,
+        });
+    }
+}
+
+/// Draws each observation's marker by its role.
+fn draw_points<DB: DrawingBackend>(
+    chart: &Chart<'_, DB>,
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    points: &[ObsPoint],
+) -> Result<()> {
+    for p in points {
+        let c = chart.backend_coord(&(p.x, p.y));
+        let (shape, color) = match p.status {
+            PointStatus::Fitted => (Shape::Circle, palette::INK),
+            PointStatus::Flagged => (Shape::Diamond, palette::ORANGE),
+            PointStatus::Removed => (Shape::Cross, palette::VERMILLION),
+        };
+        draw_marker(root, c, shape, st.marker(), color.to_rgba())?;
+    }
+    Ok(())
+}
+
+impl Draw for FitPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+        self.validate()?;
+        let FiniteData {
+            points,
+            skipped,
+            bands,
+            skipped_bands,
+        } = self.finite_data()?;
+
+        let what = format!(
+            "{} vs {}: line of best fit",
+            self.y.name,
+            in_sentence(&self.x.name)
+        );
+        let mut fr = Frame::new(what, &self.dataset, self.x.label(), self.y.label(), st);
+        fr.note_skipped(skipped, "observations");
+        fr.note_skipped(skipped_bands, "band rows");
+
         for p in &points {
-            let color = match p.status {
-                PointStatus::Fitted => continue,
-                PointStatus::Flagged => RGBColor(170, 110, 0),
-                PointStatus::Removed => palette::VERMILLION,
-            };
-            fr.labels.push(PointLabel {
-                x: p.x,
-                y: p.y,
-                text: p.obs.to_string(),
-                color,
-            });
+            fr.add_point("observations", p.x, p.y);
         }
+        // The line spans the fitted points and the band grid.
+        let line = self.fit_line(st, &points, &bands);
+        fr.add_line("fitted line", &line);
+        let edges = BandEdges::new(&bands);
+        edges.add_to(&mut fr);
+        self.push_legend(&mut fr, st, &points, &bands);
+        push_labels(&mut fr, &points);
 
         draw_frame(root, st, fr, |chart, root| {
             if !bands.is_empty() {
-                let poly = |lo: &[(f64, f64)], hi: &[(f64, f64)]| -> Vec<(f64, f64)> {
-                    lo.iter().copied().chain(hi.iter().rev().copied()).collect()
-                };
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        poly(&pred_lo, &pred_hi),
-                        rgba(palette::BLUE, 0.10).filled(),
-                    )))
-                    .draw_err()?;
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        poly(&mean_lo, &mean_hi),
-                        rgba(palette::BLUE, 0.22).filled(),
-                    )))
-                    .draw_err()?;
-                let edge = ShapeStyle::from(rgba(palette::BLUE, 0.8)).stroke_width(st.thin());
-                dashed(chart, pred_lo.clone(), edge, st)?;
-                dashed(chart, pred_hi.clone(), edge, st)?;
+                edges.draw(chart, st)?;
             }
             chart
                 .draw_series(LineSeries::new(
@@ -311,16 +413,7 @@ impl Draw for FitPlot {
                     ShapeStyle::from(palette::BLUE).stroke_width(st.line()),
                 ))
                 .draw_err()?;
-            for p in &points {
-                let c = chart.backend_coord(&(p.x, p.y));
-                let (shape, color) = match p.status {
-                    PointStatus::Fitted => (Shape::Circle, palette::INK),
-                    PointStatus::Flagged => (Shape::Diamond, palette::ORANGE),
-                    PointStatus::Removed => (Shape::Cross, palette::VERMILLION),
-                };
-                draw_marker(root, c, shape, st.marker(), color.to_rgba())?;
-            }
-            Ok(())
+            draw_points(chart, root, st, &points)
         })
     }
 }
