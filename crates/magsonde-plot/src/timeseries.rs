@@ -8,7 +8,7 @@ use crate::axis::minus;
 use crate::config::{Figure, FigureConfig, Quantity};
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, Glyph, LegendEntry, Shape, Style, dashed, draw_frame, draw_marker, palette,
+    Chart, Draw, Frame, Glyph, LegendEntry, Shape, Style, dashed, draw_frame, draw_marker, palette,
     render, rgba,
 };
 
@@ -80,8 +80,32 @@ enum Stage {
     Quantized,
 }
 
-impl Draw for RecordPlot {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+/// The stages' and the sine fit's finite samples, and how many stage samples were
+/// skipped.
+struct FiniteTraces<'a> {
+    traces: Vec<Trace<'a>>,
+    sine: Vec<(f64, f64)>,
+    skipped: usize,
+}
+
+/// A reduction line: its name, value and colour.
+type ReductionLine = (&'static str, f64, RGBColor);
+
+/// The colour, width and dashing of a stage's line.
+fn stage_style(st: &Style, s: Stage) -> (RGBAColor, u32, bool) {
+    match s {
+        Stage::Ideal => (palette::GREY.to_rgba(), st.thin(), true),
+        Stage::Filtered => (palette::BLUE.to_rgba(), st.line(), false),
+        Stage::Noisy => (rgba(palette::SKY, 0.9), st.thin(), false),
+        Stage::Quantized => (palette::ORANGE.to_rgba(), st.thin(), false),
+    }
+}
+
+impl RecordPlot {
+    /// The stages present with their labels, after checking that there is something
+    /// to draw, that every stage has the length of `t` and that the reductions are
+    /// finite.
+    fn stages(&self) -> Result<Vec<(Stage, &'static str, &Vec<f64>)>> {
         if self.t.is_empty() {
             return Err(PlotError::EmptySeries {
                 what: "time vector t".into(),
@@ -116,6 +140,15 @@ impl Draw for RecordPlot {
                 crate::frame::require_finite(name, v)?;
             }
         }
+        Ok(stages)
+    }
+
+    /// Each stage's finite (t, y) samples, the finite sine-fit points and the number
+    /// of stage samples skipped.
+    fn finite_traces<'a>(
+        &self,
+        stages: &[(Stage, &'a str, &Vec<f64>)],
+    ) -> Result<FiniteTraces<'a>> {
         let mut skipped = 0;
         let traces: Vec<Trace<'_>> = stages
             .iter()
@@ -144,49 +177,18 @@ impl Draw for RecordPlot {
                 skipped,
             });
         }
-        let mut fr = Frame::new(
-            format!("{} over time", self.output.name),
-            &self.dataset,
-            self.time.label(),
-            self.output.label(),
-            st,
-        );
-        fr.note_skipped(skipped, "samples");
-        fr.x_pad = 0.0;
-        fr.y_pad = 0.08;
-        let style_of = |s: Stage| -> (RGBAColor, u32, bool) {
-            match s {
-                Stage::Ideal => (palette::GREY.to_rgba(), st.thin(), true),
-                Stage::Filtered => (palette::BLUE.to_rgba(), st.line(), false),
-                Stage::Noisy => (rgba(palette::SKY, 0.9), st.thin(), false),
-                Stage::Quantized => (palette::ORANGE.to_rgba(), st.thin(), false),
-            }
-        };
-        for (s, label, pts) in &traces {
-            fr.add_line(label, pts);
-            let (color, width, dash) = style_of(*s);
-            let mut glyphs = vec![Glyph::Line {
-                color,
-                width,
-                dashed: dash,
-            }];
-            if *s == Stage::Quantized && pts.len() <= 400 {
-                glyphs.push(Glyph::Marker {
-                    shape: Shape::Circle,
-                    color,
-                });
-            }
-            fr.legend.push(LegendEntry::new(*label, glyphs));
-        }
-        if !sine.is_empty() {
-            fr.add_line("sine fit", &sine);
-            fr.legend.push(LegendEntry::line(
-                "Sine fit",
-                palette::GREEN.to_rgba(),
-                st.line(),
-                false,
-            ));
-        }
+        Ok(FiniteTraces {
+            traces,
+            sine,
+            skipped,
+        })
+    }
+
+    /// Adds the reduction lines across the finite time range to the frame, with their
+    /// values (5 significant digits of the largest, one format for all) and
+    /// (max − min)/2 in the legend; returns the lines in drawing order.
+    fn push_reductions(&self, fr: &mut Frame, st: &Style) -> Vec<ReductionLine> {
+        let r = self.reductions;
         let unit = self.output.unit_suffix();
         let (t0, t1) = self
             .t
@@ -195,7 +197,7 @@ impl Draw for RecordPlot {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
                 (a.min(t), b.max(t))
             });
-        let lines: Vec<(&str, f64, RGBColor)> = [
+        let lines: Vec<ReductionLine> = [
             ("max", r.max, palette::VERMILLION),
             ("mean", r.mean, palette::INK),
             ("min", r.min, palette::PURPLE),
@@ -226,37 +228,123 @@ impl Draw for RecordPlot {
                 vec![],
             ));
         }
-        draw_frame(root, st, fr, |chart, root| {
-            let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
-            for (s, _, pts) in &traces {
-                let (color, width, dash) = style_of(*s);
-                let style = ShapeStyle::from(color).stroke_width(width);
-                match s {
-                    Stage::Quantized => {
-                        let mut step = Vec::with_capacity(pts.len() * 2);
-                        for w in pts.windows(2) {
-                            step.push(w[0]);
-                            step.push((w[1].0, w[0].1));
-                        }
-                        if let Some(&last) = pts.last() {
-                            step.push(last);
-                        }
-                        chart.draw_series(LineSeries::new(step, style)).draw_err()?;
-                        if pts.len() <= 400 {
-                            for p in pts {
-                                let c = chart.backend_coord(p);
-                                draw_marker(root, c, Shape::Circle, st.px(2.5), color)?;
-                            }
-                        }
-                    }
-                    _ if dash => dashed(chart, pts.clone(), style, st)?,
-                    _ => {
-                        chart
-                            .draw_series(LineSeries::new(pts.clone(), style))
-                            .draw_err()?;
+        lines
+    }
+}
+
+/// Adds the stages and the sine fit to the frame's extents and legend (the quantized
+/// stage with a marker glyph when it has at most 400 samples).
+fn push_traces(fr: &mut Frame, st: &Style, traces: &[Trace<'_>], sine: &[(f64, f64)]) {
+    for (s, label, pts) in traces {
+        fr.add_line(label, pts);
+        let (color, width, dash) = stage_style(st, *s);
+        let mut glyphs = vec![Glyph::Line {
+            color,
+            width,
+            dashed: dash,
+        }];
+        if *s == Stage::Quantized && pts.len() <= 400 {
+            glyphs.push(Glyph::Marker {
+                shape: Shape::Circle,
+                color,
+            });
+        }
+        fr.legend.push(LegendEntry::new(*label, glyphs));
+    }
+    if !sine.is_empty() {
+        fr.add_line("sine fit", sine);
+        fr.legend.push(LegendEntry::line(
+            "Sine fit",
+            palette::GREEN.to_rgba(),
+            st.line(),
+            false,
+        ));
+    }
+}
+
+/// Draws the stages: the quantized one as a sample-and-hold step line (with markers
+/// for at most 400 samples), the others as plain or dashed lines.
+fn draw_traces<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    traces: &[Trace<'_>],
+) -> Result<()> {
+    for (s, _, pts) in traces {
+        let (color, width, dash) = stage_style(st, *s);
+        let style = ShapeStyle::from(color).stroke_width(width);
+        match s {
+            Stage::Quantized => {
+                let mut step = Vec::with_capacity(pts.len() * 2);
+                for w in pts.windows(2) {
+                    step.push(w[0]);
+                    step.push((w[1].0, w[0].1));
+                }
+                if let Some(&last) = pts.last() {
+                    step.push(last);
+                }
+                chart.draw_series(LineSeries::new(step, style)).draw_err()?;
+                if pts.len() <= 400 {
+                    for p in pts {
+                        let c = chart.backend_coord(p);
+                        draw_marker(root, c, Shape::Circle, st.px(2.5), color)?;
                     }
                 }
             }
+            _ if dash => dashed(chart, pts.clone(), style, st)?,
+            _ => {
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), style))
+                    .draw_err()?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Draws the reduction lines across the whole x range (the mean solid, the others
+/// dashed).
+fn draw_reductions<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    lines: &[ReductionLine],
+    (x0, x1): (f64, f64),
+) -> Result<()> {
+    for (name, v, color) in lines {
+        let style = ShapeStyle::from(*color).stroke_width(st.line());
+        let pts = vec![(x0, *v), (x1, *v)];
+        if *name == "mean" {
+            chart.draw_series(LineSeries::new(pts, style)).draw_err()?;
+        } else {
+            dashed(chart, pts, style, st)?;
+        }
+    }
+    Ok(())
+}
+
+impl Draw for RecordPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+        let stages = self.stages()?;
+        let FiniteTraces {
+            traces,
+            sine,
+            skipped,
+        } = self.finite_traces(&stages)?;
+        let mut fr = Frame::new(
+            format!("{} over time", self.output.name),
+            &self.dataset,
+            self.time.label(),
+            self.output.label(),
+            st,
+        );
+        fr.note_skipped(skipped, "samples");
+        fr.x_pad = 0.0;
+        fr.y_pad = 0.08;
+        push_traces(&mut fr, st, &traces, &sine);
+        let lines = self.push_reductions(&mut fr, st);
+        draw_frame(root, st, fr, |chart, root| {
+            let x_range = chart.plotting_area().as_coord_spec().x_spec().bounds();
+            draw_traces(chart, root, st, &traces)?;
             if !sine.is_empty() {
                 chart
                     .draw_series(LineSeries::new(
@@ -265,16 +353,7 @@ impl Draw for RecordPlot {
                     ))
                     .draw_err()?;
             }
-            for (name, v, color) in &lines {
-                let style = ShapeStyle::from(*color).stroke_width(st.line());
-                let pts = vec![(x0, *v), (x1, *v)];
-                if *name == "mean" {
-                    chart.draw_series(LineSeries::new(pts, style)).draw_err()?;
-                } else {
-                    dashed(chart, pts, style, st)?;
-                }
-            }
-            Ok(())
+            draw_reductions(chart, st, &lines, x_range)
         })
     }
 }
