@@ -9,8 +9,8 @@ use crate::config::{Figure, FigureConfig, Quantity};
 use crate::distribution::ReferenceLine;
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, Glyph, LegendEntry, Shape, Style, dashed, draw_frame, draw_marker, in_sentence,
-    palette, render, rgba,
+    Chart, Draw, Frame, Glyph, LegendEntry, Shape, Style, dashed, draw_frame, draw_marker,
+    in_sentence, palette, render, rgba,
 };
 
 /// One sweep point of one estimator.
@@ -168,41 +168,95 @@ impl SweepPlot {
     }
 }
 
-impl Draw for SweepPlot {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
-        let (series, curves, skipped) = self.prepare()?;
-        let mut fr = Frame::new(
-            format!("{} vs {}", self.y.name, in_sentence(&self.x.name)),
-            &self.dataset,
-            self.x.label(),
-            self.y.label(),
-            st,
-        );
-        fr.note_skipped(skipped, "sweep points");
-        let mut any_band = false;
-        let mut any_err = false;
-        for (label, pts) in &series {
-            for p in pts {
-                let what = format!("series `{label}`");
-                fr.add_point(&what, p.x, p.mean);
-                if p.mean_error > 0.0 {
-                    any_err = true;
-                    fr.add_line(
-                        &what,
-                        &[(p.x, p.mean - p.mean_error), (p.x, p.mean + p.mean_error)],
-                    );
-                }
-                if let Some((lo, hi)) = p.band {
-                    any_band = true;
-                    fr.add_line(&format!("band of `{label}`"), &[(p.x, lo), (p.x, hi)]);
-                }
+/// The colours of the analytic curves, in order.
+const CURVE_COLORS: [RGBColor; 4] = [palette::INK, palette::PURPLE, palette::SKY, palette::GREY];
+
+/// Which decorations any point of any series has.
+#[derive(Debug, Clone, Copy, Default)]
+struct Decorations {
+    /// Some point has a 2.5–97.5 % band.
+    band: bool,
+    /// Some point has an error bar (`mean_error` > 0).
+    error: bool,
+}
+
+/// Adds every series (points, error bars, bands, joining line) and curve to the
+/// frame's extents and occupancy; returns which decorations occur.
+fn add_series_extents(
+    fr: &mut Frame,
+    series: &[(String, Vec<SweepPoint>)],
+    curves: &[(String, Vec<(f64, f64)>)],
+) -> Decorations {
+    let mut deco = Decorations::default();
+    for (label, pts) in series {
+        for p in pts {
+            let what = format!("series `{label}`");
+            fr.add_point(&what, p.x, p.mean);
+            if p.mean_error > 0.0 {
+                deco.error = true;
+                fr.add_line(
+                    &what,
+                    &[(p.x, p.mean - p.mean_error), (p.x, p.mean + p.mean_error)],
+                );
             }
-            let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.x, p.mean)).collect();
-            fr.add_line(&format!("series `{label}`"), &line);
+            if let Some((lo, hi)) = p.band {
+                deco.band = true;
+                fr.add_line(&format!("band of `{label}`"), &[(p.x, lo), (p.x, hi)]);
+            }
         }
-        for (label, pts) in &curves {
-            fr.add_line(&format!("curve `{label}`"), pts);
+        let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.x, p.mean)).collect();
+        fr.add_line(&format!("series `{label}`"), &line);
+    }
+    for (label, pts) in curves {
+        fr.add_line(&format!("curve `{label}`"), pts);
+    }
+    deco
+}
+
+/// Adds one legend row per series: band, error bar (when any point has them), line
+/// and marker glyphs.
+fn push_series_legend(
+    fr: &mut Frame,
+    st: &Style,
+    series: &[(String, Vec<SweepPoint>)],
+    deco: Decorations,
+) {
+    for (i, (label, _)) in series.iter().enumerate() {
+        let color = palette::SERIES[i % palette::SERIES.len()];
+        let mut glyphs = vec![
+            Glyph::Line {
+                color: color.to_rgba(),
+                width: st.thin(),
+                dashed: false,
+            },
+            Glyph::Marker {
+                shape: Shape::SERIES[i % Shape::SERIES.len()],
+                color: color.to_rgba(),
+            },
+        ];
+        if deco.error {
+            glyphs.insert(
+                0,
+                Glyph::ErrorBar {
+                    color: color.to_rgba(),
+                },
+            );
         }
+        if deco.band {
+            glyphs.insert(
+                0,
+                Glyph::Band {
+                    color: rgba(color, 0.15),
+                },
+            );
+        }
+        fr.legend.push(LegendEntry::new(label.clone(), glyphs));
+    }
+}
+
+impl SweepPlot {
+    /// Adds the reference lines across the series' x range to the frame's extents.
+    fn add_reference_extents(&self, fr: &mut Frame, series: &[(String, Vec<SweepPoint>)]) {
         let (xlo, xhi) = series
             .iter()
             .flat_map(|s| s.1.iter().map(|p| p.x))
@@ -215,43 +269,21 @@ impl Draw for SweepPlot {
                 &[(xlo, r.value), (xhi, r.value)],
             );
         }
-        for (i, (label, _)) in series.iter().enumerate() {
-            let color = palette::SERIES[i % palette::SERIES.len()];
-            let mut glyphs = vec![
-                Glyph::Line {
-                    color: color.to_rgba(),
-                    width: st.thin(),
-                    dashed: false,
-                },
-                Glyph::Marker {
-                    shape: Shape::SERIES[i % Shape::SERIES.len()],
-                    color: color.to_rgba(),
-                },
-            ];
-            if any_err {
-                glyphs.insert(
-                    0,
-                    Glyph::ErrorBar {
-                        color: color.to_rgba(),
-                    },
-                );
-            }
-            if any_band {
-                glyphs.insert(
-                    0,
-                    Glyph::Band {
-                        color: rgba(color, 0.15),
-                    },
-                );
-            }
-            fr.legend.push(LegendEntry::new(label.clone(), glyphs));
-        }
-        let n_series = series.len();
-        let curve_colors = [palette::INK, palette::PURPLE, palette::SKY, palette::GREY];
+    }
+
+    /// Adds the legend rows of the curves and the reference values, and the note on
+    /// what the error bars and the shading show.
+    fn push_curve_legend_and_note(
+        &self,
+        fr: &mut Frame,
+        st: &Style,
+        curves: &[(String, Vec<(f64, f64)>)],
+        deco: Decorations,
+    ) {
         for (i, (label, _)) in curves.iter().enumerate() {
             fr.legend.push(LegendEntry::line(
                 label.clone(),
-                curve_colors[i % curve_colors.len()].to_rgba(),
+                CURVE_COLORS[i % CURVE_COLORS.len()].to_rgba(),
                 st.line(),
                 true,
             ));
@@ -269,20 +301,119 @@ impl Draw for SweepPlot {
                 false,
             ));
         }
-        if any_band || any_err {
+        if deco.band || deco.error {
             let mut parts = Vec::new();
-            if any_err {
+            if deco.error {
                 parts.push(
                     self.error_note
                         .as_deref()
                         .unwrap_or("error bars: mean \u{b1} Monte Carlo error"),
                 );
             }
-            if any_band {
+            if deco.band {
                 parts.push("shaded: 2.5\u{2013}97.5 % of the estimates");
             }
             fr.notes.push(parts.join("; "));
         }
+    }
+}
+
+/// Draws every series' bands: one polygon per run of points with a band, a thick
+/// vertical bar for a run of one point.
+fn draw_bands<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    series: &[(String, Vec<SweepPoint>)],
+) -> Result<()> {
+    for (i, (_, pts)) in series.iter().enumerate() {
+        let color = palette::SERIES[i % palette::SERIES.len()];
+        for run in pts.split(|p| p.band.is_none()) {
+            if run.is_empty() {
+                continue;
+            }
+            let lo = run.iter().filter_map(|p| p.band.map(|b| (p.x, b.0)));
+            let hi: Vec<(f64, f64)> = run
+                .iter()
+                .filter_map(|p| p.band.map(|b| (p.x, b.1)))
+                .collect();
+            let poly: Vec<(f64, f64)> = lo.chain(hi.iter().rev().copied()).collect();
+            if run.len() == 1 {
+                // A single point: a vertical bar instead of an area.
+                chart
+                    .draw_series(LineSeries::new(
+                        poly,
+                        ShapeStyle::from(rgba(color, 0.35)).stroke_width(st.upx(8.0)),
+                    ))
+                    .draw_err()?;
+            } else {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        poly,
+                        rgba(color, 0.15).filled(),
+                    )))
+                    .draw_err()?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Draws series `i` of `n_series`, shifted by (i − (n − 1)/2)·6 px: the joining
+/// line, then per point its error bar with caps and its marker.
+fn draw_series_points<DB: DrawingBackend>(
+    chart: &Chart<'_, DB>,
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    (i, n_series): (usize, usize),
+    pts: &[SweepPoint],
+) -> Result<()> {
+    let color = palette::SERIES[i % palette::SERIES.len()];
+    let shape = Shape::SERIES[i % Shape::SERIES.len()];
+    let dx = ((i as f64 - (n_series as f64 - 1.0) / 2.0) * 6.0 * st.s).round() as i32;
+    let px: Vec<(i32, i32)> = pts
+        .iter()
+        .map(|p| {
+            let c = chart.backend_coord(&(p.x, p.mean));
+            (c.0 + dx, c.1)
+        })
+        .collect();
+    let line_style = ShapeStyle::from(color).stroke_width(st.thin());
+    root.draw(&PathElement::new(px.clone(), line_style))
+        .draw_err()?;
+    let bar = ShapeStyle::from(color).stroke_width(st.thin());
+    let cap = st.px(5.0);
+    for (p, c) in pts.iter().zip(&px) {
+        if p.mean_error > 0.0 {
+            let top = chart.backend_coord(&(p.x, p.mean + p.mean_error)).1;
+            let bot = chart.backend_coord(&(p.x, p.mean - p.mean_error)).1;
+            root.draw(&PathElement::new(vec![(c.0, top), (c.0, bot)], bar))
+                .draw_err()?;
+            for y in [top, bot] {
+                root.draw(&PathElement::new(vec![(c.0 - cap, y), (c.0 + cap, y)], bar))
+                    .draw_err()?;
+            }
+        }
+        draw_marker(root, *c, shape, st.marker(), color.to_rgba())?;
+    }
+    Ok(())
+}
+
+impl Draw for SweepPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+        let (series, curves, skipped) = self.prepare()?;
+        let mut fr = Frame::new(
+            format!("{} vs {}", self.y.name, in_sentence(&self.x.name)),
+            &self.dataset,
+            self.x.label(),
+            self.y.label(),
+            st,
+        );
+        fr.note_skipped(skipped, "sweep points");
+        let deco = add_series_extents(&mut fr, &series, &curves);
+        self.add_reference_extents(&mut fr, &series);
+        push_series_legend(&mut fr, st, &series, deco);
+        let n_series = series.len();
+        self.push_curve_legend_and_note(&mut fr, st, &curves, deco);
         draw_frame(root, st, fr, |chart, root| {
             let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
             for r in &self.references {
@@ -294,70 +425,14 @@ impl Draw for SweepPlot {
                     .draw_err()?;
             }
             // Bands first (all series), so markers and bars stay on top.
-            for (i, (_, pts)) in series.iter().enumerate() {
-                let color = palette::SERIES[i % palette::SERIES.len()];
-                for run in pts.split(|p| p.band.is_none()) {
-                    if run.is_empty() {
-                        continue;
-                    }
-                    let lo = run.iter().filter_map(|p| p.band.map(|b| (p.x, b.0)));
-                    let hi: Vec<(f64, f64)> = run
-                        .iter()
-                        .filter_map(|p| p.band.map(|b| (p.x, b.1)))
-                        .collect();
-                    let poly: Vec<(f64, f64)> = lo.chain(hi.iter().rev().copied()).collect();
-                    if run.len() == 1 {
-                        // A single point: a vertical bar instead of an area.
-                        chart
-                            .draw_series(LineSeries::new(
-                                poly,
-                                ShapeStyle::from(rgba(color, 0.35)).stroke_width(st.upx(8.0)),
-                            ))
-                            .draw_err()?;
-                    } else {
-                        chart
-                            .draw_series(std::iter::once(Polygon::new(
-                                poly,
-                                rgba(color, 0.15).filled(),
-                            )))
-                            .draw_err()?;
-                    }
-                }
-            }
+            draw_bands(chart, st, &series)?;
             for (i, (_, pts)) in curves.iter().enumerate() {
                 let style =
-                    ShapeStyle::from(curve_colors[i % curve_colors.len()]).stroke_width(st.line());
+                    ShapeStyle::from(CURVE_COLORS[i % CURVE_COLORS.len()]).stroke_width(st.line());
                 dashed(chart, pts.clone(), style, st)?;
             }
             for (i, (_, pts)) in series.iter().enumerate() {
-                let color = palette::SERIES[i % palette::SERIES.len()];
-                let shape = Shape::SERIES[i % Shape::SERIES.len()];
-                let dx = ((i as f64 - (n_series as f64 - 1.0) / 2.0) * 6.0 * st.s).round() as i32;
-                let px: Vec<(i32, i32)> = pts
-                    .iter()
-                    .map(|p| {
-                        let c = chart.backend_coord(&(p.x, p.mean));
-                        (c.0 + dx, c.1)
-                    })
-                    .collect();
-                let line_style = ShapeStyle::from(color).stroke_width(st.thin());
-                root.draw(&PathElement::new(px.clone(), line_style))
-                    .draw_err()?;
-                let bar = ShapeStyle::from(color).stroke_width(st.thin());
-                let cap = st.px(5.0);
-                for (p, c) in pts.iter().zip(&px) {
-                    if p.mean_error > 0.0 {
-                        let top = chart.backend_coord(&(p.x, p.mean + p.mean_error)).1;
-                        let bot = chart.backend_coord(&(p.x, p.mean - p.mean_error)).1;
-                        root.draw(&PathElement::new(vec![(c.0, top), (c.0, bot)], bar))
-                            .draw_err()?;
-                        for y in [top, bot] {
-                            root.draw(&PathElement::new(vec![(c.0 - cap, y), (c.0 + cap, y)], bar))
-                                .draw_err()?;
-                        }
-                    }
-                    draw_marker(root, *c, shape, st.marker(), color.to_rgba())?;
-                }
+                draw_series_points(chart, root, st, (i, n_series), pts)?;
             }
             Ok(())
         })
