@@ -9,7 +9,7 @@ use crate::axis::format_sig;
 use crate::config::{Figure, FigureConfig, Quantity};
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame, draw_marker,
+    Chart, Draw, Frame, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame, draw_marker,
     finite_only, in_sentence, palette, render,
 };
 
@@ -140,8 +140,19 @@ fn check_common(p: &ResidualPlot) -> Result<()> {
     Ok(())
 }
 
-impl Draw for ResidualView<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+impl ResidualView<'_> {
+    /// The point's position on the x axis: its regressor value or its observation
+    /// number.
+    fn abscissa(&self, q: &ResidualPoint) -> f64 {
+        match self.abscissa {
+            Abscissa::X => q.x,
+            Abscissa::Observation => q.obs as f64,
+        }
+    }
+
+    /// Checks σ and returns the points with a finite abscissa and residual, and the
+    /// number skipped.
+    fn finite_points(&self) -> Result<(Vec<ResidualPoint>, usize)> {
         let p = self.plot;
         check_common(p)?;
         if !(p.sigma.is_finite() && p.sigma > 0.0) {
@@ -151,12 +162,8 @@ impl Draw for ResidualView<'_> {
                 reason: "must be finite and positive",
             });
         }
-        let abscissa = |q: &ResidualPoint| match self.abscissa {
-            Abscissa::X => q.x,
-            Abscissa::Observation => q.obs as f64,
-        };
         let (points, skipped) = finite_only(&p.points, |q| {
-            abscissa(q).is_finite() && q.residual.is_finite()
+            self.abscissa(q).is_finite() && q.residual.is_finite()
         });
         if points.is_empty() {
             return Err(PlotError::NoFiniteData {
@@ -164,6 +171,13 @@ impl Draw for ResidualView<'_> {
                 skipped,
             });
         }
+        Ok((points, skipped))
+    }
+
+    /// The frame with title and x axis for the abscissa (integer ticks and ±0.6 room
+    /// around the observation numbers).
+    fn frame(&self, st: &Style, points: &[ResidualPoint], skipped: usize) -> Frame {
+        let p = self.plot;
         let (what, x_label) = match self.abscissa {
             Abscissa::X => (
                 format!("Residuals vs {}", in_sentence(&p.x.name)),
@@ -187,24 +201,36 @@ impl Draw for ResidualView<'_> {
             fr.x.add("observation numbers", hi + 0.6);
         }
         fr.note_skipped(skipped, "observations");
-        let s = p.sigma;
-        for q in &points {
-            fr.add_point("residuals", abscissa(q), q.residual);
+        fr
+    }
+
+    /// Adds the residuals (with their stems against observation number) and the
+    /// lines at 0, ±2σ and ±3σ to the frame's extents.
+    fn add_extents(&self, fr: &mut Frame, points: &[ResidualPoint]) {
+        let s = self.plot.sigma;
+        for q in points {
+            fr.add_point("residuals", self.abscissa(q), q.residual);
             if self.abscissa == Abscissa::Observation {
                 fr.add_line(
                     "residual stems",
-                    &[(abscissa(q), 0.0), (abscissa(q), q.residual)],
+                    &[(self.abscissa(q), 0.0), (self.abscissa(q), q.residual)],
                 );
             }
         }
         let (xlo, xhi) = points
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-                (a.min(abscissa(q)), b.max(abscissa(q)))
+                (a.min(self.abscissa(q)), b.max(self.abscissa(q)))
             });
         for k in [-3.0, -2.0, 0.0, 2.0, 3.0] {
             fr.add_line("±kσ lines", &[(xlo, k * s), (xhi, k * s)]);
         }
+    }
+
+    /// Adds the legend rows and labels the points that are flagged or outside ±2σ.
+    fn push_legend_and_labels(&self, fr: &mut Frame, st: &Style, points: &[ResidualPoint]) {
+        let p = self.plot;
+        let s = p.sigma;
         let unit = p.residual.unit_suffix();
         fr.legend.push(LegendEntry::marker(
             "Residual",
@@ -231,55 +257,85 @@ impl Draw for ResidualView<'_> {
                 palette::VERMILLION.to_rgba(),
             ));
         }
-        for q in &points {
+        for q in points {
             if q.flagged || q.residual.abs() > 2.0 * s {
                 fr.labels.push(PointLabel {
-                    x: abscissa(q),
+                    x: self.abscissa(q),
                     y: q.residual,
                     text: q.obs.to_string(),
                     color: palette::VERMILLION,
                 });
             }
         }
+    }
+
+    /// Draws each residual's stem (against observation number) and marker.
+    fn draw_points<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        root: &DrawingArea<DB, Shift>,
+        st: &Style,
+        points: &[ResidualPoint],
+    ) -> Result<()> {
         let by_obs = self.abscissa == Abscissa::Observation;
+        for q in points {
+            let x = self.abscissa(q);
+            if by_obs {
+                chart
+                    .draw_series(LineSeries::new(
+                        vec![(x, 0.0), (x, q.residual)],
+                        ShapeStyle::from(palette::BLUE).stroke_width(st.thin()),
+                    ))
+                    .draw_err()?;
+            }
+            let c = chart.backend_coord(&(x, q.residual));
+            let (shape, color) = if q.flagged {
+                (Shape::Diamond, palette::VERMILLION)
+            } else {
+                (Shape::Circle, palette::BLUE)
+            };
+            draw_marker(root, c, shape, st.marker(), color.to_rgba())?;
+        }
+        Ok(())
+    }
+}
+
+/// Draws the dashed lines at ±2σ and ±3σ and the zero line across the x range.
+fn draw_sigma_lines<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    s: f64,
+) -> Result<()> {
+    let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
+    for (k, color) in [(2.0, palette::ORANGE), (3.0, palette::PURPLE)] {
+        for sign in [-1.0, 1.0] {
+            let y = sign * k * s;
+            dashed(
+                chart,
+                vec![(x0, y), (x1, y)],
+                ShapeStyle::from(color).stroke_width(st.line()),
+                st,
+            )?;
+        }
+    }
+    chart
+        .draw_series(LineSeries::new(
+            vec![(x0, 0.0), (x1, 0.0)],
+            ShapeStyle::from(palette::GREY).stroke_width(st.thin()),
+        ))
+        .draw_err()?;
+    Ok(())
+}
+
+impl Draw for ResidualView<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+        let (points, skipped) = self.finite_points()?;
+        let mut fr = self.frame(st, &points, skipped);
+        self.add_extents(&mut fr, &points);
+        self.push_legend_and_labels(&mut fr, st, &points);
         draw_frame(root, st, fr, |chart, root| {
-            let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
-            for (k, color) in [(2.0, palette::ORANGE), (3.0, palette::PURPLE)] {
-                for sign in [-1.0, 1.0] {
-                    let y = sign * k * s;
-                    dashed(
-                        chart,
-                        vec![(x0, y), (x1, y)],
-                        ShapeStyle::from(color).stroke_width(st.line()),
-                        st,
-                    )?;
-                }
-            }
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(x0, 0.0), (x1, 0.0)],
-                    ShapeStyle::from(palette::GREY).stroke_width(st.thin()),
-                ))
-                .draw_err()?;
-            for q in &points {
-                let x = abscissa(q);
-                if by_obs {
-                    chart
-                        .draw_series(LineSeries::new(
-                            vec![(x, 0.0), (x, q.residual)],
-                            ShapeStyle::from(palette::BLUE).stroke_width(st.thin()),
-                        ))
-                        .draw_err()?;
-                }
-                let c = chart.backend_coord(&(x, q.residual));
-                let (shape, color) = if q.flagged {
-                    (Shape::Diamond, palette::VERMILLION)
-                } else {
-                    (Shape::Circle, palette::BLUE)
-                };
-                draw_marker(root, c, shape, st.marker(), color.to_rgba())?;
-            }
-            Ok(())
+            draw_sigma_lines(chart, st, self.plot.sigma)?;
+            self.draw_points(chart, root, st, &points)
         })
     }
 }
