@@ -7,7 +7,7 @@ use crate::axis::format_sig;
 use crate::config::{Figure, FigureConfig, Quantity};
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, Glyph, LegendEntry, Style, dashed, draw_frame, palette, render, rgba,
+    Chart, Draw, Frame, Glyph, LegendEntry, Style, dashed, draw_frame, palette, render, rgba,
 };
 
 /// Histogram input: counts already binned by the caller (e.g. streamed into
@@ -183,68 +183,102 @@ impl DistributionPlot {
     }
 }
 
-impl Draw for DistributionPlot {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
-        let series = self.prepare()?;
-        let y_label = match self.scale {
+/// The colours of the reference lines, in order.
+const MARKER_COLORS: [RGBColor; 3] = [palette::INK, palette::GREY, palette::PURPLE];
+
+/// Adds each histogram's edges and bar tops to the frame's extents and occupancy and
+/// its legend row (n, mean and sd).
+fn add_histograms(fr: &mut Frame, st: &Style, series: &[Binned], unit: &str) {
+    for (i, s) in series.iter().enumerate() {
+        let color = palette::SERIES[i % palette::SERIES.len()];
+        for e in &s.edges {
+            fr.x.add(&format!("bin edges of `{}`", s.label), *e);
+        }
+        let mut outline = Vec::new();
+        for (w, &h) in s.edges.windows(2).zip(&s.heights) {
+            if h > 0.0 || !st.log_y {
+                fr.y.add(&format!("bars of `{}`", s.label), h);
+                outline.push((w[0], h));
+                outline.push((w[1], h));
+            }
+        }
+        fr.occupancy.extend(crate::frame::densify(&outline, 6));
+        fr.legend.push(LegendEntry::new(
+            format!(
+                "{}: mean = {}, sd = {}{unit}, n = {}",
+                s.label,
+                format_sig(s.mean, 4),
+                format_sig(s.sd, 3),
+                s.n
+            ),
+            vec![
+                Glyph::Band {
+                    color: rgba(color, 0.30),
+                },
+                Glyph::Line {
+                    color: color.to_rgba(),
+                    width: st.thin(),
+                    dashed: false,
+                },
+            ],
+        ));
+    }
+}
+
+/// Draws histogram `i`: its bars above `base` and their outline.
+fn draw_histogram<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    i: usize,
+    s: &Binned,
+    base: f64,
+) -> Result<()> {
+    let color = palette::SERIES[i % palette::SERIES.len()];
+    let bars = s
+        .edges
+        .windows(2)
+        .zip(&s.heights)
+        .filter(|(_, h)| **h > 0.0)
+        .map(|(w, &h)| Rectangle::new([(w[0], base), (w[1], h)], rgba(color, 0.30).filled()));
+    chart.draw_series(bars).draw_err()?;
+    // Outline: a step line over the bar tops, down to the base at both ends
+    // and wherever a bin is empty.
+    let mut outline = vec![(s.edges[0], base)];
+    for (w, &h) in s.edges.windows(2).zip(&s.heights) {
+        let h = if h > 0.0 { h } else { base };
+        outline.push((w[0], h));
+        outline.push((w[1], h));
+    }
+    outline.push((s.edges[s.edges.len() - 1], base));
+    chart
+        .draw_series(LineSeries::new(
+            outline,
+            ShapeStyle::from(color).stroke_width(st.thin()),
+        ))
+        .draw_err()?;
+    Ok(())
+}
+
+impl DistributionPlot {
+    /// "Count per bin" or "Probability density (1/unit)".
+    fn y_label(&self) -> String {
+        match self.scale {
             HistogramScale::Count => "Count per bin".to_string(),
             HistogramScale::Density => match &self.quantity.unit {
                 Some(u) if !u.is_empty() => format!("Probability density (1/{u})"),
                 _ => "Probability density".to_string(),
             },
-        };
-        let mut fr = Frame::new(
-            format!("{}: Monte Carlo distribution", self.quantity.name),
-            &self.dataset,
-            self.quantity.label(),
-            y_label,
-            st,
-        );
-        fr.x_pad = 0.03;
-        if !st.log_y {
-            fr.y.add("bar base", 0.0);
         }
-        let unit = self.quantity.unit_suffix();
-        for (i, s) in series.iter().enumerate() {
-            let color = palette::SERIES[i % palette::SERIES.len()];
-            for e in &s.edges {
-                fr.x.add(&format!("bin edges of `{}`", s.label), *e);
-            }
-            let mut outline = Vec::new();
-            for (w, &h) in s.edges.windows(2).zip(&s.heights) {
-                if h > 0.0 || !st.log_y {
-                    fr.y.add(&format!("bars of `{}`", s.label), h);
-                    outline.push((w[0], h));
-                    outline.push((w[1], h));
-                }
-            }
-            fr.occupancy.extend(crate::frame::densify(&outline, 6));
-            fr.legend.push(LegendEntry::new(
-                format!(
-                    "{}: mean = {}, sd = {}{unit}, n = {}",
-                    s.label,
-                    format_sig(s.mean, 4),
-                    format_sig(s.sd, 3),
-                    s.n
-                ),
-                vec![
-                    Glyph::Band {
-                        color: rgba(color, 0.30),
-                    },
-                    Glyph::Line {
-                        color: color.to_rgba(),
-                        width: st.thin(),
-                        dashed: false,
-                    },
-                ],
-            ));
-        }
+    }
+
+    /// Adds the reference lines (from the base, or the smallest positive bar on a
+    /// log y axis, to the tallest bar) to the frame's extents, occupancy and legend.
+    fn add_markers(&self, fr: &mut Frame, st: &Style, series: &[Binned], unit: &str) {
         let positive = series
             .iter()
             .flat_map(|s| s.heights.iter().copied())
             .filter(|&h| h > 0.0);
         let (hmin, hmax) = positive.fold((f64::INFINITY, 0.0f64), |(a, b), h| (a.min(h), b.max(h)));
-        let marker_colors = [palette::INK, palette::GREY, palette::PURPLE];
         for (i, m) in self.markers.iter().enumerate() {
             fr.x.add(&format!("marker `{}`", m.label), m.value);
             let bottom = if st.log_y { hmin } else { 0.0 };
@@ -254,52 +288,59 @@ impl Draw for DistributionPlot {
             ));
             fr.legend.push(LegendEntry::line(
                 format!("{} = {}{unit}", m.label, format_sig(m.value, 4)),
-                marker_colors[i % marker_colors.len()].to_rgba(),
+                MARKER_COLORS[i % MARKER_COLORS.len()].to_rgba(),
                 st.line(),
                 i > 0,
             ));
         }
+    }
+
+    /// Draws the reference lines across the y range (the first solid, the others
+    /// dashed).
+    fn draw_markers<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        st: &Style,
+        (y0, y1): (f64, f64),
+    ) -> Result<()> {
+        for (i, m) in self.markers.iter().enumerate() {
+            let style =
+                ShapeStyle::from(MARKER_COLORS[i % MARKER_COLORS.len()]).stroke_width(st.line());
+            let pts = vec![(m.value, y0), (m.value, y1)];
+            if i == 0 {
+                chart.draw_series(LineSeries::new(pts, style)).draw_err()?;
+            } else {
+                dashed(chart, pts, style, st)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Draw for DistributionPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
+        let series = self.prepare()?;
+        let mut fr = Frame::new(
+            format!("{}: Monte Carlo distribution", self.quantity.name),
+            &self.dataset,
+            self.quantity.label(),
+            self.y_label(),
+            st,
+        );
+        fr.x_pad = 0.03;
+        if !st.log_y {
+            fr.y.add("bar base", 0.0);
+        }
+        let unit = self.quantity.unit_suffix();
+        add_histograms(&mut fr, st, &series, &unit);
+        self.add_markers(&mut fr, st, &series, &unit);
         draw_frame(root, st, fr, |chart, _root| {
             let base = chart.plotting_area().as_coord_spec().y_spec().baseline();
-            let (y0, y1) = chart.plotting_area().as_coord_spec().y_spec().bounds();
+            let y_range = chart.plotting_area().as_coord_spec().y_spec().bounds();
             for (i, s) in series.iter().enumerate() {
-                let color = palette::SERIES[i % palette::SERIES.len()];
-                let bars = s
-                    .edges
-                    .windows(2)
-                    .zip(&s.heights)
-                    .filter(|(_, h)| **h > 0.0)
-                    .map(|(w, &h)| {
-                        Rectangle::new([(w[0], base), (w[1], h)], rgba(color, 0.30).filled())
-                    });
-                chart.draw_series(bars).draw_err()?;
-                // Outline: a step line over the bar tops, down to the base at both ends
-                // and wherever a bin is empty.
-                let mut outline = vec![(s.edges[0], base)];
-                for (w, &h) in s.edges.windows(2).zip(&s.heights) {
-                    let h = if h > 0.0 { h } else { base };
-                    outline.push((w[0], h));
-                    outline.push((w[1], h));
-                }
-                outline.push((s.edges[s.edges.len() - 1], base));
-                chart
-                    .draw_series(LineSeries::new(
-                        outline,
-                        ShapeStyle::from(color).stroke_width(st.thin()),
-                    ))
-                    .draw_err()?;
+                draw_histogram(chart, st, i, s, base)?;
             }
-            for (i, m) in self.markers.iter().enumerate() {
-                let style = ShapeStyle::from(marker_colors[i % marker_colors.len()])
-                    .stroke_width(st.line());
-                let pts = vec![(m.value, y0), (m.value, y1)];
-                if i == 0 {
-                    chart.draw_series(LineSeries::new(pts, style)).draw_err()?;
-                } else {
-                    dashed(chart, pts, style, st)?;
-                }
-            }
-            Ok(())
+            self.draw_markers(chart, st, y_range)
         })
     }
 }
