@@ -8,7 +8,7 @@ use crate::axis::format_sig;
 use crate::config::{Figure, FigureConfig};
 use crate::error::{DrawResultExt, PlotError, Result};
 use crate::frame::{
-    Draw, Frame, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame, draw_marker,
+    Chart, Draw, Frame, LegendEntry, PointLabel, Shape, Style, dashed, draw_frame, draw_marker,
     finite_only, palette, render,
 };
 
@@ -93,6 +93,61 @@ impl InfluencePlot {
     }
 }
 
+/// Adds the Cook's distances, their stems and the 4/n line (across the observation
+/// numbers, with ±0.6 room) to the frame's extents.
+fn add_cooks_extents(fr: &mut Frame, st: &Style, points: &[InfluencePoint], thr: f64) {
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+            (a.min(q.obs as f64), b.max(q.obs as f64))
+        });
+    fr.x.add("observation numbers", lo - 0.6);
+    fr.x.add("observation numbers", hi + 0.6);
+    if !st.log_y {
+        fr.y.add("stem base", 0.0);
+    }
+    for q in points {
+        fr.add_point("Cook's distances", q.obs as f64, q.cooks_distance);
+        fr.add_line(
+            "stems",
+            &[
+                (q.obs as f64, q.cooks_distance * 0.02),
+                (q.obs as f64, q.cooks_distance),
+            ],
+        );
+    }
+    fr.add_line("threshold", &[(lo, thr), (hi, thr)]);
+}
+
+/// Draws each Cook's distance as a stem from the axis base with a marker, red above
+/// the threshold `thr`.
+fn draw_cooks_stems<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    root: &DrawingArea<DB, Shift>,
+    st: &Style,
+    points: &[InfluencePoint],
+    thr: f64,
+) -> Result<()> {
+    let base = chart.plotting_area().as_coord_spec().y_spec().baseline();
+    for q in points {
+        let x = q.obs as f64;
+        let color = if q.cooks_distance > thr {
+            palette::VERMILLION
+        } else {
+            palette::BLUE
+        };
+        chart
+            .draw_series(LineSeries::new(
+                vec![(x, base), (x, q.cooks_distance)],
+                ShapeStyle::from(color).stroke_width(st.line()),
+            ))
+            .draw_err()?;
+        let c = chart.backend_coord(&(x, q.cooks_distance));
+        draw_marker(root, c, Shape::Circle, st.marker(), color.to_rgba())?;
+    }
+    Ok(())
+}
+
 impl Draw for CooksView<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, st: &Style) -> Result<()> {
         let (n, _) = self.0.check()?;
@@ -114,27 +169,7 @@ impl Draw for CooksView<'_> {
         fr.x_integer = true;
         fr.x_pad = 0.0;
         fr.note_skipped(skipped, "observations");
-        let (lo, hi) = points
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-                (a.min(q.obs as f64), b.max(q.obs as f64))
-            });
-        fr.x.add("observation numbers", lo - 0.6);
-        fr.x.add("observation numbers", hi + 0.6);
-        if !st.log_y {
-            fr.y.add("stem base", 0.0);
-        }
-        for q in &points {
-            fr.add_point("Cook's distances", q.obs as f64, q.cooks_distance);
-            fr.add_line(
-                "stems",
-                &[
-                    (q.obs as f64, q.cooks_distance * 0.02),
-                    (q.obs as f64, q.cooks_distance),
-                ],
-            );
-        }
-        fr.add_line("threshold", &[(lo, thr), (hi, thr)]);
+        add_cooks_extents(&mut fr, st, &points, thr);
         fr.legend.push(LegendEntry::marker(
             "Cook's distance",
             Shape::Circle,
@@ -158,23 +193,7 @@ impl Draw for CooksView<'_> {
         }
         draw_frame(root, st, fr, |chart, root| {
             let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
-            let base = chart.plotting_area().as_coord_spec().y_spec().baseline();
-            for q in &points {
-                let x = q.obs as f64;
-                let color = if q.cooks_distance > thr {
-                    palette::VERMILLION
-                } else {
-                    palette::BLUE
-                };
-                chart
-                    .draw_series(LineSeries::new(
-                        vec![(x, base), (x, q.cooks_distance)],
-                        ShapeStyle::from(color).stroke_width(st.line()),
-                    ))
-                    .draw_err()?;
-                let c = chart.backend_coord(&(x, q.cooks_distance));
-                draw_marker(root, c, Shape::Circle, st.marker(), color.to_rgba())?;
-            }
+            draw_cooks_stems(chart, root, st, &points, thr)?;
             dashed(
                 chart,
                 vec![(x0, thr), (x1, thr)],
@@ -183,6 +202,55 @@ impl Draw for CooksView<'_> {
             )
         })
     }
+}
+
+/// Adds the points and the lines r = ±2, h = 2p/n (`h_thr`) and r = 0 to the frame's
+/// extents.
+fn add_leverage_extents(fr: &mut Frame, points: &[InfluencePoint], h_thr: f64) {
+    for q in points {
+        fr.add_point("leverage points", q.leverage, q.studentized);
+    }
+    let (xlo, xhi) = points.iter().fold((h_thr, h_thr), |(a, b), q| {
+        (a.min(q.leverage), b.max(q.leverage))
+    });
+    let (ylo, yhi) = points.iter().fold((-2.0f64, 2.0f64), |(a, b), q| {
+        (a.min(q.studentized), b.max(q.studentized))
+    });
+    fr.add_line("±2 lines", &[(xlo, 2.0), (xhi, 2.0)]);
+    fr.add_line("±2 lines", &[(xlo, -2.0), (xhi, -2.0)]);
+    fr.add_line("2p/n line", &[(h_thr, ylo), (h_thr, yhi)]);
+    fr.add_line("zero line", &[(xlo, 0.0), (xhi, 0.0)]);
+}
+
+/// Draws the zero line, the dashed lines r = ±2 and the dashed line h = 2p/n
+/// (`h_thr`) across the plot.
+fn draw_leverage_lines<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    st: &Style,
+    h_thr: f64,
+) -> Result<()> {
+    let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
+    let (y0, y1) = chart.plotting_area().as_coord_spec().y_spec().bounds();
+    chart
+        .draw_series(LineSeries::new(
+            vec![(x0, 0.0), (x1, 0.0)],
+            ShapeStyle::from(palette::GREY).stroke_width(st.thin()),
+        ))
+        .draw_err()?;
+    for y in [-2.0, 2.0] {
+        dashed(
+            chart,
+            vec![(x0, y), (x1, y)],
+            ShapeStyle::from(palette::ORANGE).stroke_width(st.line()),
+            st,
+        )?;
+    }
+    dashed(
+        chart,
+        vec![(h_thr, y0), (h_thr, y1)],
+        ShapeStyle::from(palette::VERMILLION).stroke_width(st.line()),
+        st,
+    )
 }
 
 impl Draw for LeverageView<'_> {
@@ -206,19 +274,7 @@ impl Draw for LeverageView<'_> {
             st,
         );
         fr.note_skipped(skipped, "observations");
-        for q in &points {
-            fr.add_point("leverage points", q.leverage, q.studentized);
-        }
-        let (xlo, xhi) = points.iter().fold((h_thr, h_thr), |(a, b), q| {
-            (a.min(q.leverage), b.max(q.leverage))
-        });
-        let (ylo, yhi) = points.iter().fold((-2.0f64, 2.0f64), |(a, b), q| {
-            (a.min(q.studentized), b.max(q.studentized))
-        });
-        fr.add_line("±2 lines", &[(xlo, 2.0), (xhi, 2.0)]);
-        fr.add_line("±2 lines", &[(xlo, -2.0), (xhi, -2.0)]);
-        fr.add_line("2p/n line", &[(h_thr, ylo), (h_thr, yhi)]);
-        fr.add_line("zero line", &[(xlo, 0.0), (xhi, 0.0)]);
+        add_leverage_extents(&mut fr, &points, h_thr);
         fr.legend.push(LegendEntry::marker(
             "Observation",
             Shape::Circle,
@@ -248,28 +304,7 @@ impl Draw for LeverageView<'_> {
             }
         }
         draw_frame(root, st, fr, |chart, root| {
-            let (x0, x1) = chart.plotting_area().as_coord_spec().x_spec().bounds();
-            let (y0, y1) = chart.plotting_area().as_coord_spec().y_spec().bounds();
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(x0, 0.0), (x1, 0.0)],
-                    ShapeStyle::from(palette::GREY).stroke_width(st.thin()),
-                ))
-                .draw_err()?;
-            for y in [-2.0, 2.0] {
-                dashed(
-                    chart,
-                    vec![(x0, y), (x1, y)],
-                    ShapeStyle::from(palette::ORANGE).stroke_width(st.line()),
-                    st,
-                )?;
-            }
-            dashed(
-                chart,
-                vec![(h_thr, y0), (h_thr, y1)],
-                ShapeStyle::from(palette::VERMILLION).stroke_width(st.line()),
-                st,
-            )?;
+            draw_leverage_lines(chart, st, h_thr)?;
             for q in &points {
                 let c = chart.backend_coord(&(q.leverage, q.studentized));
                 let color = if flagged(q) {
