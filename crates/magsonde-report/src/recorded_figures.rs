@@ -16,7 +16,7 @@
 //! The error bars of the sweep figures are ± U, which the series labels say
 //! (magsonde-plot's own note names them after its Monte Carlo use).
 
-use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit};
+use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit, RateAnalysis};
 use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
 use magsonde_study::recorded::RecordedAnalysis;
 
@@ -162,102 +162,94 @@ fn ratio_series(a: &RecordedAnalysis) -> Option<SweepSeries> {
     })
 }
 
-/// The figures of a recorded multi-rate experiment (module docs), with file stems
-/// starting with `sanitize_name(name)`.
-///
-/// # Errors
-/// A figure that cannot be drawn (no finite data).
-pub fn recorded_figures(
-    a: &RecordedAnalysis,
-    name: &str,
-    cfg: &RecordedFigureConfig,
-) -> Result<Vec<Rendered>> {
-    let stem = sanitize_name(name);
-    let mut out = Vec::new();
-    let fig = FigureConfig::with_format(cfg.format);
-    let log = FigureConfig {
-        log_x: true,
-        ..fig.clone()
-    };
-    let f = Quantity::new("Spin frequency f_spin", "Hz");
-    let (lo, hi) = a
-        .rates
-        .iter()
-        .map(|r| r.spin_hz)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-            (l.min(x), h.max(x))
-        });
-    if let (Some(freq), Some(measured)) = (&a.frequency, ratio_series(a)) {
-        let fs = grid(lo, hi, cfg.grid);
-        let verdict = format!(
-            "{name}: verdict {:?}{}",
-            freq.verdict.explanation,
-            freq.verdict
-                .model
-                .map_or(String::new(), |m| format!(" ({})", m.as_str()))
-        )
-        .to_lowercase();
-        let r = Quantity::dimensionless("Ratio R = Sf_amp/|Sf_avg|");
+/// The note under the sweep figures: what their error bars show.
+fn u_note() -> Option<String> {
+    Some("error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into())
+}
+
+/// What the frequency figures share: names, the spin-rate axis on its log-spaced grid,
+/// the ratio axis, the measured ratio series and the verdict subtitle.
+struct RateFigures<'a> {
+    name: &'a str,
+    stem: &'a str,
+    f: Quantity,
+    fs: Vec<f64>,
+    r: Quantity,
+    measured: SweepSeries,
+    verdict: String,
+    log: FigureConfig,
+}
+
+impl RateFigures<'_> {
+    /// The measured ratio with every model's curve.
+    fn ratio_all_models(&self, freq: &RateAnalysis) -> Result<Rendered> {
         let curves: Vec<Curve> = freq
             .models
             .iter()
             .map(|m| Curve {
                 label: model_label(m),
-                points: fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
+                points: self.fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
             })
             .collect();
         let plot = SweepPlot {
-            dataset: verdict.clone(),
-            x: f.clone(),
-            y: r.clone(),
-            series: vec![measured.clone()],
+            dataset: self.verdict.clone(),
+            x: self.f.clone(),
+            y: self.r.clone(),
+            series: vec![self.measured.clone()],
             analytic: curves,
             references: Vec::new(),
-            error_note: Some(
-                "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
-            ),
+            error_note: u_note(),
         };
-        out.push(render(
-            format!("{stem}-ratio-vs-f"),
+        render(
+            format!("{}-ratio-vs-f", self.stem),
             "ratio against spin rate",
             &plot,
-            &log,
-        )?);
-        for m in &freq.models {
-            let band = gain_band(m, &fs);
-            // The band as one closed outline: the lower edge up in f, the upper edge back.
-            let mut outline: Vec<(f64, f64)> = band.iter().map(|&(x, l, _)| (x, l)).collect();
-            outline.extend(band.iter().rev().map(|&(x, _, h)| (x, h)));
-            if let Some(&first) = outline.first() {
-                outline.push(first);
-            }
-            let plot = SweepPlot {
-                dataset: format!("{name}: {}", m.name.as_str()),
-                x: f.clone(),
-                y: r.clone(),
-                series: vec![measured.clone()],
-                analytic: vec![
-                    Curve {
-                        label: model_label(m),
-                        points: fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
-                    },
-                    Curve {
-                        label: "band: the curve over its parameters' 95 % intervals".into(),
-                        points: outline,
-                    },
-                ],
-                references: Vec::new(),
-                error_note: Some(
-                    "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
-                ),
-            };
-            out.push(render(
-                format!("{stem}-ratio-vs-f-{}", m.name.as_str().replace('_', "-")),
-                &format!("ratio against spin rate, {}", m.name.as_str()),
-                &plot,
-                &log,
-            )?);
+            &self.log,
+        )
+    }
+
+    /// The measured ratio with one model's curve and its band.
+    fn ratio_one_model(&self, m: &ModelFit) -> Result<Rendered> {
+        let band = gain_band(m, &self.fs);
+        // The band as one closed outline: the lower edge up in f, the upper edge back.
+        let mut outline: Vec<(f64, f64)> = band.iter().map(|&(x, l, _)| (x, l)).collect();
+        outline.extend(band.iter().rev().map(|&(x, _, h)| (x, h)));
+        if let Some(&first) = outline.first() {
+            outline.push(first);
         }
+        let plot = SweepPlot {
+            dataset: format!("{}: {}", self.name, m.name.as_str()),
+            x: self.f.clone(),
+            y: self.r.clone(),
+            series: vec![self.measured.clone()],
+            analytic: vec![
+                Curve {
+                    label: model_label(m),
+                    points: self.fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
+                },
+                Curve {
+                    label: "band: the curve over its parameters' 95 % intervals".into(),
+                    points: outline,
+                },
+            ],
+            references: Vec::new(),
+            error_note: u_note(),
+        };
+        render(
+            format!(
+                "{}-ratio-vs-f-{}",
+                self.stem,
+                m.name.as_str().replace('_', "-")
+            ),
+            &format!("ratio against spin rate, {}", m.name.as_str()),
+            &plot,
+            &self.log,
+        )
+    }
+
+    /// The measured phase lag per rate with every model's phase curve, when the
+    /// recording has a roll reference.
+    fn phase(&self, a: &RecordedAnalysis, freq: &RateAnalysis) -> Result<Option<Rendered>> {
         let lags: Vec<SweepPoint> = a
             .rates
             .iter()
@@ -270,41 +262,141 @@ pub fn recorded_figures(
                 })
             })
             .collect();
-        if freq.has_phase && !lags.is_empty() {
-            let plot = SweepPlot {
-                dataset: verdict,
-                x: f.clone(),
-                y: Quantity::new("Phase lag behind the roll reference", "degrees"),
-                series: vec![SweepSeries {
-                    label: "measured lag per rate, bars ± U (k = 2)".into(),
-                    points: lags,
-                }],
-                analytic: freq
-                    .models
+        if !freq.has_phase || lags.is_empty() {
+            return Ok(None);
+        }
+        let plot = SweepPlot {
+            dataset: self.verdict.clone(),
+            x: self.f.clone(),
+            y: Quantity::new("Phase lag behind the roll reference", "degrees"),
+            series: vec![SweepSeries {
+                label: "measured lag per rate, bars ± U (k = 2)".into(),
+                points: lags,
+            }],
+            analytic: freq
+                .models
+                .iter()
+                .map(|m| Curve {
+                    label: model_label(m),
+                    points: self
+                        .fs
+                        .iter()
+                        .map(|&x| (x, m.curve.phase(x).to_degrees()))
+                        .collect(),
+                })
+                .collect(),
+            references: Vec::new(),
+            error_note: u_note(),
+        };
+        render(
+            format!("{}-phase-vs-f", self.stem),
+            "phase lag against spin rate",
+            &plot,
+            &self.log,
+        )
+        .map(Some)
+    }
+}
+
+/// The frequency figures (ratio with all models, with each model, phase), when the
+/// analysis has a frequency section and a measured ratio.
+fn frequency_figures(
+    a: &RecordedAnalysis,
+    name: &str,
+    stem: &str,
+    cfg: &RecordedFigureConfig,
+    log: FigureConfig,
+) -> Result<Vec<Rendered>> {
+    let mut out = Vec::new();
+    let f = Quantity::new("Spin frequency f_spin", "Hz");
+    let (lo, hi) = a
+        .rates
+        .iter()
+        .map(|r| r.spin_hz)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x), h.max(x))
+        });
+    let (Some(freq), Some(measured)) = (&a.frequency, ratio_series(a)) else {
+        return Ok(out);
+    };
+    let fs = grid(lo, hi, cfg.grid);
+    let verdict = format!(
+        "{name}: verdict {:?}{}",
+        freq.verdict.explanation,
+        freq.verdict
+            .model
+            .map_or(String::new(), |m| format!(" ({})", m.as_str()))
+    )
+    .to_lowercase();
+    let figs = RateFigures {
+        name,
+        stem,
+        f,
+        fs,
+        r: Quantity::dimensionless("Ratio R = Sf_amp/|Sf_avg|"),
+        measured,
+        verdict,
+        log,
+    };
+    out.push(figs.ratio_all_models(freq)?);
+    for m in &freq.models {
+        out.push(figs.ratio_one_model(m)?);
+    }
+    out.extend(figs.phase(a, freq)?);
+    Ok(out)
+}
+
+/// Picks a line's (x, y) from a record.
+type Pick = fn(&magsonde_est::calib::CalRecord) -> (f64, f64);
+
+/// One series per spin rate of the `key` line ("average" or "amplitude"), labelled
+/// with the rate, its record count and its scale factor; rates without records are
+/// left out.
+fn line_series(a: &RecordedAnalysis, key: &str, pick: Pick) -> Vec<SweepSeries> {
+    a.rates
+        .iter()
+        .map(|rc| {
+            let sf = if key == "average" {
+                rc.row.sf_avg.map(|e| e.value)
+            } else {
+                Some(rc.row.sf_amp.value)
+            };
+            SweepSeries {
+                label: format!(
+                    "{} Hz ({} records){}",
+                    num(rc.spin_hz, 4),
+                    rc.records.len(),
+                    sf.map_or(String::new(), |s| format!(", Sf = {}", num(s, 3)))
+                ),
+                points: rc
+                    .records
                     .iter()
-                    .map(|m| Curve {
-                        label: model_label(m),
-                        points: fs
-                            .iter()
-                            .map(|&x| (x, m.curve.phase(x).to_degrees()))
-                            .collect(),
+                    .map(|r| {
+                        let (x, y) = pick(r);
+                        SweepPoint {
+                            x,
+                            mean: y,
+                            mean_error: 0.0,
+                            band: None,
+                        }
                     })
                     .collect(),
-                references: Vec::new(),
-                error_note: Some(
-                    "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
-                ),
-            };
-            out.push(render(
-                format!("{stem}-phase-vs-f"),
-                "phase lag against spin rate",
-                &plot,
-                &log,
-            )?);
-        }
-    }
-    // The two lines, one colour per rate.
-    type Pick = fn(&magsonde_est::calib::CalRecord) -> (f64, f64);
+            }
+        })
+        .filter(|s| !s.points.is_empty())
+        .collect()
+}
+
+/// The average line (against cos θm) and the amplitude line (against |sin θm|), one
+/// colour per rate.
+fn line_figures(
+    a: &RecordedAnalysis,
+    name: &str,
+    stem: &str,
+    cfg: &RecordedFigureConfig,
+    fig: &FigureConfig,
+) -> Result<Vec<Rendered>> {
+    let mut out = Vec::new();
     let lines: [(&str, &str, Quantity, Pick); 2] = [
         (
             "average",
@@ -320,39 +412,7 @@ pub fn recorded_figures(
         ),
     ];
     for (key, yname, x, pick) in lines {
-        let series: Vec<SweepSeries> = a
-            .rates
-            .iter()
-            .map(|rc| {
-                let sf = if key == "average" {
-                    rc.row.sf_avg.map(|e| e.value)
-                } else {
-                    Some(rc.row.sf_amp.value)
-                };
-                SweepSeries {
-                    label: format!(
-                        "{} Hz ({} records){}",
-                        num(rc.spin_hz, 4),
-                        rc.records.len(),
-                        sf.map_or(String::new(), |s| format!(", Sf = {}", num(s, 3)))
-                    ),
-                    points: rc
-                        .records
-                        .iter()
-                        .map(|r| {
-                            let (x, y) = pick(r);
-                            SweepPoint {
-                                x,
-                                mean: y,
-                                mean_error: 0.0,
-                                band: None,
-                            }
-                        })
-                        .collect(),
-                }
-            })
-            .filter(|s| !s.points.is_empty())
-            .collect();
+        let series = line_series(a, key, pick);
         if series.is_empty() {
             continue;
         }
@@ -363,17 +423,37 @@ pub fn recorded_figures(
             series,
             analytic: Vec::new(),
             references: Vec::new(),
-            error_note: Some(
-                "error bars: \u{b1} U (k = 2), the expanded uncertainty of each rate".into(),
-            ),
+            error_note: u_note(),
         };
         out.push(render(
             format!("{stem}-{key}-by-rate"),
             &format!("{key} line by spin rate"),
             &plot,
-            &fig,
+            fig,
         )?);
     }
+    Ok(out)
+}
+
+/// The figures of a recorded multi-rate experiment (module docs), with file stems
+/// starting with `sanitize_name(name)`.
+///
+/// # Errors
+/// A figure that cannot be drawn (no finite data).
+pub fn recorded_figures(
+    a: &RecordedAnalysis,
+    name: &str,
+    cfg: &RecordedFigureConfig,
+) -> Result<Vec<Rendered>> {
+    let stem = sanitize_name(name);
+    let fig = FigureConfig::with_format(cfg.format);
+    let log = FigureConfig {
+        log_x: true,
+        ..fig.clone()
+    };
+    let mut out = frequency_figures(a, name, &stem, cfg, log)?;
+    // The two lines, one colour per rate.
+    out.extend(line_figures(a, name, &stem, cfg, &fig)?);
     Ok(out)
 }
 
