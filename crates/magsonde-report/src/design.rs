@@ -6,7 +6,7 @@ use magsonde_plot::{
     SweepSeries,
 };
 use magsonde_study::design::{
-    ALPHA, DesignReport, DesignRow, EngineSe, McRate, McSe, RecordNoise, TARGET_POWER,
+    ALPHA, DesignReport, DesignRow, EngineSe, McRate, McSe, PlanReport, RecordNoise, TARGET_POWER,
 };
 
 use crate::figures::Rendered;
@@ -153,6 +153,23 @@ fn format_engine(r: &DesignReport) -> String {
 
 /// The text table `magsonde design` prints.
 pub fn format_report(r: &DesignReport) -> String {
+    let mut s = format_header(r);
+    s.push_str(&format_designs(r));
+    if r.designs.iter().any(|d| d.engine.is_some()) {
+        s.push_str(&format_engine(r));
+    }
+    if r.designs.iter().any(|d| d.mc.is_some()) {
+        s.push_str(&format_mc(r));
+    }
+    if let Some(f) = &r.frequency {
+        s.push_str(&format_frequency_plan(f));
+        s.push_str(&format_frequency_checks(f));
+    }
+    s
+}
+
+/// The configuration line and, with a scenario, the record noise.
+fn format_header(r: &DesignReport) -> String {
     let mut s = String::new();
     let c = &r.config;
     s.push_str(&format!(
@@ -172,7 +189,12 @@ pub fn format_report(r: &DesignReport) -> String {
     if let Some(n) = &r.record_noise {
         s.push_str(&format_record_noise(n));
     }
-    s.push_str(&format!(
+    s
+}
+
+/// The table of the designs' predicted standard errors and powers.
+fn format_designs(r: &DesignReport) -> String {
+    let mut s = format!(
         "{:<30} {:>3} {:>8} {:>8} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>8}\n",
         "design",
         "n",
@@ -185,7 +207,7 @@ pub fn format_report(r: &DesignReport) -> String {
         "P(amp²)",
         "P(Eq5)",
         "normal"
-    ));
+    );
     for d in &r.designs {
         let p = &d.prediction;
         s.push_str(&format!(
@@ -203,98 +225,109 @@ pub fn format_report(r: &DesignReport) -> String {
             opt(d.eq4_vs_eq5_power_normal, 3),
         ));
     }
-    if r.designs.iter().any(|d| d.engine.is_some()) {
-        s.push_str(&format_engine(r));
-    }
-    if r.designs.iter().any(|d| d.mc.is_some()) {
-        s.push_str("\nMonte Carlo check (sd of the estimates ± MC error; FAILS: |z| > 3)\n");
-        s.push_str(&format!(
-            "{:<30} {:>6} {:>17} {:>17} {:>17} {:>13} {:>13}\n",
-            "design", "trials", "se(b)", "se(Sf_avg)", "se(Sf_amp)", "P(curv) MC", "P(Eq5) MC"
-        ));
-        for d in &r.designs {
-            if let Some(m) = &d.mc {
-                let rate = |x: Option<&McRate>| {
-                    x.map_or("-".into(), |x| format!("{:.3}±{:.3}", x.mc, x.mc_error))
-                };
-                s.push_str(&format!(
-                    "{:<30} {:>6} {:>17} {:>17} {:>17} {:>13} {:>13}\n",
-                    d.name,
-                    m.trials,
-                    mc_cell(Some(&m.se_bias)),
-                    mc_cell(m.se_sf_avg.as_ref()),
-                    mc_cell(Some(&m.se_sf_amp)),
-                    rate(m.curvature_average.as_ref()),
-                    rate(m.eq4_vs_eq5.as_ref()),
-                ));
-            }
-        }
-    }
-    if let Some(f) = &r.frequency {
-        s.push_str(&format!(
-            "\nFrequency plan: roll-off fc = {:.3} Hz vs constant ratio (mount error); \
-             chi-square constancy test, alpha = {ALPHA}, power >= {TARGET_POWER}; \
-             angle set at each rate: {}\n",
-            f.cutoff_hz, f.angle_set
-        ));
-        match &f.plan {
-            None => s.push_str(
-                "  no plan with 2-5 rates in the rate range and <= 20 repeats reaches the power\n",
-            ),
-            Some(p) => {
-                let rates: Vec<String> = p.rates_hz.iter().map(|x| format!("{x:.2}")).collect();
-                s.push_str(&format!(
-                    "  rates (Hz): {}; {} repeat(s) of the set per rate; {} records; \
-                     lambda = {:.2}; predicted power {:.4}\n",
-                    rates.join(", "),
-                    p.repeats,
-                    p.total_records,
-                    p.noncentrality,
-                    p.power
-                ));
-            }
-        }
-        for rn in &f.rate_noise {
-            s.push_str(&format!(
-                "  record sigma at {:.3} Hz ({} samples): average {:.4}, amplitude {:.4}\n",
-                rn.rate_hz, rn.samples, rn.sigma_average, rn.sigma_amplitude
-            ));
-        }
-        if let Some(e) = &f.engine {
-            let v = |x: &[f64]| {
-                x.iter()
-                    .map(|r| format!("{r:.4}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+    s
+}
+
+/// The record-level Monte Carlo check of the designs.
+fn format_mc(r: &DesignReport) -> String {
+    let mut s =
+        String::from("\nMonte Carlo check (sd of the estimates ± MC error; FAILS: |z| > 3)\n");
+    s.push_str(&format!(
+        "{:<30} {:>6} {:>17} {:>17} {:>17} {:>13} {:>13}\n",
+        "design", "trials", "se(b)", "se(Sf_avg)", "se(Sf_amp)", "P(curv) MC", "P(Eq5) MC"
+    ));
+    for d in &r.designs {
+        if let Some(m) = &d.mc {
+            let rate = |x: Option<&McRate>| {
+                x.map_or("-".into(), |x| format!("{:.3}±{:.3}", x.mc, x.mc_error))
             };
             s.push_str(&format!(
-                "  Engine check ({} trials per hypothesis): (i) roll-off fc = {:.3} Hz: power {:.3} ± {:.3} \
-                 (predicted {:.3}); (ii) mount error {:+.3}° (same ratio at {} Hz): size {:.3} ± {:.3} \
-                 (nominal {ALPHA})\n",
-                e.trials,
-                f.cutoff_hz,
-                e.power.mc,
-                e.power.mc_error,
-                e.power.predicted,
-                e.mount_error_deg,
-                e.reference_hz,
-                e.size.mc,
-                e.size.mc_error
-            ));
-            s.push_str(&format!(
-                "    mean R at the rates: roll-off {} (theory {}); mount {} (theory {:.4})\n",
-                v(&e.ratio_mean_rolloff),
-                v(&e.ratio_theory_rolloff),
-                v(&e.ratio_mean_mount),
-                e.ratio_theory_mount
+                "{:<30} {:>6} {:>17} {:>17} {:>17} {:>13} {:>13}\n",
+                d.name,
+                m.trials,
+                mc_cell(Some(&m.se_bias)),
+                mc_cell(m.se_sf_avg.as_ref()),
+                mc_cell(Some(&m.se_sf_amp)),
+                rate(m.curvature_average.as_ref()),
+                rate(m.eq4_vs_eq5.as_ref()),
             ));
         }
-        if let (Some(pw), Some(sz)) = (&f.mc_power, &f.mc_size) {
+    }
+    s
+}
+
+/// The frequency plan: the hypotheses, the chosen rates and repeats (or that none
+/// reaches the power) and the record noise at each rate.
+fn format_frequency_plan(f: &PlanReport) -> String {
+    let mut s = format!(
+        "\nFrequency plan: roll-off fc = {:.3} Hz vs constant ratio (mount error); \
+         chi-square constancy test, alpha = {ALPHA}, power >= {TARGET_POWER}; \
+         angle set at each rate: {}\n",
+        f.cutoff_hz, f.angle_set
+    );
+    match &f.plan {
+        None => s.push_str(
+            "  no plan with 2-5 rates in the rate range and <= 20 repeats reaches the power\n",
+        ),
+        Some(p) => {
+            let rates: Vec<String> = p.rates_hz.iter().map(|x| format!("{x:.2}")).collect();
             s.push_str(&format!(
-                "  Monte Carlo: power {:.3} ± {:.3} (predicted {:.3}); size {:.3} ± {:.3} (nominal {ALPHA})\n",
-                pw.mc, pw.mc_error, pw.predicted, sz.mc, sz.mc_error
+                "  rates (Hz): {}; {} repeat(s) of the set per rate; {} records; \
+                 lambda = {:.2}; predicted power {:.4}\n",
+                rates.join(", "),
+                p.repeats,
+                p.total_records,
+                p.noncentrality,
+                p.power
             ));
         }
+    }
+    for rn in &f.rate_noise {
+        s.push_str(&format!(
+            "  record sigma at {:.3} Hz ({} samples): average {:.4}, amplitude {:.4}\n",
+            rn.rate_hz, rn.samples, rn.sigma_average, rn.sigma_amplitude
+        ));
+    }
+    s
+}
+
+/// The engine and Monte Carlo checks of the frequency plan's power and size.
+fn format_frequency_checks(f: &PlanReport) -> String {
+    let mut s = String::new();
+    if let Some(e) = &f.engine {
+        let v = |x: &[f64]| {
+            x.iter()
+                .map(|r| format!("{r:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        s.push_str(&format!(
+            "  Engine check ({} trials per hypothesis): (i) roll-off fc = {:.3} Hz: power {:.3} ± {:.3} \
+             (predicted {:.3}); (ii) mount error {:+.3}° (same ratio at {} Hz): size {:.3} ± {:.3} \
+             (nominal {ALPHA})\n",
+            e.trials,
+            f.cutoff_hz,
+            e.power.mc,
+            e.power.mc_error,
+            e.power.predicted,
+            e.mount_error_deg,
+            e.reference_hz,
+            e.size.mc,
+            e.size.mc_error
+        ));
+        s.push_str(&format!(
+            "    mean R at the rates: roll-off {} (theory {}); mount {} (theory {:.4})\n",
+            v(&e.ratio_mean_rolloff),
+            v(&e.ratio_theory_rolloff),
+            v(&e.ratio_mean_mount),
+            e.ratio_theory_mount
+        ));
+    }
+    if let (Some(pw), Some(sz)) = (&f.mc_power, &f.mc_size) {
+        s.push_str(&format!(
+            "  Monte Carlo: power {:.3} ± {:.3} (predicted {:.3}); size {:.3} ± {:.3} (nominal {ALPHA})\n",
+            pw.mc, pw.mc_error, pw.predicted, sz.mc, sz.mc_error
+        ));
     }
     s
 }
@@ -318,7 +351,40 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
     // Predicted (design theory and, with a scenario, the pilot) and Monte
     // Carlo se of Sf_amp and Sf_avg, one row per design (a dot plot: the
     // designs have no order, so no line joins them).
-    let pick: [(&str, SePick); 2] = [
+    let engine = r.designs.iter().any(|d| d.engine.is_some());
+    let mc_name = if engine {
+        "Engine Monte Carlo"
+    } else {
+        "Record-level Monte Carlo"
+    };
+    let mut series = Vec::new();
+    for (label, f) in se_picks() {
+        let vals: Vec<(usize, SeValues)> = r
+            .designs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, d)| f(d).map(|v| (i, v)))
+            .collect();
+        series.extend(se_series(label, &vals, mc_name));
+    }
+    let plot = DotPlot {
+        dataset: format!("{} candidate designs", r.designs.len()),
+        quantity: Quantity::new("Standard error of the scale factor", "bits per field unit"),
+        category_name: "Design".into(),
+        categories: r.designs.iter().map(|d| d.name.clone()).collect(),
+        series,
+    };
+    out.push(save("design_se", plot.render(&fc))?);
+    if let Some(f) = &r.frequency {
+        out.push(save("frequency_power", power_plot(f).render(&fc))?);
+    }
+    Ok(out)
+}
+
+/// The [`SeValues`] pickers of Sf_amp and Sf_avg (the engine's Monte Carlo values
+/// before the record-level ones).
+fn se_picks() -> [(&'static str, SePick); 2] {
+    [
         ("Sf_amp", |d| {
             let mc = d
                 .engine
@@ -351,114 +417,96 @@ pub fn design_figures(r: &DesignReport, format: Format) -> Result<Vec<Rendered>>
                 )
             })
         }),
-    ];
-    let engine = r.designs.iter().any(|d| d.engine.is_some());
-    let mc_name = if engine {
-        "Engine Monte Carlo"
-    } else {
-        "Record-level Monte Carlo"
+    ]
+}
+
+/// The design-theory, pilot and Monte Carlo dot series of one scale factor
+/// (`vals`: design index and values), leaving out empty ones.
+fn se_series(label: &str, vals: &[(usize, SeValues)], mc_name: &str) -> Vec<DotSeries> {
+    let dots = |pts: Vec<DotPoint>, name: String| {
+        (!pts.is_empty()).then_some(DotSeries {
+            label: name,
+            points: pts,
+        })
     };
-    let mut series = Vec::new();
-    for (label, f) in pick {
-        let vals: Vec<(usize, SeValues)> = r
-            .designs
-            .iter()
-            .enumerate()
-            .filter_map(|(i, d)| f(d).map(|v| (i, v)))
-            .collect();
-        let dots = |pts: Vec<DotPoint>, name: String| {
-            (!pts.is_empty()).then_some(DotSeries {
-                label: name,
-                points: pts,
-            })
-        };
-        let theory = vals
-            .iter()
-            .map(|&(k, v)| DotPoint {
+    let theory = vals
+        .iter()
+        .map(|&(k, v)| DotPoint {
+            category: k,
+            value: v.0,
+            error: 0.0,
+        })
+        .collect();
+    let pilot = vals
+        .iter()
+        .filter_map(|&(k, v)| {
+            v.1.map(|p| DotPoint {
                 category: k,
-                value: v.0,
+                value: p,
                 error: 0.0,
             })
-            .collect();
-        let pilot = vals
-            .iter()
-            .filter_map(|&(k, v)| {
-                v.1.map(|p| DotPoint {
-                    category: k,
-                    value: p,
-                    error: 0.0,
-                })
+        })
+        .collect();
+    let mc = vals
+        .iter()
+        .filter_map(|&(k, v)| {
+            v.2.map(|(mc, err)| DotPoint {
+                category: k,
+                value: mc,
+                error: err,
             })
-            .collect();
-        let mc = vals
+        })
+        .collect();
+    [
+        dots(theory, format!("Design theory se({label})")),
+        dots(pilot, format!("Pilot (per-angle record sd) se({label})")),
+        dots(mc, format!("{mc_name} sd of {label} (± MC error)")),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
+/// The frequency plan's predicted power against repeats, with the Monte Carlo power
+/// of the plan and the target power.
+fn power_plot(f: &PlanReport) -> SweepPlot {
+    let curve: Vec<(f64, f64)> = f.power_curve.iter().map(|&(n, p)| (n as f64, p)).collect();
+    let mut series = vec![SweepSeries {
+        label: "Predicted power".into(),
+        points: curve
             .iter()
-            .filter_map(|&(k, v)| {
-                v.2.map(|(mc, err)| DotPoint {
-                    category: k,
-                    value: mc,
-                    error: err,
-                })
+            .map(|&(x, y)| SweepPoint {
+                x,
+                mean: y,
+                mean_error: 0.0,
+                band: None,
             })
-            .collect();
-        series.extend(
-            [
-                dots(theory, format!("Design theory se({label})")),
-                dots(pilot, format!("Pilot (per-angle record sd) se({label})")),
-                dots(mc, format!("{mc_name} sd of {label} (± MC error)")),
-            ]
-            .into_iter()
-            .flatten(),
-        );
-    }
-    let plot = DotPlot {
-        dataset: format!("{} candidate designs", r.designs.len()),
-        quantity: Quantity::new("Standard error of the scale factor", "bits per field unit"),
-        category_name: "Design".into(),
-        categories: r.designs.iter().map(|d| d.name.clone()).collect(),
-        series,
-    };
-    out.push(save("design_se", plot.render(&fc))?);
-    if let Some(f) = &r.frequency {
-        let curve: Vec<(f64, f64)> = f.power_curve.iter().map(|&(n, p)| (n as f64, p)).collect();
-        let mut series = vec![SweepSeries {
-            label: "Predicted power".into(),
-            points: curve
-                .iter()
-                .map(|&(x, y)| SweepPoint {
-                    x,
-                    mean: y,
-                    mean_error: 0.0,
-                    band: None,
-                })
-                .collect(),
-        }];
-        let mc = f.mc_power.as_ref().or(f.engine.as_ref().map(|e| &e.power));
-        if let (Some(p), Some(m)) = (&f.plan, mc) {
-            series.push(SweepSeries {
-                label: "Monte Carlo power (± MC error)".into(),
-                points: vec![SweepPoint {
-                    x: p.repeats as f64,
-                    mean: m.mc,
-                    mean_error: m.mc_error,
-                    band: None,
-                }],
-            });
-        }
-        let plot = SweepPlot {
-            dataset: format!("roll-off fc = {:.2} Hz vs constant ratio", f.cutoff_hz),
-            x: Quantity::dimensionless("Repeats of the angle set per spin rate"),
-            y: Quantity::dimensionless("Power of the constancy test"),
-            series,
-            analytic: vec![Curve {
-                label: format!("Target power {TARGET_POWER}"),
-                points: vec![(1.0, TARGET_POWER), (curve.len() as f64, TARGET_POWER)],
+            .collect(),
+    }];
+    let mc = f.mc_power.as_ref().or(f.engine.as_ref().map(|e| &e.power));
+    if let (Some(p), Some(m)) = (&f.plan, mc) {
+        series.push(SweepSeries {
+            label: "Monte Carlo power (± MC error)".into(),
+            points: vec![SweepPoint {
+                x: p.repeats as f64,
+                mean: m.mc,
+                mean_error: m.mc_error,
+                band: None,
             }],
-            references: vec![],
-            error_note: None,
-        };
-        out.push(save("frequency_power", plot.render(&fc))?);
+        });
     }
-    Ok(out)
+    SweepPlot {
+        dataset: format!("roll-off fc = {:.2} Hz vs constant ratio", f.cutoff_hz),
+        x: Quantity::dimensionless("Repeats of the angle set per spin rate"),
+        y: Quantity::dimensionless("Power of the constancy test"),
+        series,
+        analytic: vec![Curve {
+            label: format!("Target power {TARGET_POWER}"),
+            points: vec![(1.0, TARGET_POWER), (curve.len() as f64, TARGET_POWER)],
+        }],
+        references: vec![],
+        error_note: None,
+    }
 }
 
 fn save(
