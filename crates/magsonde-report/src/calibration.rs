@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use magsonde_est::calib::{CalLine, CalRecord, Calibration, Estimate, SensorGeometry};
+use magsonde_est::calib::{CalLine, CalRecord, Calibration, Estimate, RatioTest, SensorGeometry};
 use magsonde_est::ols::LinearFit;
 use magsonde_est::outliers::{AfterFit, PolicyOutcome};
 use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
@@ -70,42 +70,63 @@ pub fn text_report(
         cal.config.fit.conf_level
     );
     if let Some(red) = reductions {
-        let _ = writeln!(s, "\nReductions of the time series");
-        let _ = writeln!(
-            s,
-            "{:>6} {:>9} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
-            "record", "angle", "spin_hz", "n", "average", "se", "amplitude", "se"
-        );
-        for r in red {
-            let _ = writeln!(
-                s,
-                "{:>6} {:>9.3} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
-                r.record,
-                r.angle_deg,
-                r.spin_hz,
-                r.samples,
-                cell(r.reduction.average.value),
-                opt_cell(r.reduction.average.std_error),
-                cell(r.reduction.amplitude.value),
-                opt_cell(r.reduction.amplitude.std_error)
-            );
-        }
+        render_reductions(&mut s, red);
     }
     if let Some(line) = &cal.average_line {
         render_line(&mut s, "average", line);
     } else {
-        let _ = writeln!(s, "\n{RULE}\nBias (Eq 3): mean of the averages\n{RULE}");
-        if let Some(b) = &cal.bias_fit {
-            let _ = writeln!(s, "outlier policy: {}", b.policy_label);
-            for r in &b.removed {
-                let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
-            }
-            render_downweighted(&mut s, b);
-        }
-        render_estimate(&mut s, "bias b", &cal.bias, "");
+        render_mean_bias(&mut s, cal);
     }
     render_line(&mut s, "amplitude", &cal.amplitude_line);
+    render_scale_factors(&mut s, cal);
+    if let Some(r) = &cal.ratio {
+        render_ratio(&mut s, r, cal.config.fit.conf_level);
+    }
+    render_joint_fits(&mut s, cal);
+    s
+}
 
+/// The table of the time series' reductions, one row per record.
+fn render_reductions(s: &mut String, red: &[ReducedRecord]) {
+    let _ = writeln!(s, "\nReductions of the time series");
+    let _ = writeln!(
+        s,
+        "{:>6} {:>9} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
+        "record", "angle", "spin_hz", "n", "average", "se", "amplitude", "se"
+    );
+    for r in red {
+        let _ = writeln!(
+            s,
+            "{:>6} {:>9.3} {:>8} {:>7} {:>12} {:>10} {:>12} {:>10}",
+            r.record,
+            r.angle_deg,
+            r.spin_hz,
+            r.samples,
+            cell(r.reduction.average.value),
+            opt_cell(r.reduction.average.std_error),
+            cell(r.reduction.amplitude.value),
+            opt_cell(r.reduction.amplitude.std_error)
+        );
+    }
+}
+
+/// The bias as the mean of the averages (Eq 3, no average line): its outlier
+/// audit and estimate.
+fn render_mean_bias(s: &mut String, cal: &Calibration) {
+    let _ = writeln!(s, "\n{RULE}\nBias (Eq 3): mean of the averages\n{RULE}");
+    if let Some(b) = &cal.bias_fit {
+        let _ = writeln!(s, "outlier policy: {}", b.policy_label);
+        for r in &b.removed {
+            let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
+        }
+        render_downweighted(s, b);
+    }
+    render_estimate(s, "bias b", &cal.bias, "");
+}
+
+/// The scale-factor table: bias, Sf_avg (when fitted) and Sf_amp (Sf for an
+/// orthogonal sensor).
+fn render_scale_factors(s: &mut String, cal: &Calibration) {
     let _ = writeln!(s, "\n{RULE}\nScale factors\n{RULE}");
     let level = cal.config.fit.conf_level;
     let _ = writeln!(
@@ -116,70 +137,76 @@ pub fn text_report(
         "std err",
         format!("{:.0}% interval", level * 100.0)
     );
-    render_estimate(&mut s, "bias b", &cal.bias, "");
+    render_estimate(s, "bias b", &cal.bias, "");
     if let Some(e) = &cal.sf_average {
-        render_estimate(&mut s, "Sf_avg = s_avg/(|M| cos θ2)", e, "");
+        render_estimate(s, "Sf_avg = s_avg/(|M| cos θ2)", e, "");
     }
     let label = match cal.config.geometry {
         SensorGeometry::Orthogonal => "Sf = s_amp/|M|",
         SensorGeometry::Inclined { .. } => "Sf_amp = s_amp/(|M| sin θ2)",
     };
-    render_estimate(&mut s, label, &cal.sf_amplitude, "");
-    if let Some(r) = &cal.ratio {
-        let _ = writeln!(s, "\nRatio test (Eq 4 says Sf_amp = |Sf_avg|)");
-        render_estimate(&mut s, "R = Sf_amp/|Sf_avg|", &r.ratio, "delta method");
-        match r.fieller.bounded() {
-            Some((lo, hi)) => {
-                let _ = writeln!(
-                    s,
-                    "{:<34} {:>11} {:>10}   [{:>10}, {:>10}]  Fieller",
-                    "",
-                    "",
-                    "",
-                    cell(lo),
-                    cell(hi)
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    s,
-                    "  Fieller set {} (unbounded): the average slope is not significantly non-zero",
-                    crate::format::fieller(&r.fieller, 4)
-                );
-            }
+    render_estimate(s, label, &cal.sf_amplitude, "");
+}
+
+/// The ratio test R = Sf_amp/|Sf_avg| = 1: the delta-method estimate, the Fieller
+/// interval (or its unbounded set) and the Welch t test at `level`.
+fn render_ratio(s: &mut String, r: &RatioTest, level: f64) {
+    let _ = writeln!(s, "\nRatio test (Eq 4 says Sf_amp = |Sf_avg|)");
+    render_estimate(s, "R = Sf_amp/|Sf_avg|", &r.ratio, "delta method");
+    match r.fieller.bounded() {
+        Some((lo, hi)) => {
+            let _ = writeln!(
+                s,
+                "{:<34} {:>11} {:>10}   [{:>10}, {:>10}]  Fieller",
+                "",
+                "",
+                "",
+                cell(lo),
+                cell(hi)
+            );
         }
-        let _ = writeln!(
-            s,
-            "  H0: R = 1   t = {:.3} on {:.1} df (Welch–Satterthwaite), p = {}{}",
-            r.t_stat,
-            r.ratio.df,
-            p_value(r.p_value),
-            if r.p_value < 1.0 - level {
-                "   → the two scale factors differ"
-            } else {
-                "   → no significant difference"
-            }
-        );
+        None => {
+            let _ = writeln!(
+                s,
+                "  Fieller set {} (unbounded): the average slope is not significantly non-zero",
+                crate::format::fieller(&r.fieller, 4)
+            );
+        }
     }
+    let _ = writeln!(
+        s,
+        "  H0: R = 1   t = {:.3} on {:.1} df (Welch–Satterthwaite), p = {}{}",
+        r.t_stat,
+        r.ratio.df,
+        p_value(r.p_value),
+        if r.p_value < 1.0 - level {
+            "   → the two scale factors differ"
+        } else {
+            "   → no significant difference"
+        }
+    );
+}
+
+/// The joint fits, when made: Eq 4 with one Sf for both lines, and (b, Sf, θ2).
+fn render_joint_fits(s: &mut String, cal: &Calibration) {
     if let Some(c) = &cal.common_scale {
         let _ = writeln!(
             s,
             "\nEq 4 joint fit, one Sf for both lines (blocks weighted by 1/s²)"
         );
-        render_estimate(&mut s, "bias b", &c.bias, "");
-        render_estimate(&mut s, "amplitude intercept c", &c.amplitude_intercept, "");
-        render_estimate(&mut s, "Sf", &c.scale_factor, "");
+        render_estimate(s, "bias b", &c.bias, "");
+        render_estimate(s, "amplitude intercept c", &c.amplitude_intercept, "");
+        render_estimate(s, "Sf", &c.scale_factor, "");
     }
     if let Some(j) = &cal.joint_mount {
         let _ = writeln!(
             s,
             "\nJoint fit of (b, Sf, θ2): amplitude line through the origin"
         );
-        render_estimate(&mut s, "bias b", &j.bias, "");
-        render_estimate(&mut s, "Sf", &j.scale_factor, "");
-        render_estimate(&mut s, "θ2 (degrees)", &j.mount_deg, "");
+        render_estimate(s, "bias b", &j.bias, "");
+        render_estimate(s, "Sf", &j.scale_factor, "");
+        render_estimate(s, "θ2 (degrees)", &j.mount_deg, "");
     }
-    s
 }
 
 fn render_estimate(s: &mut String, label: &str, e: &Estimate, note: &str) {
