@@ -829,22 +829,32 @@ fn run_figure(
     Ok(())
 }
 
-/// Distribution figures of one sweep point and estimator.
-fn distribution_figures(
-    inp: &McInputs,
+/// The counts and edges of a stored histogram.
+fn binned(h: &StoredHistogram) -> HistogramData {
+    HistogramData {
+        edges: h.edges.clone(),
+        counts: h.counts.clone(),
+    }
+}
+
+/// One sweep point and estimator of a run, for its distribution figures.
+struct PointEstimator<'a> {
+    inp: &'a McInputs,
     point: usize,
-    est: &RunEstimator,
-    fc: &FigureConfig,
-    out: &mut Vec<Rendered>,
-) -> Result<()> {
-    let e = est.name.as_str();
-    let stem_e = sanitize_name(e);
-    let gain = inp.gain(point);
-    let sub = |hists: &[&StoredHistogram]| {
+    est: &'a RunEstimator,
+    /// The filter gain |H(f_spin)| at the point.
+    gain: Option<f64>,
+}
+
+impl PointEstimator<'_> {
+    /// The subtitle: point, estimator, trials, how many trials the histograms
+    /// `hists` hold and how many failed.
+    fn subtitle(&self, hists: &[&StoredHistogram]) -> String {
+        let (inp, point, e) = (self.inp, self.point, self.est.name.as_str());
         let mut s = format!(
             "{}; estimator {}",
             inp.point_label(point),
-            estimator_label(est)
+            estimator_label(self.est)
         );
         if let Some(p) = inp.summary.points.iter().find(|p| p.index == point) {
             s.push_str(&format!(", {} trials", p.trials));
@@ -865,32 +875,14 @@ fn distribution_figures(
             s.push_str(&format!("; {failed} failed trials left out"));
         }
         s
-    };
-    let binned = |h: &StoredHistogram| HistogramData {
-        edges: h.edges.clone(),
-        counts: h.counts.clone(),
-    };
-    // Scale factors.
-    let avg = inp.hist(point, e, "sf_average");
-    let amp = inp.hist(point, e, "sf_amplitude");
-    let hs: Vec<&StoredHistogram> = [avg, amp].into_iter().flatten().collect();
-    if !hs.is_empty() {
-        let mut series = Vec::new();
-        if let Some(h) = avg {
-            series.push(HistogramSeries {
-                label: "Average-based Sf_avg".into(),
-                data: binned(h),
-            });
-        }
-        if let Some(h) = amp {
-            series.push(HistogramSeries {
-                label: "Amplitude-based Sf_amp".into(),
-                data: binned(h),
-            });
-        }
+    }
+
+    /// The reference lines of the scale-factor figure: the true Sf₁ and Sf₂ (one
+    /// line when equal) and, with a filter gain ≠ 1, |H(f_spin)|·Sf₂.
+    fn sf_markers(&self) -> Vec<ReferenceLine> {
         let (sf1, sf2) = (
-            inp.truth(point, "sf_average"),
-            inp.truth(point, "sf_amplitude"),
+            self.inp.truth(self.point, "sf_average"),
+            self.inp.truth(self.point, "sf_amplitude"),
         );
         let mut markers = Vec::new();
         match (sf1, sf2) {
@@ -913,37 +905,64 @@ fn distribution_figures(
                 }
             }
         }
-        if let (Some(g), Some(t)) = (gain.filter(|&g| g != 1.0), sf2) {
+        if let (Some(g), Some(t)) = (self.gain.filter(|&g| g != 1.0), sf2) {
             markers.push(ReferenceLine {
                 label: "Filter-scaled |H(f_spin)|·Sf₂".into(),
                 value: g * t,
             });
         }
+        markers
+    }
+
+    /// The Sf_avg and Sf_amp distributions overlaid, when either has a histogram.
+    fn sf_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
+        let (point, e) = (self.point, self.est.name.as_str());
+        let avg = self.inp.hist(point, e, "sf_average");
+        let amp = self.inp.hist(point, e, "sf_amplitude");
+        let hs: Vec<&StoredHistogram> = [avg, amp].into_iter().flatten().collect();
+        if hs.is_empty() {
+            return Ok(());
+        }
+        let mut series = Vec::new();
+        if let Some(h) = avg {
+            series.push(HistogramSeries {
+                label: "Average-based Sf_avg".into(),
+                data: binned(h),
+            });
+        }
+        if let Some(h) = amp {
+            series.push(HistogramSeries {
+                label: "Amplitude-based Sf_amp".into(),
+                data: binned(h),
+            });
+        }
         let plot = DistributionPlot {
-            dataset: sub(&hs),
+            dataset: self.subtitle(&hs),
             quantity: Quantity::dimensionless("Scale-factor estimate"),
             series,
-            markers,
+            markers: self.sf_markers(),
             scale: HistogramScale::Density,
         };
         run_figure(
-            &format!("dist-sf-{stem_e}-p{point:03}"),
+            &format!("dist-sf-{}-p{point:03}", sanitize_name(e)),
             "scale-factor distribution",
             plot.render(fc),
             out,
-        )?;
+        )
     }
-    // Ratio.
-    if let Some(h) = inp.hist(point, e, "ratio") {
+
+    /// The reference lines of the ratio figure: the true ratio and, with a filter
+    /// gain ≠ 1, the gain scaled by the true ratio (the gain alone for a ratio of 1).
+    fn ratio_markers(&self) -> Vec<ReferenceLine> {
         let mut markers = Vec::new();
-        let truth = inp.truth(point, "ratio");
+        let truth = self.inp.truth(self.point, "ratio");
         if let Some(t) = truth {
             markers.push(ReferenceLine {
                 label: "True ratio Sf₂/|Sf₁|".into(),
                 value: t,
             });
         }
-        if let Some(g) = gain.filter(|&g| g != 1.0) {
+        if let Some(g) = self.gain.filter(|&g| g != 1.0) {
             match truth {
                 Some(t) if t != 1.0 => markers.push(ReferenceLine {
                     label: "Filter-scaled |H(f_spin)|·Sf₂/|Sf₁|".into(),
@@ -955,8 +974,18 @@ fn distribution_figures(
                 }),
             }
         }
+        markers
+    }
+
+    /// The ratio distribution, when it has a histogram.
+    fn ratio_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
+        let (point, e) = (self.point, self.est.name.as_str());
+        let Some(h) = self.inp.hist(point, e, "ratio") else {
+            return Ok(());
+        };
+        let markers = self.ratio_markers();
         let plot = DistributionPlot {
-            dataset: sub(&[h]),
+            dataset: self.subtitle(&[h]),
             quantity: Quantity::dimensionless("Ratio Sf_amp/|Sf_avg|"),
             series: vec![HistogramSeries {
                 label: "Sf_amp/|Sf_avg|".into(),
@@ -966,13 +995,32 @@ fn distribution_figures(
             scale: HistogramScale::Density,
         };
         run_figure(
-            &format!("dist-ratio-{stem_e}-p{point:03}"),
+            &format!("dist-ratio-{}-p{point:03}", sanitize_name(e)),
             "ratio distribution",
             plot.render(fc),
             out,
-        )?;
+        )
     }
-    Ok(())
+}
+
+/// Distribution figures of one sweep point and estimator.
+fn distribution_figures(
+    inp: &McInputs,
+    point: usize,
+    est: &RunEstimator,
+    fc: &FigureConfig,
+    out: &mut Vec<Rendered>,
+) -> Result<()> {
+    let pe = PointEstimator {
+        inp,
+        point,
+        est,
+        gain: inp.gain(point),
+    };
+    // Scale factors.
+    pe.sf_figure(fc, out)?;
+    // Ratio.
+    pe.ratio_figure(fc, out)
 }
 
 /// Groups of sweep points sharing the values of all but the first parameter
