@@ -1087,10 +1087,7 @@ fn analog_curve(
             .copied()
             .filter(|f| vals.iter().all(|v| v == f))
     };
-    let xs: Vec<f64> = group
-        .iter()
-        .filter_map(|&i| s.values.get(i).and_then(|v| v.first()).copied())
-        .collect();
+    let xs: Vec<f64> = group.iter().filter_map(|&i| x_value(s, i)).collect();
     let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if !(lo.is_finite() && hi.is_finite()) {
@@ -1143,6 +1140,90 @@ fn gain_prefix(q: &str, truth: Option<f64>) -> &'static str {
     }
 }
 
+/// The first (x) parameter's value at sweep point `i`.
+fn x_value(s: &SweepMeta, i: usize) -> Option<f64> {
+    s.values.get(i).and_then(|v| v.first()).copied()
+}
+
+/// One series of quantity `q` per estimator over the group's points (mean ±
+/// 2·MC s.e., 2.5–97.5 % band), leaving out estimators without any finite mean.
+fn quantity_series(inp: &McInputs, s: &SweepMeta, group: &[usize], q: &str) -> Vec<SweepSeries> {
+    let mut series = Vec::new();
+    for est in &inp.summary.estimators {
+        let points: Vec<SweepPoint> = group
+            .iter()
+            .filter_map(|&i| {
+                let r = inp.row(i, &est.name, q)?;
+                // A point without any estimate is passed as NaN: the
+                // figure leaves it out and notes it.
+                Some(SweepPoint {
+                    x: x_value(s, i)?,
+                    mean: r.mean.unwrap_or(f64::NAN),
+                    mean_error: 2.0 * r.mc_se_mean.unwrap_or(0.0),
+                    band: r.q025.zip(r.q975),
+                })
+            })
+            .collect();
+        if points.iter().any(|p| p.mean.is_finite()) {
+            series.push(SweepSeries {
+                label: format!("{}, mean ± 2·MC s.e.", estimator_label(est)),
+                points,
+            });
+        }
+    }
+    series
+}
+
+/// The expected values of quantity `q` over a group: the truth as a reference line
+/// when it is the same at every point, and with a filter (not for Sf_avg) the analog
+/// first-order curve and the discrete filter gain, both scaled by the truth.
+fn expected_lines(
+    inp: &McInputs,
+    s: &SweepMeta,
+    group: &[usize],
+    q: &str,
+    log_x: bool,
+) -> (Vec<Curve>, Vec<ReferenceLine>) {
+    let first = group.first().copied().unwrap_or(0);
+    let truth = inp.truth(first, q);
+    let truth_const = truth.filter(|t| group.iter().all(|&i| inp.truth(i, q) == Some(*t)));
+    let mut analytic = Vec::new();
+    let mut references = Vec::new();
+    if let Some(t) = truth_const {
+        references.push(ReferenceLine {
+            label: match q {
+                "ratio" => "True ratio Sf₂/|Sf₁|",
+                "sf_average" => "True Sf_axial (Sf₁)",
+                _ => "True Sf_transverse (Sf₂)",
+            }
+            .into(),
+            value: t,
+        });
+    }
+    if q != "sf_average" && s.has_filter {
+        if let Some(t) = truth_const
+            && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
+        {
+            analytic.push(c);
+        }
+        let mut pts: Vec<(f64, f64)> = group
+            .iter()
+            .filter_map(|&i| Some((x_value(s, i)?, inp.truth(i, q)? * inp.gain(i)?)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            analytic.push(Curve {
+                label: format!(
+                    "{}discrete |H| (simulated filter)",
+                    gain_prefix(q, truth_const)
+                ),
+                points: pts,
+            });
+        }
+    }
+    (analytic, references)
+}
+
 /// Sweep figures of one group of sweep points.
 fn sweep_group_figures(
     inp: &McInputs,
@@ -1161,71 +1242,12 @@ fn sweep_group_figures(
         log_y: cfg.log_y,
         ..FigureConfig::with_format(cfg.format)
     };
-    let x_of = |i: usize| s.values.get(i).and_then(|v| v.first()).copied();
     for q in MC_QUANTITIES {
-        let mut series = Vec::new();
-        for est in &inp.summary.estimators {
-            let points: Vec<SweepPoint> = group
-                .iter()
-                .filter_map(|&i| {
-                    let r = inp.row(i, &est.name, q)?;
-                    // A point without any estimate is passed as NaN: the
-                    // figure leaves it out and notes it.
-                    Some(SweepPoint {
-                        x: x_of(i)?,
-                        mean: r.mean.unwrap_or(f64::NAN),
-                        mean_error: 2.0 * r.mc_se_mean.unwrap_or(0.0),
-                        band: r.q025.zip(r.q975),
-                    })
-                })
-                .collect();
-            if points.iter().any(|p| p.mean.is_finite()) {
-                series.push(SweepSeries {
-                    label: format!("{}, mean ± 2·MC s.e.", estimator_label(est)),
-                    points,
-                });
-            }
-        }
+        let series = quantity_series(inp, s, group, q);
         if series.is_empty() {
             continue;
         }
-        let first = group.first().copied().unwrap_or(0);
-        let truth = inp.truth(first, q);
-        let truth_const = truth.filter(|t| group.iter().all(|&i| inp.truth(i, q) == Some(*t)));
-        let mut analytic = Vec::new();
-        let mut references = Vec::new();
-        if let Some(t) = truth_const {
-            references.push(ReferenceLine {
-                label: match q {
-                    "ratio" => "True ratio Sf₂/|Sf₁|",
-                    "sf_average" => "True Sf_axial (Sf₁)",
-                    _ => "True Sf_transverse (Sf₂)",
-                }
-                .into(),
-                value: t,
-            });
-        }
-        if q != "sf_average" && s.has_filter {
-            if let Some(t) = truth_const
-                && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
-            {
-                analytic.push(c);
-            }
-            let mut pts: Vec<(f64, f64)> = group
-                .iter()
-                .filter_map(|&i| Some((x_of(i)?, inp.truth(i, q)? * inp.gain(i)?)))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if !pts.is_empty() {
-                analytic.push(Curve {
-                    label: format!(
-                        "{}discrete |H| (simulated filter)",
-                        gain_prefix(q, truth_const)
-                    ),
-                    points: pts,
-                });
-            }
-        }
+        let (analytic, references) = expected_lines(inp, s, group, q, log_x);
         let others = others_label(s, group);
         let dataset = format!(
             "{}, swept {}{}{others}: error bars ±2·Monte Carlo s.e. of the mean, bands 2.5–97.5 %",
