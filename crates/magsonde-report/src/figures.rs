@@ -716,7 +716,10 @@ pub struct McFigureConfig {
     pub log_y: bool,
 }
 
-/// Shortest readable form of a parameter value.
+/// Shortest readable form of a parameter value: six significant digits (scientific
+/// below 10⁻⁴ and from 10⁷), trailing zeros dropped. Not [`crate::format::short`],
+/// which keeps six decimals instead (123.456789 → "123.456789" there, "123.457"
+/// here; 1e-5 → "0.00001" there, "1.00000e-5" here; −0 → "-0" there, "0" here).
 fn fmt_value(v: f64) -> String {
     let s = magsonde_plot::format_sig(v, 6).replace('\u{2212}', "-");
     if s.contains('.') && !s.contains('e') && !s.contains('×') {
