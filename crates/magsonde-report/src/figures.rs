@@ -716,7 +716,10 @@ pub struct McFigureConfig {
     pub log_y: bool,
 }
 
-/// Shortest readable form of a parameter value.
+/// Shortest readable form of a parameter value: six significant digits (scientific
+/// below 10⁻⁴ and from 10⁷), trailing zeros dropped. Not [`crate::format::short`],
+/// which keeps six decimals instead (123.456789 → "123.456789" there, "123.457"
+/// here; 1e-5 → "0.00001" there, "1.00000e-5" here; −0 → "-0" there, "0" here).
 fn fmt_value(v: f64) -> String {
     let s = magsonde_plot::format_sig(v, 6).replace('\u{2212}', "-");
     if s.contains('.') && !s.contains('e') && !s.contains('×') {
@@ -829,22 +832,32 @@ fn run_figure(
     Ok(())
 }
 
-/// Distribution figures of one sweep point and estimator.
-fn distribution_figures(
-    inp: &McInputs,
+/// The counts and edges of a stored histogram.
+fn binned(h: &StoredHistogram) -> HistogramData {
+    HistogramData {
+        edges: h.edges.clone(),
+        counts: h.counts.clone(),
+    }
+}
+
+/// One sweep point and estimator of a run, for its distribution figures.
+struct PointEstimator<'a> {
+    inp: &'a McInputs,
     point: usize,
-    est: &RunEstimator,
-    fc: &FigureConfig,
-    out: &mut Vec<Rendered>,
-) -> Result<()> {
-    let e = est.name.as_str();
-    let stem_e = sanitize_name(e);
-    let gain = inp.gain(point);
-    let sub = |hists: &[&StoredHistogram]| {
+    est: &'a RunEstimator,
+    /// The filter gain |H(f_spin)| at the point.
+    gain: Option<f64>,
+}
+
+impl PointEstimator<'_> {
+    /// The subtitle: point, estimator, trials, how many trials the histograms
+    /// `hists` hold and how many failed.
+    fn subtitle(&self, hists: &[&StoredHistogram]) -> String {
+        let (inp, point, e) = (self.inp, self.point, self.est.name.as_str());
         let mut s = format!(
             "{}; estimator {}",
             inp.point_label(point),
-            estimator_label(est)
+            estimator_label(self.est)
         );
         if let Some(p) = inp.summary.points.iter().find(|p| p.index == point) {
             s.push_str(&format!(", {} trials", p.trials));
@@ -865,32 +878,14 @@ fn distribution_figures(
             s.push_str(&format!("; {failed} failed trials left out"));
         }
         s
-    };
-    let binned = |h: &StoredHistogram| HistogramData {
-        edges: h.edges.clone(),
-        counts: h.counts.clone(),
-    };
-    // Scale factors.
-    let avg = inp.hist(point, e, "sf_average");
-    let amp = inp.hist(point, e, "sf_amplitude");
-    let hs: Vec<&StoredHistogram> = [avg, amp].into_iter().flatten().collect();
-    if !hs.is_empty() {
-        let mut series = Vec::new();
-        if let Some(h) = avg {
-            series.push(HistogramSeries {
-                label: "Average-based Sf_avg".into(),
-                data: binned(h),
-            });
-        }
-        if let Some(h) = amp {
-            series.push(HistogramSeries {
-                label: "Amplitude-based Sf_amp".into(),
-                data: binned(h),
-            });
-        }
+    }
+
+    /// The reference lines of the scale-factor figure: the true Sf₁ and Sf₂ (one
+    /// line when equal) and, with a filter gain ≠ 1, |H(f_spin)|·Sf₂.
+    fn sf_markers(&self) -> Vec<ReferenceLine> {
         let (sf1, sf2) = (
-            inp.truth(point, "sf_average"),
-            inp.truth(point, "sf_amplitude"),
+            self.inp.truth(self.point, "sf_average"),
+            self.inp.truth(self.point, "sf_amplitude"),
         );
         let mut markers = Vec::new();
         match (sf1, sf2) {
@@ -913,37 +908,64 @@ fn distribution_figures(
                 }
             }
         }
-        if let (Some(g), Some(t)) = (gain.filter(|&g| g != 1.0), sf2) {
+        if let (Some(g), Some(t)) = (self.gain.filter(|&g| g != 1.0), sf2) {
             markers.push(ReferenceLine {
                 label: "Filter-scaled |H(f_spin)|·Sf₂".into(),
                 value: g * t,
             });
         }
+        markers
+    }
+
+    /// The Sf_avg and Sf_amp distributions overlaid, when either has a histogram.
+    fn sf_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
+        let (point, e) = (self.point, self.est.name.as_str());
+        let avg = self.inp.hist(point, e, "sf_average");
+        let amp = self.inp.hist(point, e, "sf_amplitude");
+        let hs: Vec<&StoredHistogram> = [avg, amp].into_iter().flatten().collect();
+        if hs.is_empty() {
+            return Ok(());
+        }
+        let mut series = Vec::new();
+        if let Some(h) = avg {
+            series.push(HistogramSeries {
+                label: "Average-based Sf_avg".into(),
+                data: binned(h),
+            });
+        }
+        if let Some(h) = amp {
+            series.push(HistogramSeries {
+                label: "Amplitude-based Sf_amp".into(),
+                data: binned(h),
+            });
+        }
         let plot = DistributionPlot {
-            dataset: sub(&hs),
+            dataset: self.subtitle(&hs),
             quantity: Quantity::dimensionless("Scale-factor estimate"),
             series,
-            markers,
+            markers: self.sf_markers(),
             scale: HistogramScale::Density,
         };
         run_figure(
-            &format!("dist-sf-{stem_e}-p{point:03}"),
+            &format!("dist-sf-{}-p{point:03}", sanitize_name(e)),
             "scale-factor distribution",
             plot.render(fc),
             out,
-        )?;
+        )
     }
-    // Ratio.
-    if let Some(h) = inp.hist(point, e, "ratio") {
+
+    /// The reference lines of the ratio figure: the true ratio and, with a filter
+    /// gain ≠ 1, the gain scaled by the true ratio (the gain alone for a ratio of 1).
+    fn ratio_markers(&self) -> Vec<ReferenceLine> {
         let mut markers = Vec::new();
-        let truth = inp.truth(point, "ratio");
+        let truth = self.inp.truth(self.point, "ratio");
         if let Some(t) = truth {
             markers.push(ReferenceLine {
                 label: "True ratio Sf₂/|Sf₁|".into(),
                 value: t,
             });
         }
-        if let Some(g) = gain.filter(|&g| g != 1.0) {
+        if let Some(g) = self.gain.filter(|&g| g != 1.0) {
             match truth {
                 Some(t) if t != 1.0 => markers.push(ReferenceLine {
                     label: "Filter-scaled |H(f_spin)|·Sf₂/|Sf₁|".into(),
@@ -955,8 +977,18 @@ fn distribution_figures(
                 }),
             }
         }
+        markers
+    }
+
+    /// The ratio distribution, when it has a histogram.
+    fn ratio_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
+        let (point, e) = (self.point, self.est.name.as_str());
+        let Some(h) = self.inp.hist(point, e, "ratio") else {
+            return Ok(());
+        };
+        let markers = self.ratio_markers();
         let plot = DistributionPlot {
-            dataset: sub(&[h]),
+            dataset: self.subtitle(&[h]),
             quantity: Quantity::dimensionless("Ratio Sf_amp/|Sf_avg|"),
             series: vec![HistogramSeries {
                 label: "Sf_amp/|Sf_avg|".into(),
@@ -966,13 +998,32 @@ fn distribution_figures(
             scale: HistogramScale::Density,
         };
         run_figure(
-            &format!("dist-ratio-{stem_e}-p{point:03}"),
+            &format!("dist-ratio-{}-p{point:03}", sanitize_name(e)),
             "ratio distribution",
             plot.render(fc),
             out,
-        )?;
+        )
     }
-    Ok(())
+}
+
+/// Distribution figures of one sweep point and estimator.
+fn distribution_figures(
+    inp: &McInputs,
+    point: usize,
+    est: &RunEstimator,
+    fc: &FigureConfig,
+    out: &mut Vec<Rendered>,
+) -> Result<()> {
+    let pe = PointEstimator {
+        inp,
+        point,
+        est,
+        gain: inp.gain(point),
+    };
+    // Scale factors.
+    pe.sf_figure(fc, out)?;
+    // Ratio.
+    pe.ratio_figure(fc, out)
 }
 
 /// Groups of sweep points sharing the values of all but the first parameter
@@ -1039,10 +1090,7 @@ fn analog_curve(
             .copied()
             .filter(|f| vals.iter().all(|v| v == f))
     };
-    let xs: Vec<f64> = group
-        .iter()
-        .filter_map(|&i| s.values.get(i).and_then(|v| v.first()).copied())
-        .collect();
+    let xs: Vec<f64> = group.iter().filter_map(|&i| x_value(s, i)).collect();
     let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if !(lo.is_finite() && hi.is_finite()) {
@@ -1095,6 +1143,90 @@ fn gain_prefix(q: &str, truth: Option<f64>) -> &'static str {
     }
 }
 
+/// The first (x) parameter's value at sweep point `i`.
+fn x_value(s: &SweepMeta, i: usize) -> Option<f64> {
+    s.values.get(i).and_then(|v| v.first()).copied()
+}
+
+/// One series of quantity `q` per estimator over the group's points (mean ±
+/// 2·MC s.e., 2.5–97.5 % band), leaving out estimators without any finite mean.
+fn quantity_series(inp: &McInputs, s: &SweepMeta, group: &[usize], q: &str) -> Vec<SweepSeries> {
+    let mut series = Vec::new();
+    for est in &inp.summary.estimators {
+        let points: Vec<SweepPoint> = group
+            .iter()
+            .filter_map(|&i| {
+                let r = inp.row(i, &est.name, q)?;
+                // A point without any estimate is passed as NaN: the
+                // figure leaves it out and notes it.
+                Some(SweepPoint {
+                    x: x_value(s, i)?,
+                    mean: r.mean.unwrap_or(f64::NAN),
+                    mean_error: 2.0 * r.mc_se_mean.unwrap_or(0.0),
+                    band: r.q025.zip(r.q975),
+                })
+            })
+            .collect();
+        if points.iter().any(|p| p.mean.is_finite()) {
+            series.push(SweepSeries {
+                label: format!("{}, mean ± 2·MC s.e.", estimator_label(est)),
+                points,
+            });
+        }
+    }
+    series
+}
+
+/// The expected values of quantity `q` over a group: the truth as a reference line
+/// when it is the same at every point, and with a filter (not for Sf_avg) the analog
+/// first-order curve and the discrete filter gain, both scaled by the truth.
+fn expected_lines(
+    inp: &McInputs,
+    s: &SweepMeta,
+    group: &[usize],
+    q: &str,
+    log_x: bool,
+) -> (Vec<Curve>, Vec<ReferenceLine>) {
+    let first = group.first().copied().unwrap_or(0);
+    let truth = inp.truth(first, q);
+    let truth_const = truth.filter(|t| group.iter().all(|&i| inp.truth(i, q) == Some(*t)));
+    let mut analytic = Vec::new();
+    let mut references = Vec::new();
+    if let Some(t) = truth_const {
+        references.push(ReferenceLine {
+            label: match q {
+                "ratio" => "True ratio Sf₂/|Sf₁|",
+                "sf_average" => "True Sf_axial (Sf₁)",
+                _ => "True Sf_transverse (Sf₂)",
+            }
+            .into(),
+            value: t,
+        });
+    }
+    if q != "sf_average" && s.has_filter {
+        if let Some(t) = truth_const
+            && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
+        {
+            analytic.push(c);
+        }
+        let mut pts: Vec<(f64, f64)> = group
+            .iter()
+            .filter_map(|&i| Some((x_value(s, i)?, inp.truth(i, q)? * inp.gain(i)?)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            analytic.push(Curve {
+                label: format!(
+                    "{}discrete |H| (simulated filter)",
+                    gain_prefix(q, truth_const)
+                ),
+                points: pts,
+            });
+        }
+    }
+    (analytic, references)
+}
+
 /// Sweep figures of one group of sweep points.
 fn sweep_group_figures(
     inp: &McInputs,
@@ -1113,71 +1245,12 @@ fn sweep_group_figures(
         log_y: cfg.log_y,
         ..FigureConfig::with_format(cfg.format)
     };
-    let x_of = |i: usize| s.values.get(i).and_then(|v| v.first()).copied();
     for q in MC_QUANTITIES {
-        let mut series = Vec::new();
-        for est in &inp.summary.estimators {
-            let points: Vec<SweepPoint> = group
-                .iter()
-                .filter_map(|&i| {
-                    let r = inp.row(i, &est.name, q)?;
-                    // A point without any estimate is passed as NaN: the
-                    // figure leaves it out and notes it.
-                    Some(SweepPoint {
-                        x: x_of(i)?,
-                        mean: r.mean.unwrap_or(f64::NAN),
-                        mean_error: 2.0 * r.mc_se_mean.unwrap_or(0.0),
-                        band: r.q025.zip(r.q975),
-                    })
-                })
-                .collect();
-            if points.iter().any(|p| p.mean.is_finite()) {
-                series.push(SweepSeries {
-                    label: format!("{}, mean ± 2·MC s.e.", estimator_label(est)),
-                    points,
-                });
-            }
-        }
+        let series = quantity_series(inp, s, group, q);
         if series.is_empty() {
             continue;
         }
-        let first = group.first().copied().unwrap_or(0);
-        let truth = inp.truth(first, q);
-        let truth_const = truth.filter(|t| group.iter().all(|&i| inp.truth(i, q) == Some(*t)));
-        let mut analytic = Vec::new();
-        let mut references = Vec::new();
-        if let Some(t) = truth_const {
-            references.push(ReferenceLine {
-                label: match q {
-                    "ratio" => "True ratio Sf₂/|Sf₁|",
-                    "sf_average" => "True Sf_axial (Sf₁)",
-                    _ => "True Sf_transverse (Sf₂)",
-                }
-                .into(),
-                value: t,
-            });
-        }
-        if q != "sf_average" && s.has_filter {
-            if let Some(t) = truth_const
-                && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
-            {
-                analytic.push(c);
-            }
-            let mut pts: Vec<(f64, f64)> = group
-                .iter()
-                .filter_map(|&i| Some((x_of(i)?, inp.truth(i, q)? * inp.gain(i)?)))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if !pts.is_empty() {
-                analytic.push(Curve {
-                    label: format!(
-                        "{}discrete |H| (simulated filter)",
-                        gain_prefix(q, truth_const)
-                    ),
-                    points: pts,
-                });
-            }
-        }
+        let (analytic, references) = expected_lines(inp, s, group, q, log_x);
         let others = others_label(s, group);
         let dataset = format!(
             "{}, swept {}{}{others}: error bars ±2·Monte Carlo s.e. of the mean, bands 2.5–97.5 %",
