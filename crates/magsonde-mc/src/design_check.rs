@@ -19,7 +19,7 @@
 //!   such scenarios, returning every trial's estimates and intervals.
 //!
 //! The Monte Carlo verification itself (sd against predicted se, rejection
-//! rates against predicted power) is assembled by the binary.
+//! rates against predicted power) is assembled by `magsonde_study::design`.
 //!
 //! # Example
 //!
