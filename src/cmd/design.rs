@@ -1,6 +1,7 @@
 //! `magsonde design`: experiment design for a calibration (see docs/design.md).
 //!
-//! The computation is `magsonde_study::design::compute`, the text and figures
+//! The work is `magsonde_workflow::design`: the computation
+//! `magsonde_study::design::compute`, the text and figures
 //! `magsonde_report::design`. Outputs: a table on stdout (or `--json`), and
 //! with `--out DIR` the files `design.json`, `design_se.<ext>` and
 //! `frequency_power.<ext>`.
@@ -9,18 +10,12 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use magsonde_mc::scenario::Scenario;
-use magsonde_report::design::{design_figures, format_report};
-use magsonde_study::design::{
-    self, DesignError, DesignRequest, ScenarioInput, SensorKind, VerifyMode,
-};
+use magsonde_study::design::{DesignRequest, ScenarioInput, SensorKind, VerifyMode};
+use magsonde_workflow::design::{DesignJob, design};
 
 use crate::error::{CliError, CliResult};
 use crate::io::{self, Disk};
 use crate::plots::FigureFormat;
-use magsonde_mc::checkpoint::scenario_hash;
-use magsonde_report::html::HtmlReport;
-use magsonde_report::run::text_document;
-use magsonde_workflow::figures::{Album, link};
 
 /// How the predictions are checked by Monte Carlo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -172,39 +167,18 @@ impl DesignArgs {
 
 /// Run `magsonde design`.
 pub fn run(args: &DesignArgs) -> CliResult {
-    let request = args.request()?;
-    let report = design::compute(&request).map_err(|e| match e {
-        DesignError::Input(m) => CliError::input(anyhow::anyhow!(m)),
-        DesignError::Runtime(m) => CliError::runtime(anyhow::anyhow!(m)),
-    })?;
-    if let Some(dir) = &args.out {
-        io::ensure_dir(dir)?;
-        io::write_atomic(&dir.join("design.json"), &mut |w| {
-            serde_json::to_writer_pretty(&mut *w, &report)?;
-            writeln!(w)
-        })?;
-        let mut album = Album::new();
-        let figures =
-            album.render_into(&Disk, dir, || design_figures(&report, args.format.into()))?;
-        let links: Vec<String> = figures.iter().map(|p| link(dir, p)).collect();
-        let json = serde_json::to_string(&report).map_err(CliError::runtime)?;
-        album.write_html_report(
-            &Disk,
-            dir,
-            &HtmlReport {
-                title: "magsonde design",
-                markdown: &text_document("magsonde design", &format_report(&report), &links),
-                results_json: &json,
-                inputs_hash: &scenario_hash(&format!("{request:?}")),
-            },
-        )?;
-    }
+    let job = DesignJob {
+        request: args.request()?,
+        out: args.out.clone(),
+        format: args.format.into(),
+    };
+    let outcome = design(&Disk, &job)?;
     let mut out = std::io::stdout().lock();
     if args.json {
-        serde_json::to_writer_pretty(&mut out, &report).map_err(CliError::runtime)?;
+        serde_json::to_writer_pretty(&mut out, &outcome.report).map_err(CliError::runtime)?;
         writeln!(out).map_err(CliError::runtime)?;
     } else {
-        write!(out, "{}", format_report(&report)).map_err(CliError::runtime)?;
+        write!(out, "{}", outcome.text).map_err(CliError::runtime)?;
     }
     Ok(())
 }

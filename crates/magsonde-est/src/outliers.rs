@@ -1110,6 +1110,17 @@ fn robust_from_ols(
     })
 }
 
+impl fmt::Display for StopReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            StopReason::NoneSignificant => {
+                "the most extreme remaining observation is not significant"
+            }
+            StopReason::TooFewObservations => "fewer than p + 2 observations remain",
+        })
+    }
+}
+
 impl fmt::Display for RobustNorm {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} (c = {})", self.label(), self.c())

@@ -460,6 +460,42 @@ pub enum Evidence {
     Both,
 }
 
+impl Explanation {
+    /// The name used in the JSON contract: `rolloff`, `constant`, `undecided`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Explanation::Rolloff => "rolloff",
+            Explanation::Constant => "constant",
+            Explanation::Undecided => "undecided",
+        }
+    }
+}
+
+impl std::fmt::Display for Explanation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl Evidence {
+    /// The name used in the JSON contract: `gain`, `phase`, `both`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Evidence::Gain => "gain",
+            Evidence::Phase => "phase",
+            Evidence::Both => "both",
+        }
+    }
+}
+
+impl std::fmt::Display for Evidence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// The verdict with its reason.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {

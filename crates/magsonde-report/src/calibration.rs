@@ -237,7 +237,7 @@ fn render_line(s: &mut String, role: &str, line: &CalLine) {
             let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
         }
         if let Some(stop) = &out.stop {
-            let _ = writeln!(s, "stopped: {stop:?}");
+            let _ = writeln!(s, "stopped: {stop}");
         }
         let _ = writeln!(s, "{THIN}\nFinal fit:");
     }
@@ -249,7 +249,7 @@ fn render_line(s: &mut String, role: &str, line: &CalLine) {
         AfterFit::Robust(f) => {
             let _ = writeln!(
                 s,
-                "Robust fit ({:?}), scale {} (MAD), {} iterations, converged: {}",
+                "Robust fit ({}), scale {} (MAD), {} iterations, converged: {}",
                 f.norm,
                 cell(f.scale),
                 f.iterations,

@@ -53,13 +53,11 @@ fn model_block(s: &mut String, m: &ModelFit) {
 
 fn verdict_block(s: &mut String, title: &str, v: &Verdict) {
     let model = v.model.map_or("—", |m| m.as_str());
-    let evidence = v
-        .evidence
-        .map_or("—".to_owned(), |e| format!("{e:?}").to_lowercase());
+    let evidence = v.evidence.map_or("—", |e| e.as_str());
     let _ = writeln!(
         s,
         "{title}: {}  (model {model}; evidence {evidence})",
-        format!("{:?}", v.explanation).to_uppercase()
+        v.explanation.as_str().to_uppercase()
     );
     let _ = writeln!(s, "  {}", v.reason);
 }

@@ -321,7 +321,7 @@ fn frequency_figures(
     };
     let fs = grid(lo, hi, cfg.grid);
     let verdict = format!(
-        "{name}: verdict {:?}{}",
+        "{name}: verdict {}{}",
         freq.verdict.explanation,
         freq.verdict
             .model

@@ -62,6 +62,7 @@
 #![deny(missing_docs)]
 
 pub mod calibrate;
+pub mod design;
 pub mod error;
 pub mod figures;
 pub mod merge;

@@ -57,6 +57,19 @@ pub struct ScenarioInput {
     pub scenario: Scenario,
 }
 
+/// Serialized as its label and the scenario's resolved TOML (every default
+/// filled in), the scenario's canonical text.
+impl Serialize for ScenarioInput {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::{Error as _, SerializeStruct as _};
+        let resolved = self.scenario.resolved_toml().map_err(S::Error::custom)?;
+        let mut st = s.serialize_struct("ScenarioInput", 2)?;
+        st.serialize_field("label", &self.label)?;
+        st.serialize_field("resolved", &resolved)?;
+        st.end()
+    }
+}
+
 /// Significance level of every test.
 pub const ALPHA: f64 = 0.05;
 /// Power wanted of the frequency plan.
@@ -80,7 +93,8 @@ pub const DEFAULT_RECORD_TRIALS: usize = 2000;
 pub const DEFAULT_ENGINE_TRIALS: usize = 1000;
 
 /// Which sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SensorKind {
     /// Sensor orthogonal to the spin axis (Eq 3).
     Orthogonal,
@@ -90,7 +104,7 @@ pub enum SensorKind {
 
 /// What to design: the sensor model or scenario, the budget, the hypotheses
 /// and the Monte Carlo check (the options of `magsonde design`).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct DesignRequest {
     /// Scenario TOML (as for `magsonde run`): sensor, noise, ADC, filter,
     /// record settings and the first estimator's reductions; the record-level
