@@ -198,22 +198,31 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    fn from_t(value: f64, std_error: f64, df: f64, level: f64) -> Self {
+    /// `value ± t_{1−α/2, df}·std_error`.
+    ///
+    /// # Errors
+    /// [`CalibError::Undefined`] if `df` is not a positive number.
+    fn from_t(value: f64, std_error: f64, df: f64, level: f64) -> Result<Self, CalibError> {
         // A zero standard error (an exact fit) gives the degenerate interval
         // [value, value] whatever the quantile.
         let q = if std_error == 0.0 {
             0.0
         } else {
-            ols::t_quantile_two_sided(level, df)
+            t_quantile(level, df)?
         };
-        Estimate {
+        Ok(Estimate {
             value,
             std_error,
             ci_low: value - q * std_error,
             ci_high: value + q * std_error,
             df,
-        }
+        })
     }
+}
+
+/// [`ols::t_quantile_two_sided`], its error as [`CalibError::Undefined`].
+fn t_quantile(level: f64, df: f64) -> Result<f64, CalibError> {
+    ols::t_quantile_two_sided(level, df).map_err(|e| CalibError::Undefined(e.to_string()))
 }
 
 /// One fitted calibration line and its audit.
@@ -810,7 +819,7 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
              of ordinary magnitude"
         )));
     }
-    let ratio = Estimate::from_t(r, se, nu, level);
+    let ratio = Estimate::from_t(r, se, nu, level)?;
     let (t_stat, p_value) = if se > 0.0 {
         let t = (r - 1.0) / se;
         (t, ols::t_two_sided_p(t, nu))
@@ -818,7 +827,7 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
         (0.0, 1.0)
     };
     // Fieller on ρ' = s_amp/s_avg, then scale by cot θ₂.
-    let q = ols::t_quantile_two_sided(level, nu);
+    let q = t_quantile(level, nu)?;
     let fieller = FiellerSet::for_ratio(sa, vaa, sv, va, q, k);
     Ok(RatioTest {
         ratio,
@@ -957,9 +966,9 @@ fn joint_mount_fit(
     let level = cfg.conf_level;
     let deg = 180.0 / std::f64::consts::PI;
     Ok(JointMountFit {
-        bias: Estimate::from_t(b, cov[0][0].sqrt(), df, level),
-        scale_factor: Estimate::from_t(sf, cov[1][1].sqrt(), df, level),
-        mount_deg: Estimate::from_t(th * deg, cov[2][2].sqrt() * deg, df, level),
+        bias: Estimate::from_t(b, cov[0][0].sqrt(), df, level)?,
+        scale_factor: Estimate::from_t(sf, cov[1][1].sqrt(), df, level)?,
+        mount_deg: Estimate::from_t(th * deg, cov[2][2].sqrt() * deg, df, level)?,
         cov,
         fit,
     })

@@ -426,7 +426,8 @@ pub fn fit_cutoff(
     let q = if se_fc == 0.0 {
         0.0
     } else {
-        t_quantile_two_sided(conf_level, df as f64)
+        // df = n − 2 is 0 only for two points.
+        t_quantile_two_sided(conf_level, df as f64).map_err(|_| FreqError::TooFewPoints(df + 2))?
     };
     Ok(CutoffFit {
         model,

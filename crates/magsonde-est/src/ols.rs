@@ -278,6 +278,13 @@ pub enum OlsError {
         /// Which statistic overflowed.
         what: &'static str,
     },
+    /// A Student's t quantile was asked for at degrees of freedom that are not
+    /// a positive number (NaN, ≤ 0); see [`t_quantile_two_sided`].
+    #[error("t quantile: the degrees of freedom must be a positive number, got {df}")]
+    InvalidDf {
+        /// The offending degrees of freedom.
+        df: f64,
+    },
 }
 
 /// A non-fatal numerical concern about a fit.
@@ -996,13 +1003,21 @@ pub fn f_sf(f: f64, d1: f64, d2: f64) -> f64 {
 /// statrs' `inverse_cdf` (AS 64 inverse incomplete beta) is polished by Newton steps on
 /// [`t_two_sided_p`] so that the quantile is accurate to a few ulps, as scipy's `t.ppf`.
 ///
-/// # Panics
-/// If `df` is not a positive number (NaN, ≤ 0). Every caller in this crate
-/// passes the residual degrees of freedom of a fit, which is ≥ 1; a caller
-/// with a degrees-of-freedom value from elsewhere uses
-/// [`checked_t_quantile_two_sided`].
-pub fn t_quantile_two_sided(level: f64, df: f64) -> f64 {
-    t_quantile_any_level(level, df).unwrap_or_else(|| panic!("t quantile: df = {df} must be > 0"))
+/// # Errors
+/// [`OlsError::InvalidDf`] if `df` is not a positive number (NaN, ≤ 0).
+/// `level` is the caller's to check (`0 < level < 1`);
+/// [`checked_t_quantile_two_sided`] checks both.
+///
+/// ```
+/// use magsonde_est::ols::{OlsError, t_quantile_two_sided};
+/// // scipy.stats.t.ppf(0.975, 10) = 2.228138851986274 (scipy 1.x)
+/// let t = t_quantile_two_sided(0.95, 10.0)?;
+/// assert!((t - 2.228138851986274).abs() < 1e-12);
+/// assert_eq!(t_quantile_two_sided(0.95, 0.0), Err(OlsError::InvalidDf { df: 0.0 }));
+/// # Ok::<(), OlsError>(())
+/// ```
+pub fn t_quantile_two_sided(level: f64, df: f64) -> Result<f64, OlsError> {
+    t_quantile_any_level(level, df).ok_or(OlsError::InvalidDf { df })
 }
 
 /// [`t_quantile_two_sided`], or `None` when `df` is not a positive number or
@@ -1051,7 +1066,7 @@ fn intervals(
     level: f64,
 ) -> Result<Vec<(f64, f64)>, OlsError> {
     check_level(level)?;
-    let q = t_quantile_two_sided(level, df);
+    let q = t_quantile_two_sided(level, df)?;
     Ok(params
         .iter()
         .zip(bse)
@@ -1136,7 +1151,7 @@ impl LinearFit {
         }
         let mean_se = var.max(0.0).sqrt();
         let obs_se = (var.max(0.0) + self.scale / w0).sqrt();
-        let q = t_quantile_two_sided(level, self.df_resid as f64);
+        let q = t_quantile_two_sided(level, self.df_resid as f64)?;
         Ok(Prediction {
             mean,
             mean_se,

@@ -661,7 +661,7 @@ roll_phase_deg = "random"
         assert!(iv.low < v && v < iv.high);
         // se from a t interval: half-width / t_{0.975, df}.
         let se = 0.37;
-        let q = magsonde_est::ols::t_quantile_two_sided(0.95, 4.0);
+        let q = magsonde_est::ols::t_quantile_two_sided(0.95, 4.0).unwrap();
         let iv = Interval::new(1.0 - q * se, 1.0 + q * se);
         assert!((se_from_interval(&iv, 4.0, 0.95).unwrap() - se).abs() < 1e-14);
         assert_eq!(

@@ -1424,7 +1424,7 @@ mod tests {
         let n = xs.len() as f64;
         let xbar = xs.iter().sum::<f64>() / n;
         let sxx: f64 = xs.iter().map(|x| (x - xbar).powi(2)).sum();
-        let t = magsonde_est::ols::t_quantile_two_sided(0.95, n - 2.0);
+        let t = magsonde_est::ols::t_quantile_two_sided(0.95, n - 2.0).unwrap();
         let s = f.resid_std_err;
         for b in linear_bands(f, &[-1.0, 0.3, 1.0]).unwrap() {
             let yhat = f.params[0] + f.params[1] * b.x;

@@ -829,7 +829,14 @@ pub fn analyze_recording(
                 });
                 let se = match cfg.ratio_uncertainty {
                     RatioUncertainty::TEquivalent if df.is_finite() && df > 0.0 => {
-                        r.std_error * ols::t_quantile_two_sided(level, df) / z
+                        let q = ols::t_quantile_two_sided(level, df).map_err(|e| {
+                            RecordedError::Calibrate {
+                                spin_hz: row.spin_hz,
+                                n: row.n,
+                                error: Box::new(calib::CalibError::Undefined(e.to_string())),
+                            }
+                        })?;
+                        r.std_error * q / z
                     }
                     _ => r.std_error,
                 };

@@ -112,7 +112,7 @@ fn matches_scipy_curve_fit() {
         }
         assert!(fit.converged && fit.df == 8);
         assert!((fit.cov[0][1] - fit.cov[1][0]).abs() <= 1e-15 * fit.cov[0][1].abs());
-        let q = magsonde_est::ols::t_quantile_two_sided(0.95, 8.0);
+        let q = magsonde_est::ols::t_quantile_two_sided(0.95, 8.0).unwrap();
         assert!(rel(fit.ci_fc_hz.1 - fit.fc_hz, q * fit.se_fc_hz) < 1e-12);
         assert!(rel(fit.se_fc_hz, e[4].sqrt()) <= tol::SCIPY);
     }

@@ -280,3 +280,27 @@ fn intercept_only_has_no_f_test() {
     assert!((f.params[0] - 3.0).abs() < 1e-14);
     assert!(f.r_squared.abs() < 1e-14);
 }
+
+/// A t quantile at degrees of freedom that are not a positive number is an
+/// error, not a panic.
+#[test]
+fn t_quantile_rejects_a_bad_df() {
+    use magsonde_est::ols::t_quantile_two_sided;
+    for df in [0.0, -0.0, -1.0, -3.5, f64::NEG_INFINITY] {
+        assert_eq!(
+            t_quantile_two_sided(0.95, df),
+            Err(OlsError::InvalidDf { df }),
+            "df = {df}"
+        );
+    }
+    let nan = t_quantile_two_sided(0.95, f64::NAN);
+    assert!(
+        matches!(nan, Err(OlsError::InvalidDf { df }) if df.is_nan()),
+        "{nan:?}"
+    );
+    assert_eq!(
+        t_quantile_two_sided(0.95, 0.0).unwrap_err().to_string(),
+        "t quantile: the degrees of freedom must be a positive number, got 0"
+    );
+    assert!((t_quantile_two_sided(0.95, 10.0).unwrap() - 2.228138851986274).abs() < 1e-12);
+}

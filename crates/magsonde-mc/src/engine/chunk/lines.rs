@@ -189,8 +189,8 @@ impl LeanCalibration {
             field: cfg.field,
             avg: Design::new(cos)?,
             amp: Design::new(abs_sin)?,
-            q_line: ols::t_quantile_two_sided(level, (n - 2) as f64),
-            q_mean: ols::t_quantile_two_sided(level, (n - 1) as f64),
+            q_line: ols::t_quantile_two_sided(level, (n - 2) as f64).ok()?,
+            q_mean: ols::t_quantile_two_sided(level, (n - 1) as f64).ok()?,
         })
     }
 
@@ -305,7 +305,7 @@ impl LeanCalibration {
         Some(Est::from_q(
             r,
             se,
-            ols::t_quantile_two_sided(self.level, nu),
+            ols::t_quantile_two_sided(self.level, nu).ok()?,
         ))
     }
 }
