@@ -630,149 +630,335 @@ fn detect_constant(x: &DMatrix<f64>) -> (usize, Option<usize>) {
     (usize::from(implicit), None)
 }
 
-fn fit_impl(
-    x: &DMatrix<f64>,
-    y: &DVector<f64>,
-    w: Option<&DVector<f64>>,
-    names: &[&str],
-    cfg: &FitConfig,
-) -> Result<LinearFit, OlsError> {
-    cfg.validate()?;
-    validate_inputs(x, y, w, names)?;
-    let (n, p) = x.shape();
-    let weights: Vec<f64> = match w {
-        Some(w) => w.iter().copied().collect(),
-        None => vec![1.0; n],
-    };
-    let sw: Vec<f64> = weights.iter().map(|v| v.sqrt()).collect();
-    let xw = DMatrix::from_fn(n, p, |i, j| sw[i] * x[(i, j)]);
-    let yw = DVector::from_fn(n, |i, _| sw[i] * y[i]);
-    // Finite data times a huge finite weight can overflow; the SVD panics on
-    // a non-finite matrix.
-    if xw.iter().chain(yw.iter()).any(|v| !v.is_finite()) {
-        return Err(OlsError::Overflow {
-            what: "weighted design or response",
-        });
-    }
+/// The whitened problem: `X_w = √w·X`, `y_w = √w·y`, with the weights `w`
+/// (all 1 for an unweighted fit) and their square roots.
+struct Whitened {
+    weights: Vec<f64>,
+    sw: Vec<f64>,
+    xw: DMatrix<f64>,
+    yw: DVector<f64>,
+}
 
-    // Rank and conditioning from the singular values of the whitened design.
-    let sv = xw.clone().singular_values();
-    let rank = numerical_rank(&sv, n, p);
-    if rank < p {
-        return Err(OlsError::RankDeficient { rank, cols: p });
+impl Whitened {
+    /// `X_w = diag(√w)·X`, `y_w = diag(√w)·y`.
+    ///
+    /// # Errors
+    /// [`OlsError::Overflow`] when a whitened value is not finite.
+    fn new(x: &DMatrix<f64>, y: &DVector<f64>, w: Option<&DVector<f64>>) -> Result<Self, OlsError> {
+        let (n, p) = x.shape();
+        let weights: Vec<f64> = match w {
+            Some(w) => w.iter().copied().collect(),
+            None => vec![1.0; n],
+        };
+        let sw: Vec<f64> = weights.iter().map(|v| v.sqrt()).collect();
+        let xw = DMatrix::from_fn(n, p, |i, j| sw[i] * x[(i, j)]);
+        let yw = DVector::from_fn(n, |i, _| sw[i] * y[i]);
+        // Finite data times a huge finite weight can overflow; the SVD panics on
+        // a non-finite matrix.
+        if xw.iter().chain(yw.iter()).any(|v| !v.is_finite()) {
+            return Err(OlsError::Overflow {
+                what: "weighted design or response",
+            });
+        }
+        Ok(Whitened {
+            weights,
+            sw,
+            xw,
+            yw,
+        })
     }
-    let smax = sv.max();
-    let smin = sv.min();
-    let condition_number = smax / smin;
-    let mut eigenvals: Vec<f64> = sv.iter().map(|s| s * s).collect();
-    eigenvals.sort_by(|a, b| b.total_cmp(a));
+}
 
-    // Householder QR of the whitened design.
-    let qr = xw.clone().qr();
-    let q = qr.q();
-    let r = qr.r();
-    let qty = q.transpose() * &yw;
-    let beta = r
-        .solve_upper_triangular(&qty)
-        .ok_or(OlsError::RankDeficient { rank, cols: p })?;
-    let rinv = r
-        .solve_upper_triangular(&DMatrix::identity(p, p))
-        .ok_or(OlsError::RankDeficient { rank, cols: p })?;
-    let cov_unscaled = &rinv * rinv.transpose();
+/// Rank and conditioning from the singular values `s` of the whitened design.
+struct Spectrum {
+    rank: usize,
+    /// `s_max / s_min`.
+    condition_number: f64,
+    /// The eigenvalues `s²` of `X_wᵀX_w`, largest first.
+    eigenvals: Vec<f64>,
+}
 
-    let fitted = x * &beta;
-    let resid = y - &fitted;
-    let wresid: Vec<f64> = (0..n).map(|i| sw[i] * resid[i]).collect();
-    let ssr: f64 = wresid.iter().map(|e| e * e).sum();
-    if !ssr.is_finite() || !yw.norm().is_finite() {
-        return Err(OlsError::Overflow {
-            what: "residual sum of squares",
-        });
+impl Spectrum {
+    /// The spectrum of `xw` (`n × p`).
+    ///
+    /// # Errors
+    /// [`OlsError::RankDeficient`] when the numerical rank is below `p`.
+    fn of(xw: &DMatrix<f64>) -> Result<Self, OlsError> {
+        let (n, p) = xw.shape();
+        let sv = xw.clone().singular_values();
+        let rank = numerical_rank(&sv, n, p);
+        if rank < p {
+            return Err(OlsError::RankDeficient { rank, cols: p });
+        }
+        let smax = sv.max();
+        let smin = sv.min();
+        let condition_number = smax / smin;
+        let mut eigenvals: Vec<f64> = sv.iter().map(|s| s * s).collect();
+        eigenvals.sort_by(|a, b| b.total_cmp(a));
+        Ok(Spectrum {
+            rank,
+            condition_number,
+            eigenvals,
+        })
     }
-    if beta.iter().any(|b| !b.is_finite()) {
-        return Err(OlsError::Overflow {
-            what: "coefficient vector",
-        });
-    }
-    let exact = ssr.sqrt() <= PERFECT_FIT_RTOL * yw.norm();
-    if exact && cfg.exact_fit == ExactFit::Error {
-        return Err(OlsError::PerfectFit);
-    }
+}
 
-    let (k_constant, const_idx) = detect_constant(x);
-    let df_model = p - k_constant;
-    let df_resid = n - p;
+/// The least-squares solution by Householder QR of the whitened design.
+struct QrSolution {
+    /// `Q` of `X_w = QR` (its rows give the leverages).
+    q: DMatrix<f64>,
+    /// `β̂ = R⁻¹Qᵀy_w`.
+    beta: DVector<f64>,
+    /// `(X_wᵀX_w)⁻¹ = R⁻¹R⁻ᵀ`.
+    cov_unscaled: DMatrix<f64>,
+}
+
+impl QrSolution {
+    /// Solve `X_w β = y_w` in the least-squares sense (`rank` only for the error).
+    ///
+    /// # Errors
+    /// [`OlsError::RankDeficient`] when `R` is singular.
+    fn solve(xw: &DMatrix<f64>, yw: &DVector<f64>, rank: usize) -> Result<Self, OlsError> {
+        let p = xw.ncols();
+        let qr = xw.clone().qr();
+        let q = qr.q();
+        let r = qr.r();
+        let qty = q.transpose() * yw;
+        let beta = r
+            .solve_upper_triangular(&qty)
+            .ok_or(OlsError::RankDeficient { rank, cols: p })?;
+        let rinv = r
+            .solve_upper_triangular(&DMatrix::identity(p, p))
+            .ok_or(OlsError::RankDeficient { rank, cols: p })?;
+        let cov_unscaled = &rinv * rinv.transpose();
+        Ok(QrSolution {
+            q,
+            beta,
+            cov_unscaled,
+        })
+    }
+}
+
+/// Fitted values and residuals of a solution.
+struct Residuals {
+    /// `Xβ̂`.
+    fitted: DVector<f64>,
+    /// `y − Xβ̂`.
+    resid: DVector<f64>,
+    /// `√w·(y − Xβ̂)`.
+    wresid: Vec<f64>,
+    /// `Σ (√w·e)²`, or 0 for an exact fit.
+    ssr: f64,
+    /// The residuals are zero to rounding ([`PERFECT_FIT_RTOL`]).
+    exact: bool,
+}
+
+impl Residuals {
+    /// The residuals of `beta`, with the exact-fit rule `√SSR ≤ rtol·‖y_w‖`.
+    ///
+    /// # Errors
+    /// [`OlsError::Overflow`] for a non-finite SSR or coefficient;
+    /// [`OlsError::PerfectFit`] for an exact fit under [`ExactFit::Error`].
+    fn new(
+        x: &DMatrix<f64>,
+        y: &DVector<f64>,
+        wh: &Whitened,
+        beta: &DVector<f64>,
+        cfg: &FitConfig,
+    ) -> Result<Self, OlsError> {
+        let n = x.nrows();
+        let sw = &wh.sw;
+        let fitted = x * beta;
+        let resid = y - &fitted;
+        let wresid: Vec<f64> = (0..n).map(|i| sw[i] * resid[i]).collect();
+        let ssr: f64 = wresid.iter().map(|e| e * e).sum();
+        if !ssr.is_finite() || !wh.yw.norm().is_finite() {
+            return Err(OlsError::Overflow {
+                what: "residual sum of squares",
+            });
+        }
+        if beta.iter().any(|b| !b.is_finite()) {
+            return Err(OlsError::Overflow {
+                what: "coefficient vector",
+            });
+        }
+        let exact = ssr.sqrt() <= PERFECT_FIT_RTOL * wh.yw.norm();
+        if exact && cfg.exact_fit == ExactFit::Error {
+            return Err(OlsError::PerfectFit);
+        }
+        // An exact fit (ExactFit::ZeroVariance) has zero variance by definition.
+        let ssr = if exact { 0.0 } else { ssr };
+        Ok(Residuals {
+            fitted,
+            resid,
+            wresid,
+            ssr,
+            exact,
+        })
+    }
+}
+
+/// The coefficient table: scale, covariance, standard errors, t, p and intervals.
+struct Coefficients {
+    /// `s² = SSR/df_resid`.
+    scale: f64,
+    /// `s²(X_wᵀX_w)⁻¹`.
+    cov: DMatrix<f64>,
+    params: Vec<f64>,
+    bse: Vec<f64>,
+    tvalues: Vec<f64>,
+    pvalues: Vec<f64>,
+    conf_int: Vec<(f64, f64)>,
+}
+
+impl Coefficients {
+    /// `Cov(β̂) = s²(X_wᵀX_w)⁻¹`, `se_j = √Cov_jj`, `t_j = β̂_j/se_j` with two-sided
+    /// p-values on `dfr` df, and `β̂_j ± t_{1−α/2, dfr}·se_j` (`(β̂_j, β̂_j)`, t = 0,
+    /// p = 1 for an exact fit).
+    ///
+    /// # Errors
+    /// [`OlsError::Overflow`] for a non-finite or underflowed standard error; an invalid
+    /// confidence level.
+    fn new(sol: &QrSolution, res: &Residuals, dfr: f64, cfg: &FitConfig) -> Result<Self, OlsError> {
+        let p = sol.beta.len();
+        let exact = res.exact;
+        let scale = res.ssr / dfr;
+        let cov = &sol.cov_unscaled * scale;
+        let bse: Vec<f64> = (0..p).map(|j| cov[(j, j)].sqrt()).collect();
+        let params: Vec<f64> = sol.beta.iter().copied().collect();
+        if bse.iter().any(|b| !b.is_finite()) {
+            return Err(OlsError::Overflow {
+                what: "standard error",
+            });
+        }
+        if !exact && (!scale.is_normal() || bse.contains(&0.0)) {
+            // Residuals so small that the variance underflows to zero.
+            return Err(OlsError::Overflow {
+                what: "standard error (underflowed to zero)",
+            });
+        }
+        let (tvalues, pvalues): (Vec<f64>, Vec<f64>) = if exact {
+            (vec![0.0; p], vec![1.0; p])
+        } else {
+            let t: Vec<f64> = params.iter().zip(&bse).map(|(b, s)| b / s).collect();
+            let pv = t.iter().map(|&t| t_two_sided_p(t, dfr)).collect();
+            (t, pv)
+        };
+        let conf_int = if exact {
+            check_level(cfg.conf_level)?;
+            params.iter().map(|&b| (b, b)).collect()
+        } else {
+            intervals(&params, &bse, dfr, cfg.conf_level)?
+        };
+        Ok(Coefficients {
+            scale,
+            cov,
+            params,
+            bse,
+            tvalues,
+            pvalues,
+            conf_int,
+        })
+    }
+}
+
+/// Goodness of fit: sums of squares, R², the overall F test and the likelihood.
+struct Goodness {
+    ess: f64,
+    centered_tss: f64,
+    uncentered_tss: f64,
+    r_squared: f64,
+    r_squared_adj: f64,
+    f_value: Option<f64>,
+    f_pvalue: Option<f64>,
+    llf: f64,
+    aic: f64,
+    bic: f64,
+}
+
+/// The degrees of freedom of a fit.
+#[derive(Clone, Copy)]
+struct Dof {
+    /// 1 when the model has a constant (explicit or implicit), else 0.
+    k_constant: usize,
+    /// `p − k_constant`.
+    df_model: usize,
+    /// `n − p`.
+    df_resid: usize,
+}
+
+impl Goodness {
+    /// TSS (centered with a constant, `Σ w(y − ȳ_w)²`, else `Σ y_w²`), ESS = TSS − SSR,
+    /// R² = 1 − SSR/TSS, adjusted R² = 1 − (n − k_c)/df_resid·(1 − R²),
+    /// F = (ESS/df_model)/s² on (df_model, df_resid), and the Gaussian log-likelihood
+    /// `−n/2·(ln 2π + ln(SSR/n) + 1) + ½Σ ln w` with AIC and BIC on `df_model + k_c`
+    /// parameters (exact fit: R² = 1, no F, llf = AIC = BIC = 0).
+    fn new(y: &DVector<f64>, wh: &Whitened, res: &Residuals, scale: f64, dof: Dof) -> Self {
+        let Dof {
+            k_constant,
+            df_model,
+            df_resid,
+        } = dof;
+        let (exact, ssr, weights) = (res.exact, res.ssr, &wh.weights);
+        let n = y.len();
+        let nf = n as f64;
+        let dfr = df_resid as f64;
+        let sum_w: f64 = weights.iter().sum();
+        let ybar_w = (0..n).map(|i| weights[i] * y[i]).sum::<f64>() / sum_w;
+        let centered_tss: f64 = (0..n).map(|i| weights[i] * (y[i] - ybar_w).powi(2)).sum();
+        let uncentered_tss: f64 = wh.yw.iter().map(|v| v * v).sum();
+        let tss = if k_constant == 1 {
+            centered_tss
+        } else {
+            uncentered_tss
+        };
+        let ess = tss - ssr;
+        let (r_squared, r_squared_adj) = if exact {
+            (1.0, 1.0)
+        } else {
+            let r2 = 1.0 - ssr / tss;
+            (r2, 1.0 - (nf - k_constant as f64) / dfr * (1.0 - r2))
+        };
+        let (f_value, f_pvalue) = if exact {
+            (None, None)
+        } else if df_model > 0 {
+            let f = (ess / df_model as f64) / scale;
+            (Some(f), Some(f_sf(f, df_model as f64, dfr)))
+        } else {
+            (None, None)
+        };
+        let sum_log_w: f64 = weights.iter().map(|v| v.ln()).sum();
+        let kp = (df_model + k_constant) as f64;
+        let (llf, aic, bic) = if exact {
+            (0.0, 0.0, 0.0)
+        } else {
+            let llf = -nf / 2.0 * ((2.0 * std::f64::consts::PI).ln() + (ssr / nf).ln() + 1.0)
+                + 0.5 * sum_log_w;
+            (llf, -2.0 * llf + 2.0 * kp, -2.0 * llf + nf.ln() * kp)
+        };
+        Goodness {
+            ess,
+            centered_tss,
+            uncentered_tss,
+            r_squared,
+            r_squared_adj,
+            f_value,
+            f_pvalue,
+            llf,
+            aic,
+            bic,
+        }
+    }
+}
+
+/// The influence diagnostics: leverage `hᵢᵢ = ‖Qᵢ‖²` always; the residual-based
+/// measures (all `None` for an exact fit) from [`influence_measures`].
+fn fit_influence(wh: &Whitened, sol: &QrSolution, res: &Residuals) -> Influence {
+    let (n, p) = wh.xw.shape();
     let nf = n as f64;
-    let dfr = df_resid as f64;
-    // An exact fit (ExactFit::ZeroVariance) has zero variance by definition.
-    let ssr = if exact { 0.0 } else { ssr };
-    let scale = ssr / dfr;
-    let resid_std_err = scale.sqrt();
-
-    let cov = &cov_unscaled * scale;
-    let bse: Vec<f64> = (0..p).map(|j| cov[(j, j)].sqrt()).collect();
-    let params: Vec<f64> = beta.iter().copied().collect();
-    if bse.iter().any(|b| !b.is_finite()) {
-        return Err(OlsError::Overflow {
-            what: "standard error",
-        });
-    }
-    if !exact && (!scale.is_normal() || bse.contains(&0.0)) {
-        // Residuals so small that the variance underflows to zero.
-        return Err(OlsError::Overflow {
-            what: "standard error (underflowed to zero)",
-        });
-    }
-    let (tvalues, pvalues): (Vec<f64>, Vec<f64>) = if exact {
-        (vec![0.0; p], vec![1.0; p])
-    } else {
-        let t: Vec<f64> = params.iter().zip(&bse).map(|(b, s)| b / s).collect();
-        let pv = t.iter().map(|&t| t_two_sided_p(t, dfr)).collect();
-        (t, pv)
-    };
-    let conf_int = if exact {
-        check_level(cfg.conf_level)?;
-        params.iter().map(|&b| (b, b)).collect()
-    } else {
-        intervals(&params, &bse, dfr, cfg.conf_level)?
-    };
-
-    let sum_w: f64 = weights.iter().sum();
-    let ybar_w = (0..n).map(|i| weights[i] * y[i]).sum::<f64>() / sum_w;
-    let centered_tss: f64 = (0..n).map(|i| weights[i] * (y[i] - ybar_w).powi(2)).sum();
-    let uncentered_tss: f64 = yw.iter().map(|v| v * v).sum();
-    let tss = if k_constant == 1 {
-        centered_tss
-    } else {
-        uncentered_tss
-    };
-    let ess = tss - ssr;
-    let (r_squared, r_squared_adj) = if exact {
-        (1.0, 1.0)
-    } else {
-        let r2 = 1.0 - ssr / tss;
-        (r2, 1.0 - (nf - k_constant as f64) / dfr * (1.0 - r2))
-    };
-    let (f_value, f_pvalue) = if exact {
-        (None, None)
-    } else if df_model > 0 {
-        let f = (ess / df_model as f64) / scale;
-        (Some(f), Some(f_sf(f, df_model as f64, dfr)))
-    } else {
-        (None, None)
-    };
-    let sum_log_w: f64 = weights.iter().map(|v| v.ln()).sum();
-    let kp = (df_model + k_constant) as f64;
-    let (llf, aic, bic) = if exact {
-        (0.0, 0.0, 0.0)
-    } else {
-        let llf = -nf / 2.0 * ((2.0 * std::f64::consts::PI).ln() + (ssr / nf).ln() + 1.0)
-            + 0.5 * sum_log_w;
-        (llf, -2.0 * llf + 2.0 * kp, -2.0 * llf + nf.ln() * kp)
-    };
-
+    let q = &sol.q;
     let leverage: Vec<f64> = (0..n).map(|i| q.row(i).norm_squared()).collect();
-    let influence = if exact {
+    if res.exact {
         Influence {
             leverage: leverage.clone(),
             resid_studentized_internal: vec![None; n],
@@ -785,9 +971,14 @@ fn fit_impl(
             outlier_bonf_p: vec![None; n],
         }
     } else {
-        influence_measures(&leverage, &wresid, ssr, &xw, &yw)
-    };
+        influence_measures(&leverage, &res.wresid, res.ssr, &wh.xw, &wh.yw)
+    }
+}
 
+/// The conditioning warnings: condition number above `cfg.cond_warn`, smallest
+/// eigenvalue of `X_wᵀX_w` below [`MIN_EIGENVALUE_WARN`].
+fn conditioning_warnings(spec: &Spectrum, cfg: &FitConfig) -> Vec<OlsWarning> {
+    let condition_number = spec.condition_number;
     let mut warnings = Vec::new();
     if condition_number > cfg.cond_warn {
         warnings.push(OlsWarning::IllConditioned {
@@ -795,15 +986,20 @@ fn fit_impl(
             threshold: cfg.cond_warn,
         });
     }
-    let min_eig = eigenvals[p - 1];
+    let min_eig = spec.eigenvals[spec.eigenvals.len() - 1];
     if min_eig < MIN_EIGENVALUE_WARN {
         warnings.push(OlsWarning::SmallEigenvalue {
             min_eigenvalue: min_eig,
             threshold: MIN_EIGENVALUE_WARN,
         });
     }
+    warnings
+}
 
-    let names: Vec<String> = if names.is_empty() {
+/// The given parameter names, or statsmodels' defaults: `const` for the constant
+/// column, `x1`, `x2`, … for the others.
+fn param_names(names: &[&str], p: usize, const_idx: Option<usize>) -> Vec<String> {
+    if names.is_empty() {
         (0..p)
             .map(|j| {
                 if const_idx == Some(j) {
@@ -815,48 +1011,75 @@ fn fit_impl(
             .collect()
     } else {
         names.iter().map(|s| (*s).to_string()).collect()
+    }
+}
+
+fn fit_impl(
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+    w: Option<&DVector<f64>>,
+    names: &[&str],
+    cfg: &FitConfig,
+) -> Result<LinearFit, OlsError> {
+    cfg.validate()?;
+    validate_inputs(x, y, w, names)?;
+    let (n, p) = x.shape();
+    let wh = Whitened::new(x, y, w)?;
+    let spec = Spectrum::of(&wh.xw)?;
+    let sol = QrSolution::solve(&wh.xw, &wh.yw, spec.rank)?;
+    let res = Residuals::new(x, y, &wh, &sol.beta, cfg)?;
+
+    let (k_constant, const_idx) = detect_constant(x);
+    let dof = Dof {
+        k_constant,
+        df_model: p - k_constant,
+        df_resid: n - p,
     };
+    let coef = Coefficients::new(&sol, &res, dof.df_resid as f64, cfg)?;
+    let gof = Goodness::new(y, &wh, &res, coef.scale, dof);
+    let influence = fit_influence(&wh, &sol, &res);
+    let warnings = conditioning_warnings(&spec, cfg);
 
     Ok(LinearFit {
-        names,
+        names: param_names(names, p, const_idx),
         nobs: n,
         k_params: p,
-        rank,
+        rank: spec.rank,
         k_constant,
         const_idx,
-        df_model,
-        df_resid,
+        df_model: dof.df_model,
+        df_resid: dof.df_resid,
         weighted: w.is_some(),
-        weights,
-        params,
-        bse,
-        tvalues,
-        pvalues,
+        weights: wh.weights,
+        params: coef.params,
+        bse: coef.bse,
+        tvalues: coef.tvalues,
+        pvalues: coef.pvalues,
         conf_level: cfg.conf_level,
-        conf_int,
-        cov_params: rows(&cov),
-        normalized_cov_params: rows(&cov_unscaled),
-        fitted: fitted.iter().copied().collect(),
-        resid: resid.iter().copied().collect(),
-        wresid,
-        ssr,
-        ess,
-        centered_tss,
-        uncentered_tss,
-        scale,
-        resid_std_err,
-        r_squared,
-        r_squared_adj,
-        f_value,
-        f_pvalue,
-        llf,
-        aic,
-        bic,
-        condition_number,
-        eigenvals,
+        conf_int: coef.conf_int,
+        cov_params: rows(&coef.cov),
+        normalized_cov_params: rows(&sol.cov_unscaled),
+        fitted: res.fitted.iter().copied().collect(),
+        resid: res.resid.iter().copied().collect(),
+        wresid: res.wresid,
+        ssr: res.ssr,
+        ess: gof.ess,
+        centered_tss: gof.centered_tss,
+        uncentered_tss: gof.uncentered_tss,
+        scale: coef.scale,
+        resid_std_err: coef.scale.sqrt(),
+        r_squared: gof.r_squared,
+        r_squared_adj: gof.r_squared_adj,
+        f_value: gof.f_value,
+        f_pvalue: gof.f_pvalue,
+        llf: gof.llf,
+        aic: gof.aic,
+        bic: gof.bic,
+        condition_number: spec.condition_number,
+        eigenvals: spec.eigenvals,
         influence,
         warnings,
-        exact,
+        exact: res.exact,
     })
 }
 
