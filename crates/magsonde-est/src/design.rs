@@ -1334,6 +1334,70 @@ pub fn predict_records(
     let angles: Vec<f64> = records.iter().map(|r| r.0).collect();
     check_angles(&angles)?;
     let _ = predict(cfg, &angles)?; // identifiability
+    check_record_errors(records, errors)?;
+    let n = records.len() as f64;
+    let x: Vec<f64> = angles.iter().map(|a| a.to_radians().cos()).collect();
+    let z: Vec<f64> = angles.iter().map(|a| a.to_radians().sin().abs()).collect();
+    let re = RecordErrors {
+        records,
+        errors,
+        n,
+        q: cfg.lsb * cfg.lsb / 12.0,
+    };
+    let (sin2, cos2) = cfg.mount_sin_cos();
+    let wz = slope_weights(&z, n);
+    let (se_sf_amp, bias_sf_amp) = re.combine(&wz, Line::Amplitude, cfg.field * sin2);
+    let (se_inflation_amplitude, df_amplitude) = re.inflation(&z, Line::Amplitude);
+    match cfg.geometry {
+        SensorGeometry::Orthogonal => {
+            let w = vec![1.0 / n; records.len()];
+            let (se_bias, bias_bias) = re.combine(&w, Line::Average, 1.0);
+            Ok(RecordPrediction {
+                se_bias,
+                se_sf_avg: None,
+                se_sf_amp,
+                bias_bias,
+                bias_sf_avg: None,
+                bias_sf_amp,
+                se_inflation_average: None,
+                se_inflation_amplitude,
+                df_average: None,
+                df_amplitude,
+            })
+        }
+        SensorGeometry::Inclined { .. } => {
+            let infl_avg = re.inflation(&x, Line::Average);
+            let wx = slope_weights(&x, n);
+            let (se_b, bias_b) = re.combine(&intercept_weights(&x, &wx, n), Line::Average, 1.0);
+            let (se_a, bias_a) = re.combine(&wx, Line::Average, cfg.field * cos2);
+            Ok(RecordPrediction {
+                se_bias: se_b,
+                se_sf_avg: Some(Predicted {
+                    value: se_a.value.abs(),
+                    error: se_a.error.abs(),
+                }),
+                se_sf_amp,
+                bias_bias: bias_b,
+                bias_sf_avg: Some(bias_a),
+                bias_sf_amp,
+                se_inflation_average: Some(infl_avg.0),
+                se_inflation_amplitude,
+                df_average: Some(infl_avg.1),
+                df_amplitude,
+            })
+        }
+    }
+}
+
+/// Every record names an error model that exists, and every model has finite
+/// sds ≥ 0 and finite mean errors.
+///
+/// # Errors
+/// [`DesignError::InvalidInput`] otherwise.
+fn check_record_errors(
+    records: &[(f64, usize)],
+    errors: &[RecordError],
+) -> Result<(), DesignError> {
     if let Some(&(_, k)) = records.iter().find(|r| r.1 >= errors.len()) {
         return Err(DesignError::InvalidInput(format!(
             "record error model {k} does not exist ({} models)",
@@ -1353,32 +1417,56 @@ pub fn predict_records(
             "record error models need finite sd >= 0 and finite mean errors".into(),
         ));
     }
-    let n = records.len() as f64;
-    let x: Vec<f64> = angles.iter().map(|a| a.to_radians().cos()).collect();
-    let z: Vec<f64> = angles.iter().map(|a| a.to_radians().sin().abs()).collect();
-    let q = cfg.lsb * cfg.lsb / 12.0;
-    let (sin2, cos2) = cfg.mount_sin_cos();
-    let slope_w = |v: &[f64]| -> Vec<f64> {
-        let m = v.iter().sum::<f64>() / n;
-        let sxx: f64 = v.iter().map(|a| (a - m).powi(2)).sum();
-        v.iter().map(|a| (a - m) / sxx).collect()
-    };
-    let intercept_w = |v: &[f64], w: &[f64]| -> Vec<f64> {
-        let m = v.iter().sum::<f64>() / n;
-        w.iter().map(|c| 1.0 / n - m * c).collect()
-    };
-    // Linear combination Σ wᵢ yᵢ of the averages (avg = true) or amplitudes.
-    let combine = |w: &[f64], avg: bool, scale: f64| -> (Predicted, Predicted) {
+    Ok(())
+}
+
+/// The slope's weights `wᵢ = (vᵢ − v̄)/Svv` of a line on regressor `v` (`n` records).
+fn slope_weights(v: &[f64], n: f64) -> Vec<f64> {
+    let m = v.iter().sum::<f64>() / n;
+    let sxx: f64 = v.iter().map(|a| (a - m).powi(2)).sum();
+    v.iter().map(|a| (a - m) / sxx).collect()
+}
+
+/// The intercept's weights `1/n − v̄·wᵢ` from the slope's weights `w`.
+fn intercept_weights(v: &[f64], w: &[f64], n: f64) -> Vec<f64> {
+    let m = v.iter().sum::<f64>() / n;
+    w.iter().map(|c| 1.0 / n - m * c).collect()
+}
+
+impl RecordError {
+    /// `(sd, mean error)` of one line's values.
+    fn of_line(&self, line: Line) -> (f64, f64) {
+        match line {
+            Line::Average => (self.sd_average, self.mean_error_average),
+            Line::Amplitude => (self.sd_amplitude, self.mean_error_amplitude),
+        }
+    }
+}
+
+/// The records of a design with their error models, for [`predict_records`].
+struct RecordErrors<'a> {
+    /// `(angle, error model)` per record.
+    records: &'a [(f64, usize)],
+    /// The error models.
+    errors: &'a [RecordError],
+    /// Number of records.
+    n: f64,
+    /// The quantization variance Δ²/12.
+    q: f64,
+}
+
+impl RecordErrors<'_> {
+    /// The predicted se and bias of the linear combination `θ̂ = Σ wᵢ yᵢ` of
+    /// one line's values, divided by `scale`:
+    /// `Var θ̂ = Σ wᵢ²(σᵢ² + Δ²/12)`, `E θ̂ − θ = Σ wᵢ mᵢ`, each with the error
+    /// propagated from its pilot (`Var σ̂² = 2σ⁴/(P − 1)`, `Var m̂ = σ²/P`).
+    fn combine(&self, w: &[f64], line: Line, scale: f64) -> (Predicted, Predicted) {
+        let (errors, q) = (self.errors, self.q);
         let k = errors.len();
         let (mut var, mut mean) = (0.0, 0.0);
         let (mut w2g, mut wg) = (vec![0.0; k], vec![0.0; k]);
-        for (wi, &(_, g)) in w.iter().zip(records) {
-            let e = &errors[g];
-            let (sd, m) = if avg {
-                (e.sd_average, e.mean_error_average)
-            } else {
-                (e.sd_amplitude, e.mean_error_amplitude)
-            };
+        for (wi, &(_, g)) in w.iter().zip(self.records) {
+            let (sd, m) = errors[g].of_line(line);
             var += wi * wi * (sd * sd + q);
             mean += wi * m;
             w2g[g] += wi * wi;
@@ -1389,7 +1477,7 @@ pub fn predict_records(
             if e.pilot_n < 2 {
                 continue;
             }
-            let sd = if avg { e.sd_average } else { e.sd_amplitude };
+            let sd = e.of_line(line).0;
             let p = e.pilot_n as f64;
             var_var += w2g[g].powi(2) * 2.0 * sd.powi(4) / (p - 1.0);
             var_mean += wg[g].powi(2) * sd * sd / p;
@@ -1410,24 +1498,25 @@ pub fn predict_records(
                 error: var_mean.sqrt() / scale,
             },
         )
-    };
-    // The residual sum of squares of a line on regressor v is the quadratic
-    // form RSS = yᵀPy, P = I − H, y ~ N(m, diag σ²):
-    //   E RSS = Σ Pᵢᵢσᵢ² + mᵀPm,  Var RSS = 2 Σᵢⱼ Pᵢⱼ²σᵢ²σⱼ² + 4 Σᵢ (Pm)ᵢ² σᵢ².
-    // Returns (E[s²]/Sxx over the true Var of the slope Σ wᵢ²σᵢ², and the
-    // Satterthwaite df 2 (E RSS)²/Var RSS of s²).
-    let inflation = |v: &[f64], avg: bool| -> (f64, f64) {
+    }
+
+    /// The se inflation and Satterthwaite df of a line on regressor `v`.
+    ///
+    /// The residual sum of squares of a line on regressor v is the quadratic
+    /// form RSS = yᵀPy, P = I − H, y ~ N(m, diag σ²):
+    ///   E RSS = Σ Pᵢᵢσᵢ² + mᵀPm,  Var RSS = 2 Σᵢⱼ Pᵢⱼ²σᵢ²σⱼ² + 4 Σᵢ (Pm)ᵢ² σᵢ².
+    /// Returns (E[s²]/Sxx over the true Var of the slope Σ wᵢ²σᵢ², and the
+    /// Satterthwaite df 2 (E RSS)²/Var RSS of s²).
+    fn inflation(&self, v: &[f64], line: Line) -> (f64, f64) {
+        let n = self.n;
         let m = v.iter().sum::<f64>() / n;
         let sxx: f64 = v.iter().map(|a| (a - m).powi(2)).sum();
-        let (sd, me): (Vec<f64>, Vec<f64>) = records
+        let (sd, me): (Vec<f64>, Vec<f64>) = self
+            .records
             .iter()
             .map(|&(_, g)| {
-                let e = &errors[g];
-                if avg {
-                    ((e.sd_average.powi(2) + q).sqrt(), e.mean_error_average)
-                } else {
-                    ((e.sd_amplitude.powi(2) + q).sqrt(), e.mean_error_amplitude)
-                }
+                let (sd, me) = self.errors[g].of_line(line);
+                ((sd.powi(2) + self.q).sqrt(), me)
             })
             .unzip();
         let mm = me.iter().sum::<f64>() / n;
@@ -1465,64 +1554,30 @@ pub fn predict_records(
             .zip(&me)
             .map(|(a, b)| b - mm - beta * (a - m))
             .collect();
-        let mut var_rss = 0.0;
-        for i in 0..v.len() {
-            let (ci, si2) = (v[i] - m, sd[i] * sd[i]);
-            for j in 0..v.len() {
-                let pij = f64::from(u8::from(i == j)) - 1.0 / n - ci * (v[j] - m) / sxx;
-                var_rss += 2.0 * pij * pij * si2 * sd[j] * sd[j];
-            }
-            var_rss += 4.0 * pm[i] * pm[i] * si2;
-        }
+        let var_rss = rss_variance(v, (m, sxx), &sd, &pm, n);
         let df = if var_rss > 0.0 {
             2.0 * e_rss * e_rss / var_rss
         } else {
             n - 2.0
         };
         (k, df)
-    };
-    let wz = slope_w(&z);
-    let (se_sf_amp, bias_sf_amp) = combine(&wz, false, cfg.field * sin2);
-    let (se_inflation_amplitude, df_amplitude) = inflation(&z, false);
-    match cfg.geometry {
-        SensorGeometry::Orthogonal => {
-            let w = vec![1.0 / n; records.len()];
-            let (se_bias, bias_bias) = combine(&w, true, 1.0);
-            Ok(RecordPrediction {
-                se_bias,
-                se_sf_avg: None,
-                se_sf_amp,
-                bias_bias,
-                bias_sf_avg: None,
-                bias_sf_amp,
-                se_inflation_average: None,
-                se_inflation_amplitude,
-                df_average: None,
-                df_amplitude,
-            })
-        }
-        SensorGeometry::Inclined { .. } => {
-            let infl_avg = inflation(&x, true);
-            let wx = slope_w(&x);
-            let (se_b, bias_b) = combine(&intercept_w(&x, &wx), true, 1.0);
-            let (se_a, bias_a) = combine(&wx, true, cfg.field * cos2);
-            Ok(RecordPrediction {
-                se_bias: se_b,
-                se_sf_avg: Some(Predicted {
-                    value: se_a.value.abs(),
-                    error: se_a.error.abs(),
-                }),
-                se_sf_amp,
-                bias_bias: bias_b,
-                bias_sf_avg: Some(bias_a),
-                bias_sf_amp,
-                se_inflation_average: Some(infl_avg.0),
-                se_inflation_amplitude,
-                df_average: Some(infl_avg.1),
-                df_amplitude,
-            })
-        }
     }
+}
+
+/// `Var RSS = 2 Σᵢⱼ Pᵢⱼ²σᵢ²σⱼ² + 4 Σᵢ (Pm)ᵢ² σᵢ²` of a line on regressor `v`
+/// (mean `m`, `Svv = sxx`), with `Pᵢⱼ = δᵢⱼ − 1/n − (vᵢ − v̄)(vⱼ − v̄)/Svv`, the
+/// record sds `sd` and the lack-of-fit residuals `pm` of the mean errors.
+fn rss_variance(v: &[f64], (m, sxx): (f64, f64), sd: &[f64], pm: &[f64], n: f64) -> f64 {
+    let mut var_rss = 0.0;
+    for i in 0..v.len() {
+        let (ci, si2) = (v[i] - m, sd[i] * sd[i]);
+        for j in 0..v.len() {
+            let pij = f64::from(u8::from(i == j)) - 1.0 / n - ci * (v[j] - m) / sxx;
+            var_rss += 2.0 * pij * pij * si2 * sd[j] * sd[j];
+        }
+        var_rss += 4.0 * pm[i] * pm[i] * si2;
+    }
+    var_rss
 }
 
 /// Per-sample noise of a time-series record, for [`record_sd_theory`].
