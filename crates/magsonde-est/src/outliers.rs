@@ -78,7 +78,9 @@ use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 use thiserror::Error;
 
-use crate::ols::{FitConfig, LinearFit, OlsError, PERFECT_FIT_RTOL, fit_ols, line_design};
+use crate::ols::{
+    FitConfig, Influence, LinearFit, OlsError, PERFECT_FIT_RTOL, fit_ols, line_design,
+};
 
 /// Default significance level of the iterative Bonferroni test.
 pub const DEFAULT_BONFERRONI_ALPHA: f64 = 0.05;
@@ -694,7 +696,6 @@ pub fn apply_policy_with(
     policy.validate()?;
     let before = fit_stage(x, y, names, cfg, || "fit of all observations".to_string())?;
     let n = before.nobs;
-    let p = before.k_params;
     let mut out = PolicyOutcome {
         policy: policy.clone(),
         policy_label: policy.to_string(),
@@ -707,153 +708,205 @@ pub fn apply_policy_with(
         steps: Vec::new(),
         stop: None,
     };
+    let model = Model { x, y, names, cfg };
     match policy {
         OutlierPolicy::None => {}
-        OutlierPolicy::Manual(obs) => {
-            let mut seen = vec![false; n];
-            for &o in obs {
-                if o == 0 || o > n {
-                    return Err(OutlierError::ObservationOutOfRange { obs: o, nobs: n });
-                }
-                if seen[o - 1] {
-                    return Err(OutlierError::DuplicateObservation { obs: o });
-                }
-                seen[o - 1] = true;
-            }
-            if n - obs.len() <= p {
-                return Err(OutlierError::TooFewRemaining {
-                    removed: obs.len(),
-                    nobs: n,
-                    params: p,
-                });
-            }
-            let inf = &out.before.influence;
-            for &o in obs {
-                out.removed.push(Removal {
-                    obs: o,
-                    reason: format!("removed manually (observation {o} of {n})"),
-                    statistic: inf.resid_studentized_external[o - 1],
-                    p_adjusted: inf.outlier_bonf_p[o - 1],
-                });
-                out.weights[o - 1] = 0.0;
-            }
-            let keep: Vec<usize> = (0..n).filter(|&i| !seen[i]).collect();
-            let (xs, ys) = subset(x, y, &keep);
-            let after = fit_stage(&xs, &ys, names, cfg, || {
-                format!("refit without observations {}", list(obs))
-            })?;
-            out.kept = keep.iter().map(|i| i + 1).collect();
-            out.after = AfterFit::Linear(after);
-        }
-        OutlierPolicy::Bonferroni { alpha } => {
-            let alpha = *alpha;
-            let mut keep: Vec<usize> = (0..n).collect();
-            let mut current = out.before.clone();
-            loop {
-                let inf = &current.influence;
-                // Most extreme defined externally studentized residual (first on ties).
-                let mut best: Option<(usize, f64)> = None;
-                for (k, t) in inf.resid_studentized_external.iter().enumerate() {
-                    if let Some(t) = *t
-                        && best.is_none_or(|(_, b)| t.abs() > b.abs())
-                    {
-                        best = Some((k, t));
-                    }
-                }
-                let (k, t) = match best {
-                    Some(b) if inf.outlier_bonf_p[b.0].is_some() => b,
-                    _ => {
-                        out.stop = Some(StopReason::TooFewObservations);
-                        break;
-                    }
-                };
-                let p_adj = inf.outlier_bonf_p[k].unwrap_or(1.0);
-                let unadj = inf.outlier_unadj_p[k].unwrap_or(1.0);
-                let obs = keep[k] + 1;
-                let m = keep.len();
-                let removed = p_adj < alpha;
-                out.steps.push(BonferroniStep {
-                    step: out.steps.len() + 1,
-                    nobs: m,
-                    obs,
-                    student_resid: t,
-                    unadj_p: unadj,
-                    p_adjusted: p_adj,
-                    alpha,
-                    removed,
-                });
-                if !removed {
-                    out.stop = Some(StopReason::NoneSignificant);
-                    break;
-                }
-                out.removed.push(Removal {
-                    obs,
-                    reason: format!(
-                        "Bonferroni outlier test, step {}: |t| = {:.4} is the largest externally \
-                         studentized residual of {m} observations; adjusted p = {p_adj:.4e} < α = {alpha}",
-                        out.steps.len(),
-                        t.abs()
-                    ),
-                    statistic: Some(t),
-                    p_adjusted: Some(p_adj),
-                });
-                out.weights[obs - 1] = 0.0;
-                keep.remove(k);
-                let (xs, ys) = subset(x, y, &keep);
-                let removed_so_far: Vec<usize> = out.removed.iter().map(|r| r.obs).collect();
-                current = fit_stage(&xs, &ys, names, cfg, || {
-                    format!(
-                        "Bonferroni refit without observations {}",
-                        list(&removed_so_far)
-                    )
-                })?;
-            }
-            out.kept = keep.iter().map(|i| i + 1).collect();
-            out.after = AfterFit::Linear(current);
-        }
+        OutlierPolicy::Manual(obs) => apply_manual(&model, obs, &mut out)?,
+        OutlierPolicy::Bonferroni { alpha } => apply_bonferroni(&model, *alpha, &mut out)?,
         OutlierPolicy::Huber { c } | OutlierPolicy::Tukey { c } => {
             let norm = match policy {
                 OutlierPolicy::Huber { .. } => RobustNorm::Huber { c: *c },
                 _ => RobustNorm::Tukey { c: *c },
             };
-            let rf = robust_from_ols(
-                x,
-                y,
-                &out.before,
-                norm,
-                &robust.config,
-                robust.on_max_iter,
-                cfg,
-            )?;
-            for (i, (&w, &z)) in rf.weights.iter().zip(&rf.sresid).enumerate() {
-                if w < 1.0 {
-                    let reason = match norm {
-                        RobustNorm::Huber { c } => format!(
-                            "Huber weight c/|z| = {w:.4} (|z| = {:.4} > c = {c}, z = residual / MAD scale)",
-                            z.abs()
-                        ),
-                        RobustNorm::Tukey { c } if w == 0.0 => format!(
-                            "rejected by Tukey bisquare: |z| = {:.4} > c = {c} (z = residual / MAD scale)",
-                            z.abs()
-                        ),
-                        RobustNorm::Tukey { c } => format!(
-                            "Tukey bisquare weight (1 - (z/c)^2)^2 = {w:.4} (|z| = {:.4}, c = {c})",
-                            z.abs()
-                        ),
-                    };
-                    out.downweighted.push(Downweight {
-                        obs: i + 1,
-                        weight: w,
-                        scaled_resid: z,
-                        reason,
-                    });
-                }
-            }
-            out.weights.clone_from(&rf.weights);
-            out.after = AfterFit::Robust(rf);
+            apply_robust(&model, norm, robust, &mut out)?;
         }
     }
     Ok(out)
+}
+
+/// The model a policy is applied to: `y = Xβ + ε` with its parameter names and
+/// fit configuration.
+#[derive(Clone, Copy)]
+struct Model<'a> {
+    x: &'a DMatrix<f64>,
+    y: &'a DVector<f64>,
+    names: &'a [&'a str],
+    cfg: &'a FitConfig,
+}
+
+/// [`OutlierPolicy::Manual`]: check the observation numbers, remove them and refit.
+///
+/// # Errors
+/// An observation out of range or given twice, too few remaining, or the refit.
+fn apply_manual(m: &Model, obs: &[usize], out: &mut PolicyOutcome) -> Result<(), OutlierError> {
+    let n = out.before.nobs;
+    let p = out.before.k_params;
+    let mut seen = vec![false; n];
+    for &o in obs {
+        if o == 0 || o > n {
+            return Err(OutlierError::ObservationOutOfRange { obs: o, nobs: n });
+        }
+        if seen[o - 1] {
+            return Err(OutlierError::DuplicateObservation { obs: o });
+        }
+        seen[o - 1] = true;
+    }
+    if n - obs.len() <= p {
+        return Err(OutlierError::TooFewRemaining {
+            removed: obs.len(),
+            nobs: n,
+            params: p,
+        });
+    }
+    let inf = &out.before.influence;
+    for &o in obs {
+        out.removed.push(Removal {
+            obs: o,
+            reason: format!("removed manually (observation {o} of {n})"),
+            statistic: inf.resid_studentized_external[o - 1],
+            p_adjusted: inf.outlier_bonf_p[o - 1],
+        });
+        out.weights[o - 1] = 0.0;
+    }
+    let keep: Vec<usize> = (0..n).filter(|&i| !seen[i]).collect();
+    let (xs, ys) = subset(m.x, m.y, &keep);
+    let after = fit_stage(&xs, &ys, m.names, m.cfg, || {
+        format!("refit without observations {}", list(obs))
+    })?;
+    out.kept = keep.iter().map(|i| i + 1).collect();
+    out.after = AfterFit::Linear(after);
+    Ok(())
+}
+
+/// The index and value of the most extreme defined externally studentized
+/// residual (first on ties).
+fn most_extreme(inf: &Influence) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for (k, t) in inf.resid_studentized_external.iter().enumerate() {
+        if let Some(t) = *t
+            && best.is_none_or(|(_, b)| t.abs() > b.abs())
+        {
+            best = Some((k, t));
+        }
+    }
+    best
+}
+
+/// [`OutlierPolicy::Bonferroni`]: remove the most extreme observation while its
+/// Bonferroni-adjusted p-value is below `alpha`, refitting after each removal.
+///
+/// # Errors
+/// A refit.
+fn apply_bonferroni(m: &Model, alpha: f64, out: &mut PolicyOutcome) -> Result<(), OutlierError> {
+    let n = out.before.nobs;
+    let mut keep: Vec<usize> = (0..n).collect();
+    let mut current = out.before.clone();
+    loop {
+        let inf = &current.influence;
+        let (k, t) = match most_extreme(inf) {
+            Some(b) if inf.outlier_bonf_p[b.0].is_some() => b,
+            _ => {
+                out.stop = Some(StopReason::TooFewObservations);
+                break;
+            }
+        };
+        let p_adj = inf.outlier_bonf_p[k].unwrap_or(1.0);
+        let unadj = inf.outlier_unadj_p[k].unwrap_or(1.0);
+        let obs = keep[k] + 1;
+        let nobs = keep.len();
+        let removed = p_adj < alpha;
+        out.steps.push(BonferroniStep {
+            step: out.steps.len() + 1,
+            nobs,
+            obs,
+            student_resid: t,
+            unadj_p: unadj,
+            p_adjusted: p_adj,
+            alpha,
+            removed,
+        });
+        if !removed {
+            out.stop = Some(StopReason::NoneSignificant);
+            break;
+        }
+        out.removed.push(Removal {
+            obs,
+            reason: format!(
+                "Bonferroni outlier test, step {}: |t| = {:.4} is the largest externally \
+                 studentized residual of {nobs} observations; adjusted p = {p_adj:.4e} < α = {alpha}",
+                out.steps.len(),
+                t.abs()
+            ),
+            statistic: Some(t),
+            p_adjusted: Some(p_adj),
+        });
+        out.weights[obs - 1] = 0.0;
+        keep.remove(k);
+        let (xs, ys) = subset(m.x, m.y, &keep);
+        let removed_so_far: Vec<usize> = out.removed.iter().map(|r| r.obs).collect();
+        current = fit_stage(&xs, &ys, m.names, m.cfg, || {
+            format!(
+                "Bonferroni refit without observations {}",
+                list(&removed_so_far)
+            )
+        })?;
+    }
+    out.kept = keep.iter().map(|i| i + 1).collect();
+    out.after = AfterFit::Linear(current);
+    Ok(())
+}
+
+/// [`OutlierPolicy::Huber`] or [`OutlierPolicy::Tukey`]: the robust IRLS fit
+/// from the OLS start, recording every observation with weight below 1.
+///
+/// # Errors
+/// The robust fit.
+fn apply_robust(
+    m: &Model,
+    norm: RobustNorm,
+    robust: &RobustOptions,
+    out: &mut PolicyOutcome,
+) -> Result<(), OutlierError> {
+    let rf = robust_from_ols(
+        m.x,
+        m.y,
+        &out.before,
+        norm,
+        &robust.config,
+        robust.on_max_iter,
+        m.cfg,
+    )?;
+    for (i, (&w, &z)) in rf.weights.iter().zip(&rf.sresid).enumerate() {
+        if w < 1.0 {
+            out.downweighted.push(Downweight {
+                obs: i + 1,
+                weight: w,
+                scaled_resid: z,
+                reason: downweight_reason(norm, w, z),
+            });
+        }
+    }
+    out.weights.clone_from(&rf.weights);
+    out.after = AfterFit::Robust(rf);
+    Ok(())
+}
+
+/// Why an observation has robust weight `w` < 1 at scaled residual `z`.
+fn downweight_reason(norm: RobustNorm, w: f64, z: f64) -> String {
+    match norm {
+        RobustNorm::Huber { c } => format!(
+            "Huber weight c/|z| = {w:.4} (|z| = {:.4} > c = {c}, z = residual / MAD scale)",
+            z.abs()
+        ),
+        RobustNorm::Tukey { c } if w == 0.0 => format!(
+            "rejected by Tukey bisquare: |z| = {:.4} > c = {c} (z = residual / MAD scale)",
+            z.abs()
+        ),
+        RobustNorm::Tukey { c } => format!(
+            "Tukey bisquare weight (1 - (z/c)^2)^2 = {w:.4} (|z| = {:.4}, c = {c})",
+            z.abs()
+        ),
+    }
 }
 
 /// [`apply_policy`] for the straight line `y = b + m·x` (names `"const"`, `"x"`).
@@ -972,15 +1025,11 @@ fn wls_step(
     Ok((beta, resid, wvar))
 }
 
-fn robust_from_ols(
-    x: &DMatrix<f64>,
-    y: &DVector<f64>,
-    ols: &LinearFit,
-    norm: RobustNorm,
-    rcfg: &RobustConfig,
-    on_max_iter: OnMaxIter,
-    cfg: &FitConfig,
-) -> Result<RobustFit, OutlierError> {
+/// The tuning constant and the IRLS controls are usable.
+///
+/// # Errors
+/// [`OutlierError::InvalidTuning`], [`OutlierError::InvalidRobustConfig`].
+fn check_robust_config(norm: RobustNorm, rcfg: &RobustConfig) -> Result<(), OutlierError> {
     let c = norm.c();
     if !(c.is_finite() && c > 0.0) {
         return Err(OutlierError::InvalidTuning { c });
@@ -997,7 +1046,38 @@ fn robust_from_ols(
             rcfg.tol
         )));
     }
-    let (n, p) = x.shape();
+    Ok(())
+}
+
+/// Where the IRLS iteration stopped.
+struct Irls {
+    beta: DVector<f64>,
+    resid: Vec<f64>,
+    /// MAD scale of the last residuals.
+    scale: f64,
+    /// The weights of the last step.
+    weights: Vec<f64>,
+    /// Deviance `Σ ρ(e/σ_w)` per iteration, the OLS start first.
+    history: Vec<f64>,
+    iteration: usize,
+    converged: bool,
+}
+
+/// Iteratively reweighted least squares from the OLS fit `ols`: weights
+/// `w(e/s)` with the MAD scale `s`, until the deviance changes by at most
+/// `rcfg.tol` (or `rcfg.maxiter` iterations, an error unless `on_max_iter` says
+/// otherwise).
+///
+/// # Errors
+/// A zero scale, rank loss under the weights, a non-finite deviance, non-convergence.
+fn irls(
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+    ols: &LinearFit,
+    norm: RobustNorm,
+    rcfg: &RobustConfig,
+    on_max_iter: OnMaxIter,
+) -> Result<Irls, OutlierError> {
     let deviance =
         |resid: &[f64], wvar: f64| -> f64 { resid.iter().map(|e| norm.rho(e / wvar)).sum() };
     // a scale at rounding level relative to the data counts as zero
@@ -1050,11 +1130,30 @@ fn robust_from_ols(
     if scale.is_nan() || scale <= zero_scale {
         return Err(OutlierError::ZeroScale { iteration });
     }
+    Ok(Irls {
+        beta,
+        resid,
+        scale,
+        weights,
+        history,
+        iteration,
+        converged,
+    })
+}
 
-    let nf = n as f64;
-    let df_resid = n - p;
-    let df_model = p - 1;
-    let sresid: Vec<f64> = resid.iter().map(|e| e / scale).collect();
+/// The factor of Huber's H1 covariance `K²·(Σψ(z)²·s²/df_resid)/m²·(XᵀX)⁻¹`,
+/// `m = mean ψ'(z)`, `K = 1 + (df_model + 1)/n·Var ψ'(z)/m²`, for the scaled
+/// residuals `sresid` and the scale `s`.
+///
+/// # Errors
+/// [`OutlierError::Degenerate`] when `m ≤ 0`.
+fn h1_factor(
+    norm: RobustNorm,
+    sresid: &[f64],
+    scale: f64,
+    (df_model, df_resid): (usize, usize),
+) -> Result<f64, OutlierError> {
+    let nf = sresid.len() as f64;
     let dpsi: Vec<f64> = sresid.iter().map(|&z| norm.psi_deriv(z)).collect();
     let m = dpsi.iter().sum::<f64>() / nf;
     if m.is_nan() || m <= 0.0 {
@@ -1065,13 +1164,32 @@ fn robust_from_ols(
     let var_dpsi = dpsi.iter().map(|d| (d - m).powi(2)).sum::<f64>() / nf;
     let k = 1.0 + (df_model as f64 + 1.0) / nf * var_dpsi / (m * m);
     let ss_psi: f64 = sresid.iter().map(|&z| norm.psi(z).powi(2)).sum();
-    let factor = k * k * (ss_psi * scale * scale / df_resid as f64) / (m * m);
+    Ok(k * k * (ss_psi * scale * scale / df_resid as f64) / (m * m))
+}
+
+fn robust_from_ols(
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+    ols: &LinearFit,
+    norm: RobustNorm,
+    rcfg: &RobustConfig,
+    on_max_iter: OnMaxIter,
+    cfg: &FitConfig,
+) -> Result<RobustFit, OutlierError> {
+    check_robust_config(norm, rcfg)?;
+    let (n, p) = x.shape();
+    let it = irls(x, y, ols, norm, rcfg, on_max_iter)?;
+    let scale = it.scale;
+    let df_resid = n - p;
+    let df_model = p - 1;
+    let sresid: Vec<f64> = it.resid.iter().map(|e| e / scale).collect();
+    let factor = h1_factor(norm, &sresid, scale, (df_model, df_resid))?;
     let cov: Vec<Vec<f64>> = ols
         .normalized_cov_params
         .iter()
         .map(|row| row.iter().map(|v| v * factor).collect())
         .collect();
-    let params: Vec<f64> = beta.iter().copied().collect();
+    let params: Vec<f64> = it.beta.iter().copied().collect();
     let bse: Vec<f64> = (0..p).map(|j| cov[j][j].sqrt()).collect();
     let tvalues: Vec<f64> = params.iter().zip(&bse).map(|(b, s)| b / s).collect();
     let std_normal = Normal::standard();
@@ -1085,7 +1203,7 @@ fn robust_from_ols(
         .zip(&bse)
         .map(|(b, s)| (b - zq * s, b + zq * s))
         .collect();
-    let fitted: Vec<f64> = (x * &beta).iter().copied().collect();
+    let fitted: Vec<f64> = (x * &it.beta).iter().copied().collect();
     Ok(RobustFit {
         norm,
         names: ols.names.clone(),
@@ -1100,13 +1218,13 @@ fn robust_from_ols(
         conf_int,
         cov_params: cov,
         scale,
-        weights,
+        weights: it.weights,
         fitted,
-        resid,
+        resid: it.resid,
         sresid,
-        iterations: iteration,
-        converged,
-        deviance_history: history,
+        iterations: it.iteration,
+        converged: it.converged,
+        deviance_history: it.history,
     })
 }
 
