@@ -1080,6 +1080,11 @@ fn wrap_deg(x: f64) -> f64 {
     if w <= -180.0 { w + 360.0 } else { w }
 }
 
+/// One fitted model's named parameters, in report order.
+type ParamList = Vec<(&'static str, Param)>;
+
+/// The reported [`ModelFit`] of a raw fit: χ², information criteria (AIC, AICc,
+/// BIC), the named parameters with their intervals at `cfg.conf_level`, and the curve.
 fn build_fit(obs: &Obs, spec: &Spec, raw: &RawFit, cfg: &RateModelConfig) -> ModelFit {
     let z = std_normal().inverse_cdf(0.5 + cfg.conf_level / 2.0);
     let n_obs = obs.n_obs(spec);
@@ -1091,80 +1096,14 @@ fn build_fit(obs: &Obs, spec: &Spec, raw: &RawFit, cfg: &RateModelConfig) -> Mod
     let bic = chi2 + k as f64 * (n_obs as f64).ln();
     let mut params = Vec::new();
     let th = &raw.th;
-    let t2 = cfg.nominal_mount_deg.to_radians().tan();
-    let mount = |r: f64| (r * t2).atan().to_degrees();
     if spec.scaled && spec.use_gain {
-        let se = se_of(raw, P::C);
-        let name = if spec.shape == Shape::Flat {
-            "ratio"
-        } else {
-            "scale"
-        };
-        let p = Param::wald(th.c, se, z);
-        params.push((name, p));
-        // Implied mount angle θ₂′ = atan(c tan θ₂), interval mapped (monotone).
-        let dm = t2 / (1.0 + th.c * th.c * t2 * t2);
-        let m = Param {
-            estimate: Some(mount(th.c)),
-            std_err: se.map(|s| (s * dm).abs().to_degrees()),
-            ci: match p.ci {
-                [Some(a), Some(b)] => {
-                    let (ma, mb) = (mount(a), mount(b));
-                    [Some(ma.min(mb)), Some(ma.max(mb))]
-                }
-                _ => [None, None],
-            },
-            one_sided: false,
-            fixed: false,
-        };
-        params.push(("mount_deg", m));
+        push_scale_params(&mut params, spec, raw, cfg.nominal_mount_deg, z);
     }
     if spec.shape != Shape::Flat {
-        let (glo, ghi, one_sided) = g_interval(obs, spec, raw, cfg.conf_level, 1.0);
-        let se_g = se_of(raw, P::G);
-        let p = Param {
-            estimate: (!raw.at_bound && th.g > 0.0).then(|| 1.0 / th.g),
-            std_err: if raw.at_bound {
-                None
-            } else {
-                se_g.map(|s| s / (th.g * th.g))
-            },
-            ci: [
-                Some(if ghi.is_finite() { 1.0 / ghi } else { 0.0 }),
-                (glo > 0.0).then(|| 1.0 / glo),
-            ],
-            one_sided,
-            fixed: false,
-        };
-        params.push(("cutoff_hz", p));
-        if spec.shape == Shape::Second {
-            let zeta_at_limit =
-                th.zeta <= ZETA_MIN * (1.0 + 1e-9) || th.zeta >= ZETA_MAX * (1.0 - 1e-9);
-            if spec.free_zeta && !raw.at_bound && !zeta_at_limit {
-                params.push(("damping", Param::wald(th.zeta, se_of(raw, P::Zeta), z)));
-            } else if spec.free_zeta && zeta_at_limit {
-                // At the edge of the searched range [0.05, 5]: no standard error.
-                params.push(("damping", Param::wald(th.zeta, None, z)));
-            } else {
-                params.push(("damping", Param::fixed(th.zeta)));
-            }
-        }
+        push_rolloff_params(&mut params, obs, spec, raw, cfg.conf_level, z);
     }
     if obs.phase_used(spec) {
-        if obs.free_phase0(spec) {
-            let se = se_of(raw, P::Phi0).map(f64::to_degrees);
-            params.push((
-                "phase_offset_deg",
-                Param::wald(wrap_deg(th.phi0.to_degrees()), se, z),
-            ));
-        } else {
-            params.push(("phase_offset_deg", Param::fixed(th.phi0.to_degrees())));
-        }
-        if obs.free_tau(spec) {
-            params.push(("latency_s", Param::wald(th.tau, se_of(raw, P::Tau), z)));
-        } else {
-            params.push(("latency_s", Param::fixed(th.tau)));
-        }
+        push_phase_params(&mut params, obs, spec, raw, z);
     }
     ModelFit {
         name: spec.name,
@@ -1188,6 +1127,109 @@ fn build_fit(obs: &Obs, spec: &Spec, raw: &RawFit, cfg: &RateModelConfig) -> Mod
             phase_offset_rad: th.phi0,
             latency_s: th.tau,
         },
+    }
+}
+
+/// The scale `c` (`ratio` for the constant, else `scale`) with its Wald interval
+/// at quantile `z`, and the implied mount angle θ₂′ = atan(c tan θ₂) for the
+/// nominal θ₂ (`mount_deg`), its interval mapped (monotone) and its se by the
+/// delta method.
+fn push_scale_params(
+    params: &mut ParamList,
+    spec: &Spec,
+    raw: &RawFit,
+    nominal_mount_deg: f64,
+    z: f64,
+) {
+    let th = &raw.th;
+    let t2 = nominal_mount_deg.to_radians().tan();
+    let mount = |r: f64| (r * t2).atan().to_degrees();
+    let se = se_of(raw, P::C);
+    let name = if spec.shape == Shape::Flat {
+        "ratio"
+    } else {
+        "scale"
+    };
+    let p = Param::wald(th.c, se, z);
+    params.push((name, p));
+    // Implied mount angle θ₂′ = atan(c tan θ₂), interval mapped (monotone).
+    let dm = t2 / (1.0 + th.c * th.c * t2 * t2);
+    let m = Param {
+        estimate: Some(mount(th.c)),
+        std_err: se.map(|s| (s * dm).abs().to_degrees()),
+        ci: match p.ci {
+            [Some(a), Some(b)] => {
+                let (ma, mb) = (mount(a), mount(b));
+                [Some(ma.min(mb)), Some(ma.max(mb))]
+            }
+            _ => [None, None],
+        },
+        one_sided: false,
+        fixed: false,
+    };
+    params.push(("mount_deg", m));
+}
+
+/// The cutoff `fc = 1/g` (se `se_g/g²`, the profile interval in g mapped to fc)
+/// and, for the second order, the damping (free with a Wald interval, at a
+/// limit of the searched range without se, or fixed).
+fn push_rolloff_params(
+    params: &mut ParamList,
+    obs: &Obs,
+    spec: &Spec,
+    raw: &RawFit,
+    conf_level: f64,
+    z: f64,
+) {
+    let th = &raw.th;
+    let (glo, ghi, one_sided) = g_interval(obs, spec, raw, conf_level, 1.0);
+    let se_g = se_of(raw, P::G);
+    let p = Param {
+        estimate: (!raw.at_bound && th.g > 0.0).then(|| 1.0 / th.g),
+        std_err: if raw.at_bound {
+            None
+        } else {
+            se_g.map(|s| s / (th.g * th.g))
+        },
+        ci: [
+            Some(if ghi.is_finite() { 1.0 / ghi } else { 0.0 }),
+            (glo > 0.0).then(|| 1.0 / glo),
+        ],
+        one_sided,
+        fixed: false,
+    };
+    params.push(("cutoff_hz", p));
+    if spec.shape == Shape::Second {
+        let zeta_at_limit =
+            th.zeta <= ZETA_MIN * (1.0 + 1e-9) || th.zeta >= ZETA_MAX * (1.0 - 1e-9);
+        if spec.free_zeta && !raw.at_bound && !zeta_at_limit {
+            params.push(("damping", Param::wald(th.zeta, se_of(raw, P::Zeta), z)));
+        } else if spec.free_zeta && zeta_at_limit {
+            // At the edge of the searched range [0.05, 5]: no standard error.
+            params.push(("damping", Param::wald(th.zeta, None, z)));
+        } else {
+            params.push(("damping", Param::fixed(th.zeta)));
+        }
+    }
+}
+
+/// The phase offset (degrees, wrapped) and the latency, each free with a Wald
+/// interval at quantile `z` or fixed.
+fn push_phase_params(params: &mut ParamList, obs: &Obs, spec: &Spec, raw: &RawFit, z: f64) {
+    let th = &raw.th;
+    if obs.free_phase0(spec) {
+        let se = se_of(raw, P::Phi0).map(f64::to_degrees);
+        params.push((
+            "phase_offset_deg",
+            Param::wald(wrap_deg(th.phi0.to_degrees()), se, z),
+        ));
+    } else {
+        params.push(("phase_offset_deg", Param::fixed(th.phi0.to_degrees())));
+    }
+    if obs.free_tau(spec) {
+        params.push(("latency_s", Param::wald(th.tau, se_of(raw, P::Tau), z)));
+    } else {
+        params.push(("latency_s", Param::fixed(th.tau)));
     }
 }
 
@@ -1390,92 +1432,125 @@ fn fmt_fc(p: Option<&Param>) -> String {
     }
 }
 
-/// The verdict rule of the module docs at scale `s2`.
-fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdict {
-    let rescaled = s2 != 1.0;
-    let undecided = |reason: String, lrt| Verdict {
-        explanation: Explanation::Undecided,
-        model: None,
-        reason,
-        evidence: None,
-        rescaled,
-        lrt,
-    };
+/// What the verdict rule of the module docs found, with the numbers its
+/// sentence quotes ([`decision`] computes it, [`verdict`] words it).
+enum Decision<'a> {
+    /// Data at one spin rate.
+    OneRate,
+    /// `constant` or `first_order_scaled` could not be fitted.
+    TooFewObservations,
+    /// The constant is rejected against `first_order_scaled`.
+    Rolloff {
+        lrt: BoundaryLrt,
+        /// The roll-off model to report ([`best_rolloff`]).
+        best: &'a ModelFit,
+        evidence: Evidence,
+        /// Whether phases were fitted.
+        has_phase: bool,
+    },
+    /// The constant fits, and a first-order roll-off alone fits worse by
+    /// `Δχ² = delta_chi2 > q2`.
+    ConstantBeatsRolloff {
+        lrt: BoundaryLrt,
+        delta_chi2: f64,
+        /// The χ²₁ quantile `z²` at the confidence level.
+        q2: f64,
+        /// The constant's R.
+        ratio: Option<f64>,
+        /// The constant's implied mount angle (degrees).
+        mount_deg: Option<f64>,
+        evidence: Evidence,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<&'a Param>,
+    },
+    /// The constant fits and its R is consistent with 1.
+    RatioIsOne {
+        lrt: BoundaryLrt,
+        ratio: f64,
+        evidence: Evidence,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<&'a Param>,
+    },
+    /// No roll-off is detected, but none is excluded.
+    NotResolved {
+        lrt: BoundaryLrt,
+        /// Whether the constant fits (no significant lack of fit).
+        constant_fits: bool,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<&'a Param>,
+    },
+}
+
+/// The data channel of a separate evidence test.
+#[derive(Clone, Copy, PartialEq)]
+enum Channel {
+    /// The ratios only.
+    Gain,
+    /// The phase lags only.
+    Phase,
+}
+
+/// The boundary test of the constant against a roll-off on one channel alone
+/// (gain: `first_order_scaled`; phase: `first_order`): significant at `alpha`?
+fn channel_rejects_constant(obs: &Obs, channel: Channel, s2: f64, alpha: f64) -> bool {
+    let (use_gain, use_phase) = (channel == Channel::Gain, channel == Channel::Phase);
+    let mut c = spec(ModelName::Constant, false);
+    let mut r = spec(
+        if use_gain {
+            ModelName::FirstOrderScaled
+        } else {
+            ModelName::FirstOrder
+        },
+        false,
+    );
+    c.use_gain = use_gain;
+    c.use_phase = use_phase;
+    r.use_gain = use_gain;
+    r.use_phase = use_phase;
+    if obs.n_obs(&r) < obs.k(&r) + 1 || obs.n_obs(&r) == 0 {
+        return false;
+    }
+    let (rc, rr) = (fit_raw(obs, &c), fit_raw(obs, &r));
+    boundary_lrt(rc.chi2, rr.chi2, s2).p_value < alpha
+}
+
+/// The verdict rule of the module docs at scale `s2`, as typed values.
+fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Decision<'a> {
     if a.n_rates < 2 {
-        return undecided(
-            "data at one spin rate: a roll-off and a mount error (or Eq 5) multiply the \
-             amplitude slope by one constant and read the same there; record at least two \
-             more spin rates"
-                .into(),
-            None,
-        );
+        return Decision::OneRate;
     }
     let (Some(cst), Some(sc)) = (a.by(ModelName::Constant), a.by(ModelName::FirstOrderScaled))
     else {
-        return undecided(
-            "too few observations to fit both constant and first_order_scaled".into(),
-            None,
-        );
+        return Decision::TooFewObservations;
     };
     let lrt = boundary_lrt(cst.chi2, sc.chi2, s2);
     let q2 = {
         let z = std_normal().inverse_cdf(0.5 + cfg.conf_level / 2.0);
         z * z
     };
+    let has_phase = !obs.pf.is_empty();
     if lrt.p_value < cfg.alpha {
         // `sc` is a roll-off model, so `best_rolloff` finds one unless a criterion is
         // NaN; then the scaled first-order fit that the test used is the choice.
         let best = best_rolloff(a).unwrap_or(sc);
         // Evidence: separate gain-only and phase-only tests.
-        let sub = |use_gain: bool, use_phase: bool| -> bool {
-            let mut c = spec(ModelName::Constant, false);
-            let mut r = spec(
-                if use_gain {
-                    ModelName::FirstOrderScaled
-                } else {
-                    ModelName::FirstOrder
-                },
-                false,
-            );
-            c.use_gain = use_gain;
-            c.use_phase = use_phase;
-            r.use_gain = use_gain;
-            r.use_phase = use_phase;
-            if obs.n_obs(&r) < obs.k(&r) + 1 || obs.n_obs(&r) == 0 {
-                return false;
-            }
-            let (rc, rr) = (fit_raw(obs, &c), fit_raw(obs, &r));
-            boundary_lrt(rc.chi2, rr.chi2, s2).p_value < cfg.alpha
-        };
-        let evidence = if obs.pf.is_empty() {
-            Evidence::Gain
+        let evidence = if has_phase {
+            label(
+                channel_rejects_constant(obs, Channel::Gain, s2, cfg.alpha),
+                channel_rejects_constant(obs, Channel::Phase, s2, cfg.alpha),
+            )
         } else {
-            label(sub(true, false), sub(false, true))
+            Evidence::Gain
         };
-        return Verdict {
-            explanation: Explanation::Rolloff,
-            model: Some(best.name),
-            reason: format!(
-                "the ratio{} changes with spin rate: the constant is rejected against \
-                 first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); best roll-off model \
-                 {} (ΔAICc ≤ 2, fewest parameters), {}",
-                if obs.pf.is_empty() {
-                    ""
-                } else {
-                    " or the phase"
-                },
-                lrt.statistic,
-                fmt_p(lrt.p_value),
-                best.name.as_str(),
-                fmt_fc(best.params.get("cutoff_hz"))
-            ),
-            evidence: Some(evidence),
-            rescaled,
-            lrt: Some(lrt),
+        return Decision::Rolloff {
+            lrt,
+            best,
+            evidence,
+            has_phase,
         };
     }
-    let fc_bound = fmt_fc(sc.params.get("cutoff_hz"));
-    let cst_fits = cst
+    let cutoff = sc.params.get("cutoff_hz");
+    let constant_fits = cst
         .p_lack_of_fit
         .is_none_or(|_| chi2_sf(cst.chi2 / s2, cst.dof) >= cfg.alpha);
     let r = cst
@@ -1483,70 +1558,162 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
         .get("ratio")
         .and_then(|p| p.estimate.zip(p.std_err));
     let z = std_normal().inverse_cdf(0.5 + cfg.conf_level / 2.0);
-    if cst_fits {
+    if constant_fits {
         if let Some(fo) = a.by(ModelName::FirstOrder) {
             let d = (fo.chi2 - cst.chi2) / s2;
             if d > q2 {
                 let dg = (fo.chi2_gain - cst.chi2_gain) / s2;
                 let dp = (fo.chi2_phase - cst.chi2_phase) / s2;
-                let evidence = if obs.pf.is_empty() {
-                    Evidence::Gain
-                } else {
-                    label(dg > q2, dp > q2)
-                };
-                let num =
-                    |v: Option<f64>, d: usize| v.map_or("n/a".to_owned(), |v| format!("{v:.d$}"));
-                let mount = num(cst.params.get("mount_deg").and_then(|p| p.estimate), 3);
-                let rv = num(r.map(|r| r.0), 4);
-                return Verdict {
-                    explanation: Explanation::Constant,
-                    model: Some(ModelName::Constant),
-                    reason: format!(
-                        "the ratio does not change with spin rate (constant vs first_order_scaled: \
-                         Λ = {:.3}, p = {:.3}) and a roll-off alone fits worse than a constant \
-                         (Δχ² = {d:.2} > {q2:.2}); R = {rv}, implied mount angle {mount}°; {fc_bound}",
-                        lrt.statistic, lrt.p_value,
-                    ),
-                    evidence: Some(evidence),
-                    rescaled,
-                    lrt: Some(lrt),
+                return Decision::ConstantBeatsRolloff {
+                    lrt,
+                    delta_chi2: d,
+                    q2,
+                    ratio: r.map(|r| r.0),
+                    mount_deg: cst.params.get("mount_deg").and_then(|p| p.estimate),
+                    evidence: if has_phase {
+                        label(dg > q2, dp > q2)
+                    } else {
+                        Evidence::Gain
+                    },
+                    cutoff,
                 };
             }
         }
         if let Some((rv, rse)) = r
             && (rv - 1.0).abs() <= z * rse * s2.sqrt()
         {
-            return Verdict {
-                explanation: Explanation::Constant,
-                model: Some(ModelName::Constant),
-                reason: format!(
-                    "R = {rv:.4} is consistent with 1 at every rate: neither a roll-off nor a \
-                         mount error is resolved; {fc_bound} (95 %)"
-                ),
-                evidence: Some(if obs.pf.is_empty() {
-                    Evidence::Gain
-                } else {
+            return Decision::RatioIsOne {
+                lrt,
+                ratio: rv,
+                evidence: if has_phase {
                     Evidence::Both
-                }),
-                rescaled,
-                lrt: Some(lrt),
+                } else {
+                    Evidence::Gain
+                },
+                cutoff,
             };
         }
     }
-    undecided(
-        format!(
+    Decision::NotResolved {
+        lrt,
+        constant_fits,
+        cutoff,
+    }
+}
+
+/// The verdict rule of the module docs at scale `s2`.
+fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdict {
+    verdict(&decision(a, obs, cfg, s2), s2 != 1.0)
+}
+
+/// The [`Verdict`] of a decision: its explanation, model, evidence and test,
+/// with the sentence of [`verdict_reason`].
+fn verdict(d: &Decision, rescaled: bool) -> Verdict {
+    let (explanation, model, evidence, lrt) = match *d {
+        Decision::OneRate | Decision::TooFewObservations => {
+            (Explanation::Undecided, None, None, None)
+        }
+        Decision::Rolloff {
+            lrt,
+            best,
+            evidence,
+            ..
+        } => (
+            Explanation::Rolloff,
+            Some(best.name),
+            Some(evidence),
+            Some(lrt),
+        ),
+        Decision::ConstantBeatsRolloff { lrt, evidence, .. }
+        | Decision::RatioIsOne { lrt, evidence, .. } => (
+            Explanation::Constant,
+            Some(ModelName::Constant),
+            Some(evidence),
+            Some(lrt),
+        ),
+        Decision::NotResolved { lrt, .. } => (Explanation::Undecided, None, None, Some(lrt)),
+    };
+    Verdict {
+        explanation,
+        model,
+        reason: verdict_reason(d),
+        evidence,
+        rescaled,
+        lrt,
+    }
+}
+
+/// The one sentence with the numbers that says why.
+fn verdict_reason(d: &Decision) -> String {
+    match *d {
+        Decision::OneRate => "data at one spin rate: a roll-off and a mount error (or Eq 5) \
+                              multiply the amplitude slope by one constant and read the same \
+                              there; record at least two more spin rates"
+            .into(),
+        Decision::TooFewObservations => {
+            "too few observations to fit both constant and first_order_scaled".into()
+        }
+        Decision::Rolloff {
+            lrt,
+            best,
+            has_phase,
+            ..
+        } => format!(
+            "the ratio{} changes with spin rate: the constant is rejected against \
+             first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); best roll-off model \
+             {} (ΔAICc ≤ 2, fewest parameters), {}",
+            if has_phase { " or the phase" } else { "" },
+            lrt.statistic,
+            fmt_p(lrt.p_value),
+            best.name.as_str(),
+            fmt_fc(best.params.get("cutoff_hz"))
+        ),
+        Decision::ConstantBeatsRolloff {
+            lrt,
+            delta_chi2: d,
+            q2,
+            ratio,
+            mount_deg,
+            cutoff,
+            ..
+        } => {
+            let num = |v: Option<f64>, d: usize| v.map_or("n/a".to_owned(), |v| format!("{v:.d$}"));
+            let mount = num(mount_deg, 3);
+            let rv = num(ratio, 4);
+            let fc_bound = fmt_fc(cutoff);
+            format!(
+                "the ratio does not change with spin rate (constant vs first_order_scaled: \
+                 Λ = {:.3}, p = {:.3}) and a roll-off alone fits worse than a constant \
+                 (Δχ² = {d:.2} > {q2:.2}); R = {rv}, implied mount angle {mount}°; {fc_bound}",
+                lrt.statistic, lrt.p_value,
+            )
+        }
+        Decision::RatioIsOne {
+            ratio: rv, cutoff, ..
+        } => {
+            let fc_bound = fmt_fc(cutoff);
+            format!(
+                "R = {rv:.4} is consistent with 1 at every rate: neither a roll-off nor a \
+                     mount error is resolved; {fc_bound} (95 %)"
+            )
+        }
+        Decision::NotResolved {
+            lrt,
+            constant_fits,
+            cutoff,
+        } => format!(
             "no roll-off is detected (Λ = {:.3}, p = {:.3}), but a roll-off alone cannot be \
-             excluded either{}; {fc_bound}",
+             excluded either{}; {}",
             lrt.statistic,
             lrt.p_value,
-            if cst_fits {
+            if constant_fits {
                 ""
             } else {
                 ", and the constant does not fit"
-            }
+            },
+            fmt_fc(cutoff)
         ),
-        Some(lrt),
-    )
+    }
 }
 
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
