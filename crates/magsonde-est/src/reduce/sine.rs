@@ -344,90 +344,42 @@ pub fn sine_fit_4(
     let omega0 = TAU * f_start / fs;
     let ([a0, b0, c0], _) = fit3_centered(y, omega0, Reduction::Sine4)?;
     // θ = (a, b, c, u), u = ω·h (radians per half record) keeps the columns comparably scaled.
-    let mut p = [a0, b0, c0, omega0 * h];
-    let u_max = std::f64::consts::PI * h;
-    let mut diag = [0.0_f64; 4];
-    let mut mu = MU_INIT;
+    let mut lm = Lm4 {
+        y,
+        center,
+        h,
+        p: [a0, b0, c0, omega0 * h],
+        u_max: std::f64::consts::PI * h,
+        diag: [0.0_f64; 4],
+        mu: MU_INIT,
+        rel_step: f64::INFINITY,
+    };
     let mut converged = false;
     let mut iterations = 0;
-    let mut rel_step = f64::INFINITY;
-    'outer: while iterations < cfg.max_iter {
+    while iterations < cfg.max_iter {
         iterations += 1;
-        let acc = jacobian_qr(y, &p, center, h);
-        check_rank(acc.rcond(), Reduction::Sine4)?;
-        let ssr = acc.sum_y2();
-        for (j, d) in diag.iter_mut().enumerate() {
-            *d = d.max(acc.column_norm(j));
-        }
-        loop {
-            let mut damped = acc;
-            for (j, d) in diag.iter().enumerate() {
-                let mut row = [0.0; 4];
-                row[j] = mu.sqrt() * d;
-                damped.push(row, 0.0);
-            }
-            damped.flush();
-            let delta = damped.solve(&damped.qty());
-            let step = scaled_norm(&diag, &delta);
-            let trial = [
-                p[0] + delta[0],
-                p[1] + delta[1],
-                p[2] + delta[2],
-                p[3] + delta[3],
-            ];
-            rel_step = step / scaled_norm(&diag, &p);
-            if !rel_step.is_finite() {
-                break 'outer;
-            }
-            let ok = trial[3] > 0.0 && trial[3] < u_max;
-            let ssr_trial = if ok {
-                ssr_at(y, &trial, center, h)
-            } else {
-                f64::INFINITY
-            };
-            let tiny = rel_step <= cfg.xtol;
-            if ssr_trial < ssr || (tiny && ssr_trial <= ssr) {
-                p = trial;
-                mu = (mu * 0.1).max(MU_MIN);
-                if tiny || step <= cfg.xtol * scaled_norm(&diag, &p) {
-                    converged = true;
-                    break 'outer;
-                }
+        match lm.iterate(cfg.xtol)? {
+            LmOutcome::Accepted => {}
+            LmOutcome::Converged => {
+                converged = true;
                 break;
             }
-            if tiny {
-                // The step is below tolerance and does not reduce the residual: at the minimum
-                // to rounding.
-                converged = true;
-                break 'outer;
-            }
-            mu *= 10.0;
-            if mu > MU_MAX {
-                break 'outer;
-            }
+            LmOutcome::Stopped => break,
         }
     }
+    let p = lm.p;
     let omega = p[3] / h;
     let frequency_hz = omega * fs / TAU;
     if !converged {
         return Err(ReduceError::NotConverged {
             iterations,
             frequency_hz,
-            rel_step,
+            rel_step: lm.rel_step,
         });
     }
     let acc = jacobian_qr(y, &p, center, h);
     check_rank(acc.rcond(), Reduction::Sine4)?;
-    let mut ucov = acc.unscaled_covariance();
-    // Convert the u = ω·h row/column to ω (rad/sample).
-    for (i, row) in ucov.iter_mut().enumerate() {
-        row[3] /= h;
-        if i == 3 {
-            for v in row.iter_mut() {
-                *v /= h;
-            }
-        }
-    }
+    let ucov = omega_covariance(&acc, h);
     let ssr = acc.sum_y2();
     Ok(finish(
         series,
@@ -439,6 +391,114 @@ pub fn sine_fit_4(
         4,
         iterations,
     ))
+}
+
+/// How one Levenberg–Marquardt iteration of [`sine_fit_4`] ended.
+enum LmOutcome {
+    /// A step reduced the residual; iterate again.
+    Accepted,
+    /// The step is below tolerance: at the minimum.
+    Converged,
+    /// A non-finite step, or the damping exceeded [`MU_MAX`]: give up.
+    Stopped,
+}
+
+/// The Levenberg–Marquardt state of [`sine_fit_4`] on the samples `y`, with the
+/// time origin `center` and half-length `h` of the record.
+struct Lm4<'a> {
+    y: &'a [f64],
+    center: f64,
+    h: f64,
+    /// θ = (a, b, c, u), u = ω·h.
+    p: [f64; 4],
+    /// Upper limit of u (the Nyquist frequency).
+    u_max: f64,
+    /// MINPACK's scaling `D`: running maximum of the Jacobian column norms.
+    diag: [f64; 4],
+    /// Marquardt's damping μ.
+    mu: f64,
+    /// `‖D δ‖/‖D θ‖` of the last step tried.
+    rel_step: f64,
+}
+
+impl Lm4<'_> {
+    /// One iteration: the Jacobian's QR at θ, then steps
+    /// `δ = argmin ‖J δ − r‖² + μ‖D δ‖²` with μ ×10 after each rejected one,
+    /// until a step reduces the residual (μ ÷10) or the iteration ends.
+    ///
+    /// # Errors
+    /// [`ReduceError::RankDeficient`] for a rank-deficient Jacobian.
+    fn iterate(&mut self, xtol: f64) -> Result<LmOutcome, ReduceError> {
+        let (y, center, h) = (self.y, self.center, self.h);
+        let acc = jacobian_qr(y, &self.p, center, h);
+        check_rank(acc.rcond(), Reduction::Sine4)?;
+        let ssr = acc.sum_y2();
+        for (j, d) in self.diag.iter_mut().enumerate() {
+            *d = d.max(acc.column_norm(j));
+        }
+        loop {
+            let (diag, p) = (&self.diag, &self.p);
+            let mut damped = acc;
+            for (j, d) in diag.iter().enumerate() {
+                let mut row = [0.0; 4];
+                row[j] = self.mu.sqrt() * d;
+                damped.push(row, 0.0);
+            }
+            damped.flush();
+            let delta = damped.solve(&damped.qty());
+            let step = scaled_norm(diag, &delta);
+            let trial = [
+                p[0] + delta[0],
+                p[1] + delta[1],
+                p[2] + delta[2],
+                p[3] + delta[3],
+            ];
+            self.rel_step = step / scaled_norm(diag, p);
+            if !self.rel_step.is_finite() {
+                return Ok(LmOutcome::Stopped);
+            }
+            let ok = trial[3] > 0.0 && trial[3] < self.u_max;
+            let ssr_trial = if ok {
+                ssr_at(y, &trial, center, h)
+            } else {
+                f64::INFINITY
+            };
+            let tiny = self.rel_step <= xtol;
+            if ssr_trial < ssr || (tiny && ssr_trial <= ssr) {
+                self.p = trial;
+                self.mu = (self.mu * 0.1).max(MU_MIN);
+                if tiny || step <= xtol * scaled_norm(&self.diag, &self.p) {
+                    return Ok(LmOutcome::Converged);
+                }
+                return Ok(LmOutcome::Accepted);
+            }
+            if tiny {
+                // The step is below tolerance and does not reduce the residual: at the minimum
+                // to rounding.
+                return Ok(LmOutcome::Converged);
+            }
+            self.mu *= 10.0;
+            if self.mu > MU_MAX {
+                return Ok(LmOutcome::Stopped);
+            }
+        }
+    }
+}
+
+/// The unscaled covariance `(JᵀJ)⁻¹` of `(a, b, c, ω)`: the u = ω·h row and
+/// column of the Jacobian's `acc` divided by `h`.
+fn omega_covariance(acc: &StreamQr<4>, h: f64) -> [[f64; 4]; 4] {
+    let mut ucov = acc.unscaled_covariance();
+    // Convert the u = ω·h row/column to ω (rad/sample).
+    for (i, row) in ucov.iter_mut().enumerate() {
+        row[3] /= h;
+        if i == 3 {
+            for v in row.iter_mut() {
+                *v /= h;
+            }
+        }
+    }
+    ucov
 }
 
 fn scaled_norm(d: &[f64; 4], v: &[f64; 4]) -> f64 {
