@@ -350,56 +350,22 @@ pub fn fit_cutoff(
     validate(freq_hz, amplitude, weights, model, conf_level)?;
     let n = freq_hz.len();
     let w: Vec<f64> = weights.map_or_else(|| vec![1.0; n], |w| w.to_vec());
-    let (mut a0, mut fc) = linearized_start(freq_hz, amplitude, weights, model);
-    let mut cur = evaluate(freq_hz, amplitude, &w, model, a0, fc);
-    let mut lambda = 1e-3;
+    let (a0, fc) = linearized_start(freq_hz, amplitude, weights, model);
+    let mut lm = CutoffLm {
+        f: freq_hz,
+        a: amplitude,
+        w: &w,
+        model,
+        a0,
+        fc,
+        cur: evaluate(freq_hz, amplitude, &w, model, a0, fc),
+        lambda: 1e-3,
+    };
     let mut converged = false;
     let mut iterations = 0;
     while iterations < MAX_ITER {
         iterations += 1;
-        let g = cur.jtr;
-        let gscale = (cur.jtj[0][0] * cur.ssr).sqrt().max(f64::MIN_POSITIVE);
-        let gscale2 = (cur.jtj[1][1] * cur.ssr).sqrt().max(f64::MIN_POSITIVE);
-        if cur.ssr == 0.0 || (g[0].abs() / gscale <= 1e-15 && g[1].abs() / gscale2 <= 1e-15) {
-            converged = true;
-            break;
-        }
-        // Try steps with increasing damping until the SSR decreases.
-        let mut accepted = false;
-        for _ in 0..60 {
-            let mut m = cur.jtj;
-            m[0][0] *= 1.0 + lambda;
-            m[1][1] *= 1.0 + lambda;
-            let Some(step) = solve2(m, g) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let (na0, nfc) = (a0 + step[0], fc + step[1]);
-            if !(nfc > 0.0 && na0.is_finite() && nfc.is_finite()) {
-                lambda *= 10.0;
-                continue;
-            }
-            let next = evaluate(freq_hz, amplitude, &w, model, na0, nfc);
-            if next.ssr.is_finite() && next.ssr <= cur.ssr {
-                let rel = (step[0].abs() / a0.abs().max(f64::MIN_POSITIVE)).max(step[1].abs() / fc);
-                let dec = (cur.ssr - next.ssr) / cur.ssr.max(f64::MIN_POSITIVE);
-                a0 = na0;
-                fc = nfc;
-                cur = next;
-                lambda = (lambda / 10.0).max(1e-12);
-                accepted = true;
-                if rel <= 1e-12 || (dec <= 1e-15 && rel <= 1e-8) {
-                    converged = true;
-                }
-                break;
-            }
-            lambda *= 10.0;
-        }
-        if converged {
-            break;
-        }
-        if !accepted {
-            // No decrease at any damping: we are at the minimum to rounding.
+        if lm.iterate() {
             converged = true;
             break;
         }
@@ -407,21 +373,10 @@ pub fn fit_cutoff(
     if !converged {
         return Err(FreqError::NotConverged(iterations));
     }
+    let (a0, fc, cur) = (lm.a0, lm.fc, lm.cur);
     let df = n - 2;
     let s2 = cur.ssr / df as f64;
-    let m = cur.jtj;
-    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-    if !(det.is_finite() && det > 1e-14 * m[0][0].abs() * m[1][1].abs() && det > 0.0) {
-        return Err(FreqError::Singular);
-    }
-    let inv = [
-        [m[1][1] / det, -m[0][1] / det],
-        [-m[1][0] / det, m[0][0] / det],
-    ];
-    let cov = [
-        [s2 * inv[0][0], s2 * inv[0][1]],
-        [s2 * inv[1][0], s2 * inv[1][1]],
-    ];
+    let cov = covariance(&cur, s2)?;
     let (se_a0, se_fc) = (cov[0][0].max(0.0).sqrt(), cov[1][1].max(0.0).sqrt());
     let q = if se_fc == 0.0 {
         0.0
@@ -442,4 +397,86 @@ pub fn fit_cutoff(
         converged,
         cov,
     })
+}
+
+/// The Levenberg–Marquardt state of [`fit_cutoff`] on the points `(f, a)` with
+/// weights `w`.
+struct CutoffLm<'a> {
+    f: &'a [f64],
+    a: &'a [f64],
+    w: &'a [f64],
+    model: RollOffModel,
+    a0: f64,
+    fc: f64,
+    /// SSR, JᵀJ and Jᵀr at `(a0, fc)`.
+    cur: Eval,
+    /// Marquardt's damping λ.
+    lambda: f64,
+}
+
+impl CutoffLm<'_> {
+    /// One iteration: stop at a zero SSR or a vanishing scaled gradient; else
+    /// try steps `(JᵀJ + λ·diag JᵀJ) δ = Jᵀr` with λ ×10 after each rejected one
+    /// (at most 60) until the SSR does not increase (λ ÷10, at least 1e-12).
+    /// Returns whether the fit has converged (including when no damping
+    /// decreases the SSR: at the minimum to rounding).
+    fn iterate(&mut self) -> bool {
+        let cur = &self.cur;
+        let g = cur.jtr;
+        let gscale = (cur.jtj[0][0] * cur.ssr).sqrt().max(f64::MIN_POSITIVE);
+        let gscale2 = (cur.jtj[1][1] * cur.ssr).sqrt().max(f64::MIN_POSITIVE);
+        if cur.ssr == 0.0 || (g[0].abs() / gscale <= 1e-15 && g[1].abs() / gscale2 <= 1e-15) {
+            return true;
+        }
+        // Try steps with increasing damping until the SSR decreases.
+        for _ in 0..60 {
+            let mut m = self.cur.jtj;
+            m[0][0] *= 1.0 + self.lambda;
+            m[1][1] *= 1.0 + self.lambda;
+            let Some(step) = solve2(m, g) else {
+                self.lambda *= 10.0;
+                continue;
+            };
+            let (a0, fc) = (self.a0, self.fc);
+            let (na0, nfc) = (a0 + step[0], fc + step[1]);
+            if !(nfc > 0.0 && na0.is_finite() && nfc.is_finite()) {
+                self.lambda *= 10.0;
+                continue;
+            }
+            let next = evaluate(self.f, self.a, self.w, self.model, na0, nfc);
+            let ssr = self.cur.ssr;
+            if next.ssr.is_finite() && next.ssr <= ssr {
+                let rel = (step[0].abs() / a0.abs().max(f64::MIN_POSITIVE)).max(step[1].abs() / fc);
+                let dec = (ssr - next.ssr) / ssr.max(f64::MIN_POSITIVE);
+                self.a0 = na0;
+                self.fc = nfc;
+                self.cur = next;
+                self.lambda = (self.lambda / 10.0).max(1e-12);
+                return rel <= 1e-12 || (dec <= 1e-15 && rel <= 1e-8);
+            }
+            self.lambda *= 10.0;
+        }
+        // No decrease at any damping: we are at the minimum to rounding.
+        true
+    }
+}
+
+/// The parameter covariance `s²(JᵀJ)⁻¹` of `(a0, fc)` at the solution.
+///
+/// # Errors
+/// [`FreqError::Singular`] when JᵀJ is singular to rounding.
+fn covariance(cur: &Eval, s2: f64) -> Result<[[f64; 2]; 2], FreqError> {
+    let m = cur.jtj;
+    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    if !(det.is_finite() && det > 1e-14 * m[0][0].abs() * m[1][1].abs() && det > 0.0) {
+        return Err(FreqError::Singular);
+    }
+    let inv = [
+        [m[1][1] / det, -m[0][1] / det],
+        [-m[1][0] / det, m[0][0] / det],
+    ];
+    Ok([
+        [s2 * inv[0][0], s2 * inv[0][1]],
+        [s2 * inv[1][0], s2 * inv[1][1]],
+    ])
 }
