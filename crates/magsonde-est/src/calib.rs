@@ -603,8 +603,6 @@ fn calibrate_unchecked(
         .collect();
     let average: Vec<f64> = records.iter().map(|r| r.average).collect();
     let amplitude: Vec<f64> = records.iter().map(|r| r.amplitude).collect();
-    let level = cfg.fit.conf_level;
-    let m = cfg.field;
 
     let amplitude_line = fit_cal_line(
         "amplitude",
@@ -620,7 +618,7 @@ fn calibrate_unchecked(
         SensorGeometry::Orthogonal => {
             let (bias, bias_fit) = bias_mean(&average, &cfg.average_outliers, &cfg.fit, robust)?;
             let sl = amplitude_line.slope;
-            let sf_amplitude = scaled(sl, 1.0 / m);
+            let sf_amplitude = scaled(sl, 1.0 / cfg.field);
             Ok(Calibration {
                 config: cfg.clone(),
                 bias,
@@ -635,7 +633,6 @@ fn calibrate_unchecked(
             })
         }
         SensorGeometry::Inclined { mount_deg } => {
-            let th2 = mount_deg.to_radians();
             let average_line = fit_cal_line(
                 "average",
                 "cos(theta_m)",
@@ -645,45 +642,61 @@ fn calibrate_unchecked(
                 &cfg.fit,
                 robust,
             )?;
-            let bias = average_line.intercept;
-            let sf_average = scaled(average_line.slope, 1.0 / (m * th2.cos()));
-            let sf_amplitude = scaled(amplitude_line.slope, 1.0 / (m * th2.sin()));
-            let ratio = ratio_test(&average_line, &amplitude_line, th2, level)?;
-            // Under ExactFit::ZeroVariance a joint fit whose weights are
-            // undefined (an exact line next to a noisy one, or two exact lines
-            // the joint model does not fit exactly) is left out rather than
-            // failing the whole calibration.
-            fn optional<T>(
-                r: Result<T, CalibError>,
-                ex: ExactFit,
-            ) -> Result<Option<T>, CalibError> {
-                match r {
-                    Err(CalibError::Undefined(_)) if ex == ExactFit::ZeroVariance => Ok(None),
-                    r => r.map(Some),
-                }
-            }
-            let ex = cfg.fit.exact_fit;
-            let common_scale = optional(
-                common_scale_fit(&average_line, &amplitude_line, m, th2, &cfg.fit),
-                ex,
-            )?;
-            let joint_mount = optional(
-                joint_mount_fit(&average_line, &amplitude_line, m, &cfg.fit),
-                ex,
-            )?;
-            Ok(Calibration {
-                config: cfg.clone(),
-                bias,
-                average_line: Some(average_line),
-                amplitude_line,
-                bias_fit: None,
-                sf_average: Some(sf_average),
-                sf_amplitude,
-                ratio: Some(ratio),
-                common_scale,
-                joint_mount,
-            })
+            calibrate_inclined(cfg, mount_deg.to_radians(), average_line, amplitude_line)
         }
+    }
+}
+
+/// The inclined sensor's calibration from its two fitted lines at mount angle
+/// `th2` (radians): bias = the average line's intercept, `Sf_avg = s_avg/(|M| cos θ₂)`,
+/// `Sf_amp = s_amp/(|M| sin θ₂)`, the ratio test, and the common-Sf and joint fits.
+///
+/// # Errors
+/// The ratio test, or a joint fit (one whose weights are undefined under
+/// [`ExactFit::ZeroVariance`] is left out instead).
+fn calibrate_inclined(
+    cfg: &CalibrationConfig,
+    th2: f64,
+    average_line: CalLine,
+    amplitude_line: CalLine,
+) -> Result<Calibration, CalibError> {
+    let level = cfg.fit.conf_level;
+    let m = cfg.field;
+    let bias = average_line.intercept;
+    let sf_average = scaled(average_line.slope, 1.0 / (m * th2.cos()));
+    let sf_amplitude = scaled(amplitude_line.slope, 1.0 / (m * th2.sin()));
+    let ratio = ratio_test(&average_line, &amplitude_line, th2, level)?;
+    let ex = cfg.fit.exact_fit;
+    let common_scale = optional(
+        common_scale_fit(&average_line, &amplitude_line, m, th2, &cfg.fit),
+        ex,
+    )?;
+    let joint_mount = optional(
+        joint_mount_fit(&average_line, &amplitude_line, m, &cfg.fit),
+        ex,
+    )?;
+    Ok(Calibration {
+        config: cfg.clone(),
+        bias,
+        average_line: Some(average_line),
+        amplitude_line,
+        bias_fit: None,
+        sf_average: Some(sf_average),
+        sf_amplitude,
+        ratio: Some(ratio),
+        common_scale,
+        joint_mount,
+    })
+}
+
+/// Under ExactFit::ZeroVariance a joint fit whose weights are
+/// undefined (an exact line next to a noisy one, or two exact lines
+/// the joint model does not fit exactly) is left out rather than
+/// failing the whole calibration.
+fn optional<T>(r: Result<T, CalibError>, ex: ExactFit) -> Result<Option<T>, CalibError> {
+    match r {
+        Err(CalibError::Undefined(_)) if ex == ExactFit::ZeroVariance => Ok(None),
+        r => r.map(Some),
     }
 }
 
