@@ -1514,6 +1514,15 @@ fn channel_rejects_constant(obs: &Obs, channel: Channel, s2: f64, alpha: f64) ->
     boundary_lrt(rc.chi2, rr.chi2, s2).p_value < alpha
 }
 
+/// [`Evidence::Gain`] when no phases were fitted, else `with_phase()`.
+fn gain_or(obs: &Obs, with_phase: impl FnOnce() -> Evidence) -> Evidence {
+    if obs.pf.is_empty() {
+        Evidence::Gain
+    } else {
+        with_phase()
+    }
+}
+
 /// The verdict rule of the module docs at scale `s2`, as typed values.
 fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Decision<'a> {
     if a.n_rates < 2 {
@@ -1534,14 +1543,12 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
         // NaN; then the scaled first-order fit that the test used is the choice.
         let best = best_rolloff(a).unwrap_or(sc);
         // Evidence: separate gain-only and phase-only tests.
-        let evidence = if has_phase {
+        let evidence = gain_or(obs, || {
             label(
                 channel_rejects_constant(obs, Channel::Gain, s2, cfg.alpha),
                 channel_rejects_constant(obs, Channel::Phase, s2, cfg.alpha),
             )
-        } else {
-            Evidence::Gain
-        };
+        });
         return Decision::Rolloff {
             lrt,
             best,
@@ -1570,11 +1577,7 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
                     q2,
                     ratio: r.map(|r| r.0),
                     mount_deg: cst.params.get("mount_deg").and_then(|p| p.estimate),
-                    evidence: if has_phase {
-                        label(dg > q2, dp > q2)
-                    } else {
-                        Evidence::Gain
-                    },
+                    evidence: gain_or(obs, || label(dg > q2, dp > q2)),
                     cutoff,
                 };
             }
@@ -1585,11 +1588,7 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
             return Decision::RatioIsOne {
                 lrt,
                 ratio: rv,
-                evidence: if has_phase {
-                    Evidence::Both
-                } else {
-                    Evidence::Gain
-                },
+                evidence: gain_or(obs, || Evidence::Both),
                 cutoff,
             };
         }
