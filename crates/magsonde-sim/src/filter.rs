@@ -352,94 +352,127 @@ impl DiscreteFilter {
             });
         }
         match discretization {
-            Discretization::MatchedFirstOrder => {
-                if n != 1 {
-                    return Err(SimError::Incompatible {
-                        param: "discretization",
-                        reason: format!(
-                            "MatchedFirstOrder applies to first-order filters only, the bandwidth has order {n}"
-                        ),
-                    });
-                }
-                let a = (-w * t).exp();
-                f.ad[0][0] = a;
-                f.bd[0] = 1.0 - a;
-                f.cd[0] = a;
-                f.dd = 1.0 - a;
+            Discretization::MatchedFirstOrder => f.discretize_matched(w, t)?,
+            Discretization::Exact => f.discretize_exact(w, t),
+            Discretization::Bilinear => f.discretize_bilinear(w, t)?,
+        }
+        f.set_unit_dc_state()?;
+        Ok(f)
+    }
+
+    /// Matched z-transform of a first-order low-pass with `ω = 2π fc`, step `t`:
+    /// `a = e^{−ωt}`, `Ad = a`, `Bd = 1 − a`, `Cd = a`, `Dd = 1 − a`.
+    ///
+    /// # Errors
+    /// [`SimError::Incompatible`] for a filter of another order.
+    fn discretize_matched(&mut self, w: f64, t: f64) -> Result<(), SimError> {
+        let n = self.order;
+        if n != 1 {
+            return Err(SimError::Incompatible {
+                param: "discretization",
+                reason: format!(
+                    "MatchedFirstOrder applies to first-order filters only, the bandwidth has order {n}"
+                ),
+            });
+        }
+        let a = (-w * t).exp();
+        self.ad[0][0] = a;
+        self.bd[0] = 1.0 - a;
+        self.cd[0] = a;
+        self.dd = 1.0 - a;
+        Ok(())
+    }
+
+    /// Zero-order-hold (exact) discretization of the analog state space at
+    /// `ω = 2π fc`, step `t`: `exp([A B; 0 0]·t) = [Ad Bd; 0 I]`, `Cd = C`, `Dd = 0`.
+    fn discretize_exact(&mut self, w: f64, t: f64) {
+        let n = self.order;
+        let (a, b, c) = analog_state_space(&self.bandwidth.sections(w), n);
+        let mut m: Mat = [[0.0; MAXN]; MAXN];
+        for i in 0..n {
+            for j in 0..n {
+                m[i][j] = a[i][j] * t;
             }
-            Discretization::Exact => {
-                let (a, b, c) = analog_state_space(&bandwidth.sections(w), n);
-                let mut m: Mat = [[0.0; MAXN]; MAXN];
-                for i in 0..n {
-                    for j in 0..n {
-                        m[i][j] = a[i][j] * t;
-                    }
-                    m[i][n] = b[i] * t;
-                }
-                let e = expm(&m, n + 1);
-                for i in 0..n {
-                    for j in 0..n {
-                        f.ad[i][j] = e[i][j];
-                    }
-                    f.bd[i] = e[i][n];
-                    f.cd[i] = c[i];
-                }
-                f.dd = 0.0;
+            m[i][n] = b[i] * t;
+        }
+        let e = expm(&m, n + 1);
+        for i in 0..n {
+            for j in 0..n {
+                self.ad[i][j] = e[i][j];
             }
-            Discretization::Bilinear => {
-                let wp = 2.0 / t * (w * t / 2.0).tan();
-                let (a, b, c) = analog_state_space(&bandwidth.sections(wp), n);
-                let mut ima = identity(n);
-                let mut ipa = identity(n);
-                for i in 0..n {
-                    for j in 0..n {
-                        ima[i][j] -= 0.5 * t * a[i][j];
-                        ipa[i][j] += 0.5 * t * a[i][j];
-                    }
-                }
-                for j in 0..n {
-                    let mut col = [0.0; MAXN];
-                    for (i, v) in col.iter_mut().enumerate().take(n) {
-                        *v = ipa[i][j];
-                    }
-                    let x = solve(ima, col, n).ok_or_else(singular)?;
-                    for i in 0..n {
-                        f.ad[i][j] = x[i];
-                    }
-                }
-                let mut bt = [0.0; MAXN];
-                for i in 0..n {
-                    bt[i] = b[i] * t;
-                }
-                let bd = solve(ima, bt, n).ok_or_else(singular)?;
-                let mut imat = [[0.0; MAXN]; MAXN];
-                for i in 0..n {
-                    for j in 0..n {
-                        imat[i][j] = ima[j][i];
-                    }
-                }
-                let cd = solve(imat, c, n).ok_or_else(singular)?;
-                let mut dd = 0.0;
-                for i in 0..n {
-                    f.bd[i] = bd[i];
-                    f.cd[i] = cd[i];
-                    dd += 0.5 * c[i] * bd[i];
-                }
-                f.dd = dd;
+            self.bd[i] = e[i][n];
+            self.cd[i] = c[i];
+        }
+        self.dd = 0.0;
+    }
+
+    /// Bilinear (Tustin) discretization with prewarping `ω_p = (2/t)·tan(ωt/2)`:
+    /// `Ad = (I − At/2)⁻¹(I + At/2)`, `Bd = (I − At/2)⁻¹Bt`,
+    /// `Cd = (I − At/2)⁻ᵀC`, `Dd = ½·C·Bd`.
+    ///
+    /// # Errors
+    /// A singular `I − At/2`.
+    fn discretize_bilinear(&mut self, w: f64, t: f64) -> Result<(), SimError> {
+        let n = self.order;
+        let wp = 2.0 / t * (w * t / 2.0).tan();
+        let (a, b, c) = analog_state_space(&self.bandwidth.sections(wp), n);
+        let mut ima = identity(n);
+        let mut ipa = identity(n);
+        for i in 0..n {
+            for j in 0..n {
+                ima[i][j] -= 0.5 * t * a[i][j];
+                ipa[i][j] += 0.5 * t * a[i][j];
             }
         }
-        // Unit-DC steady state: (I − Ad) x = Bd.
+        for j in 0..n {
+            let mut col = [0.0; MAXN];
+            for (i, v) in col.iter_mut().enumerate().take(n) {
+                *v = ipa[i][j];
+            }
+            let x = solve(ima, col, n).ok_or_else(singular)?;
+            for i in 0..n {
+                self.ad[i][j] = x[i];
+            }
+        }
+        let mut bt = [0.0; MAXN];
+        for i in 0..n {
+            bt[i] = b[i] * t;
+        }
+        let bd = solve(ima, bt, n).ok_or_else(singular)?;
+        let mut imat = [[0.0; MAXN]; MAXN];
+        for i in 0..n {
+            for j in 0..n {
+                imat[i][j] = ima[j][i];
+            }
+        }
+        let cd = solve(imat, c, n).ok_or_else(singular)?;
+        let mut dd = 0.0;
+        for i in 0..n {
+            self.bd[i] = bd[i];
+            self.cd[i] = cd[i];
+            dd += 0.5 * c[i] * bd[i];
+        }
+        self.dd = dd;
+        Ok(())
+    }
+
+    /// The unit-DC steady state `x_unit` from `(I − Ad) x = Bd`.
+    ///
+    /// # Errors
+    /// A singular `I − Ad`.
+    fn set_unit_dc_state(&mut self) -> Result<(), SimError> {
+        let n = self.order;
         let mut ima = identity(n);
         let mut rhs = [0.0; MAXN];
         for i in 0..n {
             for j in 0..n {
-                ima[i][j] -= f.ad[i][j];
+                ima[i][j] -= self.ad[i][j];
             }
-            rhs[i] = f.bd[i];
+            rhs[i] = self.bd[i];
         }
         let xu = solve(ima, rhs, n).ok_or_else(singular)?;
-        f.x_unit[..n].copy_from_slice(&xu[..n]);
-        Ok(f)
+        self.x_unit[..n].copy_from_slice(&xu[..n]);
+        Ok(())
     }
 
     /// The analog bandwidth this filter discretizes.
