@@ -53,8 +53,8 @@ use serde::Serialize;
 use crate::analysis::{self, Estimator, Model};
 use crate::sweep::{INTEGER_PATHS, Sweep, SweepError, SweepPoint};
 use raw::{
-    RawAngles, RawDiscretization, RawFilterModel, RawInitial, RawNoisePlacement, RawRollPhase,
-    RawRounding, RawScenario,
+    RawAdc, RawAngles, RawBandwidth, RawDiscretization, RawExperiment, RawFilterModel, RawInitial,
+    RawNoise, RawNoisePlacement, RawRollPhase, RawRounding, RawScenario, RawSensor,
 };
 
 /// Named angle sets: the angle columns of the report's four tables (degrees).
@@ -425,6 +425,25 @@ impl Scenario {
 
 fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, ScenarioError> {
     let s = &mut r.sensor;
+    let transfer = transfer_from_raw(cx, s)?;
+    let geometry = geometry_from_raw(cx, s)?;
+    let bw = s.bandwidth.get_or_insert_with(Default::default);
+    let (bandwidth, discretization) = bandwidth_from_raw(cx, bw)?;
+    let nz = s.noise.get_or_insert_with(Default::default);
+    let noise = noise_from_raw(cx, nz)?;
+    let adc = match s.adc.as_mut() {
+        None => None,
+        Some(a) => Some(adc_from_raw(cx, a)?),
+    };
+    Ok(SensorModel::ideal(geometry, transfer)
+        .with_bandwidth(bandwidth, discretization)
+        .with_noise(noise)
+        .with_adc(adc))
+}
+
+/// The sensor's transfer (bias, the Eq 3/4 or Eq 5 scale factors, bias drift);
+/// resolves the scale factors to the axial/transverse pair and the drift's default.
+fn transfer_from_raw(cx: &Ctx<'_>, s: &mut RawSensor) -> Result<Transfer, ScenarioError> {
     let bias = cx.finite("sensor.bias", s.bias)?;
     for (key, v) in [
         ("sensor.scale_factor", s.scale_factor),
@@ -472,8 +491,12 @@ fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, Sce
         Transfer::with_scale_factors(bias, sfa, sft),
     )?;
     let drift = *s.bias_drift_per_s.get_or_insert(0.0);
-    let transfer = cx.at("sensor.bias_drift_per_s", transfer.with_bias_drift(drift))?;
+    cx.at("sensor.bias_drift_per_s", transfer.with_bias_drift(drift))
+}
 
+/// The sensor's geometry (mount, true mount, tilt, roll offset), resolving
+/// the defaults.
+fn geometry_from_raw(cx: &Ctx<'_>, s: &mut RawSensor) -> Result<Geometry, ScenarioError> {
     let geometry = cx.at("sensor.mount_deg", Geometry::new(s.mount_deg))?;
     let true_mount = *s.true_mount_deg.get_or_insert(s.mount_deg);
     let geometry = cx.at(
@@ -483,12 +506,17 @@ fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, Sce
     let tilt = *s.tilt_deg.get_or_insert(0.0);
     let geometry = cx.at("sensor.tilt_deg", geometry.with_tilt_deg(tilt))?;
     let roll = *s.roll_offset_deg.get_or_insert(0.0);
-    let geometry = cx.at(
+    cx.at(
         "sensor.roll_offset_deg",
         geometry.with_phase_offset_deg(roll),
-    )?;
+    )
+}
 
-    let bw = s.bandwidth.get_or_insert_with(Default::default);
+/// The sensor's bandwidth and its discretization, resolving the defaults.
+fn bandwidth_from_raw(
+    cx: &Ctx<'_>,
+    bw: &mut RawBandwidth,
+) -> Result<(Bandwidth, Discretization), ScenarioError> {
     let disc = *bw.discretization.get_or_insert(RawDiscretization::Exact);
     bw.oversample.get_or_insert(1);
     bw.initial.get_or_insert(RawInitial::SteadyState);
@@ -540,8 +568,12 @@ fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, Sce
             Discretization::MatchedFirstOrder
         }
     };
+    Ok((bandwidth, discretization))
+}
 
-    let nz = s.noise.get_or_insert_with(Default::default);
+/// The sensor's noise (white by sigma or density, placement, bias random
+/// walk), resolving the defaults.
+fn noise_from_raw(cx: &Ctx<'_>, nz: &mut RawNoise) -> Result<Noise, ScenarioError> {
     let white = match (nz.sigma, nz.density) {
         (Some(_), Some(_)) => {
             return Err(cx.err(
@@ -561,73 +593,65 @@ fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, Sce
         RawNoisePlacement::AfterFilter => NoisePlacement::AfterFilter,
     };
     let rw = *nz.bias_random_walk.get_or_insert(0.0);
-    let noise = cx.at(
+    cx.at(
         "sensor.noise.bias_random_walk",
         white.with_placement(placement).with_bias_random_walk(rw),
-    )?;
+    )
+}
 
-    let adc = match s.adc.as_mut() {
-        None => None,
-        Some(a) => {
-            let rounding = match *a.rounding.get_or_insert(RawRounding::Nearest) {
-                RawRounding::Nearest => Rounding::Nearest,
-                RawRounding::NearestEven => Rounding::NearestEven,
-                RawRounding::Floor => Rounding::Floor,
-                RawRounding::TowardZero => Rounding::TowardZero,
-            };
-            let adc = match (a.lsb, a.bits) {
-                (Some(_), Some(_)) => {
+/// The sensor's ADC (by `lsb`, or by `bits` over `min..max`; rounding,
+/// saturation, offset), resolving the defaults.
+fn adc_from_raw(cx: &Ctx<'_>, a: &mut RawAdc) -> Result<Adc, ScenarioError> {
+    let rounding = match *a.rounding.get_or_insert(RawRounding::Nearest) {
+        RawRounding::Nearest => Rounding::Nearest,
+        RawRounding::NearestEven => Rounding::NearestEven,
+        RawRounding::Floor => Rounding::Floor,
+        RawRounding::TowardZero => Rounding::TowardZero,
+    };
+    let adc = match (a.lsb, a.bits) {
+        (Some(_), Some(_)) => {
+            return Err(cx.err(
+                "sensor.adc",
+                "give either `lsb` or `bits` (with `min`/`max`), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(cx.err(
+                "sensor.adc",
+                "missing `lsb` (output units per code) or `bits` with `max`",
+            ));
+        }
+        (Some(lsb), None) => {
+            let adc = cx.at("sensor.adc.lsb", Adc::from_lsb(lsb, rounding))?;
+            match (a.min, a.max) {
+                (Some(lo), Some(hi)) => cx.at("sensor.adc.max", adc.with_saturation(lo, hi))?,
+                (None, None) => adc,
+                _ => {
                     return Err(cx.err(
                         "sensor.adc",
-                        "give either `lsb` or `bits` (with `min`/`max`), not both",
+                        "saturation needs both `min` and `max` (or neither)",
                     ));
                 }
-                (None, None) => {
-                    return Err(cx.err(
-                        "sensor.adc",
-                        "missing `lsb` (output units per code) or `bits` with `max`",
-                    ));
-                }
-                (Some(lsb), None) => {
-                    let adc = cx.at("sensor.adc.lsb", Adc::from_lsb(lsb, rounding))?;
-                    match (a.min, a.max) {
-                        (Some(lo), Some(hi)) => {
-                            cx.at("sensor.adc.max", adc.with_saturation(lo, hi))?
-                        }
-                        (None, None) => adc,
-                        _ => {
-                            return Err(cx.err(
-                                "sensor.adc",
-                                "saturation needs both `min` and `max` (or neither)",
-                            ));
-                        }
-                    }
-                }
-                (None, Some(bits)) => {
-                    let lo = *a.min.get_or_insert(0.0);
-                    let hi = a.max.ok_or_else(|| {
-                        cx.err(
-                            "sensor.adc",
-                            "`bits` needs the range end `max` (LSB = (max − min)/2^bits)",
-                        )
-                    })?;
-                    let key = if (1..=32).contains(&bits) {
-                        "sensor.adc.max"
-                    } else {
-                        "sensor.adc.bits"
-                    };
-                    cx.at(key, Adc::from_bits(bits, lo, hi, rounding))?
-                }
+            }
+        }
+        (None, Some(bits)) => {
+            let lo = *a.min.get_or_insert(0.0);
+            let hi = a.max.ok_or_else(|| {
+                cx.err(
+                    "sensor.adc",
+                    "`bits` needs the range end `max` (LSB = (max − min)/2^bits)",
+                )
+            })?;
+            let key = if (1..=32).contains(&bits) {
+                "sensor.adc.max"
+            } else {
+                "sensor.adc.bits"
             };
-            let off = *a.offset.get_or_insert(0.0);
-            Some(cx.at("sensor.adc.offset", adc.with_offset(off))?)
+            cx.at(key, Adc::from_bits(bits, lo, hi, rounding))?
         }
     };
-
-    Ok(SensorModel::ideal(geometry, transfer)
-        .with_bandwidth(bandwidth, discretization)
-        .with_noise(noise)
-        .with_adc(adc))
+    let off = *a.offset.get_or_insert(0.0);
+    cx.at("sensor.adc.offset", adc.with_offset(off))
 }
 
 fn angles_from_raw(cx: &Ctx<'_>, a: Option<&RawAngles>) -> Result<Vec<f64>, ScenarioError> {
@@ -692,27 +716,56 @@ fn experiment_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Experiment, 
     let e = &mut r.experiment;
     let angles_deg = angles_from_raw(cx, e.angles_deg.as_ref())?;
     e.angles_deg = Some(RawAngles::List(angles_deg.clone()));
-    let length = match (e.cycles, e.samples) {
-        (Some(c), None) => RecordLength::Cycles(cx.finite("experiment.cycles", c)?),
-        (None, Some(n)) => RecordLength::Samples(usize::try_from(n).map_err(|_| {
+    let record = record_from_raw(cx, e, &bw)?;
+    let angle_offset_deg = cx.finite(
+        "experiment.angle_offset_deg",
+        *e.angle_offset_deg.get_or_insert(0.0),
+    )?;
+    let records_per_angle = *e.records_per_angle.get_or_insert(1);
+    if records_per_angle == 0 {
+        return Err(cx.err(
+            "experiment.records_per_angle",
+            "expected at least 1 record per angle",
+        ));
+    }
+    Ok(Experiment {
+        angles_deg,
+        records_per_angle,
+        record,
+        angle_offset_deg,
+    })
+}
+
+/// The record length: `cycles` or `samples`, exactly one of them.
+fn record_length_from_raw(cx: &Ctx<'_>, e: &RawExperiment) -> Result<RecordLength, ScenarioError> {
+    match (e.cycles, e.samples) {
+        (Some(c), None) => Ok(RecordLength::Cycles(cx.finite("experiment.cycles", c)?)),
+        (None, Some(n)) => Ok(RecordLength::Samples(usize::try_from(n).map_err(|_| {
             cx.err(
                 "experiment.samples",
                 "the record length does not fit in memory",
             )
-        })?),
-        (Some(_), Some(_)) => {
-            return Err(cx.err(
-                "experiment",
-                "give the record length as either `cycles` or `samples`, not both",
-            ));
-        }
-        (None, None) => {
-            return Err(cx.err(
-                "experiment",
-                "missing record length: `cycles` (spin cycles) or `samples`",
-            ));
-        }
-    };
+        })?)),
+        (Some(_), Some(_)) => Err(cx.err(
+            "experiment",
+            "give the record length as either `cycles` or `samples`, not both",
+        )),
+        (None, None) => Err(cx.err(
+            "experiment",
+            "missing record length: `cycles` (spin cycles) or `samples`",
+        )),
+    }
+}
+
+/// The record specification: the experiment's field, rates and length with
+/// spin-rate change, roll phase, jitter and warm-up, and the bandwidth's
+/// oversampling, settling and initial state (`bw`); resolves the defaults.
+fn record_from_raw(
+    cx: &Ctx<'_>,
+    e: &mut RawExperiment,
+    bw: &RawBandwidth,
+) -> Result<RecordSpec, ScenarioError> {
+    let length = record_length_from_raw(cx, e)?;
     let key_for = |err: &SimError| -> &'static str {
         match err.param() {
             "field_magnitude" => "experiment.field",
@@ -765,24 +818,7 @@ fn experiment_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Experiment, 
         RawInitial::Rest => InitialState::Rest,
     });
     let jitter = *e.jitter_s.get_or_insert(0.0);
-    let record = cx.at("experiment.jitter_s", record.with_jitter_s(jitter))?;
-    let angle_offset_deg = cx.finite(
-        "experiment.angle_offset_deg",
-        *e.angle_offset_deg.get_or_insert(0.0),
-    )?;
-    let records_per_angle = *e.records_per_angle.get_or_insert(1);
-    if records_per_angle == 0 {
-        return Err(cx.err(
-            "experiment.records_per_angle",
-            "expected at least 1 record per angle",
-        ));
-    }
-    Ok(Experiment {
-        angles_deg,
-        records_per_angle,
-        record,
-        angle_offset_deg,
-    })
+    cx.at("experiment.jitter_s", record.with_jitter_s(jitter))
 }
 
 fn sweep_err(cx: &Ctx<'_>, e: &SweepError) -> ScenarioError {
@@ -883,14 +919,11 @@ fn monte_carlo_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<MonteCarlo,
 }
 
 fn analysis_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Analysis, ScenarioError> {
-    use magsonde_est::outliers::OutlierPolicy;
-    use magsonde_est::reduce::{Quantity as RQ, Reduction};
-    use raw::{RawEstimator, RawSensorKind};
     let mount = r.sensor.mount_deg;
     let a = r.analysis.get_or_insert_with(Default::default);
     let list = a
         .estimator
-        .get_or_insert_with(|| vec![RawEstimator::default()]);
+        .get_or_insert_with(|| vec![raw::RawEstimator::default()]);
     if list.is_empty() {
         return Err(cx.err(
             "analysis.estimator",
@@ -899,109 +932,148 @@ fn analysis_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Analysis, Scen
     }
     let mut estimators: Vec<Estimator> = Vec::with_capacity(list.len());
     for (i, e) in list.iter_mut().enumerate() {
-        let k = |f: &str| format!("analysis.estimator.{i}.{f}");
-        let name = e
-            .name
-            .get_or_insert_with(|| {
-                if i == 0 {
-                    "report".to_owned()
-                } else {
-                    format!("estimator{i}")
-                }
-            })
-            .clone();
-        if name.is_empty() || name.contains([',', '"', '\n', '.']) {
-            return Err(cx.err(
-                &k("name"),
-                format!("`{name}` is not a valid name: expected non-empty text without `.`, `,`, quotes or line breaks"),
-            ));
-        }
-        if estimators.iter().any(|x| x.name == name) {
-            return Err(cx.err(&k("name"), format!("estimator name `{name}` is used twice")));
-        }
-        let kind = *e
-            .sensor
-            .get_or_insert(match analysis::default_model(mount) {
-                Model::Orthogonal => RawSensorKind::Orthogonal,
-                Model::Inclined { .. } => RawSensorKind::Inclined,
-            });
-        let model = match kind {
-            RawSensorKind::Orthogonal => {
-                if e.mount_deg.is_some() {
-                    return Err(cx.err(
-                        &k("mount_deg"),
-                        "an orthogonal sensor has θ₂ = 90° by definition; remove `mount_deg`",
-                    ));
-                }
-                Model::Orthogonal
-            }
-            RawSensorKind::Inclined => {
-                let m = *e.mount_deg.get_or_insert(mount);
-                let key = if list_has(cx.text, &k("mount_deg")) {
-                    k("mount_deg")
-                } else {
-                    k("sensor")
-                };
-                let (s, c) = (m.to_radians().sin(), m.to_radians().cos());
-                if !m.is_finite() || s.abs() < 1e-6 || c.abs() < 1e-6 {
-                    return Err(cx.err(
-                        &key,
-                        format!(
-                            "an inclined sensor needs a mount angle with non-zero sine and cosine, got {m}°; use `sensor = \"orthogonal\"` for 90°"
-                        ),
-                    ));
-                }
-                Model::Inclined { mount_deg: m }
-            }
-        };
-        let red = |key: String, text: &str, want: RQ| -> Result<Reduction, ScenarioError> {
-            let r: Reduction = text.parse().map_err(|_| {
-                cx.err(&key, format!("unknown reduction `{text}`; expected mean, midrange, mean_all, p2p, rms, sine3 or sine4"))
-            })?;
-            if !r.produces(want) {
-                let what = if want == RQ::Level {
-                    "a level (mean, mean_all, midrange, sine3, sine4)"
-                } else {
-                    "an amplitude (p2p, rms, sine3, sine4)"
-                };
-                return Err(cx.err(&key, format!("`{text}` is not {what}")));
-            }
-            Ok(r)
-        };
-        let level = red(
-            k("level"),
-            e.level.get_or_insert_with(|| "mean".into()),
-            RQ::Level,
-        )?;
-        let amplitude = red(
-            k("amplitude"),
-            e.amplitude.get_or_insert_with(|| "p2p".into()),
-            RQ::Amplitude,
-        )?;
-        let outliers: OutlierPolicy = e
-            .outliers
-            .get_or_insert_with(|| "none".into())
-            .parse()
-            .map_err(|err| cx.err(&k("outliers"), format!("{err}")))?;
-        let conf_level = *e.conf_level.get_or_insert(0.95);
-        if !(conf_level > 0.0 && conf_level < 1.0) {
-            return Err(cx.err(
-                &k("conf_level"),
-                format!("expected a confidence level in (0, 1), got {conf_level}"),
-            ));
-        }
-        let joint = *e.joint.get_or_insert(false);
-        estimators.push(Estimator {
-            name,
-            model,
-            level,
-            amplitude,
-            outliers,
-            conf_level,
-            joint,
-        });
+        let estimator = estimator_from_raw(cx, (i, e), mount, &estimators)?;
+        estimators.push(estimator);
     }
     Ok(Analysis { estimators })
+}
+
+/// Estimator `i` of the analysis (after the `earlier` ones, whose names it
+/// must not repeat), with the sensor's mount angle `mount` as the default;
+/// resolves the defaults.
+fn estimator_from_raw(
+    cx: &Ctx<'_>,
+    (i, e): (usize, &mut raw::RawEstimator),
+    mount: f64,
+    earlier: &[Estimator],
+) -> Result<Estimator, ScenarioError> {
+    use magsonde_est::outliers::OutlierPolicy;
+    use magsonde_est::reduce::Quantity as RQ;
+    let k = |f: &str| format!("analysis.estimator.{i}.{f}");
+    let name = e
+        .name
+        .get_or_insert_with(|| {
+            if i == 0 {
+                "report".to_owned()
+            } else {
+                format!("estimator{i}")
+            }
+        })
+        .clone();
+    if name.is_empty() || name.contains([',', '"', '\n', '.']) {
+        return Err(cx.err(
+            &k("name"),
+            format!("`{name}` is not a valid name: expected non-empty text without `.`, `,`, quotes or line breaks"),
+        ));
+    }
+    if earlier.iter().any(|x| x.name == name) {
+        return Err(cx.err(&k("name"), format!("estimator name `{name}` is used twice")));
+    }
+    let model = estimator_model_from_raw(cx, (i, &mut *e), mount)?;
+    let level = reduction_from_raw(
+        cx,
+        &k("level"),
+        e.level.get_or_insert_with(|| "mean".into()),
+        RQ::Level,
+    )?;
+    let amplitude = reduction_from_raw(
+        cx,
+        &k("amplitude"),
+        e.amplitude.get_or_insert_with(|| "p2p".into()),
+        RQ::Amplitude,
+    )?;
+    let outliers: OutlierPolicy = e
+        .outliers
+        .get_or_insert_with(|| "none".into())
+        .parse()
+        .map_err(|err| cx.err(&k("outliers"), format!("{err}")))?;
+    let conf_level = *e.conf_level.get_or_insert(0.95);
+    if !(conf_level > 0.0 && conf_level < 1.0) {
+        return Err(cx.err(
+            &k("conf_level"),
+            format!("expected a confidence level in (0, 1), got {conf_level}"),
+        ));
+    }
+    let joint = *e.joint.get_or_insert(false);
+    Ok(Estimator {
+        name,
+        model,
+        level,
+        amplitude,
+        outliers,
+        conf_level,
+        joint,
+    })
+}
+
+/// The calibration model of estimator `i`: orthogonal, or inclined at its
+/// `mount_deg` (default: the sensor's `mount`); the sensor kind defaults from
+/// the mount angle.
+fn estimator_model_from_raw(
+    cx: &Ctx<'_>,
+    (i, e): (usize, &mut raw::RawEstimator),
+    mount: f64,
+) -> Result<Model, ScenarioError> {
+    use raw::RawSensorKind;
+    let k = |f: &str| format!("analysis.estimator.{i}.{f}");
+    let kind = *e
+        .sensor
+        .get_or_insert(match analysis::default_model(mount) {
+            Model::Orthogonal => RawSensorKind::Orthogonal,
+            Model::Inclined { .. } => RawSensorKind::Inclined,
+        });
+    match kind {
+        RawSensorKind::Orthogonal => {
+            if e.mount_deg.is_some() {
+                return Err(cx.err(
+                    &k("mount_deg"),
+                    "an orthogonal sensor has θ₂ = 90° by definition; remove `mount_deg`",
+                ));
+            }
+            Ok(Model::Orthogonal)
+        }
+        RawSensorKind::Inclined => {
+            let m = *e.mount_deg.get_or_insert(mount);
+            let key = if list_has(cx.text, &k("mount_deg")) {
+                k("mount_deg")
+            } else {
+                k("sensor")
+            };
+            let (s, c) = (m.to_radians().sin(), m.to_radians().cos());
+            if !m.is_finite() || s.abs() < 1e-6 || c.abs() < 1e-6 {
+                return Err(cx.err(
+                    &key,
+                    format!(
+                        "an inclined sensor needs a mount angle with non-zero sine and cosine, got {m}°; use `sensor = \"orthogonal\"` for 90°"
+                    ),
+                ));
+            }
+            Ok(Model::Inclined { mount_deg: m })
+        }
+    }
+}
+
+/// The reduction named `text` at `key`, which must produce `want` (a level
+/// or an amplitude).
+fn reduction_from_raw(
+    cx: &Ctx<'_>,
+    key: &str,
+    text: &str,
+    want: magsonde_est::reduce::Quantity,
+) -> Result<magsonde_est::reduce::Reduction, ScenarioError> {
+    use magsonde_est::reduce::{Quantity as RQ, Reduction};
+    let r: Reduction = text.parse().map_err(|_| {
+        cx.err(key, format!("unknown reduction `{text}`; expected mean, midrange, mean_all, p2p, rms, sine3 or sine4"))
+    })?;
+    if !r.produces(want) {
+        let what = if want == RQ::Level {
+            "a level (mean, mean_all, midrange, sine3, sine4)"
+        } else {
+            "an amplitude (p2p, rms, sine3, sine4)"
+        };
+        return Err(cx.err(key, format!("`{text}` is not {what}")));
+    }
+    Ok(r)
 }
 
 /// Whether the dotted key exists in the text.
