@@ -545,57 +545,21 @@ fn run_fixed(
         trials_total: trials_total(points),
     };
     let want_rows = obs.wants_trial_rows();
-    // The plans (each with its noise-free calibration) are built in
-    // parallel; collected in point order, so the first error is the first
-    // point's whatever the thread count.
-    let build = || -> Vec<Result<PointPlan<'_>, EngineError>> {
-        points
-            .par_iter()
-            .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu))
-            .collect()
+    let plans = build_plans(points, cfg, opts.pool)?;
+    let run = FixedRun {
+        points,
+        plans: &plans,
+        n_chunks: points
+            .iter()
+            .map(|(_, sc)| chunk_count(sc.monte_carlo.trials, cfg.chunk_size))
+            .collect(),
+        cfg,
+        want_rows,
     };
-    let plans = match opts.pool {
-        Some(p) => p.install(build),
-        None => build(),
-    }
-    .into_iter()
-    .collect::<Result<Vec<_>, _>>()?;
-    let n_chunks: Vec<u64> = points
-        .iter()
-        .map(|(_, sc)| chunk_count(sc.monte_carlo.trials, cfg.chunk_size))
-        .collect();
-    let start_point = |k: usize| -> Result<PointProgress, EngineError> {
-        Ok(PointProgress {
-            index: points[k].0.index,
-            chunks_done: 0,
-            totals: plans[k].empty_accs()?,
-        })
-    };
-    let finish = |state: &mut ResumeState, cur: PointProgress| {
-        let k = state.finished.len();
-        state.finished.push(FinishedPoint {
-            index: points[k].0.index,
-            trials: points[k].1.monte_carlo.trials,
-            summaries: cur
-                .totals
-                .iter()
-                .map(QuantityAccumulator::summary)
-                .collect(),
-        });
-    };
-    let w = cfg.wave_chunks as u64;
     // Every chunk still to run, in the order they are folded: the rest of
     // the current point's, then every later point's. The pipeline runs them
     // ahead of the loop below, which folds and reports them batch by batch.
-    let first = state.finished.len();
-    let done0 = state.current.as_ref().map_or(0, |c| c.chunks_done);
-    let chunks: Vec<(usize, Range<u64>)> = (first..points.len())
-        .flat_map(|k| {
-            let from = if k == first { done0 } else { 0 };
-            let trials = points[k].1.monte_carlo.trials;
-            (from..n_chunks[k]).map(move |ch| (k, chunk_range(ch, cfg.chunk_size, trials)))
-        })
-        .collect();
+    let chunks = run.pending_chunks(&state);
     let threads = opts
         .pool
         .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
@@ -610,86 +574,217 @@ fn run_fixed(
                 let i = state.finished.len();
                 let c = match cur.take() {
                     Some(c) => c,
-                    None => start_point(i)?,
+                    None => run.start_point(i)?,
                 };
-                if c.chunks_done == n_chunks[i] {
+                if c.chunks_done == run.n_chunks[i] {
                     // No chunks left (zero trials, or resumed exactly at its end).
-                    finish(&mut state, c);
+                    run.finish(&mut state, c);
                     continue;
                 }
-                // The batch: the next waves (point, chunks a..b) while they fit.
-                let mut batch: Vec<(usize, u64, u64)> = Vec::new();
-                let (mut k, mut next, mut total) = (i, c.chunks_done, 0u64);
-                while k < points.len() {
-                    if next >= n_chunks[k] {
-                        k += 1;
-                        next = 0;
-                        continue;
-                    }
-                    let end = next.saturating_add(w).min(n_chunks[k]);
-                    if !batch.is_empty() && total + (end - next) > w {
-                        break;
-                    }
-                    batch.push((k, next, end));
-                    total += end - next;
-                    next = end;
-                }
-                let mut c = Some(c);
-                for &(k, a, b) in &batch {
-                    // Every point before this wave's is merged (or has no chunks).
-                    while state.finished.len() < k {
-                        let done = match c.take() {
-                            Some(done) => done,
-                            None => start_point(state.finished.len())?,
-                        };
-                        finish(&mut state, done);
-                    }
-                    let mut cc = match c.take() {
-                        Some(cc) => cc,
-                        None => start_point(k)?,
-                    };
-                    for ch in a..b {
-                        let r = chunk_range(ch, cfg.chunk_size, points[k].1.monte_carlo.trials);
-                        let Some(res) = feed.next() else {
-                            return Err(EngineError::Config(
-                                "internal: the chunk pipeline ended before the batch".into(),
-                            ));
-                        };
-                        let chunk_out = res?;
-                        fold_into(&mut cc.totals, &chunk_out.accs)?;
-                        if want_rows {
-                            obs.trial_rows(&chunk_out.rows).map_err(EngineError::Sink)?;
-                        }
-                        cc.chunks_done += 1;
-                        progress.trials_done += r.end - r.start;
-                    }
-                    progress.point = k;
-                    obs.progress(&progress);
-                    if cc.chunks_done == n_chunks[k] {
-                        finish(&mut state, cc);
-                        obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-                    } else {
-                        state.current = Some(cc);
-                        obs.checkpoint(&state).map_err(EngineError::Checkpoint)?;
-                        c = state.current.take();
-                    }
-                }
-                cur = c;
+                let batch = run.batch(i, c.chunks_done);
+                let mut io = WaveIo {
+                    feed: &mut feed,
+                    state: &mut state,
+                    progress: &mut progress,
+                    obs: &mut *obs,
+                };
+                cur = run.run_batch(&batch, Some(c), &mut io)?;
             }
             Ok(state)
         })?;
-    let mut out = Vec::with_capacity(points.len());
-    for (((point, sc), plan), fin) in points.iter().zip(&plans).zip(&state.finished) {
-        out.push(PointResult {
-            point: point.clone(),
-            trials: sc.monte_carlo.trials,
-            params: PointParams::of(sc),
-            filter: plan.filter_truth(),
-            adaptive: None,
-            rows: plan.rows(point, sc, &fin.summaries),
+    Ok(run.results(&state))
+}
+
+/// The plans (each with its noise-free calibration), built in parallel;
+/// collected in point order, so the first error is the first point's
+/// whatever the thread count.
+fn build_plans<'s>(
+    points: &'s [(SweepPoint, Scenario)],
+    cfg: &EngineConfig,
+    pool: Option<&rayon::ThreadPool>,
+) -> Result<Vec<PointPlan<'s>>, EngineError> {
+    let build = || -> Vec<Result<PointPlan<'_>, EngineError>> {
+        points
+            .par_iter()
+            .map(|(point, sc)| PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu))
+            .collect()
+    };
+    match pool {
+        Some(p) => p.install(build),
+        None => build(),
+    }
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()
+}
+
+/// The points of a fixed-count run with their plans and chunk counts, for
+/// [`run_fixed`].
+struct FixedRun<'s> {
+    points: &'s [(SweepPoint, Scenario)],
+    plans: &'s [PointPlan<'s>],
+    /// Chunks per point.
+    n_chunks: Vec<u64>,
+    cfg: &'s EngineConfig,
+    want_rows: bool,
+}
+
+/// What a wave of [`run_fixed`] reads from and reports to: the chunk
+/// pipeline, the resumable state, the progress and the observer.
+struct WaveIo<'f, 'a, 's> {
+    feed: &'f mut ordered::Ordered<'a, 's>,
+    state: &'f mut ResumeState,
+    progress: &'f mut Progress,
+    obs: &'f mut dyn Observer,
+}
+
+impl FixedRun<'_> {
+    /// Point `k` before its first chunk: empty accumulators.
+    fn start_point(&self, k: usize) -> Result<PointProgress, EngineError> {
+        Ok(PointProgress {
+            index: self.points[k].0.index,
+            chunks_done: 0,
+            totals: self.plans[k].empty_accs()?,
+        })
+    }
+
+    /// Moves the next point, all of whose chunks are merged in `cur`, to the
+    /// finished ones.
+    fn finish(&self, state: &mut ResumeState, cur: PointProgress) {
+        let k = state.finished.len();
+        state.finished.push(FinishedPoint {
+            index: self.points[k].0.index,
+            trials: self.points[k].1.monte_carlo.trials,
+            summaries: cur
+                .totals
+                .iter()
+                .map(QuantityAccumulator::summary)
+                .collect(),
         });
     }
-    Ok(RunResult { points: out })
+
+    /// Every chunk still to run after `state`, in fold order: `(point, trials)`.
+    fn pending_chunks(&self, state: &ResumeState) -> Vec<(usize, Range<u64>)> {
+        let chunk_size = self.cfg.chunk_size;
+        let first = state.finished.len();
+        let done0 = state.current.as_ref().map_or(0, |c| c.chunks_done);
+        (first..self.points.len())
+            .flat_map(|k| {
+                let from = if k == first { done0 } else { 0 };
+                let trials = self.points[k].1.monte_carlo.trials;
+                (from..self.n_chunks[k]).map(move |ch| (k, chunk_range(ch, chunk_size, trials)))
+            })
+            .collect()
+    }
+
+    /// The batch from chunk `from` of point `i`: the next waves (point,
+    /// chunks a..b) of at most `wave_chunks` chunks while together they fit
+    /// in `wave_chunks` (the first always).
+    fn batch(&self, i: usize, from: u64) -> Vec<(usize, u64, u64)> {
+        let w = self.cfg.wave_chunks as u64;
+        let mut batch: Vec<(usize, u64, u64)> = Vec::new();
+        let (mut k, mut next, mut total) = (i, from, 0u64);
+        while k < self.points.len() {
+            if next >= self.n_chunks[k] {
+                k += 1;
+                next = 0;
+                continue;
+            }
+            let end = next.saturating_add(w).min(self.n_chunks[k]);
+            if !batch.is_empty() && total + (end - next) > w {
+                break;
+            }
+            batch.push((k, next, end));
+            total += end - next;
+            next = end;
+        }
+        batch
+    }
+
+    /// Folds the waves of `batch`, starting with the point in progress `c`,
+    /// reporting progress and a checkpoint after each; returns the point
+    /// still in progress.
+    fn run_batch(
+        &self,
+        batch: &[(usize, u64, u64)],
+        mut c: Option<PointProgress>,
+        io: &mut WaveIo<'_, '_, '_>,
+    ) -> Result<Option<PointProgress>, EngineError> {
+        for &(k, a, b) in batch {
+            // Every point before this wave's is merged (or has no chunks).
+            while io.state.finished.len() < k {
+                let done = match c.take() {
+                    Some(done) => done,
+                    None => self.start_point(io.state.finished.len())?,
+                };
+                self.finish(io.state, done);
+            }
+            let mut cc = match c.take() {
+                Some(cc) => cc,
+                None => self.start_point(k)?,
+            };
+            self.fold_wave(k, a..b, &mut cc, io)?;
+            io.progress.point = k;
+            io.obs.progress(io.progress);
+            if cc.chunks_done == self.n_chunks[k] {
+                self.finish(io.state, cc);
+                io.obs
+                    .checkpoint(io.state)
+                    .map_err(EngineError::Checkpoint)?;
+            } else {
+                io.state.current = Some(cc);
+                io.obs
+                    .checkpoint(io.state)
+                    .map_err(EngineError::Checkpoint)?;
+                c = io.state.current.take();
+            }
+        }
+        Ok(c)
+    }
+
+    /// Folds chunks `chunks` of point `k` from the pipeline into `cc`, in
+    /// order, handing their trial rows to the observer.
+    fn fold_wave(
+        &self,
+        k: usize,
+        chunks: Range<u64>,
+        cc: &mut PointProgress,
+        io: &mut WaveIo<'_, '_, '_>,
+    ) -> Result<(), EngineError> {
+        for ch in chunks {
+            let r = chunk_range(ch, self.cfg.chunk_size, self.points[k].1.monte_carlo.trials);
+            let Some(res) = io.feed.next() else {
+                return Err(EngineError::Config(
+                    "internal: the chunk pipeline ended before the batch".into(),
+                ));
+            };
+            let chunk_out = res?;
+            fold_into(&mut cc.totals, &chunk_out.accs)?;
+            if self.want_rows {
+                io.obs
+                    .trial_rows(&chunk_out.rows)
+                    .map_err(EngineError::Sink)?;
+            }
+            cc.chunks_done += 1;
+            io.progress.trials_done += r.end - r.start;
+        }
+        Ok(())
+    }
+
+    /// The results of every point from its finished summaries.
+    fn results(&self, state: &ResumeState) -> RunResult {
+        let mut out = Vec::with_capacity(self.points.len());
+        for (((point, sc), plan), fin) in self.points.iter().zip(self.plans).zip(&state.finished) {
+            out.push(PointResult {
+                point: point.clone(),
+                trials: sc.monte_carlo.trials,
+                params: PointParams::of(sc),
+                filter: plan.filter_truth(),
+                adaptive: None,
+                rows: plan.rows(point, sc, &fin.summaries),
+            });
+        }
+        RunResult { points: out }
+    }
 }
 
 fn run_adaptive(
