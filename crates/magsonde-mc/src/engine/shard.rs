@@ -247,7 +247,29 @@ pub fn merge_shards(
             "an adaptive run (`[monte_carlo.adaptive]`) cannot be sharded or merged".into(),
         ));
     }
-    let bad = |m: String| EngineError::Resume(m);
+    let n = check_shard_set(points, shards)?;
+    let mut out = Vec::with_capacity(points.len());
+    for (i, (point, sc)) in points.iter().enumerate() {
+        out.push(merge_point(i, (point, sc), cfg, shards, n)?);
+    }
+    Ok(RunResult { points: out })
+}
+
+/// A merge error.
+fn bad(m: String) -> EngineError {
+    EngineError::Resume(m)
+}
+
+/// The shards are 0/N … (N−1)/N exactly once, each with every sweep point;
+/// returns N.
+///
+/// # Errors
+/// [`EngineError::Resume`] for no shards, differing N, a shard given twice or
+/// missing, or a different number of sweep points.
+fn check_shard_set(
+    points: &[(SweepPoint, Scenario)],
+    shards: &[ShardResult],
+) -> Result<u64, EngineError> {
     let n = shards
         .first()
         .map(|s| s.shard.count)
@@ -289,79 +311,106 @@ pub fn merge_shards(
             }
         )));
     }
-    let mut out = Vec::with_capacity(points.len());
-    for (i, (point, sc)) in points.iter().enumerate() {
-        let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
-        let trials = sc.monte_carlo.trials;
-        let n_chunks = chunk_count(trials, cfg.chunk_size);
-        let mut totals = plan.empty_accs()?;
-        // Each shard's chunks are in increasing order, so chunk c is the
-        // (c div N)-th state of shard c mod N.
-        for c in 0..n_chunks {
-            let s = &shards
-                .iter()
-                .find(|s| s.shard.contains(c))
-                .ok_or_else(|| bad(format!("no shard holds chunk {c}")))?;
-            let sp = &s.points[i];
-            if sp.index != point.index || sp.chunks != n_chunks {
-                return Err(bad(format!(
-                    "shard {}: sweep point entry {i} is point {} with {} chunks, expected point {} with {n_chunks}",
-                    s.shard, sp.index, sp.chunks, point.index
-                )));
-            }
-            let state = usize::try_from(c / n)
-                .ok()
-                .and_then(|j| sp.states.get(j))
-                .filter(|st| st.chunk == c)
-                .ok_or_else(|| {
-                    bad(format!(
-                        "shard {}: chunk {c} of sweep point {} is missing",
-                        s.shard, point.index
-                    ))
-                })?;
-            plan.check_accs(
+    Ok(n)
+}
+
+/// Sweep point `i`'s result from the chunk states of the `n` shards, folded
+/// in chunk order.
+///
+/// # Errors
+/// [`EngineError::Resume`] for a missing or foreign chunk, or accumulators
+/// that do not fit the scenario.
+fn merge_point(
+    i: usize,
+    (point, sc): (&SweepPoint, &Scenario),
+    cfg: &EngineConfig,
+    shards: &[ShardResult],
+    n: u64,
+) -> Result<PointResult, EngineError> {
+    let plan = PointPlan::new(point.index, sc, cfg.quantiles, cfg.cpu)?;
+    let trials = sc.monte_carlo.trials;
+    let n_chunks = chunk_count(trials, cfg.chunk_size);
+    let mut totals = plan.empty_accs()?;
+    for c in 0..n_chunks {
+        let (s, state) = chunk_state(i, point, shards, (c, n_chunks), n)?;
+        plan.check_accs(
+            point.index,
+            &state.accs,
+            &format!("shard {} chunk {c}", s.shard),
+        )?;
+        let want = chunk_range(c, cfg.chunk_size, trials);
+        if let Some(a) = state
+            .accs
+            .iter()
+            .find(|a| a.trials() != want.end - want.start)
+        {
+            return Err(bad(format!(
+                "shard {}: chunk {c} of sweep point {} holds {} trials, expected {}",
+                s.shard,
                 point.index,
-                &state.accs,
-                &format!("shard {} chunk {c}", s.shard),
-            )?;
-            let want = chunk_range(c, cfg.chunk_size, trials);
-            if let Some(a) = state
-                .accs
-                .iter()
-                .find(|a| a.trials() != want.end - want.start)
-            {
-                return Err(bad(format!(
-                    "shard {}: chunk {c} of sweep point {} holds {} trials, expected {}",
-                    s.shard,
-                    point.index,
-                    a.trials(),
-                    want.end - want.start
-                )));
-            }
-            fold_into(&mut totals, &state.accs)?;
+                a.trials(),
+                want.end - want.start
+            )));
         }
-        for s in shards {
-            let sp = &s.points[i];
-            let expected = (0..n_chunks).filter(|&c| s.shard.contains(c)).count();
-            if sp.states.len() != expected {
-                return Err(bad(format!(
-                    "shard {}: sweep point {} holds {} chunks, expected {expected}",
-                    s.shard,
-                    point.index,
-                    sp.states.len()
-                )));
-            }
-        }
-        let summaries: Vec<QuantitySummary> =
-            totals.iter().map(QuantityAccumulator::summary).collect();
-        out.push(PointResult {
-            point: point.clone(),
-            trials,
-            params: PointParams::of(sc),
-            filter: plan.filter_truth(),
-            adaptive: None,
-            rows: plan.rows(point, sc, &summaries),
-        });
+        fold_into(&mut totals, &state.accs)?;
     }
-    Ok(RunResult { points: out })
+    for s in shards {
+        let sp = &s.points[i];
+        let expected = (0..n_chunks).filter(|&c| s.shard.contains(c)).count();
+        if sp.states.len() != expected {
+            return Err(bad(format!(
+                "shard {}: sweep point {} holds {} chunks, expected {expected}",
+                s.shard,
+                point.index,
+                sp.states.len()
+            )));
+        }
+    }
+    let summaries: Vec<QuantitySummary> = totals.iter().map(QuantityAccumulator::summary).collect();
+    Ok(PointResult {
+        point: point.clone(),
+        trials,
+        params: PointParams::of(sc),
+        filter: plan.filter_truth(),
+        adaptive: None,
+        rows: plan.rows(point, sc, &summaries),
+    })
+}
+
+/// The shard holding chunk `c` (of `n_chunks`) of sweep point `i`, and that
+/// chunk's state. Each shard's chunks are in increasing order, so chunk c is
+/// the (c div N)-th state of shard c mod N.
+///
+/// # Errors
+/// [`EngineError::Resume`] when no shard holds it, the shard's entry is for
+/// another point, or the state is missing.
+fn chunk_state<'r>(
+    i: usize,
+    point: &SweepPoint,
+    shards: &'r [ShardResult],
+    (c, n_chunks): (u64, u64),
+    n: u64,
+) -> Result<(&'r ShardResult, &'r ChunkState), EngineError> {
+    let s = shards
+        .iter()
+        .find(|s| s.shard.contains(c))
+        .ok_or_else(|| bad(format!("no shard holds chunk {c}")))?;
+    let sp = &s.points[i];
+    if sp.index != point.index || sp.chunks != n_chunks {
+        return Err(bad(format!(
+            "shard {}: sweep point entry {i} is point {} with {} chunks, expected point {} with {n_chunks}",
+            s.shard, sp.index, sp.chunks, point.index
+        )));
+    }
+    let state = usize::try_from(c / n)
+        .ok()
+        .and_then(|j| sp.states.get(j))
+        .filter(|st| st.chunk == c)
+        .ok_or_else(|| {
+            bad(format!(
+                "shard {}: chunk {c} of sweep point {} is missing",
+                s.shard, point.index
+            ))
+        })?;
+    Ok((s, state))
 }
