@@ -32,7 +32,7 @@ use magsonde_est::reduce::{
 use magsonde_sim::CpuPath;
 use magsonde_sim::error::SimError;
 use magsonde_sim::noise::Noise;
-use magsonde_sim::rng::RecordKey;
+use magsonde_sim::rng::{RecordKey, RecordRng};
 use magsonde_sim::sim::Simulator;
 use magsonde_sim::spec::RollPhase;
 
@@ -154,117 +154,182 @@ impl<'a> PointPlan<'a> {
         range: Range<u64>,
         want_rows: bool,
     ) -> Result<ChunkOut, EngineError> {
-        let ests = &self.scenario.analysis.estimators;
         let mut accs = self.empty_accs()?;
         let mut rows = Vec::new();
-        let buffered = self.streaming.iter().any(Option::is_none);
-        let n_rec = self.angles.len();
-        // Per record: its buffer (only when an estimator needs the whole
-        // record) and one streaming reducer per estimator; the records of
-        // a trial are simulated together, so each keeps its own.
-        let mut bufs: Vec<Vec<f64>> = (0..n_rec)
-            .map(|_| Vec::with_capacity(if buffered { self.sim.kept_samples() } else { 0 }))
-            .collect();
-        let mut reducers: Vec<Vec<Option<StreamingReducer>>> = vec![self.streaming.clone(); n_rec];
-        let sim_angles: Vec<f64> = self
-            .angles
-            .iter()
-            .map(|&a| a + self.angle_offset_deg)
-            .collect();
-        let mut rngs = Vec::with_capacity(n_rec);
-        let mut records: Vec<Vec<CalRecord>> = vec![Vec::with_capacity(n_rec); ests.len()];
-        let mut ok = vec![true; ests.len()];
-        let mut results: Vec<Option<Estimates>> = vec![None; ests.len()];
+        let mut t = TrialScratch::new(self);
         for trial in range {
-            records.iter_mut().for_each(Vec::clear);
-            ok.iter_mut().for_each(|o| *o = true);
-            rngs.clear();
-            rngs.extend(
-                (0..n_rec)
-                    .map(|r| RecordKey::new(self.seed, self.index as u64, trial, r as u64).rng()),
-            );
-            for (buf, reds) in bufs.iter_mut().zip(reducers.iter_mut()) {
-                buf.clear();
-                reds.iter_mut().flatten().for_each(StreamingReducer::reset);
-            }
-            // Every record of the trial in one pass (lock-step where the
-            // block kernel applies; bit for bit the records one at a time),
-            // each block folded into its record's reducers as it comes.
-            self.sim
-                .stream_outputs_group(
-                    &sim_angles,
-                    &mut rngs,
-                    #[inline(always)]
-                    |r, out| {
-                        for red in reducers[r].iter_mut().flatten() {
-                            red.push(out);
-                        }
-                        if buffered {
-                            bufs[r].extend_from_slice(out);
-                        }
-                    },
-                )
-                .map_err(|error| EngineError::Simulator {
-                    point: self.index,
-                    error,
-                })?;
-            for (r, &angle) in self.angles.iter().enumerate() {
-                let series = if buffered {
-                    Some(Series::new(&bufs[r], self.fs))
-                } else {
-                    None
-                };
-                for (e, red) in self.reductions.iter().enumerate() {
-                    if !ok[e] {
-                        continue;
+            self.simulate_trial(trial, &mut t)?;
+            self.reduce_trial(&mut t);
+            self.calibrate_trial(&mut t);
+            self.push_trial(trial, &t, &mut accs, want_rows.then_some(&mut rows));
+        }
+        Ok(ChunkOut { accs, rows })
+    }
+
+    /// Simulates every record of `trial` in one pass (lock-step where the
+    /// block kernel applies; bit for bit the records one at a time), each
+    /// block folded into its record's reducers (and buffer) as it comes.
+    fn simulate_trial(&self, trial: u64, t: &mut TrialScratch) -> Result<(), EngineError> {
+        let n_rec = self.angles.len();
+        let buffered = t.buffered;
+        t.records.iter_mut().for_each(Vec::clear);
+        t.ok.iter_mut().for_each(|o| *o = true);
+        t.rngs.clear();
+        t.rngs.extend(
+            (0..n_rec).map(|r| RecordKey::new(self.seed, self.index as u64, trial, r as u64).rng()),
+        );
+        for (buf, reds) in t.bufs.iter_mut().zip(t.reducers.iter_mut()) {
+            buf.clear();
+            reds.iter_mut().flatten().for_each(StreamingReducer::reset);
+        }
+        let (reducers, bufs) = (&mut t.reducers, &mut t.bufs);
+        self.sim
+            .stream_outputs_group(
+                &t.sim_angles,
+                &mut t.rngs,
+                #[inline(always)]
+                |r, out| {
+                    for red in reducers[r].iter_mut().flatten() {
+                        red.push(out);
                     }
-                    let reduced: Result<RecordReduction, ReduceError> =
-                        match (&reducers[r][e], &series) {
-                            (Some(s), _) => s.finish(),
-                            (None, Some(Ok(series))) => reduce_record(series, red),
-                            (None, Some(Err(err))) => Err(err.clone()),
-                            (None, None) => unreachable!("buffered when any reducer is missing"),
-                        };
-                    match reduced {
-                        Ok(rr) => records[e].push(CalRecord::from_reduction(angle, &rr)),
-                        Err(_) => ok[e] = false,
+                    if buffered {
+                        bufs[r].extend_from_slice(out);
                     }
+                },
+            )
+            .map_err(|error| EngineError::Simulator {
+                point: self.index,
+                error,
+            })
+    }
+
+    /// Reduces every record of the trial for every estimator still ok (from
+    /// its streaming reducer, or from the buffered record); an estimator whose
+    /// reduction of a record fails is not ok for the rest of the trial.
+    fn reduce_trial(&self, t: &mut TrialScratch) {
+        for (r, &angle) in self.angles.iter().enumerate() {
+            let series = if t.buffered {
+                Some(Series::new(&t.bufs[r], self.fs))
+            } else {
+                None
+            };
+            for (e, red) in self.reductions.iter().enumerate() {
+                if !t.ok[e] {
+                    continue;
                 }
-            }
-            for (e, est) in ests.iter().enumerate() {
-                results[e] = if ok[e] {
-                    match self.lean[e].as_ref().and_then(|l| l.calibrate(&records[e])) {
-                        Some(lean) => Some(Estimates::Lean(lean)),
-                        None => est
-                            .calibrate(&records[e], &self.calibrations[e])
-                            .ok()
-                            .map(|c| Estimates::Full(Box::new(c))),
-                    }
-                } else {
-                    None
-                };
-            }
-            for (slot, &(e, q)) in self.slots.iter().enumerate() {
-                let estimate = results[e].as_ref().and_then(|c| match c {
-                    Estimates::Lean(l) => l.extract(q),
-                    Estimates::Full(c) => analysis::extract(c, q),
-                });
-                match estimate {
-                    Some(x) => accs[slot].push(x.value, Some(x.interval)),
-                    None => accs[slot].push_failed(),
-                }
-                if want_rows {
-                    rows.push(TrialRow {
-                        sweep_point: self.index,
-                        trial,
-                        estimator: ests[e].name.clone(),
-                        quantity: q,
-                        estimate: estimate.filter(|x| x.value.is_finite()),
-                    });
+                let reduced: Result<RecordReduction, ReduceError> =
+                    match (&t.reducers[r][e], &series) {
+                        (Some(s), _) => s.finish(),
+                        (None, Some(Ok(series))) => reduce_record(series, red),
+                        (None, Some(Err(err))) => Err(err.clone()),
+                        (None, None) => unreachable!("buffered when any reducer is missing"),
+                    };
+                match reduced {
+                    Ok(rr) => t.records[e].push(CalRecord::from_reduction(angle, &rr)),
+                    Err(_) => t.ok[e] = false,
                 }
             }
         }
-        Ok(ChunkOut { accs, rows })
+    }
+
+    /// Calibrates the trial's records for every ok estimator: the lean
+    /// calibration where it applies, else the full one (`None` on failure).
+    fn calibrate_trial(&self, t: &mut TrialScratch) {
+        let ests = &self.scenario.analysis.estimators;
+        for (e, est) in ests.iter().enumerate() {
+            t.results[e] = if t.ok[e] {
+                match self.lean[e]
+                    .as_ref()
+                    .and_then(|l| l.calibrate(&t.records[e]))
+                {
+                    Some(lean) => Some(Estimates::Lean(lean)),
+                    None => est
+                        .calibrate(&t.records[e], &self.calibrations[e])
+                        .ok()
+                        .map(|c| Estimates::Full(Box::new(c))),
+                }
+            } else {
+                None
+            };
+        }
+    }
+
+    /// Pushes the trial's estimate of every slot (or a failure) into `accs`,
+    /// and its trial rows into `rows` when given.
+    fn push_trial(
+        &self,
+        trial: u64,
+        t: &TrialScratch,
+        accs: &mut [QuantityAccumulator],
+        mut rows: Option<&mut Vec<TrialRow>>,
+    ) {
+        let ests = &self.scenario.analysis.estimators;
+        for (slot, &(e, q)) in self.slots.iter().enumerate() {
+            let estimate = t.results[e].as_ref().and_then(|c| match c {
+                Estimates::Lean(l) => l.extract(q),
+                Estimates::Full(c) => analysis::extract(c, q),
+            });
+            match estimate {
+                Some(x) => accs[slot].push(x.value, Some(x.interval)),
+                None => accs[slot].push_failed(),
+            }
+            if let Some(rows) = rows.as_deref_mut() {
+                rows.push(TrialRow {
+                    sweep_point: self.index,
+                    trial,
+                    estimator: ests[e].name.clone(),
+                    quantity: q,
+                    estimate: estimate.filter(|x| x.value.is_finite()),
+                });
+            }
+        }
+    }
+}
+
+/// The per-trial working storage of [`PointPlan::run_chunk`], reused from
+/// trial to trial.
+struct TrialScratch {
+    /// Whether an estimator needs the whole record (no streaming reducer).
+    buffered: bool,
+    /// Per record: its samples (only when `buffered`); the records of a trial
+    /// are simulated together, so each keeps its own.
+    bufs: Vec<Vec<f64>>,
+    /// Per record: one streaming reducer per estimator.
+    reducers: Vec<Vec<Option<StreamingReducer>>>,
+    /// The simulated angles (nominal plus the angle offset).
+    sim_angles: Vec<f64>,
+    /// Per record: its random stream.
+    rngs: Vec<RecordRng>,
+    /// Per estimator: the trial's reduced records.
+    records: Vec<Vec<CalRecord>>,
+    /// Per estimator: every record reduced.
+    ok: Vec<bool>,
+    /// Per estimator: the trial's calibration.
+    results: Vec<Option<Estimates>>,
+}
+
+impl TrialScratch {
+    /// Empty storage for the records and estimators of `plan`.
+    fn new(plan: &PointPlan<'_>) -> Self {
+        let n_est = plan.scenario.analysis.estimators.len();
+        let buffered = plan.streaming.iter().any(Option::is_none);
+        let n_rec = plan.angles.len();
+        TrialScratch {
+            buffered,
+            bufs: (0..n_rec)
+                .map(|_| Vec::with_capacity(if buffered { plan.sim.kept_samples() } else { 0 }))
+                .collect(),
+            reducers: vec![plan.streaming.clone(); n_rec],
+            sim_angles: plan
+                .angles
+                .iter()
+                .map(|&a| a + plan.angle_offset_deg)
+                .collect(),
+            rngs: Vec::with_capacity(n_rec),
+            records: vec![Vec::with_capacity(n_rec); n_est],
+            ok: vec![true; n_est],
+            results: vec![None; n_est],
+        }
     }
 }
 
