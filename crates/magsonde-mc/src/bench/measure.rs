@@ -103,65 +103,25 @@ pub fn measure(
     let seed = sc.monte_carlo.seed;
     let n = plan.loop_trials;
 
-    let inf = (f64::INFINITY, f64::INFINITY);
-    let (mut t_loop, mut t_block, mut t_general, mut t_1, mut t_n) = (inf, inf, inf, inf, inf);
-    let mut t_serial = inf;
-    let (mut t_group, mut t_group_portable, mut t_1_portable) = (inf, inf, inf);
+    let mut t = Bests::default();
     let mut ratio_loop = 0.0;
     let mut last: Option<RunResult> = None;
     for _ in 0..plan.repeat {
-        let t = Timer::start(clock);
-        let mut sum = 0.0;
-        for i in 0..n {
-            sum += black_box(reference.trial_lockstep(seed, i)).ratio;
+        ratio_loop = time_hand_loops(&reference, (seed, n), clock, &mut t);
+        for (slot, s) in [(&mut t.block, &sim), (&mut t.general, &general)] {
+            time_records(s, &angles, n, clock, slot)?;
         }
-        t.stop(&mut t_loop);
-        ratio_loop = sum / n as f64;
-
-        let t = Timer::start(clock);
-        let mut sum = 0.0;
-        for i in 0..n {
-            sum += black_box(reference.trial(seed, i)).ratio;
+        for (slot, s) in [(&mut t.group, &sim), (&mut t.group_portable, &portable)] {
+            time_groups(s, &angles, n, clock, slot)?;
         }
-        t.stop(&mut t_serial);
-        black_box(sum);
-
-        for (slot, s) in [(&mut t_block, &sim), (&mut t_general, &general)] {
-            let t = Timer::start(clock);
-            let mut acc = 0.0;
-            for i in 0..n {
-                for (r, &angle) in angles.iter().enumerate() {
-                    let mut rng = RecordKey::new(1, 0, i, r as u64).rng();
-                    s.stream_outputs(angle, &mut rng, |out| acc += out.iter().sum::<f64>())
-                        .map_err(err)?;
-                }
-            }
-            black_box(acc);
-            t.stop(slot);
-        }
-
-        for (slot, s) in [(&mut t_group, &sim), (&mut t_group_portable, &portable)] {
-            let t = Timer::start(clock);
-            let mut acc = 0.0;
-            let mut rngs = Vec::with_capacity(angles.len());
-            for i in 0..n {
-                rngs.clear();
-                rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
-                s.stream_outputs_group(&angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
-                    .map_err(err)?;
-            }
-            black_box(acc);
-            t.stop(slot);
-        }
-
         for (slot, p, c) in [
-            (&mut t_1, &pool_1, &cfg),
-            (&mut t_1_portable, &pool_1, &cfg_portable),
-            (&mut t_n, &pool_n, &cfg),
+            (&mut t.engine_1, &pool_1, &cfg),
+            (&mut t.engine_1_portable, &pool_1, &cfg_portable),
+            (&mut t.engine_n, &pool_n, &cfg),
         ] {
-            let t = Timer::start(clock);
+            let timer = Timer::start(clock);
             let res = engine::run_in_pool(p, &points, c, &mut NoObserver).map_err(err)?;
-            t.stop(slot);
+            timer.stop(slot);
             last = Some(res);
         }
     }
@@ -180,20 +140,121 @@ pub fn measure(
         threads,
         engine_trials: plan.trials,
         loop_trials: plan.loop_trials,
-        lockstep_loop: t_loop,
-        serial_loop: t_serial,
-        block_kernel: t_block,
-        general_kernel: t_general,
-        lockstep_group: t_group,
-        lockstep_group_portable: t_group_portable,
+        lockstep_loop: t.lockstep_loop,
+        serial_loop: t.serial_loop,
+        block_kernel: t.block,
+        general_kernel: t.general,
+        lockstep_group: t.group,
+        lockstep_group_portable: t.group_portable,
         kernel_path: CpuPath::Auto.resolved_name(),
-        engine_1: t_1,
-        engine_1_portable: t_1_portable,
-        engine_n: t_n,
+        engine_1: t.engine_1,
+        engine_1_portable: t.engine_1_portable,
+        engine_n: t.engine_n,
         ratio_mean_engine: ratio_engine,
         ratio_mean_loop: ratio_loop,
         load_average_before: None,
         load_average_after: None,
         peak_rss_mib: None,
     })
+}
+
+/// The best (wall, CPU) time of each item so far.
+struct Bests {
+    lockstep_loop: BestTime,
+    serial_loop: BestTime,
+    block: BestTime,
+    general: BestTime,
+    group: BestTime,
+    group_portable: BestTime,
+    engine_1: BestTime,
+    engine_1_portable: BestTime,
+    engine_n: BestTime,
+}
+
+impl Default for Bests {
+    fn default() -> Self {
+        let inf = (f64::INFINITY, f64::INFINITY);
+        Bests {
+            lockstep_loop: inf,
+            serial_loop: inf,
+            block: inf,
+            general: inf,
+            group: inf,
+            group_portable: inf,
+            engine_1: inf,
+            engine_1_portable: inf,
+            engine_n: inf,
+        }
+    }
+}
+
+/// One round of the two reference hand loops (`n` trials at `seed`, lock-step
+/// then serial); returns the lock-step loop's mean ratio.
+fn time_hand_loops(
+    reference: &ReferenceWorkload,
+    (seed, n): (u64, u64),
+    clock: CpuClock<'_>,
+    t: &mut Bests,
+) -> f64 {
+    let timer = Timer::start(clock);
+    let mut sum = 0.0;
+    for i in 0..n {
+        sum += black_box(reference.trial_lockstep(seed, i)).ratio;
+    }
+    timer.stop(&mut t.lockstep_loop);
+    let ratio_loop = sum / n as f64;
+
+    let timer = Timer::start(clock);
+    let mut sum = 0.0;
+    for i in 0..n {
+        sum += black_box(reference.trial(seed, i)).ratio;
+    }
+    timer.stop(&mut t.serial_loop);
+    black_box(sum);
+    ratio_loop
+}
+
+/// One round of the generator `s` alone, record by record, over `n` trials.
+fn time_records(
+    s: &Simulator,
+    angles: &[f64],
+    n: u64,
+    clock: CpuClock<'_>,
+    slot: &mut BestTime,
+) -> Result<(), BenchError> {
+    let timer = Timer::start(clock);
+    let mut acc = 0.0;
+    for i in 0..n {
+        for (r, &angle) in angles.iter().enumerate() {
+            let mut rng = RecordKey::new(1, 0, i, r as u64).rng();
+            s.stream_outputs(angle, &mut rng, |out| acc += out.iter().sum::<f64>())
+                .map_err(err)?;
+        }
+    }
+    black_box(acc);
+    timer.stop(slot);
+    Ok(())
+}
+
+/// One round of the generator `s` alone, each trial's records in lock-step,
+/// over `n` trials.
+fn time_groups(
+    s: &Simulator,
+    angles: &[f64],
+    n: u64,
+    clock: CpuClock<'_>,
+    slot: &mut BestTime,
+) -> Result<(), BenchError> {
+    let timer = Timer::start(clock);
+    let mut acc = 0.0;
+    let mut rngs = Vec::with_capacity(angles.len());
+    for i in 0..n {
+        rngs.clear();
+        rngs.extend((0..angles.len()).map(|r| RecordKey::new(1, 0, i, r as u64).rng()));
+        s.stream_outputs_group(angles, &mut rngs, |_, out| acc += out.iter().sum::<f64>())
+            .map_err(err)?;
+    }
+    black_box(acc);
+    timer.stop(slot);
+    Ok(())
 }
