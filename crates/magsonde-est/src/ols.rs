@@ -1142,19 +1142,7 @@ fn influence_measures(
         inf.resid_studentized_internal.push(Some(r));
         inf.cooks_distance.push(Some(cook));
         inf.cooks_pvalue.push(Some(f_sf(cook, p as f64, df_resid)));
-        let mut ssr_i = if df_ext >= 1.0 {
-            ssr - e * e / omh
-        } else {
-            0.0
-        };
-        if df_ext >= 1.0 && ssr_i < LOO_CANCELLATION * ssr {
-            ssr_i = loo_ssr(xw, yw, i).unwrap_or(0.0);
-        }
-        // leave-one-out fit perfect (to rounding): tᵢ would be infinite
-        let y_norm_i = (yw.norm_squared() - yw[i] * yw[i]).max(0.0).sqrt();
-        let s2_i = ssr_i / df_ext;
-        if df_ext >= 1.0 && ssr_i.sqrt() > PERFECT_FIT_RTOL * y_norm_i {
-            let t = e / (s2_i * omh).sqrt();
+        if let Some(t) = external_t((xw, yw), i, (e, omh), ssr, df_ext) {
             let unadj = t_two_sided_p(t, df_ext);
             inf.resid_studentized_external.push(Some(t));
             inf.dffits.push(Some(t * (h / omh).sqrt()));
@@ -1167,24 +1155,56 @@ fn influence_measures(
             inf.outlier_bonf_p.push(None);
         }
     }
-    // Data near the limits of f64 can overflow a diagnostic (a studentized
-    // residual of 1e300/1e-160): undefined, so `None`, never an infinity.
-    for v in [
-        &mut inf.resid_studentized_internal,
-        &mut inf.resid_studentized_external,
-        &mut inf.cooks_distance,
-        &mut inf.cooks_pvalue,
-        &mut inf.dffits,
-        &mut inf.outlier_unadj_p,
-        &mut inf.outlier_bonf_p,
-    ] {
-        for x in v.iter_mut() {
-            if x.is_some_and(|x| !x.is_finite()) {
-                *x = None;
+    inf.drop_non_finite();
+    inf
+}
+
+/// The externally studentized residual `tᵢ = eᵢ/√(s²₍ᵢ₎(1 − hᵢ))` of
+/// observation `i` (whitened residual `e`, `omh = 1 − hᵢ`), with
+/// `s²₍ᵢ₎ = SSR₍ᵢ₎/df_ext` from the leave-one-out SSR `SSR − eᵢ²/(1 − hᵢ)`
+/// (refitted by QR where that cancels); `None` without residual df or when
+/// the leave-one-out fit is perfect.
+fn external_t(
+    (xw, yw): (&DMatrix<f64>, &DVector<f64>),
+    i: usize,
+    (e, omh): (f64, f64),
+    ssr: f64,
+    df_ext: f64,
+) -> Option<f64> {
+    let mut ssr_i = if df_ext >= 1.0 {
+        ssr - e * e / omh
+    } else {
+        0.0
+    };
+    if df_ext >= 1.0 && ssr_i < LOO_CANCELLATION * ssr {
+        ssr_i = loo_ssr(xw, yw, i).unwrap_or(0.0);
+    }
+    // leave-one-out fit perfect (to rounding): tᵢ would be infinite
+    let y_norm_i = (yw.norm_squared() - yw[i] * yw[i]).max(0.0).sqrt();
+    let s2_i = ssr_i / df_ext;
+    (df_ext >= 1.0 && ssr_i.sqrt() > PERFECT_FIT_RTOL * y_norm_i).then(|| e / (s2_i * omh).sqrt())
+}
+
+impl Influence {
+    /// Data near the limits of f64 can overflow a diagnostic (a studentized
+    /// residual of 1e300/1e-160): undefined, so `None`, never an infinity.
+    fn drop_non_finite(&mut self) {
+        for v in [
+            &mut self.resid_studentized_internal,
+            &mut self.resid_studentized_external,
+            &mut self.cooks_distance,
+            &mut self.cooks_pvalue,
+            &mut self.dffits,
+            &mut self.outlier_unadj_p,
+            &mut self.outlier_bonf_p,
+        ] {
+            for x in v.iter_mut() {
+                if x.is_some_and(|x| !x.is_finite()) {
+                    *x = None;
+                }
             }
         }
     }
-    inf
 }
 
 /// Two-sided tail probability `2·P(T_ν > |t|)` of Student's t.

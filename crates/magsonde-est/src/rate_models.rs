@@ -620,84 +620,17 @@ struct Inner {
 }
 
 fn inner(obs: &Obs, spec: &Spec, g: f64, zeta: f64) -> Inner {
-    let mut chi2_gain = 0.0;
-    let mut c = 1.0;
-    if spec.use_gain {
-        let h: Vec<f64> = obs
-            .f
-            .iter()
-            .map(|f| shape_gain(spec.shape, f * g, zeta))
-            .collect();
-        if spec.scaled {
-            let (mut num, mut den) = (0.0, 0.0);
-            for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
-                num += w * h * r;
-                den += w * h * h;
-            }
-            c = if den > 0.0 { num / den } else { 0.0 };
-        }
-        for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
-            let e = r - c * h;
-            chi2_gain += w * e * e;
-        }
-    }
+    let (chi2_gain, c) = if spec.use_gain {
+        gain_fit(obs, spec, g, zeta)
+    } else {
+        (0.0, 1.0)
+    };
     let (mut phi0, mut tau, mut chi2_phase) = (obs.phase0.unwrap_or(0.0), 0.0, 0.0);
     if let Latency::Fixed { seconds } = obs.latency {
         tau = seconds;
     }
     if obs.phase_used(spec) {
-        let (fp0, ft) = (obs.free_phase0(spec), obs.free_tau(spec));
-        // y = φ − φ_H − fixed parts, regressed on [1]·φ₀ and [2πf/f_ref]·(τ f_ref).
-        let y: Vec<f64> = obs
-            .pf
-            .iter()
-            .zip(&obs.pv)
-            .map(|(f, v)| {
-                let mut y = v - shape_phase(spec.shape, f * g, zeta);
-                if !fp0 {
-                    y -= phi0;
-                }
-                if !ft {
-                    y -= TAU * f * tau;
-                }
-                y
-            })
-            .collect();
-        let t: Vec<f64> = obs.pf.iter().map(|f| TAU * f / obs.f_ref).collect();
-        let w = &obs.wp;
-        let sw: f64 = w.iter().sum();
-        match (fp0, ft) {
-            (true, true) => {
-                let mt = t.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
-                let my = y.iter().zip(w).map(|(y, w)| y * w).sum::<f64>() / sw;
-                let (mut stt, mut sty) = (0.0, 0.0);
-                for i in 0..t.len() {
-                    stt += w[i] * (t[i] - mt) * (t[i] - mt);
-                    sty += w[i] * (t[i] - mt) * (y[i] - my);
-                }
-                let b = if stt > 0.0 { sty / stt } else { 0.0 };
-                phi0 = my - b * mt;
-                tau = b / obs.f_ref;
-            }
-            (true, false) => {
-                phi0 = y.iter().zip(w).map(|(y, w)| y * w).sum::<f64>() / sw;
-            }
-            (false, true) => {
-                let stt: f64 = t.iter().zip(w).map(|(t, w)| w * t * t).sum();
-                let sty: f64 = (0..t.len()).map(|i| w[i] * t[i] * y[i]).sum();
-                tau = if stt > 0.0 {
-                    sty / stt / obs.f_ref
-                } else {
-                    0.0
-                };
-            }
-            (false, false) => {}
-        }
-        for (i, f) in obs.pf.iter().enumerate() {
-            let pred = phi0 + TAU * f * tau + shape_phase(spec.shape, f * g, zeta);
-            let e = obs.pv[i] - pred;
-            chi2_phase += obs.wp[i] * e * e;
-        }
+        (phi0, tau, chi2_phase) = phase_fit(obs, spec, (g, zeta), (phi0, tau));
     }
     Inner {
         chi2: chi2_gain + chi2_phase,
@@ -705,6 +638,105 @@ fn inner(obs: &Obs, spec: &Spec, g: f64, zeta: f64) -> Inner {
         phi0,
         tau,
     }
+}
+
+/// The gain part at fixed (g, ζ): the scale `c = Σ w h r / Σ w h²` (scaled
+/// models; else 1) and `χ²_gain = Σ w (r − c h)²`; returns `(χ²_gain, c)`.
+fn gain_fit(obs: &Obs, spec: &Spec, g: f64, zeta: f64) -> (f64, f64) {
+    let mut chi2_gain = 0.0;
+    let mut c = 1.0;
+    let h: Vec<f64> = obs
+        .f
+        .iter()
+        .map(|f| shape_gain(spec.shape, f * g, zeta))
+        .collect();
+    if spec.scaled {
+        let (mut num, mut den) = (0.0, 0.0);
+        for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
+            num += w * h * r;
+            den += w * h * h;
+        }
+        c = if den > 0.0 { num / den } else { 0.0 };
+    }
+    for ((h, w), r) in h.iter().zip(&obs.wr).zip(&obs.r) {
+        let e = r - c * h;
+        chi2_gain += w * e * e;
+    }
+    (chi2_gain, c)
+}
+
+/// The phase part at fixed (g, ζ): the free ones of φ₀ and τ by weighted
+/// least squares (the fixed ones stay at `(phi0, tau)`), and
+/// `χ²_phase = Σ w (φ − φ₀ − 2πfτ − φ_H)²`; returns `(φ₀, τ, χ²_phase)`.
+fn phase_fit(
+    obs: &Obs,
+    spec: &Spec,
+    (g, zeta): (f64, f64),
+    (phi0, tau): (f64, f64),
+) -> (f64, f64, f64) {
+    let (fp0, ft) = (obs.free_phase0(spec), obs.free_tau(spec));
+    // y = φ − φ_H − fixed parts, regressed on [1]·φ₀ and [2πf/f_ref]·(τ f_ref).
+    let y: Vec<f64> = obs
+        .pf
+        .iter()
+        .zip(&obs.pv)
+        .map(|(f, v)| {
+            let mut y = v - shape_phase(spec.shape, f * g, zeta);
+            if !fp0 {
+                y -= phi0;
+            }
+            if !ft {
+                y -= TAU * f * tau;
+            }
+            y
+        })
+        .collect();
+    let t: Vec<f64> = obs.pf.iter().map(|f| TAU * f / obs.f_ref).collect();
+    let (phi0, tau) = phase_regression(obs, spec, (&t, &y), (phi0, tau));
+    let mut chi2_phase = 0.0;
+    for (i, f) in obs.pf.iter().enumerate() {
+        let pred = phi0 + TAU * f * tau + shape_phase(spec.shape, f * g, zeta);
+        let e = obs.pv[i] - pred;
+        chi2_phase += obs.wp[i] * e * e;
+    }
+    (phi0, tau, chi2_phase)
+}
+
+/// Weighted least squares of `y` on `[1]·φ₀` and `t·(τ f_ref)` (the phase
+/// weights) for the ones of φ₀ and τ that `spec` leaves free; a fixed one
+/// keeps its value in `(phi0, tau)`.
+fn phase_regression(
+    obs: &Obs,
+    spec: &Spec,
+    (t, y): (&[f64], &[f64]),
+    (mut phi0, mut tau): (f64, f64),
+) -> (f64, f64) {
+    let (w, f_ref) = (&obs.wp, obs.f_ref);
+    let sw: f64 = w.iter().sum();
+    match (obs.free_phase0(spec), obs.free_tau(spec)) {
+        (true, true) => {
+            let mt = t.iter().zip(w).map(|(t, w)| t * w).sum::<f64>() / sw;
+            let my = y.iter().zip(w).map(|(y, w)| y * w).sum::<f64>() / sw;
+            let (mut stt, mut sty) = (0.0, 0.0);
+            for i in 0..t.len() {
+                stt += w[i] * (t[i] - mt) * (t[i] - mt);
+                sty += w[i] * (t[i] - mt) * (y[i] - my);
+            }
+            let b = if stt > 0.0 { sty / stt } else { 0.0 };
+            phi0 = my - b * mt;
+            tau = b / f_ref;
+        }
+        (true, false) => {
+            phi0 = y.iter().zip(w).map(|(y, w)| y * w).sum::<f64>() / sw;
+        }
+        (false, true) => {
+            let stt: f64 = t.iter().zip(w).map(|(t, w)| w * t * t).sum();
+            let sty: f64 = (0..t.len()).map(|i| w[i] * t[i] * y[i]).sum();
+            tau = if stt > 0.0 { sty / stt / f_ref } else { 0.0 };
+        }
+        (false, false) => {}
+    }
+    (phi0, tau)
 }
 
 /// Golden-section minimisation of `f` on `[a, b]`.
