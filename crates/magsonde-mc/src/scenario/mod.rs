@@ -829,7 +829,6 @@ fn sweep_err(cx: &Ctx<'_>, e: &SweepError) -> ScenarioError {
 }
 
 fn monte_carlo_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<MonteCarlo, ScenarioError> {
-    use crate::adaptive::Tolerance;
     let mc = r.monte_carlo.get_or_insert_with(Default::default);
     let trials = *mc.trials.get_or_insert(DEFAULT_TRIALS);
     let seed = *mc.seed.get_or_insert(DEFAULT_SEED);
@@ -839,76 +838,7 @@ fn monte_carlo_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<MonteCarlo,
     let per_trial_output = *mc.per_trial_output.get_or_insert(false);
     let adaptive = match mc.adaptive.as_mut() {
         None => None,
-        Some(a) => {
-            const K: &str = "monte_carlo.adaptive";
-            let tolerance = match (a.significant_digits, a.tolerance) {
-                (Some(n), None) => {
-                    if !(1..=15).contains(&n) {
-                        return Err(cx.err(
-                            &format!("{K}.significant_digits"),
-                            format!("expected 1 to 15 significant digits, got {n}"),
-                        ));
-                    }
-                    Tolerance::SignificantDigits(n)
-                }
-                (None, Some(d)) => {
-                    if !(d.is_finite() && d > 0.0) {
-                        return Err(cx.err(
-                            &format!("{K}.tolerance"),
-                            format!("expected a finite tolerance > 0, got {d}"),
-                        ));
-                    }
-                    Tolerance::Absolute(d)
-                }
-                (Some(_), Some(_)) => {
-                    return Err(cx.err(
-                        K,
-                        "give either `significant_digits` or `tolerance`, not both",
-                    ));
-                }
-                (None, None) => {
-                    return Err(cx.err(
-                        K,
-                        "missing `significant_digits` (n_dig, JCGM 101 §7.9.2) or `tolerance` (δ)",
-                    ));
-                }
-            };
-            let block = *a.block_size.get_or_insert(DEFAULT_ADAPTIVE_BLOCK);
-            if block < 2 {
-                return Err(cx.err(
-                    &format!("{K}.block_size"),
-                    format!("expected at least 2 trials per block, got {block}"),
-                ));
-            }
-            let max = *a
-                .max_trials
-                .get_or_insert(DEFAULT_ADAPTIVE_MAX_TRIALS.max(2 * block));
-            if max < 2 * block || max % block != 0 {
-                return Err(cx.err(
-                    &format!("{K}.max_trials"),
-                    format!(
-                        "expected a whole number (at least 2) of blocks of {block} trials, got {max}"
-                    ),
-                ));
-            }
-            let list = a.quantities.get_or_insert_with(Vec::new);
-            let mut quantities = Vec::with_capacity(list.len());
-            for (i, q) in list.iter().enumerate() {
-                let Some((e, name)) = q.rsplit_once('.') else {
-                    return Err(cx.err(
-                        &format!("{K}.quantities.{i}"),
-                        format!("expected `estimator.quantity` (e.g. `report.ratio`), got `{q}`"),
-                    ));
-                };
-                quantities.push((e.to_owned(), name.to_owned()));
-            }
-            Some(AdaptiveSettings {
-                tolerance,
-                block_size: block,
-                max_trials: max,
-                quantities,
-            })
-        }
+        Some(a) => Some(adaptive_from_raw(cx, a)?),
     };
     Ok(MonteCarlo {
         trials,
@@ -916,6 +846,88 @@ fn monte_carlo_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<MonteCarlo,
         per_trial_output,
         adaptive,
     })
+}
+
+/// The `[monte_carlo.adaptive]` table: the tolerance, the block size, the
+/// trial limit (a whole number of at least 2 blocks) and the watched
+/// quantities; resolves the defaults.
+fn adaptive_from_raw(
+    cx: &Ctx<'_>,
+    a: &mut raw::RawAdaptive,
+) -> Result<AdaptiveSettings, ScenarioError> {
+    const K: &str = "monte_carlo.adaptive";
+    let tolerance = tolerance_from_raw(cx, a)?;
+    let block = *a.block_size.get_or_insert(DEFAULT_ADAPTIVE_BLOCK);
+    if block < 2 {
+        return Err(cx.err(
+            &format!("{K}.block_size"),
+            format!("expected at least 2 trials per block, got {block}"),
+        ));
+    }
+    let max = *a
+        .max_trials
+        .get_or_insert(DEFAULT_ADAPTIVE_MAX_TRIALS.max(2 * block));
+    if max < 2 * block || !max.is_multiple_of(block) {
+        return Err(cx.err(
+            &format!("{K}.max_trials"),
+            format!("expected a whole number (at least 2) of blocks of {block} trials, got {max}"),
+        ));
+    }
+    let list = a.quantities.get_or_insert_with(Vec::new);
+    let mut quantities = Vec::with_capacity(list.len());
+    for (i, q) in list.iter().enumerate() {
+        let Some((e, name)) = q.rsplit_once('.') else {
+            return Err(cx.err(
+                &format!("{K}.quantities.{i}"),
+                format!("expected `estimator.quantity` (e.g. `report.ratio`), got `{q}`"),
+            ));
+        };
+        quantities.push((e.to_owned(), name.to_owned()));
+    }
+    Ok(AdaptiveSettings {
+        tolerance,
+        block_size: block,
+        max_trials: max,
+        quantities,
+    })
+}
+
+/// The adaptive stopping tolerance: `significant_digits` (1 to 15) or an
+/// absolute `tolerance` (finite, > 0), exactly one of them.
+fn tolerance_from_raw(
+    cx: &Ctx<'_>,
+    a: &raw::RawAdaptive,
+) -> Result<crate::adaptive::Tolerance, ScenarioError> {
+    use crate::adaptive::Tolerance;
+    const K: &str = "monte_carlo.adaptive";
+    match (a.significant_digits, a.tolerance) {
+        (Some(n), None) => {
+            if !(1..=15).contains(&n) {
+                return Err(cx.err(
+                    &format!("{K}.significant_digits"),
+                    format!("expected 1 to 15 significant digits, got {n}"),
+                ));
+            }
+            Ok(Tolerance::SignificantDigits(n))
+        }
+        (None, Some(d)) => {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(cx.err(
+                    &format!("{K}.tolerance"),
+                    format!("expected a finite tolerance > 0, got {d}"),
+                ));
+            }
+            Ok(Tolerance::Absolute(d))
+        }
+        (Some(_), Some(_)) => Err(cx.err(
+            K,
+            "give either `significant_digits` or `tolerance`, not both",
+        )),
+        (None, None) => Err(cx.err(
+            K,
+            "missing `significant_digits` (n_dig, JCGM 101 §7.9.2) or `tolerance` (δ)",
+        )),
+    }
 }
 
 fn analysis_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Analysis, ScenarioError> {
