@@ -96,7 +96,7 @@ use serde::Serialize;
 
 use crate::adaptive::{AdaptiveConfig, AdaptiveError, AdaptiveStopper, Decision, StopReason};
 use crate::analysis::{Quantity, QuantityEstimate};
-use crate::scenario::Scenario;
+use crate::scenario::{AdaptiveSettings, Scenario};
 use crate::stats::{QuantileConfig, QuantityAccumulator, QuantitySummary, StatsError};
 use crate::summary::SummaryRow;
 use crate::sweep::{PointParams, SweepPoint};
@@ -811,53 +811,16 @@ fn run_adaptive(
                 (n, None)
             }
             Some(a) => {
-                let monitored: Vec<usize> = if a.quantities.is_empty() {
-                    (0..plan.slots.len()).collect()
-                } else {
-                    a.quantities
-                        .iter()
-                        .filter_map(|(e, q)| {
-                            plan.slots.iter().position(|&(ei, qi)| {
-                                &sc.analysis.estimators[ei].name == e && qi.name() == q
-                            })
-                        })
-                        .collect()
-                };
-                let m = a.block_size;
-                let mut stopper = AdaptiveStopper::new(AdaptiveConfig {
-                    block_size: m as usize,
-                    coverage_probability: 0.95,
-                    max_blocks: (a.max_trials / m) as usize,
-                    tolerances: vec![a.tolerance; monitored.len()],
-                })?;
-                let mut h = 0u64;
-                let stabilized = loop {
-                    let mut block = plan.empty_accs()?;
-                    plan.run_range(
-                        h * m..(h + 1) * m,
-                        cfg,
-                        pool,
-                        &mut block,
-                        obs,
-                        &mut progress,
-                    )?;
-                    h += 1;
-                    fold_into(&mut totals, &block)?;
-                    let watched: Vec<QuantityAccumulator> =
-                        monitored.iter().map(|&s| block[s].clone()).collect();
-                    match stopper.push_block(&watched)? {
-                        Decision::Continue => {}
-                        Decision::Stop(reason) => break reason == StopReason::Stabilized,
-                    }
-                };
-                (
-                    h * m,
-                    Some(AdaptiveOutcome {
-                        blocks: h as usize,
-                        block_size: m as usize,
-                        stabilized,
-                    }),
-                )
+                let monitored = monitored_slots(&plan, sc, a);
+                let (trials, outcome) = run_until_stable(
+                    &plan,
+                    (a, &monitored),
+                    (cfg, pool),
+                    &mut totals,
+                    obs,
+                    &mut progress,
+                )?;
+                (trials, Some(outcome))
             }
         };
         let summaries: Vec<QuantitySummary> =
@@ -872,4 +835,62 @@ fn run_adaptive(
         });
     }
     Ok(RunResult { points: out })
+}
+
+/// The slots an adaptive point watches: the listed `estimator.quantity`
+/// pairs, or every slot when none are listed.
+fn monitored_slots(plan: &PointPlan<'_>, sc: &Scenario, a: &AdaptiveSettings) -> Vec<usize> {
+    if a.quantities.is_empty() {
+        (0..plan.slots.len()).collect()
+    } else {
+        a.quantities
+            .iter()
+            .filter_map(|(e, q)| {
+                plan.slots
+                    .iter()
+                    .position(|&(ei, qi)| &sc.analysis.estimators[ei].name == e && qi.name() == q)
+            })
+            .collect()
+    }
+}
+
+/// Runs blocks of `a.block_size` trials of an adaptive point into `totals`
+/// until the stopper (JCGM 101 §7.9, on the `monitored` slots) stops; returns
+/// the trials run and the outcome.
+fn run_until_stable(
+    plan: &PointPlan<'_>,
+    (a, monitored): (&AdaptiveSettings, &[usize]),
+    (cfg, pool): (&EngineConfig, Option<&rayon::ThreadPool>),
+    totals: &mut [QuantityAccumulator],
+    obs: &mut dyn Observer,
+    progress: &mut Progress,
+) -> Result<(u64, AdaptiveOutcome), EngineError> {
+    let m = a.block_size;
+    let mut stopper = AdaptiveStopper::new(AdaptiveConfig {
+        block_size: m as usize,
+        coverage_probability: 0.95,
+        max_blocks: (a.max_trials / m) as usize,
+        tolerances: vec![a.tolerance; monitored.len()],
+    })?;
+    let mut h = 0u64;
+    let stabilized = loop {
+        let mut block = plan.empty_accs()?;
+        plan.run_range(h * m..(h + 1) * m, cfg, pool, &mut block, obs, progress)?;
+        h += 1;
+        fold_into(totals, &block)?;
+        let watched: Vec<QuantityAccumulator> =
+            monitored.iter().map(|&s| block[s].clone()).collect();
+        match stopper.push_block(&watched)? {
+            Decision::Continue => {}
+            Decision::Stop(reason) => break reason == StopReason::Stabilized,
+        }
+    };
+    Ok((
+        h * m,
+        AdaptiveOutcome {
+            blocks: h as usize,
+            block_size: m as usize,
+            stabilized,
+        },
+    ))
 }
