@@ -389,14 +389,7 @@ fn noise_free_values(
         point: index,
         error,
     };
-    let phases: Vec<f64> = if sc.experiment.record.roll_phase() == RollPhase::Random {
-        (0..NOISE_FREE_PHASES)
-            .map(|k| std::f64::consts::TAU * (k as f64 + 0.5) / NOISE_FREE_PHASES as f64)
-            .collect()
-    } else {
-        vec![0.0]
-    };
-    let sims = phases
+    let sims = noise_free_phases(sc)
         .iter()
         .map(|&p| noise_free_simulator(sc, p))
         .collect::<Result<Vec<_>, _>>()
@@ -408,28 +401,9 @@ fn noise_free_values(
     // A fixed stream, which the chain does not consume.
     let mut rng = RecordKey::new(0, 0, 0, 0).rng();
     for &angle in &sc.experiment.record_angles() {
-        // Per estimator: the sums of the reduced values over the phases.
-        let mut sums: Vec<Option<(f64, f64)>> = vec![Some((0.0, 0.0)); ests.len()];
-        for sim in &sims {
-            buf.clear();
-            sim.stream_outputs(angle + sc.experiment.angle_offset_deg, &mut rng, |out| {
-                buf.extend_from_slice(out)
-            })
+        let sim_angle = angle + sc.experiment.angle_offset_deg;
+        let sums = reduced_sums(&sims, (sim_angle, fs), reductions, (&mut buf, &mut rng))
             .map_err(sim_err)?;
-            let series = Series::new(&buf, fs);
-            for (e, red) in reductions.iter().enumerate() {
-                let reduced = match &series {
-                    Ok(series) => reduce_record(series, red).ok(),
-                    Err(_) => None,
-                };
-                sums[e] = match (sums[e], reduced) {
-                    (Some((a, m)), Some(rr)) => {
-                        Some((a + rr.average.value, m + rr.amplitude.value))
-                    }
-                    _ => None,
-                };
-            }
-        }
         let k = sims.len() as f64;
         for (list, sum) in records.iter_mut().zip(&sums) {
             *list = match (list.take(), sum) {
@@ -461,6 +435,47 @@ fn noise_free_values(
                 .filter(|v| v.is_finite())
         })
         .collect())
+}
+
+/// The roll phases of the noise-free records: the K = [`NOISE_FREE_PHASES`]
+/// midpoints 2π(k + ½)/K for a random roll phase, else one (unused) phase.
+fn noise_free_phases(sc: &Scenario) -> Vec<f64> {
+    if sc.experiment.record.roll_phase() == RollPhase::Random {
+        (0..NOISE_FREE_PHASES)
+            .map(|k| std::f64::consts::TAU * (k as f64 + 0.5) / NOISE_FREE_PHASES as f64)
+            .collect()
+    } else {
+        vec![0.0]
+    }
+}
+
+/// Per reduction: the sums over the noise-free simulators `sims` of one
+/// record's reduced (average, amplitude) at the simulated angle, sampled at
+/// `fs`; `None` where a reduction fails. `buf` holds the samples, `rng` is
+/// the fixed stream the chain does not consume.
+fn reduced_sums(
+    sims: &[Simulator],
+    (sim_angle, fs): (f64, f64),
+    reductions: &[ReductionConfig],
+    (buf, rng): (&mut Vec<f64>, &mut RecordRng),
+) -> Result<Vec<Option<(f64, f64)>>, SimError> {
+    let mut sums: Vec<Option<(f64, f64)>> = vec![Some((0.0, 0.0)); reductions.len()];
+    for sim in sims {
+        buf.clear();
+        sim.stream_outputs(sim_angle, rng, |out| buf.extend_from_slice(out))?;
+        let series = Series::new(buf, fs);
+        for (e, red) in reductions.iter().enumerate() {
+            let reduced = match &series {
+                Ok(series) => reduce_record(series, red).ok(),
+                Err(_) => None,
+            };
+            sums[e] = match (sums[e], reduced) {
+                (Some((a, m)), Some(rr)) => Some((a + rr.average.value, m + rr.amplitude.value)),
+                _ => None,
+            };
+        }
+    }
+    Ok(sums)
 }
 
 /// One estimator's calibration of one trial.
