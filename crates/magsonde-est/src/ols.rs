@@ -1014,6 +1014,9 @@ fn param_names(names: &[&str], p: usize, const_idx: Option<usize>) -> Vec<String
     }
 }
 
+/// The weighted least-squares fit behind [`fit_ols`] and [`fit_wls`] (`w = None`: unit
+/// weights): whiten, check the rank, solve by QR, then the residuals, the coefficient
+/// table, the goodness of fit, the influence diagnostics and the warnings.
 fn fit_impl(
     x: &DMatrix<f64>,
     y: &DVector<f64>,

@@ -1167,6 +1167,8 @@ fn h1_factor(
     Ok(k * k * (ss_psi * scale * scale / df_resid as f64) / (m * m))
 }
 
+/// The robust M-estimate from the OLS fit `ols`: IRLS under `norm`, then Huber's H1
+/// covariance and normal-theory intervals at `cfg.conf_level`.
 fn robust_from_ols(
     x: &DMatrix<f64>,
     y: &DVector<f64>,
