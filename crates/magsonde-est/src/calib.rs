@@ -198,22 +198,31 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    fn from_t(value: f64, std_error: f64, df: f64, level: f64) -> Self {
+    /// `value ± t_{1−α/2, df}·std_error`.
+    ///
+    /// # Errors
+    /// [`CalibError::Undefined`] if `df` is not a positive number.
+    fn from_t(value: f64, std_error: f64, df: f64, level: f64) -> Result<Self, CalibError> {
         // A zero standard error (an exact fit) gives the degenerate interval
         // [value, value] whatever the quantile.
         let q = if std_error == 0.0 {
             0.0
         } else {
-            ols::t_quantile_two_sided(level, df)
+            t_quantile(level, df)?
         };
-        Estimate {
+        Ok(Estimate {
             value,
             std_error,
             ci_low: value - q * std_error,
             ci_high: value + q * std_error,
             df,
-        }
+        })
     }
+}
+
+/// [`ols::t_quantile_two_sided`], its error as [`CalibError::Undefined`].
+fn t_quantile(level: f64, df: f64) -> Result<f64, CalibError> {
+    ols::t_quantile_two_sided(level, df).map_err(|e| CalibError::Undefined(e.to_string()))
 }
 
 /// One fitted calibration line and its audit.
@@ -594,8 +603,6 @@ fn calibrate_unchecked(
         .collect();
     let average: Vec<f64> = records.iter().map(|r| r.average).collect();
     let amplitude: Vec<f64> = records.iter().map(|r| r.amplitude).collect();
-    let level = cfg.fit.conf_level;
-    let m = cfg.field;
 
     let amplitude_line = fit_cal_line(
         "amplitude",
@@ -611,7 +618,7 @@ fn calibrate_unchecked(
         SensorGeometry::Orthogonal => {
             let (bias, bias_fit) = bias_mean(&average, &cfg.average_outliers, &cfg.fit, robust)?;
             let sl = amplitude_line.slope;
-            let sf_amplitude = scaled(sl, 1.0 / m);
+            let sf_amplitude = scaled(sl, 1.0 / cfg.field);
             Ok(Calibration {
                 config: cfg.clone(),
                 bias,
@@ -626,7 +633,6 @@ fn calibrate_unchecked(
             })
         }
         SensorGeometry::Inclined { mount_deg } => {
-            let th2 = mount_deg.to_radians();
             let average_line = fit_cal_line(
                 "average",
                 "cos(theta_m)",
@@ -636,45 +642,61 @@ fn calibrate_unchecked(
                 &cfg.fit,
                 robust,
             )?;
-            let bias = average_line.intercept;
-            let sf_average = scaled(average_line.slope, 1.0 / (m * th2.cos()));
-            let sf_amplitude = scaled(amplitude_line.slope, 1.0 / (m * th2.sin()));
-            let ratio = ratio_test(&average_line, &amplitude_line, th2, level)?;
-            // Under ExactFit::ZeroVariance a joint fit whose weights are
-            // undefined (an exact line next to a noisy one, or two exact lines
-            // the joint model does not fit exactly) is left out rather than
-            // failing the whole calibration.
-            fn optional<T>(
-                r: Result<T, CalibError>,
-                ex: ExactFit,
-            ) -> Result<Option<T>, CalibError> {
-                match r {
-                    Err(CalibError::Undefined(_)) if ex == ExactFit::ZeroVariance => Ok(None),
-                    r => r.map(Some),
-                }
-            }
-            let ex = cfg.fit.exact_fit;
-            let common_scale = optional(
-                common_scale_fit(&average_line, &amplitude_line, m, th2, &cfg.fit),
-                ex,
-            )?;
-            let joint_mount = optional(
-                joint_mount_fit(&average_line, &amplitude_line, m, &cfg.fit),
-                ex,
-            )?;
-            Ok(Calibration {
-                config: cfg.clone(),
-                bias,
-                average_line: Some(average_line),
-                amplitude_line,
-                bias_fit: None,
-                sf_average: Some(sf_average),
-                sf_amplitude,
-                ratio: Some(ratio),
-                common_scale,
-                joint_mount,
-            })
+            calibrate_inclined(cfg, mount_deg.to_radians(), average_line, amplitude_line)
         }
+    }
+}
+
+/// The inclined sensor's calibration from its two fitted lines at mount angle
+/// `th2` (radians): bias = the average line's intercept, `Sf_avg = s_avg/(|M| cos θ₂)`,
+/// `Sf_amp = s_amp/(|M| sin θ₂)`, the ratio test, and the common-Sf and joint fits.
+///
+/// # Errors
+/// The ratio test, or a joint fit (one whose weights are undefined under
+/// [`ExactFit::ZeroVariance`] is left out instead).
+fn calibrate_inclined(
+    cfg: &CalibrationConfig,
+    th2: f64,
+    average_line: CalLine,
+    amplitude_line: CalLine,
+) -> Result<Calibration, CalibError> {
+    let level = cfg.fit.conf_level;
+    let m = cfg.field;
+    let bias = average_line.intercept;
+    let sf_average = scaled(average_line.slope, 1.0 / (m * th2.cos()));
+    let sf_amplitude = scaled(amplitude_line.slope, 1.0 / (m * th2.sin()));
+    let ratio = ratio_test(&average_line, &amplitude_line, th2, level)?;
+    let ex = cfg.fit.exact_fit;
+    let common_scale = optional(
+        common_scale_fit(&average_line, &amplitude_line, m, th2, &cfg.fit),
+        ex,
+    )?;
+    let joint_mount = optional(
+        joint_mount_fit(&average_line, &amplitude_line, m, &cfg.fit),
+        ex,
+    )?;
+    Ok(Calibration {
+        config: cfg.clone(),
+        bias,
+        average_line: Some(average_line),
+        amplitude_line,
+        bias_fit: None,
+        sf_average: Some(sf_average),
+        sf_amplitude,
+        ratio: Some(ratio),
+        common_scale,
+        joint_mount,
+    })
+}
+
+/// Under ExactFit::ZeroVariance a joint fit whose weights are
+/// undefined (an exact line next to a noisy one, or two exact lines
+/// the joint model does not fit exactly) is left out rather than
+/// failing the whole calibration.
+fn optional<T>(r: Result<T, CalibError>, ex: ExactFit) -> Result<Option<T>, CalibError> {
+    match r {
+        Err(CalibError::Undefined(_)) if ex == ExactFit::ZeroVariance => Ok(None),
+        r => r.map(Some),
     }
 }
 
@@ -810,7 +832,7 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
              of ordinary magnitude"
         )));
     }
-    let ratio = Estimate::from_t(r, se, nu, level);
+    let ratio = Estimate::from_t(r, se, nu, level)?;
     let (t_stat, p_value) = if se > 0.0 {
         let t = (r - 1.0) / se;
         (t, ols::t_two_sided_p(t, nu))
@@ -818,7 +840,7 @@ fn ratio_test(avg: &CalLine, amp: &CalLine, th2: f64, level: f64) -> Result<Rati
         (0.0, 1.0)
     };
     // Fieller on ρ' = s_amp/s_avg, then scale by cot θ₂.
-    let q = ols::t_quantile_two_sided(level, nu);
+    let q = t_quantile(level, nu)?;
     let fieller = FiellerSet::for_ratio(sa, vaa, sv, va, q, k);
     Ok(RatioTest {
         ratio,
@@ -957,9 +979,9 @@ fn joint_mount_fit(
     let level = cfg.conf_level;
     let deg = 180.0 / std::f64::consts::PI;
     Ok(JointMountFit {
-        bias: Estimate::from_t(b, cov[0][0].sqrt(), df, level),
-        scale_factor: Estimate::from_t(sf, cov[1][1].sqrt(), df, level),
-        mount_deg: Estimate::from_t(th * deg, cov[2][2].sqrt() * deg, df, level),
+        bias: Estimate::from_t(b, cov[0][0].sqrt(), df, level)?,
+        scale_factor: Estimate::from_t(sf, cov[1][1].sqrt(), df, level)?,
+        mount_deg: Estimate::from_t(th * deg, cov[2][2].sqrt() * deg, df, level)?,
         cov,
         fit,
     })
