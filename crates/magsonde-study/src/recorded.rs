@@ -622,7 +622,45 @@ pub fn analyze_recording(
         return Err(RecordedError::NoRecords);
     }
     let mut warnings = Vec::new();
-    // Spin rates.
+    let spins = spin_rates(records, cfg)?;
+    // Sanity checks on the input.
+    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
+    warnings.extend(input_warnings(&angles, cfg.calibration.geometry));
+    let rail = rails(records, cfg.adc_rails);
+    // Reduce every record.
+    let mut reduced = Vec::with_capacity(records.len());
+    for (r, &spin_hz) in records.iter().zip(&spins) {
+        reduced.push(reduce_one(r, spin_hz, rail, cfg)?);
+    }
+    let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
+    warnings.extend(rails_warning(records, &counts, rail));
+    // Per rate.
+    let groups = group_by_rate(&spins, cfg.rate_tolerance);
+    let rate_cx = RateContext {
+        spins: &spins,
+        reduced: &reduced,
+        has_roll: records.iter().any(|r| r.roll_rad.is_some()),
+        n_rates: groups.len(),
+        cfg,
+    };
+    let mut rates = Vec::with_capacity(groups.len());
+    for g in &groups {
+        rates.push(calibrate_rate(g, &rate_cx, &mut warnings)?);
+    }
+    warnings.extend(one_rate_warning(&rates));
+    let frequency = frequency_analysis(&rates, cfg, &mut warnings)?;
+    let pooled = pooled_calibration(&rates, cfg)?;
+    Ok(RecordedAnalysis {
+        rates,
+        frequency,
+        pooled,
+        warnings,
+    })
+}
+
+/// The spin rate of every record: the one given (`cfg.spin_hz`) or the record's own, never
+/// both; each finite and > 0.
+fn spin_rates(records: &[SeriesRecord], cfg: &RecordedConfig) -> Result<Vec<f64>, RecordedError> {
     let mut spins = Vec::with_capacity(records.len());
     for r in records {
         let file = r.file.display().to_string();
@@ -653,227 +691,297 @@ pub fn analyze_recording(
             }
         }
     }
-    // Sanity checks on the input.
-    let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
-    warnings.extend(input_warnings(&angles, cfg.calibration.geometry));
-    let rail = rails(records, cfg.adc_rails);
-    // Reduce every record.
-    let mut reduced = Vec::with_capacity(records.len());
-    for (r, &spin_hz) in records.iter().zip(&spins) {
-        let file = r.file.display().to_string();
-        let fs = input::sample_rate(&r.file, r)?;
-        let name = input::record_name(r);
-        let fail = |error: String| RecordedError::Reduce {
-            at: format!(
-                "{file}:{}: record {name} ({} samples at {fs} Hz, spin {spin_hz} Hz): cannot reduce with {},{}",
-                r.first_line,
-                r.output.len(),
-                cfg.level,
-                cfg.amplitude
-            ),
-            error,
-        };
-        let s = Series::with_t0(&r.output, fs, r.t_s[0]).map_err(|e| fail(e.to_string()))?;
-        let rcfg = ReductionConfig {
-            level: cfg.level,
-            amplitude: cfg.amplitude,
-            ..ReductionConfig::new(spin_hz)
-        };
-        let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(e.to_string()))?;
-        let phase = match &r.roll_rad {
-            Some(roll) => phase_lag(&s, roll, spin_hz).ok().and_then(|mut p| {
-                let significant = p
-                    .fit
-                    .se_amplitude
-                    .is_some_and(|se| p.fit.amplitude > 3.0 * se);
-                if r.angle_deg.to_radians().sin() < 0.0 {
-                    p.lag_rad = wrap(p.lag_rad + PI);
-                }
-                significant.then_some(p)
-            }),
-            None => None,
-        };
-        let at_rails = rail_counts(r, rail);
-        reduced.push(ReducedRecord {
-            record: r.record,
-            id: r.id.clone(),
-            angle_deg: r.angle_deg,
-            spin_hz,
-            fs_hz: fs,
-            samples: r.output.len(),
-            reduction,
-            phase,
-            at_rails,
-        });
-    }
-    let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
-    warnings.extend(rails_warning(records, &counts, rail));
-    // Per rate.
-    let groups = group_by_rate(&spins, cfg.rate_tolerance);
-    let n_rates = groups.len();
-    let mut rates = Vec::with_capacity(n_rates);
-    for g in &groups {
-        let spin_hz = g.iter().map(|&i| spins[i]).sum::<f64>() / g.len() as f64;
-        let recs: Vec<ReducedRecord> = g.iter().map(|&i| reduced[i].clone()).collect();
-        let cal_records: Vec<CalRecord> = recs
-            .iter()
-            .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
-            .collect();
-        let ccfg = records_config(&cal_records, cfg);
-        let cal = calib::calibrate_with(&cal_records, &ccfg, &cfg.robust).map_err(|error| {
-            RecordedError::Calibrate {
-                spin_hz,
-                n: g.len(),
-                error: Box::new(error),
-            }
-        })?;
-        let unconverged = cal.robust_unconverged();
-        if !unconverged.is_empty() {
-            warnings.push(Warning {
-                code: WarningCode::RobustNotConverged,
-                message: format!(
-                    "rate {spin_hz:.4} Hz: robust IRLS of the {} line(s) did not converge in {} \
-                     iterations; the estimates are its last iterate (converged: false): raise \
-                     the iteration limit (--max-iter) or use another outlier policy",
-                    unconverged.join(", "),
-                    cfg.robust.config.maxiter
-                ),
-            });
+    Ok(spins)
+}
+
+/// Reduce one record at its spin rate (level and amplitude of `cfg`), measure its lag
+/// behind the roll reference if it has one, and count its samples at the ADC rails.
+fn reduce_one(
+    r: &SeriesRecord,
+    spin_hz: f64,
+    rail: Option<(Option<f64>, Option<f64>)>,
+    cfg: &RecordedConfig,
+) -> Result<ReducedRecord, RecordedError> {
+    let file = r.file.display().to_string();
+    let fs = input::sample_rate(&r.file, r)?;
+    let name = input::record_name(r);
+    let fail = |error: String| RecordedError::Reduce {
+        at: format!(
+            "{file}:{}: record {name} ({} samples at {fs} Hz, spin {spin_hz} Hz): cannot reduce with {},{}",
+            r.first_line,
+            r.output.len(),
+            cfg.level,
+            cfg.amplitude
+        ),
+        error,
+    };
+    let s = Series::with_t0(&r.output, fs, r.t_s[0]).map_err(|e| fail(e.to_string()))?;
+    let rcfg = ReductionConfig {
+        level: cfg.level,
+        amplitude: cfg.amplitude,
+        ..ReductionConfig::new(spin_hz)
+    };
+    let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(e.to_string()))?;
+    let phase = match &r.roll_rad {
+        Some(roll) => significant_phase(&s, roll, spin_hz, r.angle_deg),
+        None => None,
+    };
+    let at_rails = rail_counts(r, rail);
+    Ok(ReducedRecord {
+        record: r.record,
+        id: r.id.clone(),
+        angle_deg: r.angle_deg,
+        spin_hz,
+        fs_hz: fs,
+        samples: r.output.len(),
+        reduction,
+        phase,
+        at_rails,
+    })
+}
+
+/// The lag of a series behind its roll reference, if its fitted amplitude is significant
+/// (A > 3·se(A)); π is added (wrapped) where sin θm < 0, which flips the output's sign.
+fn significant_phase(s: &Series, roll: &[f64], spin_hz: f64, angle_deg: f64) -> Option<PhaseLag> {
+    phase_lag(s, roll, spin_hz).ok().and_then(|mut p| {
+        let significant = p
+            .fit
+            .se_amplitude
+            .is_some_and(|se| p.fit.amplitude > 3.0 * se);
+        if angle_deg.to_radians().sin() < 0.0 {
+            p.lag_rad = wrap(p.lag_rad + PI);
         }
-        let lags: Vec<(f64, f64)> = recs
-            .iter()
-            .filter_map(|r| r.phase.as_ref().map(|p| (p.lag_rad, p.se_rad)))
-            .collect();
-        let phase = combine_phase(&lags);
-        if records.iter().any(|r| r.roll_rad.is_some()) && phase.is_none() {
-            warnings.push(Warning {
-                code: WarningCode::NoPhase,
-                message: format!(
-                    "rate {spin_hz:.4} Hz: no record has a significant amplitude and a roll \
-                     reference, so this rate has no phase lag"
-                ),
-            });
-        }
-        let row = RateRow {
+        significant.then_some(p)
+    })
+}
+
+/// What every rate's calibration shares: the records' spin rates and reductions, whether
+/// any record has a roll reference, the number of rates and the options.
+struct RateContext<'a> {
+    spins: &'a [f64],
+    reduced: &'a [ReducedRecord],
+    has_roll: bool,
+    n_rates: usize,
+    cfg: &'a RecordedConfig,
+}
+
+/// Calibrate the records of one rate (indices `g`): the rate is the mean of their spin
+/// rates, Σ fᵢ / n; the phase lag is the combination of their significant lags. Pushes the
+/// rate's warnings (robust IRLS not converged, no phase lag, orthogonal slope).
+fn calibrate_rate(
+    g: &[usize],
+    cx: &RateContext<'_>,
+    warnings: &mut Vec<Warning>,
+) -> Result<RateCalibration, RecordedError> {
+    let cfg = cx.cfg;
+    let spin_hz = g.iter().map(|&i| cx.spins[i]).sum::<f64>() / g.len() as f64;
+    let recs: Vec<ReducedRecord> = g.iter().map(|&i| cx.reduced[i].clone()).collect();
+    let cal_records: Vec<CalRecord> = recs
+        .iter()
+        .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
+        .collect();
+    let ccfg = records_config(&cal_records, cfg);
+    let cal = calib::calibrate_with(&cal_records, &ccfg, &cfg.robust).map_err(|error| {
+        RecordedError::Calibrate {
             spin_hz,
             n: g.len(),
-            sf_avg: cal.sf_average,
-            sf_amp: cal.sf_amplitude,
-            ratio: cal
-                .ratio
-                .map(|r| Expanded::new(r.ratio.value, r.ratio.std_error)),
-            phase_lag_deg: phase.map(|(m, s)| Expanded::new(m.to_degrees(), s.to_degrees())),
-        };
-        if cfg.calibration.geometry == SensorGeometry::Orthogonal {
-            warnings.extend(orthogonal_slope_warning(
-                &cal_records,
-                &cfg.calibration.fit,
-                0.05 / n_rates as f64,
-                &format!("rate {spin_hz:.4} Hz"),
-            ));
+            error: Box::new(error),
         }
-        rates.push(RateCalibration {
+    })?;
+    let unconverged = cal.robust_unconverged();
+    if !unconverged.is_empty() {
+        warnings.push(robust_warning(
             spin_hz,
-            row,
-            reductions: recs,
-            records: cal_records,
-            calibration: cal,
-        });
+            &unconverged,
+            cfg.robust.config.maxiter,
+        ));
     }
-    if n_rates == 1
-        && let Some(j) = &rates[0].calibration.joint_mount
-    {
-        warnings.push(Warning {
-            code: WarningCode::OneRateJointFit,
-            message: format!(
-                "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
-                     roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
-                     to tell them apart",
-                j.mount_deg.value, j.mount_deg.std_error
-            ),
-        });
+    let lags: Vec<(f64, f64)> = recs
+        .iter()
+        .filter_map(|r| r.phase.as_ref().map(|p| (p.lag_rad, p.se_rad)))
+        .collect();
+    let phase = combine_phase(&lags);
+    if cx.has_roll && phase.is_none() {
+        warnings.push(no_phase_warning(spin_hz));
     }
-    // Frequency analysis.
-    let frequency = match cfg.calibration.geometry {
-        SensorGeometry::Orthogonal => None,
-        SensorGeometry::Inclined { mount_deg } => {
-            let level = cfg.calibration.fit.conf_level;
-            let z = Normal::standard().inverse_cdf(0.5 + level / 2.0);
-            let mut points = Vec::new();
-            let mut prev: Option<f64> = None;
-            // `rates` is in ascending rate order, as the phase unwrapping needs.
-            for rc in &rates {
-                let row = &rc.row;
-                let df = rc.calibration.ratio.map_or(f64::INFINITY, |r| r.ratio.df);
-                let Some(r) = row
-                    .ratio
-                    .filter(|r| r.std_error > 0.0 && r.std_error.is_finite())
-                else {
-                    warnings.push(Warning {
-                        code: WarningCode::RateLeftOut,
-                        message: format!(
-                            "rate {:.4} Hz: the ratio has no standard error ({} records); left \
-                             out of the frequency analysis",
-                            row.spin_hz, row.n
-                        ),
-                    });
-                    continue;
-                };
-                let phase = row.phase_lag_deg.filter(|p| p.std_error > 0.0).map(|p| {
-                    let mut l = p.value.to_radians();
-                    if let Some(q) = prev {
-                        l = q + wrap(l - q);
-                    }
-                    prev = Some(l);
-                    (l, p.std_error.to_radians())
-                });
-                let se = match cfg.ratio_uncertainty {
-                    RatioUncertainty::TEquivalent if df.is_finite() && df > 0.0 => {
-                        r.std_error * ols::t_quantile_two_sided(level, df) / z
-                    }
-                    _ => r.std_error,
-                };
-                points.push(match phase {
-                    Some((l, s)) => RatePoint::with_phase(row.spin_hz, r.value, se, l, s),
-                    None => RatePoint::gain(row.spin_hz, r.value, se),
-                });
-            }
-            let rm = RateModelConfig {
-                nominal_mount_deg: mount_deg,
-                phase_offset_rad: cfg
-                    .roll_offset_deg
-                    .map(f64::to_radians)
-                    .or(cfg.rate_models.phase_offset_rad),
-                ..cfg.rate_models.clone()
-            };
-            if points.is_empty() {
-                None
-            } else {
-                Some(
-                    rate_models::analyze(&points, &rm)
-                        .map_err(|e| RecordedError::Config(e.to_string()))?,
-                )
-            }
-        }
+    let row = rate_row(spin_hz, g.len(), &cal, phase);
+    if cfg.calibration.geometry == SensorGeometry::Orthogonal {
+        warnings.extend(orthogonal_slope_warning(
+            &cal_records,
+            &cfg.calibration.fit,
+            0.05 / cx.n_rates as f64,
+            &format!("rate {spin_hz:.4} Hz"),
+        ));
+    }
+    Ok(RateCalibration {
+        spin_hz,
+        row,
+        reductions: recs,
+        records: cal_records,
+        calibration: cal,
+    })
+}
+
+/// The table row of one rate: its Sf's, R with U = 2·se and the phase lag (radians in,
+/// degrees out) with U.
+fn rate_row(spin_hz: f64, n: usize, cal: &Calibration, phase: Option<(f64, f64)>) -> RateRow {
+    RateRow {
+        spin_hz,
+        n,
+        sf_avg: cal.sf_average,
+        sf_amp: cal.sf_amplitude,
+        ratio: cal
+            .ratio
+            .map(|r| Expanded::new(r.ratio.value, r.ratio.std_error)),
+        phase_lag_deg: phase.map(|(m, s)| Expanded::new(m.to_degrees(), s.to_degrees())),
+    }
+}
+
+/// The warning for a rate whose robust IRLS fit of the `lines` did not converge.
+fn robust_warning(spin_hz: f64, lines: &[&str], maxiter: usize) -> Warning {
+    Warning {
+        code: WarningCode::RobustNotConverged,
+        message: format!(
+            "rate {spin_hz:.4} Hz: robust IRLS of the {} line(s) did not converge in {} \
+             iterations; the estimates are its last iterate (converged: false): raise \
+             the iteration limit (--max-iter) or use another outlier policy",
+            lines.join(", "),
+            maxiter
+        ),
+    }
+}
+
+/// The warning for a rate without a phase lag although the recording has a roll reference.
+fn no_phase_warning(spin_hz: f64) -> Warning {
+    Warning {
+        code: WarningCode::NoPhase,
+        message: format!(
+            "rate {spin_hz:.4} Hz: no record has a significant amplitude and a roll \
+             reference, so this rate has no phase lag"
+        ),
+    }
+}
+
+/// The warning that a joint (b, Sf, θ2) fit at one spin rate cannot tell a roll-off from
+/// a mount error.
+fn one_rate_warning(rates: &[RateCalibration]) -> Option<Warning> {
+    let [only] = rates else { return None };
+    let j = only.calibration.joint_mount.as_ref()?;
+    Some(Warning {
+        code: WarningCode::OneRateJointFit,
+        message: format!(
+            "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
+                 roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
+                 to tell them apart",
+            j.mount_deg.value, j.mount_deg.std_error
+        ),
+    })
+}
+
+/// The frequency analysis of an inclined sensor's rates (`None` for an orthogonal sensor,
+/// or when no rate has a ratio with a standard error). Pushes a warning for each rate
+/// left out.
+fn frequency_analysis(
+    rates: &[RateCalibration],
+    cfg: &RecordedConfig,
+    warnings: &mut Vec<Warning>,
+) -> Result<Option<RateAnalysis>, RecordedError> {
+    let SensorGeometry::Inclined { mount_deg } = cfg.calibration.geometry else {
+        return Ok(None);
     };
-    let pooled = match cfg.pooling {
-        Pooling::PerRate => None,
+    let points = rate_points(rates, cfg, warnings);
+    let rm = RateModelConfig {
+        nominal_mount_deg: mount_deg,
+        phase_offset_rad: cfg
+            .roll_offset_deg
+            .map(f64::to_radians)
+            .or(cfg.rate_models.phase_offset_rad),
+        ..cfg.rate_models.clone()
+    };
+    if points.is_empty() {
+        Ok(None)
+    } else {
+        Ok(Some(
+            rate_models::analyze(&points, &rm).map_err(|e| RecordedError::Config(e.to_string()))?,
+        ))
+    }
+}
+
+/// The frequency analysis' points, one per rate whose ratio has a standard error: the
+/// phase lags unwrapped in ascending rate order (lᵢ = lᵢ₋₁ + wrap(lᵢ − lᵢ₋₁)); under
+/// [`RatioUncertainty::TEquivalent`] se · t(level, df) / z(level).
+fn rate_points(
+    rates: &[RateCalibration],
+    cfg: &RecordedConfig,
+    warnings: &mut Vec<Warning>,
+) -> Vec<RatePoint> {
+    let level = cfg.calibration.fit.conf_level;
+    let z = Normal::standard().inverse_cdf(0.5 + level / 2.0);
+    let mut points = Vec::new();
+    let mut prev: Option<f64> = None;
+    // `rates` is in ascending rate order, as the phase unwrapping needs.
+    for rc in rates {
+        let row = &rc.row;
+        let df = rc.calibration.ratio.map_or(f64::INFINITY, |r| r.ratio.df);
+        let Some(r) = row
+            .ratio
+            .filter(|r| r.std_error > 0.0 && r.std_error.is_finite())
+        else {
+            warnings.push(rate_left_out_warning(row));
+            continue;
+        };
+        let phase = row.phase_lag_deg.filter(|p| p.std_error > 0.0).map(|p| {
+            let mut l = p.value.to_radians();
+            if let Some(q) = prev {
+                l = q + wrap(l - q);
+            }
+            prev = Some(l);
+            (l, p.std_error.to_radians())
+        });
+        let se = match cfg.ratio_uncertainty {
+            RatioUncertainty::TEquivalent if df.is_finite() && df > 0.0 => {
+                r.std_error * ols::t_quantile_two_sided(level, df) / z
+            }
+            _ => r.std_error,
+        };
+        points.push(match phase {
+            Some((l, s)) => RatePoint::with_phase(row.spin_hz, r.value, se, l, s),
+            None => RatePoint::gain(row.spin_hz, r.value, se),
+        });
+    }
+    points
+}
+
+/// The warning for a rate left out of the frequency analysis (its ratio has no standard
+/// error).
+fn rate_left_out_warning(row: &RateRow) -> Warning {
+    Warning {
+        code: WarningCode::RateLeftOut,
+        message: format!(
+            "rate {:.4} Hz: the ratio has no standard error ({} records); left \
+             out of the frequency analysis",
+            row.spin_hz, row.n
+        ),
+    }
+}
+
+/// The calibration of all rates' records together (with [`Pooling::AlsoPooled`]).
+fn pooled_calibration(
+    rates: &[RateCalibration],
+    cfg: &RecordedConfig,
+) -> Result<Option<Calibration>, RecordedError> {
+    match cfg.pooling {
+        Pooling::PerRate => Ok(None),
         Pooling::AlsoPooled => {
             let all: Vec<CalRecord> = rates.iter().flat_map(|r| r.records.clone()).collect();
-            Some(
+            Ok(Some(
                 calib::calibrate_with(&all, &records_config(&all, cfg), &cfg.robust).map_err(
                     |error| RecordedError::CalibratePooled {
                         n: all.len(),
                         error: Box::new(error),
                     },
                 )?,
-            )
+            ))
         }
-    };
-    Ok(RecordedAnalysis {
-        rates,
-        frequency,
-        pooled,
-        warnings,
-    })
+    }
 }
