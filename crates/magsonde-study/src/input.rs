@@ -235,6 +235,41 @@ fn read_sheet(
         .iter()
         .map(str::to_owned)
         .collect();
+    let time_scale = rename_columns(file, header_line, &mut header, cfg)?;
+    // The checks name line 1; the header may sit below comment lines.
+    check(&header).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
+        Some(rest) if header_line != 1 => err!("{file}:{header_line}:{rest}"),
+        _ => e,
+    })?;
+    let lines = LineCounter::new(text.as_bytes());
+    let mut rows = Vec::new();
+    for result in rdr.records() {
+        let rec = result.map_err(|e| match e.position() {
+            Some(p) => err!("{file}:{}: {}", lines.line_of(p), csv_kind(&e, delimiter)),
+            None => err!("{file}: {e}"),
+        })?;
+        let line = rec.position().map_or(0, |p| lines.line_of(p));
+        rows.push((line, rec));
+    }
+    if rows.is_empty() {
+        bail!("{file}: the header has no data rows below it");
+    }
+    Ok(Sheet {
+        header,
+        header_line,
+        rows,
+        time_scale,
+    })
+}
+
+/// Applies the column renames of `cfg` to the header and renames a `t_ms` or `t_us` column
+/// to `t_s` (if there is no `t_s`); returns the seconds per time unit.
+fn rename_columns(
+    file: &str,
+    header_line: u64,
+    header: &mut [String],
+    cfg: &ReadConfig,
+) -> Result<f64, InputError> {
     for (ours, theirs) in &cfg.columns.0 {
         match header.iter().position(|h| h == theirs) {
             Some(i) => header[i] = ours.clone(),
@@ -254,22 +289,32 @@ fn read_sheet(
             }
         }
     }
-    // The checks name line 1; the header may sit below comment lines.
-    check(&header).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
-        Some(rest) if header_line != 1 => err!("{file}:{header_line}:{rest}"),
-        _ => e,
-    })?;
-    // The csv reader's line count leaves out the `#` comment and blank lines between rows,
-    // and a row's byte position is where the skipped lines before it start: skip them here
-    // and count the lines up to the row itself.
-    let bytes = text.as_bytes();
-    let newlines: Vec<usize> = bytes
-        .iter()
-        .enumerate()
-        .filter(|&(_, &b)| b == b'\n')
-        .map(|(i, _)| i)
-        .collect();
-    let line_of = |p: &csv::Position| -> u64 {
+    Ok(time_scale)
+}
+
+/// The file lines of the csv reader's positions. The csv reader's line count leaves out the
+/// `#` comment and blank lines between rows, and a row's byte position is where the skipped
+/// lines before it start: skip them here and count the lines up to the row itself.
+struct LineCounter<'a> {
+    bytes: &'a [u8],
+    newlines: Vec<usize>,
+}
+
+impl<'a> LineCounter<'a> {
+    /// Indexes the newlines of `bytes`.
+    fn new(bytes: &'a [u8]) -> Self {
+        let newlines: Vec<usize> = bytes
+            .iter()
+            .enumerate()
+            .filter(|&(_, &b)| b == b'\n')
+            .map(|(i, _)| i)
+            .collect();
+        LineCounter { bytes, newlines }
+    }
+
+    /// The 1-based line of the row at `p`, past any blank or comment lines before it.
+    fn line_of(&self, p: &csv::Position) -> u64 {
+        let bytes = self.bytes;
         let mut b = usize::try_from(p.byte())
             .unwrap_or(usize::MAX)
             .min(bytes.len());
@@ -281,26 +326,8 @@ fn read_sheet(
                 break;
             }
         }
-        newlines.partition_point(|&i| i < b) as u64 + 1
-    };
-    let mut rows = Vec::new();
-    for result in rdr.records() {
-        let rec = result.map_err(|e| match e.position() {
-            Some(p) => err!("{file}:{}: {}", line_of(p), csv_kind(&e, delimiter)),
-            None => err!("{file}: {e}"),
-        })?;
-        let line = rec.position().map_or(0, line_of);
-        rows.push((line, rec));
+        self.newlines.partition_point(|&i| i < b) as u64 + 1
     }
-    if rows.is_empty() {
-        bail!("{file}: the header has no data rows below it");
-    }
-    Ok(Sheet {
-        header,
-        header_line,
-        rows,
-        time_scale,
-    })
 }
 
 fn number(
@@ -360,134 +387,199 @@ pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, Inp
             SERIES_COLUMNS.join(",")
         );
     }
-    let check = |header: &[String]| -> Result<(), InputError> {
-        let col = |name: &str| header.iter().position(|h| h == name);
-        let is_series = SERIES_COLUMNS.iter().all(|c| col(c).is_some());
-        if !is_series {
-            // A header with a `record` column is meant as a time series: name the
-            // series column that is missing.
-            let wanted: &[&str] = if col("record").is_some() {
-                &SERIES_COLUMNS
-            } else {
-                &TABLE_COLUMNS
-            };
-            if let Some(missing) = wanted.iter().find(|c| col(c).is_none()) {
-                bail!(
-                    "{file}:1: missing column `{missing}`; expected a reduced table with columns `{}` \
-                     or a time series with columns `{}` (found `{}`)",
-                    TABLE_COLUMNS.join(","),
-                    SERIES_COLUMNS.join(","),
-                    header.join(",")
-                );
-            }
-        }
-        Ok(())
-    };
+    let check = |header: &[String]| check_data_header(file, header);
     let sheet = read_sheet(file, text, cfg, &check)?;
     let is_series = SERIES_COLUMNS.iter().all(|c| sheet.col(c).is_some());
-    let num =
-        |line: u64, rec: &csv::StringRecord, name: &str| number(file, &sheet, line, rec, name);
     if is_series {
-        let roll = roll_column(file, &sheet)?;
-        let Some(rcol) = sheet.col("record") else {
-            bail!("{file}: missing column `record`");
-        };
-        let mut records: Vec<SeriesRecord> = Vec::new();
-        let mut index: BTreeMap<String, usize> = BTreeMap::new();
-        for (line, rec) in &sheet.rows {
-            let cell = rec.get(rcol).unwrap_or("");
-            // A number must be a record number 0, 1, 2, …; anything else is a string id.
-            let (id, number) = match cell.parse::<f64>() {
-                Ok(_) => {
-                    let r = num(*line, rec, "record")?;
-                    if r < 0.0 || r.fract() != 0.0 {
-                        bail!(
-                            "{file}:{line}: column `record`: expected a record number 0, 1, 2, …, got {r}"
-                        );
-                    }
-                    ((r as u64).to_string(), Some(r as u64))
-                }
-                Err(_) if cell.is_empty() => bail!(
-                    "{file}:{line}: column `record` (column {}): the record id is empty; expected a record number or name",
-                    rcol + 1
-                ),
-                Err(_) => (cell.to_owned(), None),
-            };
-            let angle = num(*line, rec, "angle_deg")?;
-            let spin = match sheet.col("spin_hz") {
-                Some(_) => Some(num(*line, rec, "spin_hz")?),
-                None => None,
-            };
-            let t = num(*line, rec, "t_s")? * sheet.time_scale;
-            let y = num(*line, rec, "output")?;
-            let roll_v = match roll {
-                Some((name, k)) => Some(num(*line, rec, name)? * k),
-                None => None,
-            };
-            let shown = number.map_or_else(|| format!("`{id}`"), |n| n.to_string());
-            let slot = match index.get(&id) {
-                Some(&k) => {
-                    if k + 1 != records.len() {
-                        bail!(
-                            "{file}:{line}: record {shown} continues after another record started; expected each record's samples in one block"
-                        );
-                    }
-                    k
-                }
-                None => {
-                    index.insert(id.clone(), records.len());
-                    records.push(SeriesRecord {
-                        record: number.unwrap_or(records.len() as u64),
-                        id: id.clone(),
-                        angle_deg: angle,
-                        spin_hz: spin,
-                        t_s: Vec::new(),
-                        output: Vec::new(),
-                        first_line: *line,
-                        lines: Vec::new(),
-                        roll_rad: roll.map(|_| Vec::new()),
-                        file: path.to_path_buf(),
-                    });
-                    records.len() - 1
-                }
-            };
-            let sr = &mut records[slot];
-            if sr.angle_deg != angle {
-                bail!(
-                    "{file}:{line}: record {shown} changes its angle_deg from {} to {angle}; expected one angle per record",
-                    sr.angle_deg
-                );
-            }
-            if sr.spin_hz != spin {
-                bail!(
-                    "{file}:{line}: record {shown} changes its spin_hz; expected one spin frequency per record"
-                );
-            }
-            sr.t_s.push(t);
-            sr.output.push(y);
-            sr.lines.push(*line);
-            if let (Some(v), Some(r)) = (roll_v, sr.roll_rad.as_mut()) {
-                r.push(v);
-            }
-        }
-        Ok(Data::Series(records))
+        Ok(Data::Series(parse_series(path, file, &sheet)?))
     } else {
-        let mut out = Vec::with_capacity(sheet.rows.len());
-        for (line, rec) in &sheet.rows {
-            let amplitude = num(*line, rec, "amplitude")?;
-            if amplitude < 0.0 {
+        Ok(Data::Table(parse_table(file, &sheet)?))
+    }
+}
+
+/// Rejects a header that is neither a time series nor a reduced table, naming the first
+/// missing column (of a time series if the header has a `record` column).
+fn check_data_header(file: &str, header: &[String]) -> Result<(), InputError> {
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let is_series = SERIES_COLUMNS.iter().all(|c| col(c).is_some());
+    if !is_series {
+        // A header with a `record` column is meant as a time series: name the
+        // series column that is missing.
+        let wanted: &[&str] = if col("record").is_some() {
+            &SERIES_COLUMNS
+        } else {
+            &TABLE_COLUMNS
+        };
+        if let Some(missing) = wanted.iter().find(|c| col(c).is_none()) {
+            bail!(
+                "{file}:1: missing column `{missing}`; expected a reduced table with columns `{}` \
+                 or a time series with columns `{}` (found `{}`)",
+                TABLE_COLUMNS.join(","),
+                SERIES_COLUMNS.join(","),
+                header.join(",")
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The rows of a reduced table, each amplitude ≥ 0.
+fn parse_table(file: &str, sheet: &Sheet) -> Result<Vec<CalRecord>, InputError> {
+    let num = |line: u64, rec: &csv::StringRecord, name: &str| number(file, sheet, line, rec, name);
+    let mut out = Vec::with_capacity(sheet.rows.len());
+    for (line, rec) in &sheet.rows {
+        let amplitude = num(*line, rec, "amplitude")?;
+        if amplitude < 0.0 {
+            bail!(
+                "{file}:{line}: column `amplitude`: {amplitude} is negative; an amplitude (max−min)/2 is never negative"
+            );
+        }
+        out.push(CalRecord {
+            angle_deg: num(*line, rec, "angle_deg")?,
+            average: num(*line, rec, "average")?,
+            amplitude,
+        });
+    }
+    Ok(out)
+}
+
+/// One row of a time series: its record's id (and number, if it is one), θm, the spin rate,
+/// the time (s), the output and the roll angle (rad).
+struct SeriesRow {
+    id: String,
+    number: Option<u64>,
+    angle: f64,
+    spin: Option<f64>,
+    t: f64,
+    y: f64,
+    roll: Option<f64>,
+}
+
+/// The rows of a time series gathered into records, each record's samples in one block
+/// with one angle and one spin rate.
+fn parse_series(path: &Path, file: &str, sheet: &Sheet) -> Result<Vec<SeriesRecord>, InputError> {
+    let roll = roll_column(file, sheet)?;
+    let Some(rcol) = sheet.col("record") else {
+        bail!("{file}: missing column `record`");
+    };
+    let mut records: Vec<SeriesRecord> = Vec::new();
+    let mut index: BTreeMap<String, usize> = BTreeMap::new();
+    for (line, rec) in &sheet.rows {
+        let row = series_row(file, sheet, (*line, rec), rcol, roll)?;
+        let shown = row
+            .number
+            .map_or_else(|| format!("`{}`", row.id), |n| n.to_string());
+        let slot = match index.get(&row.id) {
+            Some(&k) => {
+                if k + 1 != records.len() {
+                    bail!(
+                        "{file}:{line}: record {shown} continues after another record started; expected each record's samples in one block"
+                    );
+                }
+                k
+            }
+            None => {
+                index.insert(row.id.clone(), records.len());
+                records.push(SeriesRecord {
+                    record: row.number.unwrap_or(records.len() as u64),
+                    id: row.id.clone(),
+                    angle_deg: row.angle,
+                    spin_hz: row.spin,
+                    t_s: Vec::new(),
+                    output: Vec::new(),
+                    first_line: *line,
+                    lines: Vec::new(),
+                    roll_rad: roll.map(|_| Vec::new()),
+                    file: path.to_path_buf(),
+                });
+                records.len() - 1
+            }
+        };
+        push_sample(file, *line, &shown, &mut records[slot], &row)?;
+    }
+    Ok(records)
+}
+
+/// Reads one row of a time series (`row`: its line and cells; `rcol`: the record column;
+/// `roll`: the roll column and its radians per unit). A record number must be 0, 1, 2, …;
+/// anything else is a string id.
+fn series_row(
+    file: &str,
+    sheet: &Sheet,
+    row: (u64, &csv::StringRecord),
+    rcol: usize,
+    roll: Option<(&'static str, f64)>,
+) -> Result<SeriesRow, InputError> {
+    let (line, rec) = row;
+    let num = |name: &str| number(file, sheet, line, rec, name);
+    let cell = rec.get(rcol).unwrap_or("");
+    // A number must be a record number 0, 1, 2, …; anything else is a string id.
+    let (id, number) = match cell.parse::<f64>() {
+        Ok(_) => {
+            let r = num("record")?;
+            if r < 0.0 || r.fract() != 0.0 {
                 bail!(
-                    "{file}:{line}: column `amplitude`: {amplitude} is negative; an amplitude (max−min)/2 is never negative"
+                    "{file}:{line}: column `record`: expected a record number 0, 1, 2, …, got {r}"
                 );
             }
-            out.push(CalRecord {
-                angle_deg: num(*line, rec, "angle_deg")?,
-                average: num(*line, rec, "average")?,
-                amplitude,
-            });
+            ((r as u64).to_string(), Some(r as u64))
         }
-        Ok(Data::Table(out))
+        Err(_) if cell.is_empty() => bail!(
+            "{file}:{line}: column `record` (column {}): the record id is empty; expected a record number or name",
+            rcol + 1
+        ),
+        Err(_) => (cell.to_owned(), None),
+    };
+    let angle = num("angle_deg")?;
+    let spin = match sheet.col("spin_hz") {
+        Some(_) => Some(num("spin_hz")?),
+        None => None,
+    };
+    let t = num("t_s")? * sheet.time_scale;
+    let y = num("output")?;
+    let roll = match roll {
+        Some((name, k)) => Some(num(name)? * k),
+        None => None,
+    };
+    Ok(SeriesRow {
+        id,
+        number,
+        angle,
+        spin,
+        t,
+        y,
+        roll,
+    })
+}
+
+/// Appends a row's sample to its record (`shown`: the record as named in messages), which
+/// must keep one angle and one spin rate.
+fn push_sample(
+    file: &str,
+    line: u64,
+    shown: &str,
+    sr: &mut SeriesRecord,
+    row: &SeriesRow,
+) -> Result<(), InputError> {
+    let angle = row.angle;
+    if sr.angle_deg != angle {
+        bail!(
+            "{file}:{line}: record {shown} changes its angle_deg from {} to {angle}; expected one angle per record",
+            sr.angle_deg
+        );
     }
+    if sr.spin_hz != row.spin {
+        bail!(
+            "{file}:{line}: record {shown} changes its spin_hz; expected one spin frequency per record"
+        );
+    }
+    sr.t_s.push(row.t);
+    sr.output.push(row.y);
+    sr.lines.push(line);
+    if let (Some(v), Some(r)) = (row.roll, sr.roll_rad.as_mut()) {
+        r.push(v);
+    }
+    Ok(())
 }
 
 /// The columns of a run sheet ([`parse_manifest`]).
