@@ -350,6 +350,31 @@ pub fn verify_designs(
     trials: usize,
 ) -> DesignResult<Vec<EngineCheck>> {
     let inclined = matches!(m.geometry, SensorGeometry::Inclined { .. });
+    let scenarios = design_scenarios(m, args, rows, trials)?;
+    let runs = dc::run_trials(&scenarios, None).map_err(rt)?;
+    let per = if inclined { 2 } else { 1 };
+    let mut out = Vec::new();
+    for (k, row) in rows.iter().enumerate() {
+        out.push(engine_check(
+            m,
+            args,
+            row,
+            &runs[per * k..per * (k + 1)],
+            trials,
+        )?);
+    }
+    Ok(out)
+}
+
+/// The engine scenarios of the designs: per design, Eq 4 seeded `seed + 1000 + 2k`, and for
+/// an inclined sensor Eq 5 (Sf₂ = --sf-ratio·Sf₁) seeded one above.
+fn design_scenarios(
+    m: &ScenarioModel,
+    args: &DesignRequest,
+    rows: &[DesignRow],
+    trials: usize,
+) -> DesignResult<Vec<Scenario>> {
+    let inclined = matches!(m.geometry, SensorGeometry::Inclined { .. });
     let mut scenarios = Vec::new();
     for (k, row) in rows.iter().enumerate() {
         let seed = args.seed.wrapping_add(1000 + 2 * k as u64);
@@ -366,76 +391,86 @@ pub fn verify_designs(
             scenarios.push(dc::design_scenario(&m.scenario, &e).map_err(inp)?);
         }
     }
-    let runs = dc::run_trials(&scenarios, None).map_err(rt)?;
-    let per = if inclined { 2 } else { 1 };
-    let mut out = Vec::new();
-    for (k, row) in rows.iter().enumerate() {
-        let eq4 = &runs[per * k];
-        let rp = row
-            .record_model
-            .as_ref()
-            .ok_or_else(|| rt("no record model for an engine check"))?;
-        let ok: Vec<&TrialEstimates> = eq4
-            .iter()
-            .filter(|t| t.bias.is_some() && t.sf_amplitude.is_some())
-            .collect();
-        let failed = trials - ok.len();
-        if ok.len() < 3 {
-            return Err(rt(format!(
-                "design {}: only {} of {trials} engine trials succeeded",
-                row.name,
-                ok.len()
-            )));
-        }
-        let vals = |f: fn(&TrialEstimates) -> Option<(f64, magsonde_mc::stats::Interval)>| {
-            ok.iter()
-                .filter_map(|t| f(t).map(|x| x.0))
-                .collect::<Vec<f64>>()
-        };
-        let p = &row.prediction;
-        let se_bias = engine_se(
-            &vals(|t| t.bias),
-            p.se_bias,
-            rp.se_bias,
-            rp.bias_bias,
-            m.bias,
-        );
-        let se_sf_amp = engine_se(
-            &vals(|t| t.sf_amplitude),
-            p.se_sf_amp,
-            rp.se_sf_amp,
-            rp.bias_sf_amp,
-            m.scenario.sensor.transfer.sf_transverse(),
-        );
-        let se_sf_avg = match (p.se_sf_avg, rp.se_sf_avg, rp.bias_sf_avg) {
-            (Some(s), Some(ps), Some(pb)) => {
-                Some(engine_se(&vals(|t| t.sf_average), s, ps, pb, m.sf_axial))
-            }
-            _ => None,
-        };
-        let (mut r4, mut r5) = (None, None);
-        if inclined {
-            let rate = |run: &[TrialEstimates], pred: Option<f64>| -> Option<McRate> {
-                let hits: Vec<bool> = run.iter().filter_map(rejects_one).collect();
-                let pred = pred?;
-                (!hits.is_empty())
-                    .then(|| mc_rate(hits.iter().filter(|h| **h).count(), hits.len(), pred))
-            };
-            let sf2 = m.scenario.sensor.transfer.sf_transverse();
-            r4 = rate(eq4, ratio_rejection(m, rp, sf2 / m.sf_axial.abs())?);
-            r5 = rate(&runs[per * k + 1], ratio_rejection(m, rp, args.sf_ratio)?);
-        }
-        out.push(EngineCheck {
-            trials,
-            failed,
-            se_bias,
-            se_sf_avg,
-            se_sf_amp,
-            ratio_test_eq4: r4,
-            ratio_test_eq5: r5,
-        });
+    Ok(scenarios)
+}
+
+/// One design's engine check from its runs (Eq 4, then Eq 5 for an inclined sensor): the
+/// engine's se of each estimate against the prediction, and the ratio test's rejection
+/// rates against the predicted power.
+fn engine_check(
+    m: &ScenarioModel,
+    args: &DesignRequest,
+    row: &DesignRow,
+    runs: &[Vec<TrialEstimates>],
+    trials: usize,
+) -> DesignResult<EngineCheck> {
+    let eq4 = &runs[0];
+    let rp = row
+        .record_model
+        .as_ref()
+        .ok_or_else(|| rt("no record model for an engine check"))?;
+    let ok: Vec<&TrialEstimates> = eq4
+        .iter()
+        .filter(|t| t.bias.is_some() && t.sf_amplitude.is_some())
+        .collect();
+    let failed = trials - ok.len();
+    if ok.len() < 3 {
+        return Err(rt(format!(
+            "design {}: only {} of {trials} engine trials succeeded",
+            row.name,
+            ok.len()
+        )));
     }
-    Ok(out)
+    let vals = |f: fn(&TrialEstimates) -> Option<(f64, magsonde_mc::stats::Interval)>| {
+        ok.iter()
+            .filter_map(|t| f(t).map(|x| x.0))
+            .collect::<Vec<f64>>()
+    };
+    let p = &row.prediction;
+    let se_bias = engine_se(
+        &vals(|t| t.bias),
+        p.se_bias,
+        rp.se_bias,
+        rp.bias_bias,
+        m.bias,
+    );
+    let se_sf_amp = engine_se(
+        &vals(|t| t.sf_amplitude),
+        p.se_sf_amp,
+        rp.se_sf_amp,
+        rp.bias_sf_amp,
+        m.scenario.sensor.transfer.sf_transverse(),
+    );
+    let se_sf_avg = match (p.se_sf_avg, rp.se_sf_avg, rp.bias_sf_avg) {
+        (Some(s), Some(ps), Some(pb)) => {
+            Some(engine_se(&vals(|t| t.sf_average), s, ps, pb, m.sf_axial))
+        }
+        _ => None,
+    };
+    let (mut r4, mut r5) = (None, None);
+    if let [eq4, eq5] = runs {
+        let sf2 = m.scenario.sensor.transfer.sf_transverse();
+        r4 = ratio_test_rate(eq4, ratio_rejection(m, rp, sf2 / m.sf_axial.abs())?);
+        r5 = ratio_test_rate(eq5, ratio_rejection(m, rp, args.sf_ratio)?);
+    }
+    Ok(EngineCheck {
+        trials,
+        failed,
+        se_bias,
+        se_sf_avg,
+        se_sf_amp,
+        ratio_test_eq4: r4,
+        ratio_test_eq5: r5,
+    })
+}
+
+/// The rejection rate of the ratio test (R = 1 outside the interval) over a run's trials
+/// with a ratio, against the predicted power `pred` (`None` without a prediction or such
+/// trials).
+fn ratio_test_rate(run: &[TrialEstimates], pred: Option<f64>) -> Option<McRate> {
+    let hits: Vec<bool> = run.iter().filter_map(rejects_one).collect();
+    let pred = pred?;
+    (!hits.is_empty()).then(|| mc_rate(hits.iter().filter(|h| **h).count(), hits.len(), pred))
 }
 
 /// Record σ at one spin rate under the roll-off hypothesis (theory where it
@@ -575,71 +610,21 @@ pub fn verify_plan(
     let angles: Vec<f64> = (0..plan.repeats)
         .flat_map(|_| angle_set.iter().copied())
         .collect();
-    let mut scenarios = Vec::new();
-    for (hyp, _) in ["rolloff", "mount"].iter().enumerate() {
-        for (k, &f) in plan.rates_hz.iter().enumerate() {
-            let seed = args.seed.wrapping_add(5000 + 100 * hyp as u64 + k as u64);
-            let mut e = DesignEdit::new(&angles, trials as u64, seed);
-            e.spin_hz = Some(f);
-            if hyp == 0 {
-                e.filter = FilterEdit::FirstOrder(cutoff_hz);
-            } else {
-                e.filter = FilterEdit::None;
-                e.true_mount_deg = Some(true_mount);
-            }
-            scenarios.push(dc::design_scenario(&m.scenario, &e).map_err(inp)?);
-        }
-    }
+    let hypotheses = PlanHypotheses {
+        cutoff_hz,
+        true_mount_deg: true_mount,
+    };
+    let scenarios = plan_scenarios(m, args, plan, &angles, &hypotheses, trials)?;
     let runs = dc::run_trials(&scenarios, None).map_err(rt)?;
     let kk = plan.rates_hz.len();
-    let crit = design::chi2_critical((kk - 1) as f64, ALPHA).map_err(inp)?;
-    let df = angles.len() as f64 - 2.0;
+    let test = ConstancyTest {
+        crit: design::chi2_critical((kk - 1) as f64, ALPHA).map_err(inp)?,
+        df: angles.len() as f64 - 2.0,
+    };
     let mut rates = Vec::new();
     let mut means = Vec::new();
     for hyp in 0..2 {
-        let mut hits = 0;
-        let mut valid = 0;
-        let mut sums = vec![(0.0, 0usize); kk];
-        for t in 0..trials {
-            let mut rs = Vec::with_capacity(kk);
-            let mut ws = Vec::with_capacity(kk);
-            for k in 0..kk {
-                let tr = runs[hyp * kk + k].get(t).copied().unwrap_or_default();
-                let (Some((sa, ia)), Some((sp, ip))) = (tr.sf_average, tr.sf_amplitude) else {
-                    break;
-                };
-                let (Some(se_p), Some(se_a)) = (
-                    se_from_interval(&ip, df, 0.95),
-                    se_from_interval(&ia, df, 0.95),
-                ) else {
-                    break;
-                };
-                let r = sp / sa.abs();
-                let u1 = (r * se_p / sp).powi(2);
-                let u2 = (r * se_a / sa).powi(2);
-                rs.push(r);
-                ws.push(u1 + u2);
-                sums[k].0 += r;
-                sums[k].1 += 1;
-            }
-            if rs.len() < kk {
-                continue;
-            }
-            valid += 1;
-            if ws.contains(&0.0) {
-                if rs.iter().any(|r| *r != rs[0]) {
-                    hits += 1;
-                }
-                continue;
-            }
-            let w: Vec<f64> = ws.iter().map(|v| 1.0 / v).collect();
-            let sw: f64 = w.iter().sum();
-            let rbar = w.iter().zip(&rs).map(|(w, r)| w * r).sum::<f64>() / sw;
-            let q: f64 = w.iter().zip(&rs).map(|(w, r)| w * (r - rbar).powi(2)).sum();
-            if q > crit {
-                hits += 1;
-            }
-        }
+        let (hits, valid, mean) = test.hypothesis(&runs[hyp * kk..(hyp + 1) * kk], trials);
         if valid == 0 {
             return Err(rt("every engine trial of the frequency plan failed"));
         }
@@ -648,11 +633,7 @@ pub fn verify_plan(
             valid,
             if hyp == 0 { plan.power } else { ALPHA },
         ));
-        means.push(
-            sums.iter()
-                .map(|(s, n)| if *n > 0 { s / *n as f64 } else { 0.0 })
-                .collect::<Vec<f64>>(),
-        );
+        means.push(mean);
     }
     Ok(PlanEngineCheck {
         trials,
@@ -669,4 +650,123 @@ pub fn verify_plan(
             .collect(),
         ratio_theory_mount: (th2 + eps.to_radians()).tan() / th2.tan(),
     })
+}
+
+/// The two hypotheses of the plan's engine check: (i) a first-order roll-off at
+/// `cutoff_hz`, (ii) no filter and the mount at `true_mount_deg`.
+struct PlanHypotheses {
+    cutoff_hz: f64,
+    true_mount_deg: f64,
+}
+
+/// The engine scenarios of the plan's check: for each hypothesis (roll-off, then mount
+/// error) one scenario per rate, seeded `seed + 5000 + 100·hypothesis + rate index`.
+fn plan_scenarios(
+    m: &ScenarioModel,
+    args: &DesignRequest,
+    plan: &FrequencyPlan,
+    angles: &[f64],
+    hypotheses: &PlanHypotheses,
+    trials: usize,
+) -> DesignResult<Vec<Scenario>> {
+    let mut scenarios = Vec::new();
+    for (hyp, _) in ["rolloff", "mount"].iter().enumerate() {
+        for (k, &f) in plan.rates_hz.iter().enumerate() {
+            let seed = args.seed.wrapping_add(5000 + 100 * hyp as u64 + k as u64);
+            let mut e = DesignEdit::new(angles, trials as u64, seed);
+            e.spin_hz = Some(f);
+            if hyp == 0 {
+                e.filter = FilterEdit::FirstOrder(hypotheses.cutoff_hz);
+            } else {
+                e.filter = FilterEdit::None;
+                e.true_mount_deg = Some(hypotheses.true_mount_deg);
+            }
+            scenarios.push(dc::design_scenario(&m.scenario, &e).map_err(inp)?);
+        }
+    }
+    Ok(scenarios)
+}
+
+/// The plan's χ² test of a constant ratio across the rates: the critical value at α with
+/// K − 1 degrees of freedom, and the residual degrees of freedom of each rate's fit.
+struct ConstancyTest {
+    crit: f64,
+    df: f64,
+}
+
+impl ConstancyTest {
+    /// Applies the test to every trial of one hypothesis (`runs`: one run per rate):
+    /// the rejections, the trials with an estimate at every rate, and the mean R̂ at each
+    /// rate (over every trial that reached it; 0 where none did).
+    fn hypothesis(&self, runs: &[Vec<TrialEstimates>], trials: usize) -> (usize, usize, Vec<f64>) {
+        let kk = runs.len();
+        let mut hits = 0;
+        let mut valid = 0;
+        let mut sums = vec![(0.0, 0usize); kk];
+        for t in 0..trials {
+            let (rs, ws) = self.trial_ratios(runs, t, &mut sums);
+            if rs.len() < kk {
+                continue;
+            }
+            valid += 1;
+            if ws.contains(&0.0) {
+                if rs.iter().any(|r| *r != rs[0]) {
+                    hits += 1;
+                }
+                continue;
+            }
+            if self.rejects(&rs, &ws) {
+                hits += 1;
+            }
+        }
+        let means = sums
+            .iter()
+            .map(|(s, n)| if *n > 0 { s / *n as f64 } else { 0.0 })
+            .collect::<Vec<f64>>();
+        (hits, valid, means)
+    }
+
+    /// Trial `t`'s ratio R̂ = Sf_amp / |Sf_avg| at each rate and its variance
+    /// (R̂·se_amp/Sf_amp)² + (R̂·se_avg/Sf_avg)², up to the first rate without estimates;
+    /// adds each R̂ to the rate's `(sum, count)`.
+    fn trial_ratios(
+        &self,
+        runs: &[Vec<TrialEstimates>],
+        t: usize,
+        sums: &mut [(f64, usize)],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let kk = runs.len();
+        let df = self.df;
+        let mut rs = Vec::with_capacity(kk);
+        let mut ws = Vec::with_capacity(kk);
+        for (k, run) in runs.iter().enumerate() {
+            let tr = run.get(t).copied().unwrap_or_default();
+            let (Some((sa, ia)), Some((sp, ip))) = (tr.sf_average, tr.sf_amplitude) else {
+                break;
+            };
+            let (Some(se_p), Some(se_a)) = (
+                se_from_interval(&ip, df, 0.95),
+                se_from_interval(&ia, df, 0.95),
+            ) else {
+                break;
+            };
+            let r = sp / sa.abs();
+            let u1 = (r * se_p / sp).powi(2);
+            let u2 = (r * se_a / sa).powi(2);
+            rs.push(r);
+            ws.push(u1 + u2);
+            sums[k].0 += r;
+            sums[k].1 += 1;
+        }
+        (rs, ws)
+    }
+
+    /// Whether Q = Σ wₖ (R̂ₖ − R̄)² > crit, with wₖ = 1/varₖ and R̄ = Σ wₖ R̂ₖ / Σ wₖ.
+    fn rejects(&self, rs: &[f64], ws: &[f64]) -> bool {
+        let w: Vec<f64> = ws.iter().map(|v| 1.0 / v).collect();
+        let sw: f64 = w.iter().sum();
+        let rbar = w.iter().zip(rs).map(|(w, r)| w * r).sum::<f64>() / sw;
+        let q: f64 = w.iter().zip(rs).map(|(w, r)| w * (r - rbar).powi(2)).sum();
+        q > self.crit
+    }
 }
