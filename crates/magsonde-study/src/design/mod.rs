@@ -394,33 +394,9 @@ pub fn compute(args: &DesignRequest) -> DesignResult<DesignReport> {
     let cfg = pb.cfg;
     let geometry = cfg.geometry;
     cfg.validate().map_err(inp)?;
-    let verify = match args.verify {
-        Some(v) => Some(v),
-        None if pb.model.is_some() => Some(VerifyMode::Engine),
-        None => Some(VerifyMode::Record),
-    };
-    let trials = args.verify_trials.unwrap_or(match verify {
-        Some(VerifyMode::Engine) => DEFAULT_ENGINE_TRIALS,
-        _ => DEFAULT_RECORD_TRIALS,
-    });
-    let verify = verify.filter(|_| trials > 1);
-    let grid = design::angle_grid(args.grid_step).map_err(inp)?;
+    let (verify, trials) = verify_mode(args, pb.model.is_some());
     let n = pb.n;
-    let mut named: Vec<(String, Vec<f64>)> = ANGLE_SETS
-        .iter()
-        .map(|(name, a)| (name.to_string(), a.to_vec()))
-        .collect();
-    let d = optimal_design(&cfg, n, &grid, Criterion::D)?;
-    let a = optimal_design(&cfg, n, &grid, Criterion::A)?;
-    named.push((format!("D-optimal N={n}"), d.angles_deg));
-    named.push((format!("A-optimal N={n}"), a.angles_deg));
-    if args.interior > 0 {
-        let c = design::compromise_design(&cfg, n, args.interior, &grid).map_err(inp)?;
-        named.push((
-            format!("extremes + {} interior N={n}", args.interior),
-            c.angles_deg,
-        ));
-    }
+    let named = candidate_designs(args, &cfg, n)?;
     let truth = Truth {
         sf_axial: pb.sf_axial,
         ratio: args.sf_ratio,
@@ -429,43 +405,18 @@ pub fn compute(args: &DesignRequest) -> DesignResult<DesignReport> {
         Some(m) => Some(engine::record_predictions(m, args, &cfg, &named)?.0),
         None => None,
     };
+    let cx = RowContext {
+        args,
+        pb: &pb,
+        cfg: &cfg,
+        truth,
+        verify,
+        trials,
+    };
     let mut designs = Vec::new();
     for (k, (name, angles)) in named.into_iter().enumerate() {
-        let prediction = design::predict(&cfg, &angles).map_err(inp)?;
-        let cp =
-            |line| design::curvature_power(&cfg, &angles, line, args.curvature, ALPHA).map_err(inp);
         let rm = record_models.as_ref().map(|v| v[k]);
-        let (mut eq, mut eqn, mut eq4, mut factor) = (None, None, None, None);
-        if let SensorGeometry::Inclined { .. } = geometry {
-            eqn = Some(design::ratio_power_normal(&cfg, &angles, &truth, ALPHA).map_err(inp)?);
-            match (&pb.model, &rm) {
-                (Some(m), Some(rp)) => {
-                    let sf2 = m.scenario.sensor.transfer.sf_transverse();
-                    eq = engine::ratio_rejection(m, rp, args.sf_ratio)?;
-                    eq4 = engine::ratio_rejection(m, rp, sf2 / pb.sf_axial.abs())?;
-                    factor = Some(engine::ratio_factor(m, rp));
-                }
-                _ => eq = Some(design::ratio_power(&cfg, &angles, &truth, ALPHA).map_err(inp)?),
-            }
-        }
-        let mut row = DesignRow {
-            name,
-            prediction,
-            curvature_power_average: cp(Line::Average)?,
-            curvature_power_amplitude: cp(Line::Amplitude)?,
-            eq4_vs_eq5_power: eq,
-            eq4_vs_eq5_power_normal: eqn,
-            eq4_rejection: eq4,
-            ratio_factor: factor,
-            record_model: rm,
-            mc: None,
-            engine: None,
-            angles_deg: angles,
-        };
-        if verify == Some(VerifyMode::Record) {
-            row.mc = Some(verify_design(args, &pb, &cfg, &row, k as u64, trials)?);
-        }
-        designs.push(row);
+        designs.push(design_row(&cx, k, name, angles, rm)?);
     }
     if let (Some(VerifyMode::Engine), Some(m)) = (verify, &pb.model) {
         let checks = engine::verify_designs(m, args, &designs, trials)?;
@@ -491,6 +442,125 @@ pub fn compute(args: &DesignRequest) -> DesignResult<DesignReport> {
         designs,
         frequency,
     })
+}
+
+/// The check of the predictions and its trials: --verify, else engine trials with a
+/// scenario and record trials without; no check with a single trial.
+fn verify_mode(args: &DesignRequest, has_model: bool) -> (Option<VerifyMode>, usize) {
+    let verify = match args.verify {
+        Some(v) => Some(v),
+        None if has_model => Some(VerifyMode::Engine),
+        None => Some(VerifyMode::Record),
+    };
+    let trials = args.verify_trials.unwrap_or(match verify {
+        Some(VerifyMode::Engine) => DEFAULT_ENGINE_TRIALS,
+        _ => DEFAULT_RECORD_TRIALS,
+    });
+    (verify.filter(|_| trials > 1), trials)
+}
+
+/// The designs compared: the named angle sets, the D- and A-optimal designs of N records
+/// on the grid, and (with --interior) the extremes plus interior angles.
+fn candidate_designs(
+    args: &DesignRequest,
+    cfg: &DesignConfig,
+    n: usize,
+) -> DesignResult<Vec<(String, Vec<f64>)>> {
+    let grid = design::angle_grid(args.grid_step).map_err(inp)?;
+    let mut named: Vec<(String, Vec<f64>)> = ANGLE_SETS
+        .iter()
+        .map(|(name, a)| (name.to_string(), a.to_vec()))
+        .collect();
+    let d = optimal_design(cfg, n, &grid, Criterion::D)?;
+    let a = optimal_design(cfg, n, &grid, Criterion::A)?;
+    named.push((format!("D-optimal N={n}"), d.angles_deg));
+    named.push((format!("A-optimal N={n}"), a.angles_deg));
+    if args.interior > 0 {
+        let c = design::compromise_design(cfg, n, args.interior, &grid).map_err(inp)?;
+        named.push((
+            format!("extremes + {} interior N={n}", args.interior),
+            c.angles_deg,
+        ));
+    }
+    Ok(named)
+}
+
+/// What every design row shares: the request, the problem, the design configuration, the
+/// truth of the ratio test and the check with its trials.
+struct RowContext<'a> {
+    args: &'a DesignRequest,
+    pb: &'a Problem,
+    cfg: &'a DesignConfig,
+    truth: Truth,
+    verify: Option<VerifyMode>,
+    trials: usize,
+}
+
+/// The ratio tests of an inclined sensor's design: the Eq 4 vs Eq 5 power (from the record
+/// model with a scenario), its normal approximation, the rejection under Eq 4 and the
+/// ratio factor of the record model.
+#[derive(Default)]
+struct RatioTests {
+    eq: Option<f64>,
+    eqn: Option<f64>,
+    eq4: Option<f64>,
+    factor: Option<f64>,
+}
+
+/// The ratio tests of one design (none for an orthogonal sensor).
+fn ratio_tests(
+    cx: &RowContext<'_>,
+    angles: &[f64],
+    rm: Option<&design::RecordPrediction>,
+) -> DesignResult<RatioTests> {
+    let (cfg, args, pb) = (cx.cfg, cx.args, cx.pb);
+    let mut t = RatioTests::default();
+    if let SensorGeometry::Inclined { .. } = cfg.geometry {
+        t.eqn = Some(design::ratio_power_normal(cfg, angles, &cx.truth, ALPHA).map_err(inp)?);
+        match (&pb.model, rm) {
+            (Some(m), Some(rp)) => {
+                let sf2 = m.scenario.sensor.transfer.sf_transverse();
+                t.eq = engine::ratio_rejection(m, rp, args.sf_ratio)?;
+                t.eq4 = engine::ratio_rejection(m, rp, sf2 / pb.sf_axial.abs())?;
+                t.factor = Some(engine::ratio_factor(m, rp));
+            }
+            _ => t.eq = Some(design::ratio_power(cfg, angles, &cx.truth, ALPHA).map_err(inp)?),
+        }
+    }
+    Ok(t)
+}
+
+/// One design's row: its prediction, curvature powers and ratio tests, with the record
+/// trials' check (stream `k`) under [`VerifyMode::Record`].
+fn design_row(
+    cx: &RowContext<'_>,
+    k: usize,
+    name: String,
+    angles: Vec<f64>,
+    rm: Option<design::RecordPrediction>,
+) -> DesignResult<DesignRow> {
+    let (cfg, args) = (cx.cfg, cx.args);
+    let prediction = design::predict(cfg, &angles).map_err(inp)?;
+    let cp = |line| design::curvature_power(cfg, &angles, line, args.curvature, ALPHA).map_err(inp);
+    let ratio = ratio_tests(cx, &angles, rm.as_ref())?;
+    let mut row = DesignRow {
+        name,
+        prediction,
+        curvature_power_average: cp(Line::Average)?,
+        curvature_power_amplitude: cp(Line::Amplitude)?,
+        eq4_vs_eq5_power: ratio.eq,
+        eq4_vs_eq5_power_normal: ratio.eqn,
+        eq4_rejection: ratio.eq4,
+        ratio_factor: ratio.factor,
+        record_model: rm,
+        mc: None,
+        engine: None,
+        angles_deg: angles,
+    };
+    if cx.verify == Some(VerifyMode::Record) {
+        row.mc = Some(verify_design(args, cx.pb, cfg, &row, k as u64, cx.trials)?);
+    }
+    Ok(row)
 }
 
 fn optimal_design(
@@ -687,6 +757,9 @@ fn verify_design(
     })
 }
 
+/// The frequency plan of an inclined sensor: the rates and repeats that reach the target
+/// power with the D-optimal angle set, the power curve over repeats, and its check
+/// (record or engine trials).
 fn plan(
     args: &DesignRequest,
     pb: &Problem,
@@ -696,22 +769,7 @@ fn plan(
     verify: Option<VerifyMode>,
     trials: usize,
 ) -> DesignResult<PlanReport> {
-    let cutoff_hz = match (args.cutoff_hz, args.mount_error_deg) {
-        (Some(fc), _) => {
-            if !(fc.is_finite() && fc > 0.0) {
-                return Err(inp(format!("--cutoff-hz is {fc}; expected > 0")));
-            }
-            fc
-        }
-        (None, Some(e)) => design::cutoff_matching_mount_error(mount_deg, e, pb.spin_hz)
-            .ok_or_else(|| {
-                inp(format!(
-                    "a mount error of {e}° at θ₂ = {mount_deg}° gives a ratio >= 1; \
-                     no first-order roll-off reproduces it"
-                ))
-            })?,
-        (None, None) => 16.0,
-    };
+    let cutoff_hz = plan_cutoff(args, mount_deg, pb.spin_hz)?;
     // The D-optimal design of the budget is the angle set used at each rate.
     let set = designs
         .iter()
@@ -727,31 +785,11 @@ fn plan(
         range: (args.rate_lo, args.rate_hi),
         max_repeats: 20,
     };
-    // With a scenario, the record σ depends on the spin rate (records of a
-    // fixed number of cycles get shorter at higher rates): per-rate model.
-    let mut rate_model = pb
-        .model
-        .as_ref()
-        .map(|m| engine::RateModel::new(m, args, cutoff_hz, *cfg));
-    let mut cfg_at = |f: f64| match rate_model.as_mut() {
-        Some(rm) => rm.at(f),
-        None => Ok(*cfg),
-    };
-    let found = design::frequency_plan_at(&mut cfg_at, &fcfg).map_err(inp)?;
-    let k = found.as_ref().map_or(3, |p| p.rates_hz.len());
-    let rates = design::geometric_rates(cutoff_hz, k, fcfg.range);
-    let mut power_curve = Vec::new();
-    for rep in 1..=fcfg.max_repeats {
-        power_curve.push((
-            rep,
-            design::plan_power_at(&mut cfg_at, &fcfg, &rates, rep)
-                .map_err(inp)?
-                .power,
-        ));
-    }
-    let rate_noise: Vec<RateNoise> = rate_model
-        .map(|rm| rm.cache.into_values().collect())
-        .unwrap_or_default();
+    let PlanSearch {
+        found,
+        power_curve,
+        rate_noise,
+    } = search_plan(args, pb, cfg, &fcfg)?;
     let (mut mc_power, mut mc_size, mut engine) = (None, None, None);
     if let (Some(p), Some(VerifyMode::Engine), Some(m)) = (&found, verify, &pb.model) {
         engine = Some(engine::verify_plan(
@@ -765,23 +803,15 @@ fn plan(
         )?);
     }
     if let (Some(p), Some(VerifyMode::Record)) = (&found, verify) {
-        // Roll-off truth, then a constant ratio (the ratio at the mean rate).
-        let roll: Vec<f64> = p.ratio.clone();
-        let mean_rate = p.rates_hz.iter().sum::<f64>() / p.rates_hz.len() as f64;
-        let flat = vec![design::first_order_gain(mean_rate, cutoff_hz); p.rates_hz.len()];
-        let angles: Vec<f64> = (0..p.repeats)
-            .flat_map(|_| fcfg.angles_deg.iter().copied())
-            .collect();
         let sim = Sim {
             bias: pb.bias,
             sf: pb.sf_axial,
             seed: args.seed,
             cfg,
         };
-        let hits_roll = plan_rejections(&sim, mount_deg, p, &angles, &roll, trials, 101)?;
-        let hits_flat = plan_rejections(&sim, mount_deg, p, &angles, &flat, trials, 202)?;
-        mc_power = Some(mc_rate(hits_roll, trials, p.power));
-        mc_size = Some(mc_rate(hits_flat, trials, ALPHA));
+        let (power, size) = record_plan_check(&sim, mount_deg, p, &fcfg, trials)?;
+        mc_power = Some(power);
+        mc_size = Some(size);
     }
     Ok(PlanReport {
         cutoff_hz,
@@ -794,6 +824,101 @@ fn plan(
         rate_noise,
         engine,
     })
+}
+
+/// What the plan's search finds: the plan (if any rates reach the power), the power of
+/// its rates (or K = 3 geometric rates) over repeats, and the per-rate record noise.
+struct PlanSearch {
+    found: Option<FrequencyPlan>,
+    power_curve: Vec<(usize, f64)>,
+    rate_noise: Vec<RateNoise>,
+}
+
+/// Searches the plan of `fcfg` and computes its power curve over 1..=max repeats.
+fn search_plan(
+    args: &DesignRequest,
+    pb: &Problem,
+    cfg: &DesignConfig,
+    fcfg: &FrequencyConfig,
+) -> DesignResult<PlanSearch> {
+    let cutoff_hz = fcfg.cutoff_hz;
+    // With a scenario, the record σ depends on the spin rate (records of a
+    // fixed number of cycles get shorter at higher rates): per-rate model.
+    let mut rate_model = pb
+        .model
+        .as_ref()
+        .map(|m| engine::RateModel::new(m, args, cutoff_hz, *cfg));
+    let mut cfg_at = |f: f64| match rate_model.as_mut() {
+        Some(rm) => rm.at(f),
+        None => Ok(*cfg),
+    };
+    let found = design::frequency_plan_at(&mut cfg_at, fcfg).map_err(inp)?;
+    let k = found.as_ref().map_or(3, |p| p.rates_hz.len());
+    let rates = design::geometric_rates(cutoff_hz, k, fcfg.range);
+    let mut power_curve = Vec::new();
+    for rep in 1..=fcfg.max_repeats {
+        power_curve.push((
+            rep,
+            design::plan_power_at(&mut cfg_at, fcfg, &rates, rep)
+                .map_err(inp)?
+                .power,
+        ));
+    }
+    let rate_noise: Vec<RateNoise> = rate_model
+        .map(|rm| rm.cache.into_values().collect())
+        .unwrap_or_default();
+    Ok(PlanSearch {
+        found,
+        power_curve,
+        rate_noise,
+    })
+}
+
+/// The roll-off cutoff of the plan: --cutoff-hz (> 0), else the cutoff whose ratio at the
+/// reference rate equals the --mount-error-deg's, else 16 Hz.
+fn plan_cutoff(args: &DesignRequest, mount_deg: f64, spin_hz: f64) -> DesignResult<f64> {
+    Ok(match (args.cutoff_hz, args.mount_error_deg) {
+        (Some(fc), _) => {
+            if !(fc.is_finite() && fc > 0.0) {
+                return Err(inp(format!("--cutoff-hz is {fc}; expected > 0")));
+            }
+            fc
+        }
+        (None, Some(e)) => {
+            design::cutoff_matching_mount_error(mount_deg, e, spin_hz).ok_or_else(|| {
+                inp(format!(
+                    "a mount error of {e}° at θ₂ = {mount_deg}° gives a ratio >= 1; \
+                     no first-order roll-off reproduces it"
+                ))
+            })?
+        }
+        (None, None) => 16.0,
+    })
+}
+
+/// Record trials of the plan `p`: the rejection rate of the χ² constancy test under the
+/// roll-off truth (power) and under a constant ratio, the roll-off's at the mean rate
+/// Σ fₖ / K (size).
+fn record_plan_check(
+    sim: &Sim<'_>,
+    mount_deg: f64,
+    p: &FrequencyPlan,
+    fcfg: &FrequencyConfig,
+    trials: usize,
+) -> DesignResult<(McRate, McRate)> {
+    // Roll-off truth, then a constant ratio (the ratio at the mean rate).
+    let roll: Vec<f64> = p.ratio.clone();
+    let mean_rate = p.rates_hz.iter().sum::<f64>() / p.rates_hz.len() as f64;
+    let flat = vec![design::first_order_gain(mean_rate, fcfg.cutoff_hz); p.rates_hz.len()];
+    let angles: Vec<f64> = (0..p.repeats)
+        .flat_map(|_| fcfg.angles_deg.iter().copied())
+        .collect();
+    let hits_roll = plan_rejections(sim, mount_deg, p, &angles, &roll, trials, 101)?;
+    let hits_flat = plan_rejections(sim, mount_deg, p, &angles, &flat, trials, 202)?;
+    Ok((
+        mc_rate(hits_roll, trials, p.power),
+        mc_rate(hits_flat, trials, ALPHA),
+    ))
 }
 
 /// Trials in which the χ² constancy test (estimated se's) rejects.
