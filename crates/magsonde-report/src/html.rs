@@ -108,67 +108,12 @@ pub fn render_html(
     serde_json::from_str::<serde_json::Value>(doc.results_json)
         .map_err(|e| ReportError::Invalid(format!("the results are not JSON: {e}")))?;
     let parser = Parser::new_ext(doc.markdown, Options::ENABLE_TABLES);
-    let mut events: Vec<Event<'_>> = Vec::new();
-    let mut nav: Vec<(HeadingLevel, String, String)> = Vec::new();
-    let mut used = Vec::new();
-    let mut heading: Option<(usize, HeadingLevel, String)> = None;
-    // Inside an image: its text events are the `alt` attribute.
-    let mut in_image = false;
+    let mut b = Body::default();
     for ev in parser {
-        match ev {
-            Event::Start(Tag::Heading { level, .. }) => {
-                heading = Some((events.len(), level, String::new()));
-                events.push(Event::Text(CowStr::Borrowed("")));
-            }
-            Event::End(TagEnd::Heading(level)) => {
-                if let Some((at, lvl, text)) = heading.take() {
-                    let id = slug(&text, &mut used);
-                    events[at] =
-                        Event::Html(CowStr::from(format!("<{} id=\"{id}\">", heading_tag(lvl))));
-                    events.push(Event::Html(CowStr::from(format!(
-                        "</{}>\n",
-                        heading_tag(level)
-                    ))));
-                    if matches!(lvl, HeadingLevel::H2 | HeadingLevel::H3) {
-                        nav.push((lvl, id, text));
-                    }
-                }
-            }
-            Event::Start(Tag::Image { dest_url, .. }) => {
-                let bytes = figure(&dest_url).ok_or_else(|| {
-                    ReportError::Invalid(format!("figure {dest_url} is not available to embed"))
-                })?;
-                let media = media_type(&bytes).ok_or_else(|| {
-                    ReportError::Invalid(format!("figure {dest_url} is neither PNG nor SVG"))
-                })?;
-                let data = base64::engine::general_purpose::STANDARD.encode(&bytes);
-                events.push(Event::Html(CowStr::from(format!(
-                    "<img src=\"data:{media};base64,{data}\" data-source=\"{}\" alt=\"",
-                    escape(&dest_url)
-                ))));
-                in_image = true;
-            }
-            Event::End(TagEnd::Image) => {
-                events.push(Event::Html(CowStr::Borrowed("\">")));
-                in_image = false;
-            }
-            Event::Text(t) => {
-                heading_text(&mut heading, Some(&t));
-                if in_image {
-                    events.push(Event::Html(CowStr::from(escape(&t))));
-                } else {
-                    events.push(Event::Text(t));
-                }
-            }
-            Event::Code(t) => {
-                heading_text(&mut heading, Some(&t));
-                events.push(Event::Code(t));
-            }
-            other => events.push(other),
-        }
+        b.push(ev, figure)?;
     }
     let mut body = String::new();
-    pulldown_cmark::html::push_html(&mut body, events.into_iter());
+    pulldown_cmark::html::push_html(&mut body, b.events.into_iter());
     let mut out = String::new();
     let _ = write!(
         out,
@@ -176,18 +121,7 @@ pub fn render_html(
         version = env!("CARGO_PKG_VERSION"),
         title = escape(doc.title)
     );
-    if !nav.is_empty() {
-        out.push_str("<nav aria-label=\"sections\">\n<strong>Sections</strong>\n<ul>\n");
-        for (lvl, id, text) in &nav {
-            let class = if *lvl == HeadingLevel::H3 { "h3" } else { "h2" };
-            let _ = writeln!(
-                out,
-                "<li class=\"{class}\"><a href=\"#{id}\">{}</a></li>",
-                escape(text)
-            );
-        }
-        out.push_str("</ul>\n</nav>\n");
-    }
+    write_nav(&mut out, &b.nav);
     out.push_str("<main>\n");
     out.push_str(&body);
     out.push_str("</main>\n");
@@ -199,6 +133,108 @@ pub fn render_html(
         doc.results_json.replace("</", "<\\/")
     );
     Ok(out)
+}
+
+/// The navigation list of the level-2 and level-3 headings (nothing without any).
+fn write_nav(out: &mut String, nav: &[(HeadingLevel, String, String)]) {
+    if !nav.is_empty() {
+        out.push_str("<nav aria-label=\"sections\">\n<strong>Sections</strong>\n<ul>\n");
+        for (lvl, id, text) in nav {
+            let class = if *lvl == HeadingLevel::H3 { "h3" } else { "h2" };
+            let _ = writeln!(
+                out,
+                "<li class=\"{class}\"><a href=\"#{id}\">{}</a></li>",
+                escape(text)
+            );
+        }
+        out.push_str("</ul>\n</nav>\n");
+    }
+}
+
+/// The body's Markdown events as they are rewritten: headings get anchors (and level-2
+/// and level-3 ones a navigation entry: level, anchor, text), images are embedded.
+#[derive(Default)]
+struct Body<'a> {
+    events: Vec<Event<'a>>,
+    nav: Vec<(HeadingLevel, String, String)>,
+    used: Vec<String>,
+    /// The heading being read: where its opening tag goes, its level and text.
+    heading: Option<(usize, HeadingLevel, String)>,
+    /// Inside an image: its text events are the `alt` attribute.
+    in_image: bool,
+}
+
+impl<'a> Body<'a> {
+    /// Takes one Markdown event.
+    fn push(
+        &mut self,
+        ev: Event<'a>,
+        figure: &mut dyn FnMut(&str) -> Option<Vec<u8>>,
+    ) -> Result<()> {
+        match ev {
+            Event::Start(Tag::Heading { level, .. }) => {
+                self.heading = Some((self.events.len(), level, String::new()));
+                self.events.push(Event::Text(CowStr::Borrowed("")));
+            }
+            Event::End(TagEnd::Heading(level)) => self.end_heading(level),
+            Event::Start(Tag::Image { dest_url, .. }) => self.start_image(&dest_url, figure)?,
+            Event::End(TagEnd::Image) => {
+                self.events.push(Event::Html(CowStr::Borrowed("\">")));
+                self.in_image = false;
+            }
+            Event::Text(t) => {
+                heading_text(&mut self.heading, Some(&t));
+                if self.in_image {
+                    self.events.push(Event::Html(CowStr::from(escape(&t))));
+                } else {
+                    self.events.push(Event::Text(t));
+                }
+            }
+            Event::Code(t) => {
+                heading_text(&mut self.heading, Some(&t));
+                self.events.push(Event::Code(t));
+            }
+            other => self.events.push(other),
+        }
+        Ok(())
+    }
+
+    /// Closes the heading being read: its opening tag with its anchor, its closing tag.
+    fn end_heading(&mut self, level: HeadingLevel) {
+        if let Some((at, lvl, text)) = self.heading.take() {
+            let id = slug(&text, &mut self.used);
+            self.events[at] =
+                Event::Html(CowStr::from(format!("<{} id=\"{id}\">", heading_tag(lvl))));
+            self.events.push(Event::Html(CowStr::from(format!(
+                "</{}>\n",
+                heading_tag(level)
+            ))));
+            if matches!(lvl, HeadingLevel::H2 | HeadingLevel::H3) {
+                self.nav.push((lvl, id, text));
+            }
+        }
+    }
+
+    /// Opens an image embedded as a `data:` URI; its `alt` text follows.
+    fn start_image(
+        &mut self,
+        dest_url: &str,
+        figure: &mut dyn FnMut(&str) -> Option<Vec<u8>>,
+    ) -> Result<()> {
+        let bytes = figure(dest_url).ok_or_else(|| {
+            ReportError::Invalid(format!("figure {dest_url} is not available to embed"))
+        })?;
+        let media = media_type(&bytes).ok_or_else(|| {
+            ReportError::Invalid(format!("figure {dest_url} is neither PNG nor SVG"))
+        })?;
+        let data = base64::engine::general_purpose::STANDARD.encode(&bytes);
+        self.events.push(Event::Html(CowStr::from(format!(
+            "<img src=\"data:{media};base64,{data}\" data-source=\"{}\" alt=\"",
+            escape(dest_url)
+        ))));
+        self.in_image = true;
+        Ok(())
+    }
 }
 
 fn heading_tag(level: HeadingLevel) -> &'static str {
