@@ -293,58 +293,29 @@ fn write_cal_table(s: &mut String, case: &CalCase) {
 fn write_printed_vs_computed(s: &mut String, rep: &Reproduction) {
     let [step1, ds1, ds2, ds3, ds4] = [0, 1, 2, 3, 4].map(|i| &rep.report[i].cal);
     let sin2 = MOUNT_DEG.to_radians().sin();
-    let cos2 = MOUNT_DEG.to_radians().cos();
-    let r2 = |x: f64| (x * 100.0).round() / 100.0;
-    let avg = |c: &Calibration| {
-        c.average_line
-            .as_ref()
-            .map(|l| (l.slope.value, l.intercept.value))
-    };
-    let amp = |c: &Calibration| {
-        (
-            c.amplitude_line.slope.value,
-            c.amplitude_line.intercept.value,
-        )
-    };
-    let sfa = |c: &Calibration| c.sf_average.as_ref().map_or(f64::NAN, |e| e.value);
     let _ = writeln!(
         s,
         "\n### Printed against computed\n\n| data set | quantity | printed in ARL-MR-524 | computed | why they differ |\n|---|---|---|---|---|"
     );
-    let (s1, _) = amp(step1);
+    let (s1, _) = amplitude_line(step1);
     let _ = writeln!(
         s,
         "| 1 | Sf without obs 3 | 25.96 | {} | the report divided the rounded slope: {}/0.46 = {} (unrounded slope {}) |",
         f(step1.sf_amplitude.value, 2),
-        f(r2(s1), 2),
-        f(r2(s1) / FIELD, 3),
+        f(round2(s1), 2),
+        f(round2(s1) / FIELD, 3),
         f(s1, 4)
     );
-    let (s1b, c1b) = amp(ds1);
+    let (s1b, c1b) = amplitude_line(ds1);
     let _ = writeln!(
         s,
         "| 1 | line without obs 3 and 5 | y = 11.33 + 0.08x | {} | coefficients swapped in print; Sf {} uses the slope |",
         line_eq(s1b, c1b, 2),
         f(ds1.sf_amplitude.value, 2)
     );
-    if let Some((sa, ca)) = avg(ds2) {
-        let _ = writeln!(
-            s,
-            "| 2 | average line, Sf_avg | y = 9.76x + 88.77, Sf 81.98 | {}, Sf_avg {} | rounded slope: {}/(0.46 cos 75°) = {} |",
-            line_eq(sa, ca, 2),
-            f(sfa(ds2), 2),
-            f(r2(sa), 2),
-            f(r2(sa) / (FIELD * cos2), 3)
-        );
-    }
-    let (sp, cp) = amp(ds2);
-    let _ = writeln!(
-        s,
-        "| 2 | peak-to-peak line, Sf_amp | y = 30.87x + 0.14, Sf 69.48 | {}, Sf_amp {} | same |",
-        line_eq(sp, cp, 2),
-        f(ds2.sf_amplitude.value, 2)
-    );
-    let (s3, c3) = amp(ds3);
+    write_average_row(s, 2, "y = 9.76x + 88.77, Sf 81.98", ds2);
+    write_peak_row(s, 2, "y = 30.87x + 0.14, Sf 69.48", ds2, "same");
+    let (s3, c3) = amplitude_line(ds3);
     let _ = writeln!(
         s,
         "| 3 | bias; line; Sf | 124.67; y = 9.95x + 0.19; Sf 22.39 | {}; {}; Sf {} | 22.39 = {}/(0.46 sin 75°) = {}: the inclined sensor's sin θ2 applied to an orthogonal sensor (Eq 3 gives slope/0.46) |",
@@ -354,22 +325,63 @@ fn write_printed_vs_computed(s: &mut String, rep: &Reproduction) {
         f(s3, 4),
         f(s3 / (FIELD * sin2), 2)
     );
-    if let Some((sa, ca)) = avg(ds4) {
+    write_average_row(s, 4, "y = -9.63x + 74.22, Sf -80.89", ds4);
+    write_peak_row(
+        s,
+        4,
+        "y = 29.25x + 0.06, Sf 65.83",
+        ds4,
+        "same (all nine records)",
+    );
+}
+
+/// A printed number rounded to two decimals as the report did: round(100·x)/100.
+fn round2(x: f64) -> f64 {
+    (x * 100.0).round() / 100.0
+}
+
+/// The average line's (slope, intercept), if the calibration has one.
+fn average_line(c: &Calibration) -> Option<(f64, f64)> {
+    c.average_line
+        .as_ref()
+        .map(|l| (l.slope.value, l.intercept.value))
+}
+
+/// The amplitude line's (slope, intercept).
+fn amplitude_line(c: &Calibration) -> (f64, f64) {
+    (
+        c.amplitude_line.slope.value,
+        c.amplitude_line.intercept.value,
+    )
+}
+
+/// The printed-vs-computed row of data set `set`'s average line and Sf_avg (`printed`: the
+/// report's line and Sf), whose Sf_avg the report computed from the rounded slope:
+/// round2(slope)/(|M| cos θ2). Nothing without an average line.
+fn write_average_row(s: &mut String, set: u8, printed: &str, c: &Calibration) {
+    let cos2 = MOUNT_DEG.to_radians().cos();
+    let sfa = c.sf_average.as_ref().map_or(f64::NAN, |e| e.value);
+    if let Some((sa, ca)) = average_line(c) {
         let _ = writeln!(
             s,
-            "| 4 | average line, Sf_avg | y = -9.63x + 74.22, Sf -80.89 | {}, Sf_avg {} | rounded slope: {}/(0.46 cos 75°) = {} |",
+            "| {set} | average line, Sf_avg | {printed} | {}, Sf_avg {} | rounded slope: {}/(0.46 cos 75°) = {} |",
             line_eq(sa, ca, 2),
-            f(sfa(ds4), 2),
-            f(r2(sa), 2),
-            f(r2(sa) / (FIELD * cos2), 3)
+            f(sfa, 2),
+            f(round2(sa), 2),
+            f(round2(sa) / (FIELD * cos2), 3)
         );
     }
-    let (sp4, cp4) = amp(ds4);
+}
+
+/// The printed-vs-computed row of data set `set`'s peak-to-peak line and Sf_amp
+/// (`printed`: the report's line and Sf; `why`: why they differ).
+fn write_peak_row(s: &mut String, set: u8, printed: &str, c: &Calibration, why: &str) {
+    let (sp, cp) = amplitude_line(c);
     let _ = writeln!(
         s,
-        "| 4 | peak-to-peak line, Sf_amp | y = 29.25x + 0.06, Sf 65.83 | {}, Sf_amp {} | same (all nine records) |",
-        line_eq(sp4, cp4, 2),
-        f(ds4.sf_amplitude.value, 2)
+        "| {set} | peak-to-peak line, Sf_amp | {printed} | {}, Sf_amp {} | {why} |",
+        line_eq(sp, cp, 2),
+        f(c.sf_amplitude.value, 2)
     );
 }
 
