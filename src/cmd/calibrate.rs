@@ -19,7 +19,8 @@
 use std::path::PathBuf;
 
 use magsonde_est::outliers::OutlierPolicy;
-use magsonde_study::calibration::{CalibrateRequest, Sensor};
+use magsonde_est::rate_models::Latency;
+use magsonde_study::calibration::{CalibrateRequest, Sensor, parse_latency};
 use magsonde_study::recorded::Pooling;
 use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
 
@@ -104,8 +105,8 @@ pub struct CalibrateArgs {
     pub roll_offset_deg: Option<f64>,
     /// Latency τ of the phase model: a fixed value in seconds (default 0), or `free`
     /// (fitted; a discretized filter or an ADC adds a delay of about half a sample).
-    #[arg(long, default_value = "0")]
-    pub latency: String,
+    #[arg(long, default_value = "0", value_parser = parse_latency)]
+    pub latency: Latency,
     /// Field delimiter of the data files: `,`, `;` or `tab` (default: detected).
     #[arg(long)]
     pub delimiter: Option<String>,
@@ -148,7 +149,7 @@ impl CalibrateArgs {
                 Pooling::PerRate
             },
             roll_offset_deg: self.roll_offset_deg,
-            latency: self.latency.clone(),
+            latency: self.latency,
             max_iter: self.max_iter,
             delimiter: self.delimiter.clone(),
             columns: self.columns.clone(),

@@ -1079,6 +1079,29 @@ const CASES: &[Case] = &[
             "expected samples at a constant rate",
         ],
     ),
+    // --- Inputs that cannot be right (issue 21) ---
+    c(
+        "rec_ok.csv",
+        &["calibrate", "{f}", "{f}", "--sensor", "inclined"],
+        2,
+        &[
+            "rec_ok.csv is given twice",
+            "each recording must be given once",
+        ],
+    ),
+    c(
+        "tab_crlf.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--latency",
+            "fre",
+        ],
+        2,
+        &["--latency fre: expected `free` or a latency in seconds"],
+    ),
 ];
 
 fn corpus() -> PathBuf {

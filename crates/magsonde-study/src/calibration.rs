@@ -6,7 +6,7 @@
 
 mod request;
 
-pub use request::{CalibrateRequest, Failure, RequestError, Sensor, Workflow};
+pub use request::{CalibrateRequest, Failure, RequestError, Sensor, Workflow, parse_latency};
 
 use std::path::Path;
 

@@ -85,13 +85,15 @@ pub struct InputsDigest<'a> {
     pub files: &'a [FileDigest],
 }
 
-/// A file read: its name as given and the FNV-1a hash of its text.
+/// A file read: its name as given, its length and the FNV-1a hash of its text.
 #[derive(Debug, Clone, Serialize)]
 pub struct FileDigest {
     /// The path as given.
     pub file: String,
     /// `fnv1a64:` and 16 hex digits.
     pub hash: String,
+    /// Its length in bytes.
+    pub bytes: usize,
 }
 
 /// Reads the data files through the store and remembers their digests.
@@ -101,12 +103,34 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
+    /// Read `path`, refusing a file given before, by its path or by its
+    /// content (the same length and FNV-1a hash: a copy of it).
     fn read(&mut self, path: &Path) -> Result<String> {
+        let file = path.display().to_string();
+        if let Some(first) = self.files.iter().find(|d| d.file == file) {
+            return Err(Error::input(format!(
+                "{file} is given twice; each recording must be given once: remove the second `{}`",
+                first.file
+            )));
+        }
         let text = self.store.read_text(path)?;
-        self.files.push(FileDigest {
-            file: path.display().to_string(),
+        let digest = FileDigest {
+            file,
             hash: scenario_hash(&text),
-        });
+            bytes: text.len(),
+        };
+        if let Some(first) = self
+            .files
+            .iter()
+            .find(|d| d.hash == digest.hash && d.bytes == digest.bytes)
+        {
+            return Err(Error::input(format!(
+                "{}: the same content as {} (a copy: {} bytes, hash {}); each recording must be \
+                 given once: remove one of them",
+                digest.file, first.file, digest.bytes, digest.hash
+            )));
+        }
+        self.files.push(digest);
         Ok(text)
     }
 }

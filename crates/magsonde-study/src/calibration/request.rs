@@ -49,8 +49,8 @@ pub struct CalibrateRequest {
     pub pooling: Pooling,
     /// Known encoder offset of the roll reference (degrees).
     pub roll_offset_deg: Option<f64>,
-    /// Latency of the phase model: `free` or seconds.
-    pub latency: String,
+    /// Latency of the phase model ([`parse_latency`]).
+    pub latency: Latency,
     /// Iteration limit of robust IRLS.
     pub max_iter: usize,
     /// Field delimiter of the data files: `,`, `;` or `tab`.
@@ -83,6 +83,22 @@ pub enum Workflow {
 
 fn bad(m: String) -> RequestError {
     RequestError::Option(m)
+}
+
+/// The `--latency` option: `free` (fitted) or a fixed latency in seconds.
+///
+/// # Errors
+/// The message for anything else, whatever the data are.
+pub fn parse_latency(text: &str) -> Result<Latency, String> {
+    match text {
+        "free" => Ok(Latency::Free),
+        t => match t.parse::<f64>() {
+            Ok(seconds) if seconds.is_finite() => Ok(Latency::Fixed { seconds }),
+            _ => Err(format!(
+                "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
+            )),
+        },
+    }
 }
 
 impl CalibrateRequest {
@@ -251,17 +267,7 @@ impl CalibrateRequest {
         cfg.spin_hz = self.spin_hz;
         cfg.roll_offset_deg = self.roll_offset_deg;
         cfg.rate_models.conf_level = self.conf_level;
-        cfg.rate_models.latency = match self.latency.as_str() {
-            "free" => Latency::Free,
-            t => match t.parse::<f64>() {
-                Ok(seconds) if seconds.is_finite() => Latency::Fixed { seconds },
-                _ => {
-                    return Err(bad(format!(
-                        "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
-                    )));
-                }
-            },
-        };
+        cfg.rate_models.latency = self.latency;
         cfg.robust = self.robust_options();
         cfg.pooling = self.pooling;
         Ok(cfg)

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_est::outliers::OutlierPolicy;
+use magsonde_est::rate_models::Latency;
 use magsonde_mc::scenario::Scenario;
 use magsonde_plot::Format;
 use magsonde_study::calibration::{CalibrateRequest, Sensor};
@@ -30,7 +31,7 @@ fn request() -> CalibrateRequest {
         rate_tolerance: 0.01,
         pooling: Pooling::PerRate,
         roll_offset_deg: None,
-        latency: "0".into(),
+        latency: Latency::Fixed { seconds: 0.0 },
         max_iter: 50,
         delimiter: None,
         columns: None,
@@ -112,4 +113,30 @@ fn a_simulated_recording_calibrates_to_its_truth() {
     let out = calibrate(&store, &Silent, &cal).unwrap();
     assert!(out.text.contains("sim/records.csv"), "{}", out.text);
     assert!(store.get(Path::new("sim/records.csv")).is_some());
+}
+
+fn recording_job(files: &[&str]) -> CalibrateJob {
+    let mut j = job(files[0], None);
+    j.data = files.iter().map(PathBuf::from).collect();
+    j.request.outliers_average = None;
+    j
+}
+
+#[test]
+fn the_same_file_twice_is_bad_input_naming_both() {
+    let store = MemoryStore::new();
+    let rec = include_str!("../../../../scenarios/recorded/rolloff-10hz.csv");
+    store.insert("a.csv", rec);
+    store.insert("copy/a.csv", rec);
+    let err = calibrate(&store, &Silent, &recording_job(&["a.csv", "a.csv"])).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    assert!(err.to_string().starts_with("a.csv is given twice"), "{err}");
+    let err = calibrate(&store, &Silent, &recording_job(&["a.csv", "copy/a.csv"])).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    let msg = err.to_string();
+    assert!(
+        msg.starts_with("copy/a.csv: the same content as a.csv"),
+        "{msg}"
+    );
+    assert!(msg.contains("remove one of them"), "{msg}");
 }
