@@ -2,7 +2,10 @@
 # Renders the report.html of a small `magsonde run` and of `magsonde study`
 # in headless Chromium, takes screenshots, and fails on a blank page, a
 # missing figure or table, or any console message (the page has no script,
-# so any message means something failed to load or parse).
+# so any message means something failed to load or parse). It also renders
+# the reports of a scenario and a data file with hostile names (script and
+# onerror tags) and fails if any element came from them or if they do not
+# show as text.
 #   bash .ci/browser-check.sh [OUT_DIR]     (default /tmp/magsonde-browser-check)
 # Chromium comes from Debian's packages and is installed if missing; where
 # it cannot be installed the check is skipped with a message (exit 0).
@@ -25,12 +28,23 @@ cargo build --release --locked --quiet
 bin="${CARGO_TARGET_DIR:-target}/release/magsonde"
 "$bin" run scenarios/rolloff-sweep.toml --trials 200 --quiet --out "$out/run" >/dev/null
 "$bin" study --trials 10 --quiet --format svg --out "$out/study" >/dev/null
+# Hostile names: a scenario whose name and description hold script and
+# event-handler tags, and a data file whose name does; their reports must
+# run nothing and show those strings as text.
+hostile='<script>alert(1)</script> <img src=x onerror=alert(2)>'
+sed -e "s|^description = .*|description = \"$hostile\"|" \
+    -e "s|^name = .*|name = \"x<script>alert(4)</script>\"|" \
+    scenarios/example.toml > "$out/hostile.toml"
+"$bin" run "$out/hostile.toml" --trials 20 --quiet --out "$out/hostile-run" >/dev/null
+bad_csv="$out/<img src=x onerror=alert(3)>.csv"
+cp scenarios/data/arl-mr-524-table-2.csv "$bad_csv"
+"$bin" calibrate "$bad_csv" --sensor inclined --plots "$out/hostile-cal" >/dev/null
 
 flags=(--headless --no-sandbox --disable-gpu --disable-quic --no-first-run
        --disable-background-networking --disable-component-update --disable-sync
        --enable-logging=stderr --v=0)
 status=0
-for page in run study; do
+for page in run study hostile-run hostile-cal; do
   html="$out/$page/report.html"
   profile=$(mktemp -d)
   timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --window-size=1280,2000 \
@@ -46,8 +60,23 @@ for page in run study; do
   # A blank 1280x2000 page compresses to a few kB; a rendered report is far larger.
   if [ "$size" -lt 50000 ]; then echo "FAIL $page: blank or missing screenshot"; status=1; fi
   if [ "$imgs" -lt 1 ]; then echo "FAIL $page: no figure in the rendered page"; status=1; fi
-  if [ "$cells" -lt 10 ]; then echo "FAIL $page: no table in the rendered page"; status=1; fi
+  if [ "$page" != hostile-cal ] && [ "$cells" -lt 10 ]; then echo "FAIL $page: no table in the rendered page"; status=1; fi
   if [ "$console" -ne 0 ]; then echo "FAIL $page: console messages:"; grep CONSOLE "$out/$page.log"; status=1; fi
+  # No element from a user's string: no script but the results' JSON block,
+  # no image that is not an embedded figure, and the strings shown as text.
+  scripts=$(grep -o '<script' "$out/$page.dom.html" | wc -l)
+  if [ "$scripts" -ne 1 ]; then echo "FAIL $page: $scripts script elements (expected the results' JSON only)"; status=1; fi
+  if grep -o '<img [^>]*>' "$out/$page.dom.html" | grep -qv 'src="data:'; then
+    echo "FAIL $page: an image that is not an embedded figure"; status=1
+  fi
+  case $page in
+    hostile-run)
+      grep -q '&lt;script&gt;alert(1)&lt;/script&gt; &lt;img src=x onerror=alert(2)&gt;' "$out/$page.dom.html" \
+        || { echo "FAIL $page: the description is not shown as text"; status=1; } ;;
+    hostile-cal)
+      grep -q '&lt;img src=x onerror=alert(3)&gt;' "$out/$page.dom.html" \
+        || { echo "FAIL $page: the file name is not shown as text"; status=1; } ;;
+  esac
 done
 [ $status = 0 ] && echo "browser-check OK: screenshots in $out/run.png and $out/study.png"
 exit $status

@@ -103,6 +103,28 @@ pub fn short(v: f64) -> String {
     s.to_owned()
 }
 
+/// A user's string (a file name, a scenario's name or description, a
+/// column name) as Markdown text: every ASCII punctuation character that
+/// Markdown could read as syntax (emphasis, links, images, code, raw HTML,
+/// headings, tables) is backslash-escaped, so the rendered page shows the
+/// string as it was written and nothing in it becomes markup. Line breaks
+/// become spaces.
+pub fn markdown_text(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\\' | '`' | '*' | '_' | '{' | '}' | '[' | ']' | '(' | ')' | '#' | '+' | '-' | '.'
+            | '!' | '|' | '<' | '>' | '~' | '&' | '"' | '\'' | ':' | '=' => {
+                out.push('\\');
+                out.push(c);
+            }
+            '\n' | '\r' => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// The first letter in upper case.
 ///
 /// ```

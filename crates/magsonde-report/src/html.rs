@@ -15,8 +15,11 @@
 //! - a footer gives the magsonde version and a hash of the inputs.
 //!
 //! There is no JavaScript and nothing is fetched: no `src` or stylesheet
-//! points outside the file. Links to the run's other files (summary.json …)
-//! stay relative links.
+//! points outside the file, and the page's Content-Security-Policy ([`CSP`])
+//! allows no script and no fetch at all, so a slip cannot run code. Raw HTML
+//! in the Markdown is shown as text, and the renderers put a user's strings
+//! into the Markdown through [`crate::format::markdown_text`]. Links to the
+//! run's other files (summary.json …) stay relative links.
 
 use std::fmt::Write as _;
 
@@ -95,6 +98,10 @@ pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.85em}\
 code{font-size:.92em}\
 footer{margin-top:2rem;border-top:1px solid #ccc;padding-top:.5rem;color:#555;font-size:.85em}";
 
+/// The page's Content-Security-Policy: no script runs, nothing is fetched;
+/// only the inline style and the embedded `data:` images load.
+pub const CSP: &str = "default-src 'none'; img-src data:; style-src 'unsafe-inline'";
+
 /// Render a self-contained report.html. `figure(link)` returns the bytes of
 /// the image a Markdown image link points to.
 ///
@@ -117,7 +124,7 @@ pub fn render_html(
     let mut out = String::new();
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<meta name=\"generator\" content=\"magsonde {version}\">\n<title>{title}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<meta http-equiv=\"Content-Security-Policy\" content=\"{CSP}\">\n<meta name=\"generator\" content=\"magsonde {version}\">\n<title>{title}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
         version = env!("CARGO_PKG_VERSION"),
         title = escape(doc.title)
     );
@@ -194,6 +201,9 @@ impl<'a> Body<'a> {
                 heading_text(&mut self.heading, Some(&t));
                 self.events.push(Event::Code(t));
             }
+            // Raw HTML in the Markdown shows as text: no tag from a document
+            // (or from a user's string in it) reaches the page.
+            Event::Html(t) | Event::InlineHtml(t) => return self.push(Event::Text(t), figure),
             other => self.events.push(other),
         }
         Ok(())

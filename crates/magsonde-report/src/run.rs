@@ -9,13 +9,15 @@ use magsonde_mc::engine::RunResult;
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::to_markdown;
 
+use crate::format::markdown_text;
+
 /// The run's document. `figures` are the figure links relative to the
 /// run directory, in drawing order.
 pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "# Monte Carlo run: {}\n", sc.name);
+    let _ = writeln!(s, "# Monte Carlo run: {}\n", markdown_text(&sc.name));
     if !sc.description.is_empty() {
-        let _ = writeln!(s, "{}\n", sc.description);
+        let _ = writeln!(s, "{}\n", markdown_text(&sc.description));
     }
     let _ = writeln!(
         s,
@@ -50,7 +52,10 @@ pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String
 /// A document around a preformatted text report (`calibrate`, `design`):
 /// the title, the text as a code block, and the figures.
 pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
-    let mut s = format!("# {title}\n\n## Report\n\n```text\n{text}```\n");
+    let mut s = format!(
+        "# {}\n\n## Report\n\n```text\n{text}```\n",
+        markdown_text(title)
+    );
     figure_section(&mut s, figures);
     s
 }
