@@ -53,8 +53,8 @@ for page in run study hostile-run hostile-cal; do
   timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --dump-dom "file://$html" \
     >"$out/$page.dom.html" 2>>"$out/$page.log" || true
   size=$(stat -c %s "$out/$page.png" 2>/dev/null || echo 0)
-  imgs=$(grep -o '<img ' "$out/$page.dom.html" | wc -l)
-  cells=$(grep -o '<td>' "$out/$page.dom.html" | wc -l)
+  imgs=$(grep -o '<img ' "$out/$page.dom.html" | wc -l || true)
+  cells=$(grep -o '<td>' "$out/$page.dom.html" | wc -l || true)
   console=$(grep -c 'CONSOLE' "$out/$page.log" || true)
   echo "== $page: screenshot $size bytes, $imgs images, $cells table cells, $console console messages"
   # A blank 1280x2000 page compresses to a few kB; a rendered report is far larger.
@@ -64,9 +64,13 @@ for page in run study hostile-run hostile-cal; do
   if [ "$console" -ne 0 ]; then echo "FAIL $page: console messages:"; grep CONSOLE "$out/$page.log"; status=1; fi
   # No element from a user's string: no script but the results' JSON block,
   # no image that is not an embedded figure, and the strings shown as text.
-  scripts=$(grep -o '<script' "$out/$page.dom.html" | wc -l)
-  if [ "$scripts" -ne 1 ]; then echo "FAIL $page: $scripts script elements (expected the results' JSON only)"; status=1; fi
-  if grep -o '<img [^>]*>' "$out/$page.dom.html" | grep -qv 'src="data:'; then
+  perl -0pe 's{<script type="application/json" id="magsonde-results">.*?</script>}{RESULTS}s' \
+    "$out/$page.dom.html" > "$out/$page.body.html"
+  scripts=$(grep -o '<script' "$out/$page.body.html" | wc -l || true)
+  if [ "$scripts" -ne 0 ] || ! grep -q RESULTS "$out/$page.body.html"; then
+    echo "FAIL $page: $scripts script elements besides the results' JSON"; status=1
+  fi
+  if grep -o '<img [^>]*>' "$out/$page.body.html" | grep -qv 'src="data:'; then
     echo "FAIL $page: an image that is not an embedded figure"; status=1
   fi
   case $page in
