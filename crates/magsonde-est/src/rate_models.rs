@@ -115,7 +115,9 @@
 //! # Example
 //!
 //! ```
-//! use magsonde_est::rate_models::{analyze, Explanation, RateModelConfig, RatePoint};
+//! use magsonde_est::rate_models::{
+//!     analyze, Explanation, ModelName, ParamName, RateModelConfig, RatePoint,
+//! };
 //! // A first-order roll-off at fc = 16 Hz, noise-free ratios with 0.5 % standard errors.
 //! let pts: Vec<RatePoint> = [2.0, 5.0, 10.0, 20.0, 30.0]
 //!     .iter()
@@ -123,8 +125,8 @@
 //!     .collect();
 //! let a = analyze(&pts, &RateModelConfig::default())?;
 //! assert_eq!(a.verdict.explanation, Explanation::Rolloff);
-//! let fo = a.model("first_order").unwrap();
-//! assert!((fo.params.get("cutoff_hz").unwrap().estimate.unwrap() - 16.0).abs() < 1e-6);
+//! let fo = a.model(ModelName::FirstOrder).unwrap();
+//! assert!((fo.params.get(ParamName::CutoffHz).unwrap().estimate.unwrap() - 16.0).abs() < 1e-6);
 //! # Ok::<(), magsonde_est::rate_models::RateModelError>(())
 //! ```
 
@@ -330,20 +332,67 @@ impl Param {
     }
 }
 
-/// Named parameters in a fixed order; serialises as a JSON object.
+/// The name of a fitted model's parameter (see the module docs for the symbols).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ParamName {
+    /// The constant ratio r of `constant`.
+    Ratio,
+    /// The scale c of `first_order_scaled`.
+    Scale,
+    /// The mount angle θ₂′ = atan(c tan θ₂) implied by r or c (degrees).
+    MountDeg,
+    /// The cutoff fc = 1/g (Hz).
+    CutoffHz,
+    /// The damping ζ of `second_order`.
+    Damping,
+    /// The phase offset φ₀ (degrees).
+    PhaseOffsetDeg,
+    /// The latency τ (seconds).
+    LatencyS,
+}
+
+impl ParamName {
+    /// The JSON key (and the name in the text report).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ParamName::Ratio => "ratio",
+            ParamName::Scale => "scale",
+            ParamName::MountDeg => "mount_deg",
+            ParamName::CutoffHz => "cutoff_hz",
+            ParamName::Damping => "damping",
+            ParamName::PhaseOffsetDeg => "phase_offset_deg",
+            ParamName::LatencyS => "latency_s",
+        }
+    }
+}
+
+impl std::fmt::Display for ParamName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.as_str())
+    }
+}
+
+impl Serialize for ParamName {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+/// Named parameters in a fixed order; serialises as a JSON object keyed by
+/// [`ParamName::as_str`].
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Params(pub Vec<(&'static str, Param)>);
+pub struct Params(pub Vec<(ParamName, Param)>);
 
 impl Params {
     /// The parameter called `name`.
-    pub fn get(&self, name: &str) -> Option<&Param> {
+    pub fn get(&self, name: ParamName) -> Option<&Param> {
         self.0.iter().find(|(n, _)| *n == name).map(|(_, p)| p)
     }
 }
 
 impl Serialize for Params {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_map(self.0.iter().map(|(k, v)| (*k, v)))
+        s.collect_map(self.0.iter().map(|(k, v)| (k.as_str(), v)))
     }
 }
 
@@ -556,11 +605,7 @@ pub struct RateAnalysis {
 
 impl RateAnalysis {
     /// The fitted model called `name`.
-    pub fn model(&self, name: &str) -> Option<&ModelFit> {
-        self.models.iter().find(|m| m.name.as_str() == name)
-    }
-
-    fn by(&self, name: ModelName) -> Option<&ModelFit> {
+    pub fn model(&self, name: ModelName) -> Option<&ModelFit> {
         self.models.iter().find(|m| m.name == name)
     }
 }
@@ -1149,7 +1194,7 @@ fn wrap_deg(x: f64) -> f64 {
 }
 
 /// One fitted model's named parameters, in report order.
-type ParamList = Vec<(&'static str, Param)>;
+type ParamList = Vec<(ParamName, Param)>;
 
 /// The reported [`ModelFit`] of a raw fit: χ², information criteria (AIC, AICc,
 /// BIC), the named parameters with their intervals at `cfg.conf_level`, and the curve.
@@ -1214,9 +1259,9 @@ fn push_scale_params(
     let mount = |r: f64| (r * t2).atan().to_degrees();
     let se = se_of(raw, P::C);
     let name = if spec.shape == Shape::Flat {
-        "ratio"
+        ParamName::Ratio
     } else {
-        "scale"
+        ParamName::Scale
     };
     let p = Param::wald(th.c, se, z);
     params.push((name, p));
@@ -1235,7 +1280,7 @@ fn push_scale_params(
         one_sided: false,
         fixed: false,
     };
-    params.push(("mount_deg", m));
+    params.push((ParamName::MountDeg, m));
 }
 
 /// The cutoff `fc = 1/g` (se `se_g/g²`, the profile interval in g mapped to fc)
@@ -1266,17 +1311,20 @@ fn push_rolloff_params(
         one_sided,
         fixed: false,
     };
-    params.push(("cutoff_hz", p));
+    params.push((ParamName::CutoffHz, p));
     if spec.shape == Shape::Second {
         let zeta_at_limit =
             th.zeta <= ZETA_MIN * (1.0 + 1e-9) || th.zeta >= ZETA_MAX * (1.0 - 1e-9);
         if spec.free_zeta && !raw.at_bound && !zeta_at_limit {
-            params.push(("damping", Param::wald(th.zeta, se_of(raw, P::Zeta), z)));
+            params.push((
+                ParamName::Damping,
+                Param::wald(th.zeta, se_of(raw, P::Zeta), z),
+            ));
         } else if spec.free_zeta && zeta_at_limit {
             // At the edge of the searched range [0.05, 5]: no standard error.
-            params.push(("damping", Param::wald(th.zeta, None, z)));
+            params.push((ParamName::Damping, Param::wald(th.zeta, None, z)));
         } else {
-            params.push(("damping", Param::fixed(th.zeta)));
+            params.push((ParamName::Damping, Param::fixed(th.zeta)));
         }
     }
 }
@@ -1288,16 +1336,22 @@ fn push_phase_params(params: &mut ParamList, obs: &Obs, spec: &Spec, raw: &RawFi
     if obs.free_phase0(spec) {
         let se = se_of(raw, P::Phi0).map(f64::to_degrees);
         params.push((
-            "phase_offset_deg",
+            ParamName::PhaseOffsetDeg,
             Param::wald(wrap_deg(th.phi0.to_degrees()), se, z),
         ));
     } else {
-        params.push(("phase_offset_deg", Param::fixed(th.phi0.to_degrees())));
+        params.push((
+            ParamName::PhaseOffsetDeg,
+            Param::fixed(th.phi0.to_degrees()),
+        ));
     }
     if obs.free_tau(spec) {
-        params.push(("latency_s", Param::wald(th.tau, se_of(raw, P::Tau), z)));
+        params.push((
+            ParamName::LatencyS,
+            Param::wald(th.tau, se_of(raw, P::Tau), z),
+        ));
     } else {
-        params.push(("latency_s", Param::fixed(th.tau)));
+        params.push((ParamName::LatencyS, Param::fixed(th.tau)));
     }
 }
 
@@ -1596,8 +1650,10 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
     if a.n_rates < 2 {
         return Decision::OneRate;
     }
-    let (Some(cst), Some(sc)) = (a.by(ModelName::Constant), a.by(ModelName::FirstOrderScaled))
-    else {
+    let (Some(cst), Some(sc)) = (
+        a.model(ModelName::Constant),
+        a.model(ModelName::FirstOrderScaled),
+    ) else {
         return Decision::TooFewObservations;
     };
     let lrt = boundary_lrt(cst.chi2, sc.chi2, s2);
@@ -1624,17 +1680,17 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
             has_phase,
         };
     }
-    let cutoff = sc.params.get("cutoff_hz");
+    let cutoff = sc.params.get(ParamName::CutoffHz);
     let constant_fits = cst
         .p_lack_of_fit
         .is_none_or(|_| chi2_sf(cst.chi2 / s2, cst.dof) >= cfg.alpha);
     let r = cst
         .params
-        .get("ratio")
+        .get(ParamName::Ratio)
         .and_then(|p| p.estimate.zip(p.std_err));
     let z = std_normal().inverse_cdf(0.5 + cfg.conf_level / 2.0);
     if constant_fits {
-        if let Some(fo) = a.by(ModelName::FirstOrder) {
+        if let Some(fo) = a.model(ModelName::FirstOrder) {
             let d = (fo.chi2 - cst.chi2) / s2;
             if d > q2 {
                 let dg = (fo.chi2_gain - cst.chi2_gain) / s2;
@@ -1644,7 +1700,7 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
                     delta_chi2: d,
                     q2,
                     ratio: r.map(|r| r.0),
-                    mount_deg: cst.params.get("mount_deg").and_then(|p| p.estimate),
+                    mount_deg: cst.params.get(ParamName::MountDeg).and_then(|p| p.estimate),
                     evidence: gain_or(obs, || label(dg > q2, dp > q2)),
                     cutoff,
                 };
@@ -1733,7 +1789,7 @@ fn verdict_reason(d: &Decision) -> String {
             lrt.statistic,
             fmt_p(lrt.p_value),
             best.name.as_str(),
-            fmt_fc(best.params.get("cutoff_hz"))
+            fmt_fc(best.params.get(ParamName::CutoffHz))
         ),
         Decision::ConstantBeatsRolloff {
             lrt,
@@ -1784,7 +1840,7 @@ fn verdict_reason(d: &Decision) -> String {
 }
 
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
-    let cst = a.by(ModelName::Constant)?;
+    let cst = a.model(ModelName::Constant)?;
     let roll = best_rolloff(a)?;
     let sg =
         crate::outliers::median(&mut obs.wr.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>());

@@ -6,7 +6,7 @@
 
 use std::fmt::Write as _;
 
-use magsonde_est::rate_models::{ModelFit, Param, RateAnalysis, Verdict};
+use magsonde_est::rate_models::{ModelFit, Param, ParamName, RateAnalysis, Verdict};
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::format::{num, opt_num, p_value};
@@ -39,11 +39,11 @@ fn model_block(s: &mut String, m: &ModelFit) {
         num(m.bic, 3)
     );
     for (name, p) in &m.params.0 {
-        let prec = if *name == "latency_s" { 6 } else { 4 };
+        let prec = if *name == ParamName::LatencyS { 6 } else { 4 };
         let _ = writeln!(
             s,
             "    {:<18} {:>12}  ± {:>10}   {}",
-            name,
+            name.as_str(),
             opt_num(p.estimate, prec),
             opt_num(p.std_err, prec),
             ci(p, prec)

@@ -16,7 +16,7 @@
 //! The error bars of the sweep figures are ± U, which the series labels say
 //! (magsonde-plot's own note names them after its Monte Carlo use).
 
-use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit, RateAnalysis};
+use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit, ParamName, RateAnalysis};
 use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
 use magsonde_study::recorded::RecordedAnalysis;
 
@@ -69,20 +69,23 @@ fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 fn corner_curves(m: &ModelFit) -> Vec<ModelCurve> {
     let base = m.curve;
     let mut curves = vec![base];
-    let ends = |name: &str| -> Vec<f64> {
+    let ends = |name: ParamName| -> Vec<f64> {
         match m.params.get(name) {
             Some(p) if !p.fixed => p.ci.iter().flatten().copied().collect(),
             _ => Vec::new(),
         }
     };
-    let scales: Vec<f64> = ["ratio", "scale"].iter().flat_map(|n| ends(n)).collect();
+    let scales: Vec<f64> = [ParamName::Ratio, ParamName::Scale]
+        .into_iter()
+        .flat_map(ends)
+        .collect();
     if !scales.is_empty() {
         curves = curves
             .iter()
             .flat_map(|c| scales.iter().map(move |&s| ModelCurve { scale: s, ..*c }))
             .collect();
     }
-    if let Some(p) = m.params.get("cutoff_hz").filter(|p| !p.fixed) {
+    if let Some(p) = m.params.get(ParamName::CutoffHz).filter(|p| !p.fixed) {
         // A missing upper end (one-sided bound) is fc = ∞: g = 0.
         let gs: Vec<f64> = match p.ci {
             [Some(lo), Some(hi)] => vec![1.0 / lo, 1.0 / hi],
@@ -102,7 +105,7 @@ fn corner_curves(m: &ModelFit) -> Vec<ModelCurve> {
                 .collect();
         }
     }
-    let zetas = ends("damping");
+    let zetas = ends(ParamName::Damping);
     if !zetas.is_empty() {
         curves = curves
             .iter()
@@ -132,11 +135,11 @@ fn gain_band(m: &ModelFit, fs: &[f64]) -> Vec<(f64, f64, f64)> {
 
 /// A model's legend label: its name and cutoff (or ratio).
 fn model_label(m: &ModelFit) -> String {
-    let p = |n: &str| m.params.get(n).and_then(|p| p.estimate);
-    match (p("cutoff_hz"), p("ratio")) {
+    let p = |n: ParamName| m.params.get(n).and_then(|p| p.estimate);
+    match (p(ParamName::CutoffHz), p(ParamName::Ratio)) {
         (Some(fc), _) => format!("{}, fc = {} Hz", m.name.as_str(), num(fc, 3)),
         (None, Some(r)) => format!("{}, R = {}", m.name.as_str(), num(r, 4)),
-        (None, None) if m.params.get("cutoff_hz").is_some() => {
+        (None, None) if m.params.get(ParamName::CutoffHz).is_some() => {
             format!("{}, no roll-off (fc = ∞)", m.name.as_str())
         }
         _ => m.name.as_str().to_owned(),

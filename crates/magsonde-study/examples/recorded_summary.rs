@@ -13,6 +13,7 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::SensorGeometry;
+use magsonde_est::rate_models::{ModelName, ParamName};
 use magsonde_study::input::{self, Data, ReadConfig};
 use magsonde_study::recorded::{RecordedConfig, analyze_recording};
 
@@ -90,11 +91,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         let fc = f
-            .model("first_order")
-            .and_then(|m| m.params.get("cutoff_hz").copied());
+            .model(ModelName::FirstOrder)
+            .and_then(|m| m.params.get(ParamName::CutoffHz).copied());
         let mount = f
-            .model("constant")
-            .and_then(|m| m.params.get("mount_deg").copied());
+            .model(ModelName::Constant)
+            .and_then(|m| m.params.get(ParamName::MountDeg).copied());
         println!(
             "{name},{},{},{},{},{},{},{},{}",
             serde_json::to_value(f.verdict.explanation)?

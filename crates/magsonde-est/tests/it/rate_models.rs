@@ -26,11 +26,11 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
 
-fn est(m: &ModelFit, name: &str) -> f64 {
+fn est(m: &ModelFit, name: ParamName) -> f64 {
     m.params.get(name).unwrap().estimate.unwrap()
 }
 
-fn se(m: &ModelFit, name: &str) -> f64 {
+fn se(m: &ModelFit, name: ParamName) -> f64 {
     m.params.get(name).unwrap().std_err.unwrap()
 }
 
@@ -58,15 +58,15 @@ fn constant_is_the_weighted_mean_in_closed_form() {
         .zip(&w)
         .map(|(p, w)| w * (p.ratio - mean).powi(2))
         .sum();
-    assert!(rel(est(&m, "ratio"), mean) < 1e-12);
-    assert!(rel(se(&m, "ratio"), 1.0 / sw.sqrt()) < 1e-6);
+    assert!(rel(est(&m, ParamName::Ratio), mean) < 1e-12);
+    assert!(rel(se(&m, ParamName::Ratio), 1.0 / sw.sqrt()) < 1e-6);
     assert!(rel(m.chi2, chi2) < 1e-10);
     assert_eq!((m.k, m.dof, m.n_obs), (1, 2, 3));
     assert!((m.aic - (chi2 + 2.0)).abs() < 1e-10);
     assert!((m.bic - (chi2 + 3f64.ln())).abs() < 1e-10);
     assert!((m.aicc.unwrap() - (chi2 + 2.0 + 4.0)).abs() < 1e-10);
     let mount = (mean * 75f64.to_radians().tan()).atan().to_degrees();
-    assert!(rel(est(&m, "mount_deg"), mount) < 1e-12);
+    assert!(rel(est(&m, ParamName::MountDeg), mount) < 1e-12);
 }
 
 #[test]
@@ -90,9 +90,9 @@ fn noise_free_first_order_and_scaled_are_recovered_exactly() {
     let m = fit_model(&pts, ModelName::FirstOrderScaled, false, &cfg())
         .unwrap()
         .unwrap();
-    assert!(rel(est(&m, "cutoff_hz"), 16.0) < 1e-9);
-    assert!(rel(est(&m, "scale"), 0.9) < 1e-10);
-    assert!((est(&m, "phase_offset_deg") - 0.3f64.to_degrees()).abs() < 1e-8);
+    assert!(rel(est(&m, ParamName::CutoffHz), 16.0) < 1e-9);
+    assert!(rel(est(&m, ParamName::Scale), 0.9) < 1e-10);
+    assert!((est(&m, ParamName::PhaseOffsetDeg) - 0.3f64.to_degrees()).abs() < 1e-8);
     assert!(m.chi2 < 1e-16);
     let pts1: Vec<RatePoint> = F
         .iter()
@@ -101,7 +101,7 @@ fn noise_free_first_order_and_scaled_are_recovered_exactly() {
     let m1 = fit_model(&pts1, ModelName::FirstOrder, false, &cfg())
         .unwrap()
         .unwrap();
-    assert!(rel(est(&m1, "cutoff_hz"), 23.0) < 1e-9);
+    assert!(rel(est(&m1, ParamName::CutoffHz), 23.0) < 1e-9);
 }
 
 #[test]
@@ -119,8 +119,12 @@ fn noise_free_second_order_with_free_damping_is_recovered() {
     let m = fit_model(&pts, ModelName::SecondOrder, true, &cfg())
         .unwrap()
         .unwrap();
-    assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-7, "{:?}", m.params);
-    assert!(rel(est(&m, "damping"), z) < 1e-7);
+    assert!(
+        rel(est(&m, ParamName::CutoffHz), fc) < 1e-7,
+        "{:?}",
+        m.params
+    );
+    assert!(rel(est(&m, ParamName::Damping), z) < 1e-7);
     let a = analyze(&pts, &cfg()).unwrap();
     assert_eq!(a.verdict.explanation, Explanation::Rolloff);
     assert_eq!(a.verdict.model, Some(ModelName::SecondOrder));
@@ -133,27 +137,27 @@ fn fits_match_scipy() {
     let k = fit_model(&pts, ModelName::Constant, false, &c)
         .unwrap()
         .unwrap();
-    assert!(rel(est(&k, "ratio"), 0.8046857142857143) < 1e-12);
-    assert!(rel(se(&k, "ratio"), 0.0015118578920369089) < 1e-6);
+    assert!(rel(est(&k, ParamName::Ratio), 0.8046857142857143) < 1e-12);
+    assert!(rel(se(&k, ParamName::Ratio), 0.0015118578920369089) < 1e-6);
     assert!(
         rel(
-            est(&k, "phase_offset_deg"),
+            est(&k, ParamName::PhaseOffsetDeg),
             0.7348142857142856f64.to_degrees()
         ) < 1e-12
     );
     assert!(rel(k.chi2, 14675.098321428572) < 1e-12);
     assert!(rel(k.aicc.unwrap(), 14680.189230519481) < 1e-12);
     assert!(rel(k.bic, 14680.376436087801) < 1e-12);
-    assert!(rel(est(&k, "mount_deg"), 71.58295632149176) < 1e-12);
+    assert!(rel(est(&k, ParamName::MountDeg), 71.58295632149176) < 1e-12);
 
     let f1 = fit_model(&pts, ModelName::FirstOrder, false, &c)
         .unwrap()
         .unwrap();
-    assert!(rel(est(&f1, "cutoff_hz"), 17.76851145679105) < 1e-8);
-    assert!(rel(se(&f1, "cutoff_hz"), 0.1051216610903503) < 1e-5);
+    assert!(rel(est(&f1, ParamName::CutoffHz), 17.76851145679105) < 1e-8);
+    assert!(rel(se(&f1, ParamName::CutoffHz), 0.1051216610903503) < 1e-5);
     assert!(
         rel(
-            est(&f1, "phase_offset_deg"),
+            est(&f1, ParamName::PhaseOffsetDeg),
             0.20074580714583296f64.to_degrees()
         ) < 1e-8
     );
@@ -164,16 +168,16 @@ fn fits_match_scipy() {
     let s = fit_model(&pts, ModelName::FirstOrderScaled, false, &c)
         .unwrap()
         .unwrap();
-    assert!(rel(est(&s, "scale"), 0.9521675117111285) < 1e-8);
-    assert!(rel(est(&s, "cutoff_hz"), 19.91982808237297) < 1e-8);
-    assert!(rel(se(&s, "cutoff_hz"), 0.17748888698077392) < 1e-5);
-    assert!(rel(se(&s, "scale"), 0.002415042291878221) < 1e-5);
+    assert!(rel(est(&s, ParamName::Scale), 0.9521675117111285) < 1e-8);
+    assert!(rel(est(&s, ParamName::CutoffHz), 19.91982808237297) < 1e-8);
+    assert!(rel(se(&s, ParamName::CutoffHz), 0.17748888698077392) < 1e-5);
+    assert!(rel(se(&s, ParamName::Scale), 0.002415042291878221) < 1e-5);
     assert!(rel(s.chi2, 110.92477492247762) < 1e-10);
     assert!(rel(s.p_lack_of_fit.unwrap(), 1.1971676915634236e-18) < 1e-6);
     assert!(rel(s.aicc.unwrap(), 119.32477492247763) < 1e-10);
     assert!(rel(s.bic, 118.8419469113234) < 1e-10);
     // Profile-likelihood interval of fc (χ²₁ 95 % = 3.841).
-    let ci = s.params.get("cutoff_hz").unwrap().ci;
+    let ci = s.params.get(ParamName::CutoffHz).unwrap().ci;
     assert!(rel(ci[0].unwrap(), 19.584807449763808) < 1e-7, "{ci:?}");
     assert!(rel(ci[1].unwrap(), 20.263512626298425) < 1e-7, "{ci:?}");
 
@@ -181,9 +185,9 @@ fn fits_match_scipy() {
         .unwrap()
         .unwrap();
     // scipy's LM stops 7e-8 short in g in this flat valley; our χ² is lower (10020.46820980026).
-    assert!(rel(1.0 / est(&b, "cutoff_hz"), 0.0432255521714389) < 1e-6);
+    assert!(rel(1.0 / est(&b, ParamName::CutoffHz), 0.0432255521714389) < 1e-6);
     assert!(rel(b.chi2, 10020.468209800547) < 1e-10 && b.chi2 <= 10020.468209800547);
-    assert!(b.params.get("damping").unwrap().fixed);
+    assert!(b.params.get(ParamName::Damping).unwrap().fixed);
 }
 
 #[test]
@@ -195,11 +199,11 @@ fn gain_only_cutoff_matches_curve_fit() {
         .unwrap()
         .unwrap();
     assert!(
-        rel(est(&m, "cutoff_hz"), 21.322239037221667) < 1e-7,
+        rel(est(&m, ParamName::CutoffHz), 21.322239037221667) < 1e-7,
         "{}",
-        est(&m, "cutoff_hz")
+        est(&m, ParamName::CutoffHz)
     );
-    assert!(rel(se(&m, "cutoff_hz"), 0.15213626335070282) < 1e-5);
+    assert!(rel(se(&m, ParamName::CutoffHz), 0.15213626335070282) < 1e-5);
 }
 
 #[test]
@@ -211,7 +215,7 @@ fn flat_ratios_give_a_one_sided_bound_not_an_error() {
     let s = fit_model(&pts, ModelName::FirstOrderScaled, false, &cfg())
         .unwrap()
         .unwrap();
-    let p = s.params.get("cutoff_hz").unwrap();
+    let p = s.params.get(ParamName::CutoffHz).unwrap();
     assert!(p.one_sided);
     assert_eq!(p.estimate, None);
     assert_eq!(p.ci[1], None);
@@ -230,11 +234,11 @@ fn flat_ratios_give_a_one_sided_bound_not_an_error() {
         a.verdict.reason
     );
     // The mount angle implied by R = 0.850 at θ₂ = 75°.
-    let k = a.model("constant").unwrap();
-    let r = est(k, "ratio");
+    let k = a.model(ModelName::Constant).unwrap();
+    let r = est(k, ParamName::Ratio);
     assert!(
         rel(
-            est(k, "mount_deg"),
+            est(k, ParamName::MountDeg),
             (r * 75f64.to_radians().tan()).atan().to_degrees()
         ) < 1e-12
     );
@@ -253,7 +257,10 @@ fn weak_trend_lrt_matches_scipy() {
     assert!(rel(lrt.p_value, 0.015922037268780137) < 1e-5);
     assert!(
         rel(
-            est(a.model("first_order_scaled").unwrap(), "cutoff_hz"),
+            est(
+                a.model(ModelName::FirstOrderScaled).unwrap(),
+                ParamName::CutoffHz
+            ),
             183.84216298714458
         ) < 1e-5
     );
@@ -298,10 +305,10 @@ fn mount_error_is_constant_with_the_mount_inside_its_interval() {
     );
     assert_eq!(a.verdict.evidence, Some(Evidence::Both));
     let m = a
-        .model("constant")
+        .model(ModelName::Constant)
         .unwrap()
         .params
-        .get("mount_deg")
+        .get(ParamName::MountDeg)
         .unwrap();
     assert!(m.ci[0].unwrap() < 72.0 && 72.0 < m.ci[1].unwrap(), "{m:?}");
 }
@@ -385,8 +392,8 @@ proptest! {
             .map(|&f| RatePoint::with_phase(f, c * fo(f, fc), 0.005, phi0 + (f / fc).atan(), 0.01))
             .collect();
         let m = fit_model(&pts, ModelName::FirstOrderScaled, false, &cfg()).unwrap().unwrap();
-        prop_assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-7);
-        prop_assert!(rel(est(&m, "scale"), c) < 1e-8);
+        prop_assert!(rel(est(&m, ParamName::CutoffHz), fc) < 1e-7);
+        prop_assert!(rel(est(&m, ParamName::Scale), c) < 1e-8);
     }
 
     #[test]
@@ -511,9 +518,13 @@ fn free_latency_and_a_known_offset_are_recovered() {
     let m = fit_model(&pts, ModelName::FirstOrder, false, &free)
         .unwrap()
         .unwrap();
-    assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-7, "{:?}", m.params);
-    assert!(rel(est(&m, "latency_s"), tau) < 1e-6);
-    assert!((est(&m, "phase_offset_deg") - phi0.to_degrees()).abs() < 1e-6);
+    assert!(
+        rel(est(&m, ParamName::CutoffHz), fc) < 1e-7,
+        "{:?}",
+        m.params
+    );
+    assert!(rel(est(&m, ParamName::LatencyS), tau) < 1e-6);
+    assert!((est(&m, ParamName::PhaseOffsetDeg) - phi0.to_degrees()).abs() < 1e-6);
     assert_eq!(m.k, 3);
     let known = RateModelConfig {
         latency: Latency::Fixed { seconds: tau },
@@ -524,6 +535,6 @@ fn free_latency_and_a_known_offset_are_recovered() {
         .unwrap()
         .unwrap();
     assert_eq!(m.k, 1);
-    assert!(m.params.get("phase_offset_deg").unwrap().fixed);
-    assert!(rel(est(&m, "cutoff_hz"), fc) < 1e-8);
+    assert!(m.params.get(ParamName::PhaseOffsetDeg).unwrap().fixed);
+    assert!(rel(est(&m, ParamName::CutoffHz), fc) < 1e-8);
 }

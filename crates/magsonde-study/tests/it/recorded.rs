@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::SensorGeometry;
-use magsonde_est::rate_models::{Evidence, Explanation, ModelName};
+use magsonde_est::rate_models::{Evidence, Explanation, ModelName, ParamName};
 use magsonde_study::input::{self, Data, ReadConfig, SeriesRecord};
 use magsonde_study::recorded::*;
 
@@ -57,19 +57,19 @@ fn rolloff_recording_gives_rolloff_with_the_true_cutoff_inside() {
     assert_eq!(f.verdict.model, Some(ModelName::FirstOrder));
     assert_eq!(f.verdict.evidence, Some(Evidence::Both));
     let fc = f
-        .model("first_order")
+        .model(ModelName::FirstOrder)
         .unwrap()
         .params
-        .get("cutoff_hz")
+        .get(ParamName::CutoffHz)
         .unwrap();
     let [lo, hi] = fc.ci;
     assert!(lo.unwrap() < 16.0 && 16.0 < hi.unwrap(), "{fc:?}");
     // The encoder offset of the generator (7°) is recovered by the phase model.
     let off = f
-        .model("first_order")
+        .model(ModelName::FirstOrder)
         .unwrap()
         .params
-        .get("phase_offset_deg")
+        .get(ParamName::PhaseOffsetDeg)
         .unwrap();
     assert!((off.estimate.unwrap() - 7.0).abs() < 3.0 * off.std_err.unwrap());
     // The ratio falls as 1/√(1 + (f/16)²) in the table.
@@ -89,18 +89,18 @@ fn mount_error_recording_gives_constant_with_the_true_mount_inside() {
         f.verdict.reason
     );
     let m = f
-        .model("constant")
+        .model(ModelName::Constant)
         .unwrap()
         .params
-        .get("mount_deg")
+        .get(ParamName::MountDeg)
         .unwrap();
     let [lo, hi] = m.ci;
     assert!(lo.unwrap() < 72.0 && 72.0 < hi.unwrap(), "{m:?}");
     let fc = f
-        .model("first_order_scaled")
+        .model(ModelName::FirstOrderScaled)
         .unwrap()
         .params
-        .get("cutoff_hz")
+        .get(ParamName::CutoffHz)
         .unwrap();
     assert!(fc.one_sided && fc.ci[0].unwrap() > 100.0, "{fc:?}");
 }
@@ -134,10 +134,10 @@ fn zero_angle_records_are_left_out_of_the_amplitude_line_unless_kept() {
         x.frequency
             .as_ref()
             .unwrap()
-            .model("constant")
+            .model(ModelName::Constant)
             .unwrap()
             .params
-            .get("mount_deg")
+            .get(ParamName::MountDeg)
             .unwrap()
             .estimate
             .unwrap()
@@ -185,10 +185,10 @@ fn manifest_lab_files_give_the_same_numbers_as_the_single_csv() {
     let (fa, fb) = (one.frequency.unwrap(), two.frequency.unwrap());
     assert_eq!(fa.verdict.explanation, fb.verdict.explanation);
     let c = |f: &magsonde_est::rate_models::RateAnalysis| {
-        f.model("first_order")
+        f.model(ModelName::FirstOrder)
             .unwrap()
             .params
-            .get("cutoff_hz")
+            .get(ParamName::CutoffHz)
             .unwrap()
             .estimate
             .unwrap()
@@ -358,10 +358,10 @@ fn a_known_roll_offset_fixes_the_phase_offset() {
     let a = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &c).unwrap();
     let f = a.frequency.unwrap();
     let p = f
-        .model("first_order")
+        .model(ModelName::FirstOrder)
         .unwrap()
         .params
-        .get("phase_offset_deg")
+        .get(ParamName::PhaseOffsetDeg)
         .unwrap();
     assert!(p.fixed);
     assert!((p.estimate.unwrap() - 7.0).abs() < 1e-9);

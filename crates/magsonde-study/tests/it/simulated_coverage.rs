@@ -16,7 +16,7 @@
 //! getting worse.
 
 use magsonde_est::calib::SensorGeometry;
-use magsonde_est::rate_models::{Explanation, Latency};
+use magsonde_est::rate_models::{Explanation, Latency, ModelName, ParamName};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::{RecordKey, Simulator};
 use magsonde_study::input::SeriesRecord;
@@ -77,10 +77,10 @@ fn simulated_rolloff_recordings_give_rolloff_and_cover_the_cutoff() {
             rolloff += 1;
         }
         let fc = freq
-            .model("first_order")
+            .model(ModelName::FirstOrder)
             .unwrap()
             .params
-            .get("cutoff_hz")
+            .get(ParamName::CutoffHz)
             .unwrap();
         if let [Some(lo), Some(hi)] = fc.ci
             && lo <= TRUE_FC_HZ
