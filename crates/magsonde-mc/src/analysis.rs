@@ -42,12 +42,13 @@ use magsonde_est::ols::{ExactFit, FitConfig};
 use magsonde_est::outliers::OutlierPolicy;
 use magsonde_est::reduce::{Reduction, ReductionConfig};
 use magsonde_sim::spec::SensorModel;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::stats::Interval;
 
-/// A quantity an estimator yields.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// A quantity an estimator yields. It serializes (and parses back) as its
+/// [`name`](Quantity::name); an unknown name does not parse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
     /// Bias b.
@@ -91,6 +92,12 @@ impl Quantity {
         }
     }
 
+    /// The quantity whose [`name`](Quantity::name) is `name`, if any (for
+    /// parsing names read from a file or a scenario).
+    pub fn from_name(name: &str) -> Option<Quantity> {
+        Quantity::ALL.into_iter().find(|q| q.name() == name)
+    }
+
     /// The truth θ of this quantity for a sensor (see the [module docs](self));
     /// `None` where the quantity has no true value (a common Sf of a sensor
     /// with Sf₁ ≠ Sf₂).
@@ -106,6 +113,12 @@ impl Quantity {
             Quantity::CommonSf | Quantity::JointSf => common,
             Quantity::JointMountDeg => common.map(|_| sensor.geometry.mount_true_deg()),
         }
+    }
+}
+
+impl std::fmt::Display for Quantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 

@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::analysis::Quantity;
 use crate::engine::RunResult;
 use crate::scenario::Scenario;
 use crate::stats::quantile_type7;
@@ -98,7 +99,8 @@ pub const MC_MAX_POINTS: usize = 8;
 pub const MC_HIST_CAP: usize = 100_000;
 
 /// The quantities of the Monte Carlo figures.
-pub const MC_QUANTITIES: [&str; 3] = ["ratio", "sf_average", "sf_amplitude"];
+pub const MC_QUANTITIES: [Quantity; 3] =
+    [Quantity::Ratio, Quantity::SfAverage, Quantity::SfAmplitude];
 
 /// `format` field of `figures/histograms.json`.
 pub const HISTOGRAMS_FORMAT: &str = "magsonde-histograms";
@@ -114,8 +116,8 @@ pub struct StoredHistogram {
     pub sweep_point: usize,
     /// Estimator name.
     pub estimator: String,
-    /// Quantity name (`ratio`, `sf_average`, `sf_amplitude`).
-    pub quantity: String,
+    /// Quantity (`ratio`, `sf_average` or `sf_amplitude` in the file).
+    pub quantity: Quantity,
     /// Finite estimates of the run at this point.
     pub n: u64,
     /// Of these, the estimates binned (the first `min(n, cap)`).
@@ -155,7 +157,24 @@ pub struct HistogramFile {
 #[derive(Debug, Default, Deserialize)]
 #[serde(from = "CollectorState")]
 pub struct HistogramCollector {
-    samples: BTreeMap<(usize, String, String), (Vec<f64>, u64)>,
+    samples: BTreeMap<(usize, String, ByName), (Vec<f64>, u64)>,
+}
+
+/// A quantity ordered by its name: histograms.json lists the series of a
+/// (point, estimator) in the alphabetical order of their quantities' names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ByName(Quantity);
+
+impl Ord for ByName {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.name().cmp(other.0.name())
+    }
+}
+
+impl PartialOrd for ByName {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
 }
 
 /// One collected series, as serialized.
@@ -163,7 +182,7 @@ pub struct HistogramCollector {
 struct CollectedSeries<V> {
     sweep_point: usize,
     estimator: String,
-    quantity: String,
+    quantity: Quantity,
     n: u64,
     values: V,
 }
@@ -188,7 +207,12 @@ impl From<CollectorState> for HistogramCollector {
             samples: s
                 .series
                 .into_iter()
-                .map(|c| ((c.sweep_point, c.estimator, c.quantity), (c.values.0, c.n)))
+                .map(|c| {
+                    (
+                        (c.sweep_point, c.estimator, ByName(c.quantity)),
+                        (c.values.0, c.n),
+                    )
+                })
                 .collect(),
         }
     }
@@ -203,7 +227,7 @@ impl Serialize for HistogramCollector {
             .map(|((p, e, q), (v, n))| CollectedSeries {
                 sweep_point: *p,
                 estimator: e.clone(),
-                quantity: q.clone(),
+                quantity: q.0,
                 n: *n,
                 values: BitsRef(v),
             })
@@ -221,20 +245,20 @@ impl HistogramCollector {
     }
 
     /// Whether the value of this (point, quantity) is collected at all.
-    pub fn wants(point: usize, quantity: &str) -> bool {
+    pub fn wants(point: usize, quantity: Quantity) -> bool {
         point < MC_MAX_POINTS && MC_QUANTITIES.contains(&quantity)
     }
 
     /// Add one trial's estimate; `None` (a failed trial) and non-finite
     /// values are not counted.
-    pub fn push(&mut self, point: usize, estimator: &str, quantity: &str, value: Option<f64>) {
+    pub fn push(&mut self, point: usize, estimator: &str, quantity: Quantity, value: Option<f64>) {
         if !Self::wants(point, quantity) {
             return;
         }
         let Some(v) = value.filter(|v| v.is_finite()) else {
             return;
         };
-        let key = (point, estimator.to_owned(), quantity.to_owned());
+        let key = (point, estimator.to_owned(), ByName(quantity));
         let (vals, n) = self.samples.entry(key).or_default();
         *n += 1;
         if vals.len() < MC_HIST_CAP {
@@ -247,7 +271,7 @@ impl HistogramCollector {
         let histograms = self
             .samples
             .into_iter()
-            .map(|((sweep_point, estimator, quantity), (mut v, n))| {
+            .map(|((sweep_point, estimator, ByName(quantity)), (mut v, n))| {
                 let kept = v.len() as u64;
                 let (edges, counts) = bin_samples(&mut v);
                 StoredHistogram {
@@ -351,8 +375,8 @@ pub struct RunRow {
     pub sweep_point: usize,
     /// Estimator name.
     pub estimator: String,
-    /// Quantity name.
-    pub quantity: String,
+    /// Quantity.
+    pub quantity: Quantity,
     /// Truth θ.
     pub truth: Option<f64>,
     /// Failed trials.
@@ -417,7 +441,7 @@ impl RunSummary {
                 .map(|r| RunRow {
                     sweep_point: r.sweep_point,
                     estimator: r.estimator.clone(),
-                    quantity: r.quantity.clone(),
+                    quantity: r.quantity,
                     truth: finite(r.truth),
                     n_failed: r.n_failed,
                     mean: finite(r.mean),
@@ -491,7 +515,10 @@ impl HistogramFile {
             let point: usize = at(ip).parse().map_err(|e| {
                 FileError(format!("line {}: sweep_point `{}`: {e}", line + 2, at(ip)))
             })?;
-            if !HistogramCollector::wants(point, at(iq)) {
+            let quantity = Quantity::from_name(at(iq)).ok_or_else(|| {
+                FileError(format!("line {}: unknown quantity `{}`", line + 2, at(iq)))
+            })?;
+            if !HistogramCollector::wants(point, quantity) {
                 continue;
             }
             let v = at(iv);
@@ -503,7 +530,7 @@ impl HistogramFile {
                         FileError(format!("line {}: estimate `{v}`: {e}", line + 2))
                     })?)
                 };
-            coll.push(point, at(ie), at(iq), value);
+            coll.push(point, at(ie), quantity, value);
         }
         Ok(coll.finish())
     }

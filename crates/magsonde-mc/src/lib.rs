@@ -65,6 +65,7 @@
 //! # Example
 //!
 //! ```
+//! use magsonde_mc::analysis::Quantity;
 //! use magsonde_mc::stats::{Interval, QuantileConfig, QuantityAccumulator};
 //! use magsonde_mc::summary::{SummaryRow, to_csv};
 //! use magsonde_mc::sweep::SweepPoint;
@@ -89,7 +90,7 @@
 //! assert_eq!(s.q50, Some(82.0));
 //! assert_eq!(s.coverage, Some(7.0 / 9.0)); // 81.7 and 82.3 miss by more than 0.25
 //!
-//! let row = SummaryRow::from_accumulator(&SweepPoint::unswept(), "ols", "scale_factor", &total);
+//! let row = SummaryRow::from_accumulator(&SweepPoint::unswept(), "ols", Quantity::SfAmplitude, &total);
 //! let csv = to_csv(&[row])?;
 //! assert!(csv.starts_with("sweep_point,estimator,quantity,truth,noise_free,n,n_failed,mean,sd,"));
 //! # Ok::<(), Box<dyn std::error::Error>>(())

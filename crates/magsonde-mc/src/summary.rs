@@ -20,6 +20,7 @@ use std::fmt::Write as _;
 
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
+use crate::analysis::Quantity;
 use crate::stats::{QuantityAccumulator, QuantitySummary};
 use crate::sweep::SweepPoint;
 
@@ -36,8 +37,8 @@ pub struct SummaryRow {
     pub sweep: Vec<(String, f64)>,
     /// Estimator name.
     pub estimator: String,
-    /// Estimated quantity name.
-    pub quantity: String,
+    /// Estimated quantity (written as its [`Quantity::name`]).
+    pub quantity: Quantity,
     /// The statistics.
     pub stats: QuantitySummary,
 }
@@ -55,14 +56,14 @@ impl SummaryRow {
     pub fn from_summary(
         point: &SweepPoint,
         estimator: &str,
-        quantity: &str,
+        quantity: Quantity,
         s: &QuantitySummary,
     ) -> Self {
         SummaryRow {
             sweep_point: point.index,
             sweep: point.assignments.clone(),
             estimator: estimator.to_owned(),
-            quantity: quantity.to_owned(),
+            quantity,
             stats: *s,
         }
     }
@@ -71,7 +72,7 @@ impl SummaryRow {
     pub fn from_accumulator(
         point: &SweepPoint,
         estimator: &str,
-        quantity: &str,
+        quantity: Quantity,
         acc: &QuantityAccumulator,
     ) -> Self {
         Self::from_summary(point, estimator, quantity, &acc.summary())
@@ -122,7 +123,7 @@ pub const COLUMNS: &[Column] = &[
     Column {
         name: "quantity",
         description: "estimated quantity",
-        get: |r| Cell::Text(&r.quantity),
+        get: |r| Cell::Text(r.quantity.name()),
     },
     Column {
         name: "truth",
@@ -399,7 +400,7 @@ fn table_cells(rows: &[SummaryRow]) -> (Vec<String>, Vec<Vec<String>>, [usize; 2
                 cells.push(format_number(v, SIG));
             }
             cells.push(r.estimator.clone());
-            cells.push(r.quantity.clone());
+            cells.push(r.quantity.name().to_owned());
             cells.push(format_number(r.truth, SIG));
             cells.push(format_number(r.noise_free, SIG));
             cells.push(r.n.to_string());

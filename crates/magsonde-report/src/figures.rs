@@ -51,6 +51,7 @@ use magsonde_est::ols::LinearFit;
 use magsonde_est::outliers::{AfterFit, RobustFit};
 use magsonde_est::reduce::{self, ReductionConfig, Series};
 use magsonde_est::response::first_order_gain_at;
+use magsonde_mc::analysis::Quantity as McQuantity;
 use magsonde_mc::files::{
     HistogramFile, MC_MAX_POINTS, MC_QUANTITIES, RunEstimator, RunRow, RunSummary, StoredHistogram,
 };
@@ -738,11 +739,11 @@ fn axis_quantity(axis: &SweepAxis) -> Quantity {
     }
 }
 
-fn quantity_label(q: &str) -> &'static str {
+fn quantity_label(q: McQuantity) -> &'static str {
     match q {
-        "ratio" => "Scale-factor ratio Sf_amp/|Sf_avg|",
-        "sf_average" => "Average-based scale factor Sf_avg",
-        "sf_amplitude" => "Amplitude-based scale factor Sf_amp",
+        McQuantity::Ratio => "Scale-factor ratio Sf_amp/|Sf_avg|",
+        McQuantity::SfAverage => "Average-based scale factor Sf_avg",
+        McQuantity::SfAmplitude => "Amplitude-based scale factor Sf_amp",
         _ => "Estimate",
     }
 }
@@ -771,7 +772,7 @@ impl McInputs {
         }
     }
 
-    fn row(&self, point: usize, est: &str, q: &str) -> Option<&RunRow> {
+    fn row(&self, point: usize, est: &str, q: McQuantity) -> Option<&RunRow> {
         self.summary
             .rows
             .iter()
@@ -779,7 +780,7 @@ impl McInputs {
     }
 
     /// The truth of `q` at `point`, from any estimator's row.
-    fn truth(&self, point: usize, q: &str) -> Option<f64> {
+    fn truth(&self, point: usize, q: McQuantity) -> Option<f64> {
         self.summary
             .rows
             .iter()
@@ -797,7 +798,7 @@ impl McInputs {
             .filter(|g| g.is_finite())
     }
 
-    fn hist(&self, point: usize, est: &str, q: &str) -> Option<&StoredHistogram> {
+    fn hist(&self, point: usize, est: &str, q: McQuantity) -> Option<&StoredHistogram> {
         self.histograms.as_ref()?.histograms.iter().find(|h| {
             h.sweep_point == point && h.estimator == est && h.quantity == q && !h.counts.is_empty()
         })
@@ -870,7 +871,7 @@ impl PointEstimator<'_> {
         }
         let failed: u64 = hists
             .iter()
-            .filter_map(|h| inp.row(point, e, &h.quantity))
+            .filter_map(|h| inp.row(point, e, h.quantity))
             .map(|r| r.n_failed)
             .max()
             .unwrap_or(0);
@@ -884,8 +885,8 @@ impl PointEstimator<'_> {
     /// line when equal) and, with a filter gain ≠ 1, |H(f_spin)|·Sf₂.
     fn sf_markers(&self) -> Vec<ReferenceLine> {
         let (sf1, sf2) = (
-            self.inp.truth(self.point, "sf_average"),
-            self.inp.truth(self.point, "sf_amplitude"),
+            self.inp.truth(self.point, McQuantity::SfAverage),
+            self.inp.truth(self.point, McQuantity::SfAmplitude),
         );
         let mut markers = Vec::new();
         match (sf1, sf2) {
@@ -920,8 +921,8 @@ impl PointEstimator<'_> {
     /// The Sf_avg and Sf_amp distributions overlaid, when either has a histogram.
     fn sf_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
         let (point, e) = (self.point, self.est.name.as_str());
-        let avg = self.inp.hist(point, e, "sf_average");
-        let amp = self.inp.hist(point, e, "sf_amplitude");
+        let avg = self.inp.hist(point, e, McQuantity::SfAverage);
+        let amp = self.inp.hist(point, e, McQuantity::SfAmplitude);
         let hs: Vec<&StoredHistogram> = [avg, amp].into_iter().flatten().collect();
         if hs.is_empty() {
             return Ok(());
@@ -958,7 +959,7 @@ impl PointEstimator<'_> {
     /// gain ≠ 1, the gain scaled by the true ratio (the gain alone for a ratio of 1).
     fn ratio_markers(&self) -> Vec<ReferenceLine> {
         let mut markers = Vec::new();
-        let truth = self.inp.truth(self.point, "ratio");
+        let truth = self.inp.truth(self.point, McQuantity::Ratio);
         if let Some(t) = truth {
             markers.push(ReferenceLine {
                 label: "True ratio Sf₂/|Sf₁|".into(),
@@ -983,7 +984,7 @@ impl PointEstimator<'_> {
     /// The ratio distribution, when it has a histogram.
     fn ratio_figure(&self, fc: &FigureConfig, out: &mut Vec<Rendered>) -> Result<()> {
         let (point, e) = (self.point, self.est.name.as_str());
-        let Some(h) = self.inp.hist(point, e, "ratio") else {
+        let Some(h) = self.inp.hist(point, e, McQuantity::Ratio) else {
             return Ok(());
         };
         let markers = self.ratio_markers();
@@ -1135,10 +1136,10 @@ fn analog_curve(
 }
 
 /// What multiplies the filter gain in the expected value of `q`.
-fn gain_prefix(q: &str, truth: Option<f64>) -> &'static str {
+fn gain_prefix(q: McQuantity, truth: Option<f64>) -> &'static str {
     match (q, truth) {
-        ("ratio", Some(1.0)) => "",
-        ("ratio", _) => "Sf₂/|Sf₁| × ",
+        (McQuantity::Ratio, Some(1.0)) => "",
+        (McQuantity::Ratio, _) => "Sf₂/|Sf₁| × ",
         _ => "Sf₂ × ",
     }
 }
@@ -1150,7 +1151,12 @@ fn x_value(s: &SweepMeta, i: usize) -> Option<f64> {
 
 /// One series of quantity `q` per estimator over the group's points (mean ±
 /// 2·MC s.e., 2.5–97.5 % band), leaving out estimators without any finite mean.
-fn quantity_series(inp: &McInputs, s: &SweepMeta, group: &[usize], q: &str) -> Vec<SweepSeries> {
+fn quantity_series(
+    inp: &McInputs,
+    s: &SweepMeta,
+    group: &[usize],
+    q: McQuantity,
+) -> Vec<SweepSeries> {
     let mut series = Vec::new();
     for est in &inp.summary.estimators {
         let points: Vec<SweepPoint> = group
@@ -1184,7 +1190,7 @@ fn expected_lines(
     inp: &McInputs,
     s: &SweepMeta,
     group: &[usize],
-    q: &str,
+    q: McQuantity,
     log_x: bool,
 ) -> (Vec<Curve>, Vec<ReferenceLine>) {
     let first = group.first().copied().unwrap_or(0);
@@ -1195,15 +1201,15 @@ fn expected_lines(
     if let Some(t) = truth_const {
         references.push(ReferenceLine {
             label: match q {
-                "ratio" => "True ratio Sf₂/|Sf₁|",
-                "sf_average" => "True Sf_axial (Sf₁)",
+                McQuantity::Ratio => "True ratio Sf₂/|Sf₁|",
+                McQuantity::SfAverage => "True Sf_axial (Sf₁)",
                 _ => "True Sf_transverse (Sf₂)",
             }
             .into(),
             value: t,
         });
     }
-    if q != "sf_average" && s.has_filter {
+    if q != McQuantity::SfAverage && s.has_filter {
         if let Some(t) = truth_const
             && let Some(c) = analog_curve(s, group, log_x, t, gain_prefix(q, Some(t)))
         {
@@ -1268,8 +1274,8 @@ fn sweep_group_figures(
             error_note: None,
         };
         run_figure(
-            &format!("sweep-{}{suffix}", q.replace('_', "-")),
-            &format!("{q} sweep"),
+            &format!("sweep-{}{suffix}", q.name().replace('_', "-")),
+            &format!("{} sweep", q.name()),
             plot.render(&fc),
             out,
         )?;

@@ -21,6 +21,7 @@ use std::fmt::Write as _;
 
 use magsonde_est::calib::{Calibration, Estimate, SensorGeometry};
 use magsonde_est::freq::first_order_phase_lag_rad;
+use magsonde_mc::analysis::Quantity as McQuantity;
 use magsonde_mc::summary::SummaryRow;
 use magsonde_mc::sweep::SweepPoint as McSweepPoint;
 use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
@@ -509,7 +510,7 @@ fn headline(run: &HypothesisRun) -> Vec<String> {
             .points
             .iter()
             .filter_map(|p| {
-                let r = run.row(p.point.index, &e.name, "ratio")?;
+                let r = run.row(p.point.index, &e.name, McQuantity::Ratio)?;
                 Some((p.point.index, r.mean?, r.mc_se_mean.unwrap_or(f64::NAN)))
             })
             .collect();
@@ -572,7 +573,7 @@ fn write_hypothesis(s: &mut String, links: &RunLinks<'_>) {
             let _ = write!(
                 s,
                 " {} |",
-                mean_se(run.row(p.point.index, &e.name, "ratio"), 4)
+                mean_se(run.row(p.point.index, &e.name, McQuantity::Ratio), 4)
             );
         }
         let _ = writeln!(s);
@@ -785,7 +786,7 @@ fn write_signature(s: &mut String, links: &RunLinks<'_>, what: &str) {
             let _ = write!(
                 s,
                 " {} |",
-                mean_se(run.row(p.point.index, &e.name, "ratio"), 4)
+                mean_se(run.row(p.point.index, &e.name, McQuantity::Ratio), 4)
             );
         }
         let _ = writeln!(s);

@@ -35,6 +35,7 @@ use magsonde_est::inverse::{self, InverseFit, RatioObservation};
 use magsonde_est::ols::FitConfig;
 use magsonde_est::outliers::OutlierPolicy;
 use magsonde_est::reduce::{Reduction, Series, sine_fit_3};
+use magsonde_mc::analysis::Quantity;
 use magsonde_mc::engine::RunResult;
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::SummaryRow;
@@ -275,7 +276,7 @@ pub struct HypothesisRun {
 
 impl HypothesisRun {
     /// The summary row of (point, estimator, quantity).
-    pub fn row(&self, point: usize, est: &str, q: &str) -> Option<&SummaryRow> {
+    pub fn row(&self, point: usize, est: &str, q: Quantity) -> Option<&SummaryRow> {
         self.result
             .points
             .get(point)?
@@ -301,7 +302,7 @@ impl HypothesisRun {
         let mut amp = Vec::new();
         let mut se = Vec::new();
         for p in &self.result.points {
-            if let Some(r) = self.row(p.point.index, est, "sf_amplitude")
+            if let Some(r) = self.row(p.point.index, est, Quantity::SfAmplitude)
                 && let Some(m) = r.mean
             {
                 fx.push(p.params.spin_hz);
@@ -608,7 +609,7 @@ pub fn signature(run: &HypothesisRun) -> Vec<Signature> {
             .points
             .iter()
             .filter_map(|p| {
-                let r = run.row(p.point.index, &e.name, "ratio")?;
+                let r = run.row(p.point.index, &e.name, Quantity::Ratio)?;
                 Some((p.params.spin_hz, r.mean?, r.mc_se_mean.unwrap_or(0.0)))
             })
             .collect();

@@ -13,6 +13,7 @@ use magsonde_sim::sim::Simulator;
 
 use super::ReferenceWorkload;
 use super::results::{BenchTimes, BestTime};
+use crate::analysis::Quantity;
 use crate::engine::{self, EngineConfig, NoObserver, RunResult};
 use crate::scenario::Scenario;
 
@@ -129,7 +130,7 @@ pub fn measure(
         r.points.first().and_then(|p| {
             p.rows
                 .iter()
-                .find(|row| row.quantity == "ratio")
+                .find(|row| row.quantity == Quantity::Ratio)
                 .and_then(|row| row.mean)
         })
     });

@@ -63,6 +63,7 @@
 //!
 //! ```
 //! use magsonde_mc::engine::{run, EngineConfig, NoObserver};
+//! use magsonde_mc::analysis::Quantity;
 //! use magsonde_mc::scenario::Scenario;
 //! let text = r#"
 //! [sensor]
@@ -81,7 +82,7 @@
 //! "#;
 //! let sc = Scenario::parse("inline.toml", text)?;
 //! let result = run(&sc.points()?, &EngineConfig::default(), &mut NoObserver)?;
-//! let bias = result.points[0].rows.iter().find(|r| r.quantity == "bias").unwrap();
+//! let bias = result.points[0].rows.iter().find(|r| r.quantity == Quantity::Bias).unwrap();
 //! assert_eq!(bias.n, 200);
 //! assert!((bias.mean.unwrap() - 88.77).abs() < 0.1);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
@@ -406,7 +407,7 @@ impl PointPlan<'_> {
         self.slots
             .iter()
             .zip(summaries)
-            .map(|(&(e, q), s)| SummaryRow::from_summary(point, &ests[e].name, q.name(), s))
+            .map(|(&(e, q), s)| SummaryRow::from_summary(point, &ests[e].name, q, s))
             .collect()
     }
 }
@@ -848,7 +849,7 @@ fn monitored_slots(plan: &PointPlan<'_>, sc: &Scenario, a: &AdaptiveSettings) ->
             .filter_map(|(e, q)| {
                 plan.slots
                     .iter()
-                    .position(|&(ei, qi)| &sc.analysis.estimators[ei].name == e && qi.name() == q)
+                    .position(|&(ei, qi)| &sc.analysis.estimators[ei].name == e && qi == *q)
             })
             .collect()
     }

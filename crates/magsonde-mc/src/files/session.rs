@@ -266,7 +266,7 @@ impl<S: RunSink> Observer for RunRecorder<'_, S> {
                 h.push(
                     r.sweep_point,
                     &r.estimator,
-                    r.quantity.name(),
+                    r.quantity,
                     r.estimate.map(|e| e.value),
                 );
             }

@@ -243,7 +243,7 @@ pub fn merged_histograms(
                 .and_then(|j| shards[k].points[i].states.get(j))
                 .ok_or(MergeHistogramError::MissingChunk { shard: k, chunk: c })?;
             for (row, acc) in p.rows.iter().zip(&st.accs) {
-                if !HistogramCollector::wants(p.point.index, &row.quantity) {
+                if !HistogramCollector::wants(p.point.index, row.quantity) {
                     continue;
                 }
                 let values =
@@ -255,7 +255,7 @@ pub fn merged_histograms(
                             point: p.point.index,
                         })?;
                 for &v in values {
-                    hist.push(p.point.index, &row.estimator, &row.quantity, Some(v));
+                    hist.push(p.point.index, &row.estimator, row.quantity, Some(v));
                 }
             }
         }

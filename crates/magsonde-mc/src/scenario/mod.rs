@@ -50,7 +50,7 @@ use magsonde_sim::spec::{RecordLength, RecordSpec, RollPhase, SensorModel};
 use magsonde_sim::transfer::Transfer;
 use serde::Serialize;
 
-use crate::analysis::{self, Estimator, Model};
+use crate::analysis::{self, Estimator, Model, Quantity};
 use crate::sweep::{INTEGER_PATHS, Sweep, SweepError, SweepPoint};
 use raw::{
     RawAdc, RawAngles, RawBandwidth, RawDiscretization, RawExperiment, RawFilterModel, RawInitial,
@@ -147,8 +147,8 @@ pub struct AdaptiveSettings {
     pub block_size: u64,
     /// Upper limit on the trials per sweep point (a whole number of blocks, ≥ 2 blocks).
     pub max_trials: u64,
-    /// Monitored quantities as (estimator, quantity) names; empty = all.
-    pub quantities: Vec<(String, String)>,
+    /// Monitored (estimator name, quantity) pairs; empty = all.
+    pub quantities: Vec<(String, Quantity)>,
 }
 
 /// The validated `[analysis]` table.
@@ -267,7 +267,7 @@ impl Scenario {
                 let known = analysis
                     .estimators
                     .iter()
-                    .any(|est| &est.name == e && est.quantities().iter().any(|qq| qq.name() == q));
+                    .any(|est| &est.name == e && est.quantities().contains(q));
                 if !known {
                     return Err(cx.err(
                         &format!("monte_carlo.adaptive.quantities.{i}"),
@@ -882,7 +882,14 @@ fn adaptive_from_raw(
                 format!("expected `estimator.quantity` (e.g. `report.ratio`), got `{q}`"),
             ));
         };
-        quantities.push((e.to_owned(), name.to_owned()));
+        // An unknown quantity is refused as an unknown pair of [analysis] is.
+        let Some(quantity) = Quantity::from_name(name) else {
+            return Err(cx.err(
+                &format!("{K}.quantities.{i}"),
+                format!("no estimator `{e}` with quantity `{name}` in [analysis]"),
+            ));
+        };
+        quantities.push((e.to_owned(), quantity));
     }
     Ok(AdaptiveSettings {
         tolerance,

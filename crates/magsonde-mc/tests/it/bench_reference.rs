@@ -34,7 +34,7 @@ fn reference_loop_agrees_with_the_engine() {
     )
     .unwrap();
     let rows = &res.points[0].rows;
-    let get = |q: &str| rows.iter().find(|r| r.quantity == q).unwrap();
+    let get = |q: &str| rows.iter().find(|r| r.quantity.name() == q).unwrap();
 
     let w = ReferenceWorkload::report_mc();
     let t: Vec<_> = (0..trials).map(|i| w.trial(12_345, i)).collect();

@@ -100,7 +100,7 @@ fn row<'a>(r: &'a RunResult, point: usize, est: &str, q: &str) -> &'a SummaryRow
     r.points[point]
         .rows
         .iter()
-        .find(|x| x.estimator == est && x.quantity == q)
+        .find(|x| x.estimator == est && x.quantity.name() == q)
         .unwrap_or_else(|| panic!("no row {est}.{q} at point {point}"))
 }
 

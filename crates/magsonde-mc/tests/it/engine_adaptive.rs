@@ -2,6 +2,7 @@
 //! per-trial estimates are collected through the observer and the stopping
 //! criterion is recomputed here from them, independently of `adaptive.rs`.
 
+use magsonde_mc::analysis::Quantity;
 use magsonde_mc::engine::{EngineConfig, Observer, TrialRow, run};
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::stats::quantile_type7;
@@ -98,7 +99,11 @@ quantities = ["report.sf_average"]
         );
     }
     // The summary is over all h·M trials.
-    let row = p.rows.iter().find(|x| x.quantity == "sf_average").unwrap();
+    let row = p
+        .rows
+        .iter()
+        .find(|x| x.quantity == Quantity::SfAverage)
+        .unwrap();
     assert_eq!(row.n, p.trials);
     println!(
         "blocks {}, trials {}, 2 s_z = {reached}",

@@ -39,7 +39,11 @@ seed = 7
     )
     .unwrap();
     for q in ["sf_average", "bias"] {
-        let row = r.points[0].rows.iter().find(|x| x.quantity == q).unwrap();
+        let row = r.points[0]
+            .rows
+            .iter()
+            .find(|x| x.quantity.name() == q)
+            .unwrap();
         assert_eq!((row.n, row.n_failed, row.coverage_n), (20000, 0, 20000));
         let c = row.coverage.unwrap();
         println!("{q}: coverage {c} ± {}", row.coverage_se.unwrap());

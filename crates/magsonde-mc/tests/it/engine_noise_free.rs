@@ -73,7 +73,7 @@ fn row<'a>(r: &'a RunResult, est: &str, q: &str) -> &'a SummaryRow {
     r.points[0]
         .rows
         .iter()
-        .find(|x| x.estimator == est && x.quantity == q)
+        .find(|x| x.estimator == est && x.quantity.name() == q)
         .unwrap_or_else(|| panic!("no row {est}.{q}"))
 }
 

@@ -4,6 +4,7 @@
 //! exceeds the gain by the expected noise bias of the extremes, computed here
 //! independently by quadrature of the distribution of the maximum.
 
+use magsonde_mc::analysis::Quantity;
 use magsonde_mc::engine::{EngineConfig, NoObserver, RunResult, run};
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::SummaryRow;
@@ -35,7 +36,7 @@ fn row<'a>(r: &'a RunResult, point: usize, est: &str, q: &str) -> &'a SummaryRow
     r.points[point]
         .rows
         .iter()
-        .find(|x| x.estimator == est && x.quantity == q)
+        .find(|x| x.estimator == est && x.quantity.name() == q)
         .unwrap_or_else(|| panic!("no row {est}.{q}"))
 }
 
@@ -102,7 +103,7 @@ fn noise_free_estimates_equal_the_truth() {
         r.points[0]
             .rows
             .iter()
-            .all(|x| x.estimator != "ortho" || x.quantity != "ratio")
+            .all(|x| x.estimator != "ortho" || x.quantity != Quantity::Ratio)
     );
 }
 

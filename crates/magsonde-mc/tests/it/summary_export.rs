@@ -1,6 +1,7 @@
 //! Summary rows: one column list for CSV and JSON, never NaN, invariants.
 
 use crate::stats_common::{close, tol};
+use magsonde_mc::analysis::Quantity;
 use magsonde_mc::stats::{Interval, QuantileConfig, QuantityAccumulator};
 use magsonde_mc::summary::{
     COLUMNS, SummaryError, SummaryRow, csv_header, format_number, format_table, to_csv, to_json,
@@ -20,7 +21,7 @@ fn row(point: usize, values: &[f64], truth: Option<f64>) -> SummaryRow {
             ("sensor.bandwidth.cutoff_hz".to_owned(), 100.0),
         ],
     };
-    SummaryRow::from_accumulator(&sp, "ols_avg", "scale_factor", &acc)
+    SummaryRow::from_accumulator(&sp, "ols_avg", Quantity::SfAverage, &acc)
 }
 
 /// Flattened JSON keys of one object, nested objects joined with '.'.
