@@ -204,6 +204,14 @@ impl RecordSpec {
         Ok(())
     }
 
+    /// Sets the spin rate f at t = 0 (Hz, > 0); a length given in cycles
+    /// follows (`n = round(cycles · fs / f)`).
+    pub fn with_spin_hz(mut self, spin_hz: f64) -> Result<Self, SimError> {
+        self.spin_hz = positive("spin_hz", spin_hz)?;
+        self.check_length()?;
+        Ok(self)
+    }
+
     /// Sets the spin-rate change ḟ (Hz/s, any finite value).
     pub fn with_spin_rate_change(mut self, hz_per_s: f64) -> Result<Self, SimError> {
         self.spin_rate_change_hz_per_s = finite("spin_rate_change_hz_per_s", hz_per_s)?;
