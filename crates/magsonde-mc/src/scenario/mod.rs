@@ -36,6 +36,7 @@
 //! assert_eq!(sc.experiment.record.kept_samples(), 1000);
 //! ```
 
+mod edit;
 pub mod error;
 pub mod raw;
 
@@ -262,20 +263,7 @@ impl Scenario {
         let experiment = experiment_from_raw(&cx, &mut resolved)?;
         let monte_carlo = monte_carlo_from_raw(&cx, &mut resolved)?;
         let analysis = analysis_from_raw(&cx, &mut resolved)?;
-        if let Some(a) = &monte_carlo.adaptive {
-            for (i, (e, q)) in a.quantities.iter().enumerate() {
-                let known = analysis
-                    .estimators
-                    .iter()
-                    .any(|est| &est.name == e && est.quantities().iter().any(|qq| qq.name() == q));
-                if !known {
-                    return Err(cx.err(
-                        &format!("monte_carlo.adaptive.quantities.{i}"),
-                        format!("no estimator `{e}` with quantity `{q}` in [analysis]"),
-                    ));
-                }
-            }
-        }
+        check_adaptive_quantities(&cx, &monte_carlo, &analysis)?;
         let sweep = match &resolved.sweep {
             None => None,
             Some(rs) => Some(Sweep::from_raw(rs).map_err(|e| sweep_err(&cx, &e))?),
@@ -423,6 +411,29 @@ impl Scenario {
     }
 }
 
+/// Every quantity the adaptive stopping rule watches must be one of an estimator's.
+fn check_adaptive_quantities(
+    cx: &Ctx<'_>,
+    monte_carlo: &MonteCarlo,
+    analysis: &Analysis,
+) -> Result<(), ScenarioError> {
+    if let Some(a) = &monte_carlo.adaptive {
+        for (i, (e, q)) in a.quantities.iter().enumerate() {
+            let known = analysis
+                .estimators
+                .iter()
+                .any(|est| &est.name == e && est.quantities().iter().any(|qq| qq.name() == q));
+            if !known {
+                return Err(cx.err(
+                    &format!("monte_carlo.adaptive.quantities.{i}"),
+                    format!("no estimator `{e}` with quantity `{q}` in [analysis]"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn sensor_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<SensorModel, ScenarioError> {
     let s = &mut r.sensor;
     let transfer = transfer_from_raw(cx, s)?;
@@ -486,11 +497,22 @@ fn transfer_from_raw(cx: &Ctx<'_>, s: &mut RawSensor) -> Result<Transfer, Scenar
     s.scale_factor_axial = Some(sfa);
     s.scale_factor_transverse = Some(sft);
     s.scale_factor = None;
+    let drift = *s.bias_drift_per_s.get_or_insert(0.0);
+    build_transfer(cx, bias, (sfa, sft), drift)
+}
+
+/// The transfer with bias `b`, the axial and transverse scale factors and the
+/// bias drift.
+fn build_transfer(
+    cx: &Ctx<'_>,
+    bias: f64,
+    (sfa, sft): (f64, f64),
+    drift: f64,
+) -> Result<Transfer, ScenarioError> {
     let transfer = cx.at(
         "sensor.scale_factor_axial",
         Transfer::with_scale_factors(bias, sfa, sft),
     )?;
-    let drift = *s.bias_drift_per_s.get_or_insert(0.0);
     cx.at("sensor.bias_drift_per_s", transfer.with_bias_drift(drift))
 }
 
@@ -702,13 +724,31 @@ fn angles_from_raw(cx: &Ctx<'_>, a: Option<&RawAngles>) -> Result<Vec<f64>, Scen
             }
         },
     };
+    check_angles(cx, &angles)?;
+    Ok(angles)
+}
+
+/// The experiment's angles: at least one, each finite.
+fn check_angles(cx: &Ctx<'_>, angles: &[f64]) -> Result<(), ScenarioError> {
+    const KEY: &str = "experiment.angles_deg";
     if angles.is_empty() {
         return Err(cx.err(KEY, "the angle list is empty; expected at least one angle"));
     }
     for (i, &a) in angles.iter().enumerate() {
         cx.finite(&format!("{KEY}.{i}"), a)?;
     }
-    Ok(angles)
+    Ok(())
+}
+
+/// At least one record per angle.
+fn check_records_per_angle(cx: &Ctx<'_>, n: u32) -> Result<(), ScenarioError> {
+    if n == 0 {
+        return Err(cx.err(
+            "experiment.records_per_angle",
+            "expected at least 1 record per angle",
+        ));
+    }
+    Ok(())
 }
 
 fn experiment_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Experiment, ScenarioError> {
@@ -722,12 +762,7 @@ fn experiment_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Experiment, 
         *e.angle_offset_deg.get_or_insert(0.0),
     )?;
     let records_per_angle = *e.records_per_angle.get_or_insert(1);
-    if records_per_angle == 0 {
-        return Err(cx.err(
-            "experiment.records_per_angle",
-            "expected at least 1 record per angle",
-        ));
-    }
+    check_records_per_angle(cx, records_per_angle)?;
     Ok(Experiment {
         angles_deg,
         records_per_angle,
@@ -766,18 +801,8 @@ fn record_from_raw(
     bw: &RawBandwidth,
 ) -> Result<RecordSpec, ScenarioError> {
     let length = record_length_from_raw(cx, e)?;
-    let key_for = |err: &SimError| -> &'static str {
-        match err.param() {
-            "field_magnitude" => "experiment.field",
-            "spin_hz" => "experiment.spin_hz",
-            "fs_hz" => "experiment.sample_rate_hz",
-            "record_cycles" => "experiment.cycles",
-            "record_samples" => "experiment.samples",
-            _ => "experiment",
-        }
-    };
     let record = RecordSpec::new(e.field, e.spin_hz, e.sample_rate_hz, length)
-        .map_err(|err| cx.err(key_for(&err), err.to_string()))?;
+        .map_err(|err| cx.err(record_key(&err), err.to_string()))?;
     let rate = *e.spin_rate_change_hz_per_s.get_or_insert(0.0);
     let record = cx.at(
         "experiment.spin_rate_change_hz_per_s",
@@ -819,6 +844,18 @@ fn record_from_raw(
     });
     let jitter = *e.jitter_s.get_or_insert(0.0);
     cx.at("experiment.jitter_s", record.with_jitter_s(jitter))
+}
+
+/// The scenario key of a record error of the simulator.
+fn record_key(err: &SimError) -> &'static str {
+    match err.param() {
+        "field_magnitude" => "experiment.field",
+        "spin_hz" => "experiment.spin_hz",
+        "fs_hz" => "experiment.sample_rate_hz",
+        "record_cycles" => "experiment.cycles",
+        "record_samples" => "experiment.samples",
+        _ => "experiment",
+    }
 }
 
 fn sweep_err(cx: &Ctx<'_>, e: &SweepError) -> ScenarioError {
@@ -937,10 +974,7 @@ fn analysis_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Analysis, Scen
         .estimator
         .get_or_insert_with(|| vec![raw::RawEstimator::default()]);
     if list.is_empty() {
-        return Err(cx.err(
-            "analysis.estimator",
-            "the estimator list is empty; remove it for the default or give at least one",
-        ));
+        return Err(empty_estimators(cx));
     }
     let mut estimators: Vec<Estimator> = Vec::with_capacity(list.len());
     for (i, e) in list.iter_mut().enumerate() {
@@ -948,6 +982,60 @@ fn analysis_from_raw(cx: &Ctx<'_>, r: &mut RawScenario) -> Result<Analysis, Scen
         estimators.push(estimator);
     }
     Ok(Analysis { estimators })
+}
+
+/// The error of an empty `[[analysis.estimator]]` list.
+fn empty_estimators(cx: &Ctx<'_>) -> ScenarioError {
+    cx.err(
+        "analysis.estimator",
+        "the estimator list is empty; remove it for the default or give at least one",
+    )
+}
+
+/// An estimator name at `key`: non-empty, without `.`, `,`, quotes or line
+/// breaks, and not one of the `earlier` estimators' names.
+fn check_estimator_name(
+    cx: &Ctx<'_>,
+    key: &str,
+    name: &str,
+    earlier: &[Estimator],
+) -> Result<(), ScenarioError> {
+    if name.is_empty() || name.contains([',', '"', '\n', '.']) {
+        return Err(cx.err(
+            key,
+            format!("`{name}` is not a valid name: expected non-empty text without `.`, `,`, quotes or line breaks"),
+        ));
+    }
+    if earlier.iter().any(|x| x.name == name) {
+        return Err(cx.err(key, format!("estimator name `{name}` is used twice")));
+    }
+    Ok(())
+}
+
+/// A confidence level at `key`, strictly between 0 and 1.
+fn check_conf_level(cx: &Ctx<'_>, key: &str, conf_level: f64) -> Result<(), ScenarioError> {
+    if !(conf_level > 0.0 && conf_level < 1.0) {
+        return Err(cx.err(
+            key,
+            format!("expected a confidence level in (0, 1), got {conf_level}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The mount angle `m` of an inclined sensor at `key`: finite, with non-zero
+/// sine and cosine.
+fn check_inclined_mount(cx: &Ctx<'_>, key: &str, m: f64) -> Result<(), ScenarioError> {
+    let (s, c) = (m.to_radians().sin(), m.to_radians().cos());
+    if !m.is_finite() || s.abs() < 1e-6 || c.abs() < 1e-6 {
+        return Err(cx.err(
+            key,
+            format!(
+                "an inclined sensor needs a mount angle with non-zero sine and cosine, got {m}°; use `sensor = \"orthogonal\"` for 90°"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Estimator `i` of the analysis (after the `earlier` ones, whose names it
@@ -972,15 +1060,7 @@ fn estimator_from_raw(
             }
         })
         .clone();
-    if name.is_empty() || name.contains([',', '"', '\n', '.']) {
-        return Err(cx.err(
-            &k("name"),
-            format!("`{name}` is not a valid name: expected non-empty text without `.`, `,`, quotes or line breaks"),
-        ));
-    }
-    if earlier.iter().any(|x| x.name == name) {
-        return Err(cx.err(&k("name"), format!("estimator name `{name}` is used twice")));
-    }
+    check_estimator_name(cx, &k("name"), &name, earlier)?;
     let model = estimator_model_from_raw(cx, (i, &mut *e), mount)?;
     let level = reduction_from_raw(
         cx,
@@ -1000,12 +1080,7 @@ fn estimator_from_raw(
         .parse()
         .map_err(|err| cx.err(&k("outliers"), format!("{err}")))?;
     let conf_level = *e.conf_level.get_or_insert(0.95);
-    if !(conf_level > 0.0 && conf_level < 1.0) {
-        return Err(cx.err(
-            &k("conf_level"),
-            format!("expected a confidence level in (0, 1), got {conf_level}"),
-        ));
-    }
+    check_conf_level(cx, &k("conf_level"), conf_level)?;
     let joint = *e.joint.get_or_insert(false);
     Ok(Estimator {
         name,
@@ -1051,15 +1126,7 @@ fn estimator_model_from_raw(
             } else {
                 k("sensor")
             };
-            let (s, c) = (m.to_radians().sin(), m.to_radians().cos());
-            if !m.is_finite() || s.abs() < 1e-6 || c.abs() < 1e-6 {
-                return Err(cx.err(
-                    &key,
-                    format!(
-                        "an inclined sensor needs a mount angle with non-zero sine and cosine, got {m}°; use `sensor = \"orthogonal\"` for 90°"
-                    ),
-                ));
-            }
+            check_inclined_mount(cx, &key, m)?;
             Ok(Model::Inclined { mount_deg: m })
         }
     }
@@ -1073,10 +1140,23 @@ fn reduction_from_raw(
     text: &str,
     want: magsonde_est::reduce::Quantity,
 ) -> Result<magsonde_est::reduce::Reduction, ScenarioError> {
-    use magsonde_est::reduce::{Quantity as RQ, Reduction};
+    use magsonde_est::reduce::Reduction;
     let r: Reduction = text.parse().map_err(|_| {
         cx.err(key, format!("unknown reduction `{text}`; expected mean, midrange, mean_all, p2p, rms, sine3 or sine4"))
     })?;
+    check_produces(cx, key, (text, r), want)?;
+    Ok(r)
+}
+
+/// The reduction `r` (written `text`) at `key` must produce `want` (a level
+/// or an amplitude).
+fn check_produces(
+    cx: &Ctx<'_>,
+    key: &str,
+    (text, r): (&str, magsonde_est::reduce::Reduction),
+    want: magsonde_est::reduce::Quantity,
+) -> Result<(), ScenarioError> {
+    use magsonde_est::reduce::Quantity as RQ;
     if !r.produces(want) {
         let what = if want == RQ::Level {
             "a level (mean, mean_all, midrange, sine3, sine4)"
@@ -1085,7 +1165,7 @@ fn reduction_from_raw(
         };
         return Err(cx.err(key, format!("`{text}` is not {what}")));
     }
-    Ok(r)
+    Ok(())
 }
 
 /// Whether the dotted key exists in the text.
