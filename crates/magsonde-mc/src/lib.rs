@@ -21,8 +21,6 @@
 //!   checkpoint/resume and shard/merge.
 //! - [`checkpoint`]: the identity (version, scenario hash, seed, chunk size)
 //!   of a run's checkpoint or shard.
-//! - [`design_check`]: pilot simulations and engine runs that check the
-//!   predictions of `magsonde_est::design` on time series.
 //! - [`bench`](mod@bench): the reference hand-written loop of the report-mc benchmark.
 //!
 //! # Reported statistics
@@ -115,7 +113,6 @@ pub mod analysis;
 pub mod bench;
 pub mod budget;
 pub mod checkpoint;
-pub mod design_check;
 pub mod engine;
 pub mod files;
 pub mod scenario;

@@ -1,16 +1,16 @@
 //! The design of a scenario (`magsonde design --scenario`): the per-sample → record-level noise mapping
 //! and the Monte Carlo verification through the time-series engine
-//! (`magsonde_mc::engine`, via `magsonde_mc::design_check`).
+//! (`magsonde_mc::engine`, via [`super::check`]).
 
 use std::collections::BTreeMap;
 
+use super::check::{
+    self as dc, DesignEdit, FilterEdit, PilotAngle, TrialEstimates, mean_sd, se_from_interval,
+};
 use magsonde_est::calib::SensorGeometry;
 use magsonde_est::design::{
     self, DesignConfig, FrequencyPlan, Predicted, RecordError, RecordPrediction, RecordTheory,
     SampleNoise, Truth,
-};
-use magsonde_mc::design_check::{
-    self as dc, DesignEdit, FilterEdit, PilotAngle, TrialEstimates, mean_sd, se_from_interval,
 };
 use magsonde_mc::scenario::Scenario;
 use serde::Serialize;

@@ -29,6 +29,7 @@ use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 
+pub mod check;
 mod engine;
 
 pub use engine::{EngineCheck, EngineSe, PlanEngineCheck, RateNoise, RecordNoise, floored};

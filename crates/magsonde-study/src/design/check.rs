@@ -14,17 +14,18 @@
 //!   the average and the amplitude at each angle — for (max − min)/2, which has
 //!   no simple closed form, this is the only way.
 //! - [`design_scenario`]: the scenario of one design (same sensor, the
-//!   design's angles, a filter or mount edit, T trials), and
-//!   [`run_trials`]: the actual engine ([`crate::engine::run`]) on a list of
-//!   such scenarios, returning every trial's estimates and intervals.
+//!   design's angles, a filter or mount edit, T trials), built from the
+//!   validated scenario with its typed setters, and [`run_trials`]: the
+//!   actual engine ([`magsonde_mc::engine::run`]) on a list of such
+//!   scenarios, returning every trial's estimates and intervals.
 //!
 //! The Monte Carlo verification itself (sd against predicted se, rejection
-//! rates against predicted power) is assembled by `magsonde_study::design`.
+//! rates against predicted power) is assembled in `design/engine.rs`.
 //!
 //! # Example
 //!
 //! ```
-//! use magsonde_mc::design_check::{DesignEdit, design_scenario, pilot, record_theory, run_trials};
+//! use magsonde_study::design::check::{DesignEdit, design_scenario, pilot, record_theory, run_trials};
 //! use magsonde_mc::scenario::Scenario;
 //! let text = r#"
 //! [sensor]
@@ -56,6 +57,7 @@
 
 use magsonde_est::calib::SensorGeometry;
 use magsonde_est::design::{RecordTheory, SampleNoise, record_sd_theory};
+use magsonde_est::outliers::OutlierPolicy;
 use magsonde_est::reduce::{CycleWindow, Series, reduce_record};
 use magsonde_sim::noise::NoisePlacement;
 use magsonde_sim::rng::RecordKey;
@@ -63,14 +65,11 @@ use magsonde_sim::sim::Simulator;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::analysis::{Estimator, Model, Quantity};
-use crate::engine::{self, EngineConfig, EngineError, Observer, TrialRow};
-use crate::scenario::raw::{
-    RawAngles, RawBandwidth, RawEstimator, RawFilterModel, RawMonteCarlo, RawScenario,
-};
-use crate::scenario::{Scenario, ScenarioError};
-use crate::stats::Interval;
-use crate::sweep::SweepPoint;
+use magsonde_mc::analysis::{Estimator, Model, Quantity};
+use magsonde_mc::engine::{self, EngineConfig, EngineError, Observer, TrialRow};
+use magsonde_mc::scenario::{Scenario, ScenarioError};
+use magsonde_mc::stats::Interval;
+use magsonde_mc::sweep::SweepPoint;
 
 /// Errors of the design checks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -178,10 +177,8 @@ pub fn record_theory(
 /// Kept samples per record at spin rate `f` (a record given in cycles gets
 /// shorter at a higher rate).
 fn samples_at(sc: &Scenario, f: f64) -> Result<usize, DesignCheckError> {
-    let mut raw = sc.resolved().clone();
-    raw.experiment.spin_hz = f;
-    raw.sweep = None;
-    let s = Scenario::from_raw("design", "", raw)?;
+    let mut s = sc.derived("design");
+    s.set_spin_hz(f)?;
     Ok(s.experiment.record.kept_samples())
 }
 
@@ -325,79 +322,44 @@ pub const DESIGN_ESTIMATOR: &str = "design";
 /// The scenario of one design: the base scenario's sensor, noise, ADC,
 /// record settings and first estimator's reductions and model, with the
 /// design's angles (one record each), no outlier removal, 95 % intervals, no
-/// sweep, a fixed number of trials, and the edits of `edit`.
+/// sweep, a fixed number of trials, and the edits of `edit`, set through the
+/// validated scenario's typed setters (in the order a file is validated:
+/// sensor, experiment, Monte Carlo, analysis).
 ///
 /// # Errors
 /// [`DesignCheckError::Scenario`] when the derived scenario is invalid (e.g.
-/// a spin rate above the Nyquist frequency).
+/// a spin rate that is not positive).
 pub fn design_scenario(
     base: &Scenario,
     edit: &DesignEdit<'_>,
 ) -> Result<Scenario, DesignCheckError> {
-    let mut raw: RawScenario = base.resolved().clone();
-    raw.sweep = None;
-    raw.experiment.angles_deg = Some(RawAngles::List(edit.angles_deg.to_vec()));
-    raw.experiment.records_per_angle = Some(1);
-    if let Some(f) = edit.spin_hz {
-        raw.experiment.spin_hz = f;
-    }
-    raw.monte_carlo = Some(RawMonteCarlo {
-        trials: Some(edit.trials),
-        seed: Some(edit.seed),
-        per_trial_output: Some(false),
-        adaptive: None,
-    });
-    let first = raw
-        .analysis
-        .as_ref()
-        .and_then(|a| a.estimator.as_ref())
-        .and_then(|e| e.first())
-        .cloned()
-        .unwrap_or_default();
-    let est = RawEstimator {
-        name: Some(DESIGN_ESTIMATOR.into()),
-        outliers: Some("none".into()),
-        conf_level: Some(0.95),
-        joint: Some(false),
-        ..first
-    };
-    raw.analysis = Some(crate::scenario::raw::RawAnalysis {
-        estimator: Some(vec![est]),
-    });
-    let s = &mut raw.sensor;
+    let first = estimator(base)?.clone();
+    let mut s = base.derived(&format!("{} (design)", base.name));
     if let Some(r) = edit.sf_ratio {
-        let sf1 = s.scale_factor_axial.or(s.scale_factor).unwrap_or(0.0);
-        s.scale_factor = None;
-        s.scale_factor_axial = Some(sf1);
-        s.scale_factor_transverse = Some(r * sf1);
+        let sf1 = s.sensor.transfer.sf_axial();
+        s.set_scale_factors(sf1, r * sf1)?;
     }
     if let Some(m) = edit.true_mount_deg {
-        s.true_mount_deg = Some(m);
+        s.set_true_mount_deg(m)?;
     }
     match edit.filter {
         FilterEdit::Keep => {}
-        FilterEdit::None => {
-            s.bandwidth = Some(RawBandwidth {
-                model: RawFilterModel::None,
-                ..Default::default()
-            });
-        }
-        FilterEdit::FirstOrder(fc) => {
-            let old = s.bandwidth.clone().unwrap_or_default();
-            s.bandwidth = Some(RawBandwidth {
-                model: RawFilterModel::FirstOrder,
-                cutoff_hz: Some(fc),
-                damping: None,
-                order: None,
-                ..old
-            });
-        }
+        FilterEdit::None => s.remove_filter()?,
+        FilterEdit::FirstOrder(fc) => s.set_first_order_filter(fc)?,
     }
-    Ok(Scenario::from_raw(
-        &format!("{} (design)", base.name),
-        "",
-        raw,
-    )?)
+    s.set_angles(edit.angles_deg, 1)?;
+    if let Some(f) = edit.spin_hz {
+        s.set_spin_hz(f)?;
+    }
+    s.set_fixed_run(edit.trials, edit.seed)?;
+    s.set_estimators(vec![Estimator {
+        name: DESIGN_ESTIMATOR.into(),
+        outliers: OutlierPolicy::None,
+        conf_level: 0.95,
+        joint: false,
+        ..first
+    }])?;
+    Ok(s)
 }
 
 /// One trial's estimates of a design scenario (`None`: failed).
