@@ -9,7 +9,7 @@
 //!
 //! The record noise is given at record level (`--sigma`, `--lsb`) or derived
 //! from a scenario's per-sample model (`--scenario`: theory where it exists
-//! and a pilot time-series simulation, `design_mc.rs`). Every prediction is
+//! and a pilot time-series simulation, [`check`]). Every prediction is
 //! checked by a seeded Monte Carlo simulation: record-level (`--verify
 //! record`: the linear model with Gaussian errors, rounded to the LSB, fitted
 //! by `magsonde_est::ols`) or through the time-series engine (`--verify
