@@ -347,6 +347,18 @@ impl Frame {
         self.occupancy.extend(densify(pts, 24));
     }
 
+    /// Adds the span of the observation numbers `obs` to the x extents, with
+    /// ±0.6 room so the first and last stems or points clear the axes;
+    /// returns the lowest and highest number.
+    pub fn add_observation_span(&mut self, obs: impl Iterator<Item = usize>) -> (f64, f64) {
+        let (lo, hi) = obs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), o| {
+            (a.min(o as f64), b.max(o as f64))
+        });
+        self.x.add("observation numbers", lo - 0.6);
+        self.x.add("observation numbers", hi + 0.6);
+        (lo, hi)
+    }
+
     /// Adds a note "k non-finite … skipped" when k > 0.
     pub fn note_skipped(&mut self, skipped: usize, what: &str) {
         if skipped > 0 {

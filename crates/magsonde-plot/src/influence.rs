@@ -96,13 +96,7 @@ impl InfluencePlot {
 /// Adds the Cook's distances, their stems and the 4/n line (across the observation
 /// numbers, with ±0.6 room) to the frame's extents.
 fn add_cooks_extents(fr: &mut Frame, st: &Style, points: &[InfluencePoint], thr: f64) {
-    let (lo, hi) = points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-            (a.min(q.obs as f64), b.max(q.obs as f64))
-        });
-    fr.x.add("observation numbers", lo - 0.6);
-    fr.x.add("observation numbers", hi + 0.6);
+    let (lo, hi) = fr.add_observation_span(points.iter().map(|q| q.obs));
     if !st.log_y {
         fr.y.add("stem base", 0.0);
     }

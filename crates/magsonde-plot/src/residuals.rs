@@ -192,13 +192,7 @@ impl ResidualView<'_> {
         fr.x_integer = self.abscissa == Abscissa::Observation;
         if fr.x_integer {
             fr.x_pad = 0.0;
-            let (lo, hi) = points
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-                    (a.min(q.obs as f64), b.max(q.obs as f64))
-                });
-            fr.x.add("observation numbers", lo - 0.6);
-            fr.x.add("observation numbers", hi + 0.6);
+            fr.add_observation_span(points.iter().map(|q| q.obs));
         }
         fr.note_skipped(skipped, "observations");
         fr
