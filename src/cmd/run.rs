@@ -14,7 +14,8 @@ use anyhow::anyhow;
 use magsonde_mc::budget::check_run;
 use magsonde_mc::engine::{self, RunResult, Shard};
 use magsonde_mc::scenario::Scenario;
-use magsonde_workflow::run::{self as workflow, RunSettings, Workers};
+use magsonde_workflow::Monitor;
+use magsonde_workflow::run::{self as workflow, ResumeSettings, RunSettings, Workers};
 
 use crate::console::{Console, ConsoleConfig};
 use crate::error::{CliError, CliResult};
@@ -89,13 +90,11 @@ pub fn run(args: &RunArgs) -> CliResult {
         chatty: !args.quiet,
     });
     if let Some(dir) = &args.resume {
-        let outcome = workflow::resume(
-            &Disk,
-            &console,
-            dir,
-            Workers::Threads(args.threads),
-            !args.quiet,
-        )?;
+        let how = ResumeSettings {
+            workers: Workers::Threads(args.threads),
+            progress: !args.quiet,
+        };
+        let outcome = workflow::resume(&Disk, &console, dir, &how)?;
         print_report(&outcome.result, dir);
         return Ok(());
     }
@@ -127,7 +126,7 @@ pub fn run(args: &RunArgs) -> CliResult {
     }
     drop(points);
     for w in &sc.warnings {
-        eprintln!("warning: {file}: {w}");
+        console.warning(&format!("{file}: {w}"));
     }
     let out = args
         .out

@@ -91,6 +91,15 @@ pub enum Workers {
     CurrentPool,
 }
 
+/// How a resumed run runs; what it draws comes from its checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ResumeSettings {
+    /// Where the engine runs. Results do not depend on it.
+    pub workers: Workers,
+    /// Report the progress to the [`Monitor`] after each wave.
+    pub progress: bool,
+}
+
 /// What a run produced.
 #[derive(Debug)]
 pub struct RunOutcome {
@@ -366,8 +375,7 @@ pub fn resume(
     store: &dyn Store,
     monitor: &dyn Monitor,
     dir: &Path,
-    workers: Workers,
-    progress: bool,
+    how: &ResumeSettings,
 ) -> Result<RunOutcome> {
     let cpath = dir.join(CHECKPOINT_FILE);
     let rpath = dir.join("scenario.resolved.toml");
@@ -413,8 +421,8 @@ pub fn resume(
         cp.trials_total
     ));
     let settings = RunSettings {
-        workers,
-        progress,
+        workers: how.workers,
+        progress: how.progress,
         figures,
         distributions: true,
     };

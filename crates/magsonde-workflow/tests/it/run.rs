@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use magsonde_mc::engine::Shard;
 use magsonde_plot::Format;
 use magsonde_workflow::merge::{MergeConfig, merge};
-use magsonde_workflow::run::{RunSettings, Workers, resume, run_scenario, run_shard};
+use magsonde_workflow::run::{
+    ResumeSettings, RunSettings, Workers, resume, run_scenario, run_shard,
+};
 use magsonde_workflow::{ErrorKind, MemoryStore, Silent};
 
 use crate::common::{Flaky, scenario, text};
@@ -85,7 +87,11 @@ fn a_run_killed_before_its_summary_resumes_to_the_same_files() {
         fail: None,
         ..flaky
     };
-    resume(&resumed, &Silent, out, Workers::Threads(Some(2)), false).unwrap();
+    let how = ResumeSettings {
+        workers: Workers::Threads(Some(2)),
+        progress: false,
+    };
+    resume(&resumed, &Silent, out, &how).unwrap();
     for name in OUTPUTS {
         assert_eq!(
             text(&resumed.inner, &format!("out/{name}")),
@@ -99,14 +105,11 @@ fn a_run_killed_before_its_summary_resumes_to_the_same_files() {
 #[test]
 fn resume_without_a_checkpoint_is_bad_input_naming_the_file() {
     let store = single_run();
-    let err = resume(
-        &store,
-        &Silent,
-        Path::new("out"),
-        Workers::Threads(Some(1)),
-        false,
-    )
-    .unwrap_err();
+    let how = ResumeSettings {
+        workers: Workers::Threads(Some(1)),
+        progress: false,
+    };
+    let err = resume(&store, &Silent, Path::new("out"), &how).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::Input);
     assert!(
         err.to_string().starts_with("out/checkpoint.json: "),
