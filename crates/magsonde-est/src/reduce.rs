@@ -193,6 +193,30 @@ pub enum ReduceError {
         /// The rejected reduction.
         reduction: Reduction,
     },
+    /// The instants given to [`Series::with_times`] are not usable.
+    #[error("sample time {index}: {reason}")]
+    InvalidTimes {
+        /// Index of the first offending instant.
+        index: usize,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// `mean` or `rms` on recorded instants too far from a uniform grid.
+    #[error(
+        "{reduction} needs samples on a uniform grid, but sample {index} lies {deviation_s:.3e} s \
+         from it (more than {GRID_TOLERANCE} of the step {step_s:.3e} s); use a sine fit \
+         (sine3), which uses the recorded times"
+    )]
+    NotOnGrid {
+        /// The reduction.
+        reduction: Reduction,
+        /// The sample farthest from the grid.
+        index: usize,
+        /// Its distance from the grid (s).
+        deviation_s: f64,
+        /// The mean step (s).
+        step_s: f64,
+    },
     /// A [`CycleWindow`] was applied to a record of another length.
     #[error("cycle window was built for {expected} samples, record has {got}")]
     LengthMismatch {
@@ -212,12 +236,27 @@ pub(crate) fn validate_frequency(freq_hz: f64, fs: f64) -> Result<(), ReduceErro
     }
 }
 
-/// A validated, uniformly sampled record: samples `yₙ` at times `tₙ = t₀ + n / fs`.
+/// The largest distance of a recorded instant from the uniform grid `t₀ + n/fs` at which the
+/// whole-cycle reductions (`mean`, `rms`) still take the samples as uniform, as a fraction of
+/// the mean step `1/fs` (see [`Series::grid_deviation`]).
+pub const GRID_TOLERANCE: f64 = 0.25;
+
+/// A validated record: samples `yₙ` at times `tₙ = t₀ + n / fs` (uniform, [`Series::new`],
+/// [`Series::with_t0`]) or at recorded instants `tₙ` ([`Series::with_times`], `fs` then the
+/// mean rate `(N − 1)/(t_{N−1} − t₀)`).
+///
+/// The sine fits ([`sine_fit_3`], [`sine_fit_4`], [`dft_peak_frequency`]) use the instants
+/// themselves: IEEE 1057's least squares needs no uniform grid. `mean_all`, `midrange` and
+/// `p2p` do not use time. `mean` and `rms` weight samples on the grid `t₀ + n/fs`
+/// ([`CycleWindow`]); at recorded instants they are computed only when every instant lies
+/// within [`GRID_TOLERANCE`] of a step from that grid, else they fail with
+/// [`ReduceError::NotOnGrid`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Series<'a> {
     samples: &'a [f64],
     fs: f64,
     t0: f64,
+    times: Option<&'a [f64]>,
 }
 
 impl<'a> Series<'a> {
@@ -247,7 +286,68 @@ impl<'a> Series<'a> {
         if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(ReduceError::NonFinite { index, value });
         }
-        Ok(Self { samples, fs, t0 })
+        Ok(Self {
+            samples,
+            fs,
+            t0,
+            times: None,
+        })
+    }
+
+    /// A record sampled at the instants `times` (seconds, strictly increasing, one per
+    /// sample, at least 2); `fs` is the mean rate `(N − 1)/(t_{N−1} − t₀)`.
+    ///
+    /// # Errors
+    /// As [`Series::new`], plus [`ReduceError::InvalidTimes`] for a length mismatch, fewer
+    /// than 2 instants, a non-finite instant or one that does not increase.
+    pub fn with_times(samples: &'a [f64], times: &'a [f64]) -> Result<Self, ReduceError> {
+        let bad = |index: usize, reason: &'static str| ReduceError::InvalidTimes { index, reason };
+        if times.len() != samples.len() {
+            return Err(bad(
+                times.len().min(samples.len()),
+                "one instant per sample expected",
+            ));
+        }
+        if times.len() < 2 {
+            return Err(bad(0, "at least 2 instants expected"));
+        }
+        if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+            return Err(bad(i, "not finite"));
+        }
+        if let Some(i) = times.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(bad(i + 1, "not later than the instant before it"));
+        }
+        let n = times.len();
+        let fs = (n - 1) as f64 / (times[n - 1] - times[0]);
+        let mut s = Self::with_t0(samples, fs, times[0])?;
+        s.times = Some(times);
+        Ok(s)
+    }
+
+    /// The recorded instants, if the series has them ([`Series::with_times`]).
+    pub fn times(&self) -> Option<&'a [f64]> {
+        self.times
+    }
+
+    /// Where the samples sit, in sample periods from the first.
+    pub(crate) fn grid(&self) -> qr::Grid<'a> {
+        match self.times {
+            Some(times) => qr::Grid::At { times, fs: self.fs },
+            None => qr::Grid::Uniform,
+        }
+    }
+
+    /// The sample farthest from the uniform grid `t₀ + n/fs` and its distance in seconds
+    /// (`(0, 0.0)` for a uniform series).
+    pub fn grid_deviation(&self) -> (usize, f64) {
+        let Some(times) = self.times else {
+            return (0, 0.0);
+        };
+        times
+            .iter()
+            .enumerate()
+            .map(|(n, t)| (n, (t - (self.t0 + n as f64 / self.fs)).abs()))
+            .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a })
     }
 
     /// The samples.
@@ -275,9 +375,12 @@ impl<'a> Series<'a> {
         self.samples.is_empty()
     }
 
-    /// Time of sample `n`, `t₀ + n / fs`.
+    /// Time of sample `n`: `t₀ + n / fs`, or the recorded instant.
     pub fn time(&self, n: usize) -> f64 {
-        self.t0 + n as f64 / self.fs
+        match self.times {
+            Some(t) => t[n],
+            None => self.t0 + n as f64 / self.fs,
+        }
     }
 }
 
@@ -658,6 +761,16 @@ fn window_for(
     spin_hz: f64,
     reduction: Reduction,
 ) -> Result<CycleWindow, ReduceError> {
+    let (index, deviation_s) = series.grid_deviation();
+    let step_s = 1.0 / series.fs();
+    if deviation_s > GRID_TOLERANCE * step_s {
+        return Err(ReduceError::NotOnGrid {
+            reduction,
+            index,
+            deviation_s,
+            step_s,
+        });
+    }
     CycleWindow::new(series.len(), series.fs(), spin_hz).map_err(|e| match e {
         ReduceError::TooFewSamples { needed, got, .. } => ReduceError::TooFewSamples {
             reduction,

@@ -223,17 +223,53 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
-/// Calls `f(n, cos θₙ, sin θₙ)` for `n = 0..len`, `θₙ = ω·(n − center)`.
+/// Where the samples of a record sit, in sample periods from its first sample: `n` on a
+/// uniform grid, or `uₙ = (tₙ − t₀)·fs` at recorded instants (`fs` the mean rate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Grid<'a> {
+    /// `uₙ = n`.
+    Uniform,
+    /// `uₙ = (tₙ − t₀)·fs`.
+    At {
+        /// The instants (s).
+        times: &'a [f64],
+        /// The mean sample rate (Hz).
+        fs: f64,
+    },
+}
+
+impl Grid<'_> {
+    /// The position `uₙ` of sample `n`.
+    #[inline]
+    pub(crate) fn position(&self, n: usize) -> f64 {
+        match self {
+            Grid::Uniform => n as f64,
+            Grid::At { times, fs } => (times[n] - times[0]) * fs,
+        }
+    }
+}
+
+/// Calls `f(n, cos θₙ, sin θₙ)` for `n = 0..len`, `θₙ = ω·(uₙ − center)` with `uₙ` the
+/// sample's position on `grid`.
 ///
-/// Uses the rotation recurrence `(c, s) ← (c cos ω − s sin ω, s cos ω + c sin ω)`, restarted from
-/// an exact `sin_cos` every 32 samples so the accumulated error stays at a few ulps.
+/// On a uniform grid it uses the rotation recurrence `(c, s) ← (c cos ω − s sin ω, s cos ω +
+/// c sin ω)`, restarted from an exact `sin_cos` every 32 samples so the accumulated error stays
+/// at a few ulps; at recorded instants every phase is an exact `sin_cos`.
 #[inline]
 pub(crate) fn for_each_phase(
     len: usize,
     omega: f64,
     center: f64,
+    grid: Grid<'_>,
     mut f: impl FnMut(usize, f64, f64),
 ) {
+    if let Grid::At { .. } = grid {
+        for n in 0..len {
+            let (s, c) = (omega * (grid.position(n) - center)).sin_cos();
+            f(n, c, s);
+        }
+        return;
+    }
     let (sd, cd) = omega.sin_cos();
     let mut start = 0;
     while start < len {
@@ -305,7 +341,7 @@ mod tests {
         let omega = 0.123_456_789;
         let center = 37.5;
         let mut worst = 0.0_f64;
-        for_each_phase(1000, omega, center, |n, c, s| {
+        for_each_phase(1000, omega, center, Grid::Uniform, |n, c, s| {
             let (s0, c0) = (omega * (n as f64 - center)).sin_cos();
             worst = worst.max((c - c0).abs()).max((s - s0).abs());
         });

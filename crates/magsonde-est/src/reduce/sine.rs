@@ -1,7 +1,7 @@
 //! IEEE Std 1057 sine-wave fits: three-parameter (known frequency) and four-parameter
 //! (frequency estimated).
 
-use super::qr::{StreamQr, for_each_phase};
+use super::qr::{Grid, StreamQr, for_each_phase};
 use super::{ReduceError, Reduction, Series, validate_frequency};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -235,11 +235,14 @@ fn check_rank(rcond: f64, reduction: Reduction) -> Result<(), ReduceError> {
 fn fit3_centered(
     y: &[f64],
     omega: f64,
+    grid: Grid<'_>,
     reduction: Reduction,
 ) -> Result<([f64; 3], StreamQr<3>), ReduceError> {
     let center = (y.len() as f64 - 1.0) / 2.0;
     let mut qr = StreamQr::<3>::new();
-    for_each_phase(y.len(), omega, center, |n, c, s| qr.push([c, s, 1.0], y[n]));
+    for_each_phase(y.len(), omega, center, grid, |n, c, s| {
+        qr.push([c, s, 1.0], y[n]);
+    });
     qr.flush();
     check_rank(qr.rcond(), reduction)?;
     Ok((qr.solve(&qr.qty()), qr))
@@ -269,7 +272,7 @@ pub fn sine_fit_3(series: &Series<'_>, freq_hz: f64) -> Result<SineFit, ReduceEr
         });
     }
     let omega = TAU * freq_hz / series.fs();
-    let ([a, b, c], qr) = fit3_centered(series.samples(), omega, Reduction::Sine3)?;
+    let ([a, b, c], qr) = fit3_centered(series.samples(), omega, series.grid(), Reduction::Sine3)?;
     let u3 = qr.unscaled_covariance();
     let mut ucov = [[0.0; 4]; 4];
     for i in 0..3 {
@@ -342,10 +345,12 @@ pub fn sine_fit_4(
     let center = (n as f64 - 1.0) / 2.0;
     let h = center; // half-length: κₙ = (n − n_c)/h ∈ [−1, 1]
     let omega0 = TAU * f_start / fs;
-    let ([a0, b0, c0], _) = fit3_centered(y, omega0, Reduction::Sine4)?;
+    let grid = series.grid();
+    let ([a0, b0, c0], _) = fit3_centered(y, omega0, grid, Reduction::Sine4)?;
     // θ = (a, b, c, u), u = ω·h (radians per half record) keeps the columns comparably scaled.
     let mut lm = Lm4 {
         y,
+        grid,
         center,
         h,
         p: [a0, b0, c0, omega0 * h],
@@ -377,7 +382,7 @@ pub fn sine_fit_4(
             rel_step: lm.rel_step,
         });
     }
-    let acc = jacobian_qr(y, &p, center, h);
+    let acc = jacobian_qr(y, grid, &p, center, h);
     check_rank(acc.rcond(), Reduction::Sine4)?;
     let ucov = omega_covariance(&acc, h);
     let ssr = acc.sum_y2();
@@ -407,6 +412,8 @@ enum LmOutcome {
 /// time origin `center` and half-length `h` of the record.
 struct Lm4<'a> {
     y: &'a [f64],
+    /// Where the samples sit.
+    grid: Grid<'a>,
     center: f64,
     h: f64,
     /// θ = (a, b, c, u), u = ω·h.
@@ -429,8 +436,8 @@ impl Lm4<'_> {
     /// # Errors
     /// [`ReduceError::RankDeficient`] for a rank-deficient Jacobian.
     fn iterate(&mut self, xtol: f64) -> Result<LmOutcome, ReduceError> {
-        let (y, center, h) = (self.y, self.center, self.h);
-        let acc = jacobian_qr(y, &self.p, center, h);
+        let (y, grid, center, h) = (self.y, self.grid, self.center, self.h);
+        let acc = jacobian_qr(y, grid, &self.p, center, h);
         check_rank(acc.rcond(), Reduction::Sine4)?;
         let ssr = acc.sum_y2();
         for (j, d) in self.diag.iter_mut().enumerate() {
@@ -459,7 +466,7 @@ impl Lm4<'_> {
             }
             let ok = trial[3] > 0.0 && trial[3] < self.u_max;
             let ssr_trial = if ok {
-                ssr_at(y, &trial, center, h)
+                ssr_at(y, grid, &trial, center, h)
             } else {
                 f64::INFINITY
             };
@@ -510,11 +517,11 @@ fn scaled_norm(d: &[f64; 4], v: &[f64; 4]) -> f64 {
 }
 
 /// QR of the Jacobian at `p` with the residual as right-hand side.
-fn jacobian_qr(y: &[f64], p: &[f64; 4], center: f64, h: f64) -> StreamQr<4> {
+fn jacobian_qr(y: &[f64], grid: Grid<'_>, p: &[f64; 4], center: f64, h: f64) -> StreamQr<4> {
     let [a, b, c, u] = *p;
     let mut acc = StreamQr::<4>::new();
-    for_each_phase(y.len(), u / h, center, |n, cs, sn| {
-        let kappa = (n as f64 - center) / h;
+    for_each_phase(y.len(), u / h, center, grid, |n, cs, sn| {
+        let kappa = (grid.position(n) - center) / h;
         let r = y[n] - (c + a * cs + b * sn);
         acc.push([cs, sn, 1.0, kappa * (b * cs - a * sn)], r);
     });
@@ -523,10 +530,10 @@ fn jacobian_qr(y: &[f64], p: &[f64; 4], center: f64, h: f64) -> StreamQr<4> {
 }
 
 /// Residual sum of squares at `p`.
-fn ssr_at(y: &[f64], p: &[f64; 4], center: f64, h: f64) -> f64 {
+fn ssr_at(y: &[f64], grid: Grid<'_>, p: &[f64; 4], center: f64, h: f64) -> f64 {
     let [a, b, c, u] = *p;
     let mut ssr = 0.0;
-    for_each_phase(y.len(), u / h, center, |n, cs, sn| {
+    for_each_phase(y.len(), u / h, center, grid, |n, cs, sn| {
         let r = y[n] - (c + a * cs + b * sn);
         ssr += r * r;
     });
@@ -655,7 +662,7 @@ pub fn dft_peak_frequency(
     let omegas = |ks: [usize; 4]| ks.map(|k| TAU * freq(k.min(g - 1)) / fs);
     let mut best = (0usize, f64::NEG_INFINITY);
     for k0 in (0..g).step_by(4) {
-        let p = periodogram4(y, ybar, omegas([k0, k0 + 1, k0 + 2, k0 + 3]));
+        let p = periodogram4(y, series.grid(), ybar, omegas([k0, k0 + 1, k0 + 2, k0 + 3]));
         for (j, &pj) in p.iter().enumerate() {
             if k0 + j < g && pj > best.1 {
                 best = (k0 + j, pj);
@@ -665,7 +672,7 @@ pub fn dft_peak_frequency(
     let (k, p0) = best;
     let mut f = freq(k);
     if k > 0 && k + 1 < g {
-        let [pm, pp, _, _] = periodogram4(y, ybar, omegas([k - 1, k + 1, k, k]));
+        let [pm, pp, _, _] = periodogram4(y, series.grid(), ybar, omegas([k - 1, k + 1, k, k]));
         let den = pm - 2.0 * p0 + pp;
         if den < 0.0 {
             f += (0.5 * (pm - pp) / den).clamp(-0.5, 0.5) * step;
@@ -675,9 +682,22 @@ pub fn dft_peak_frequency(
 }
 
 /// `|Σₙ (yₙ − ȳ) e^{−iωₖ n}|²` for four frequencies in one pass (four independent phasor
-/// recurrences, resynchronised every 32 samples, so the latency chains overlap).
-fn periodogram4(y: &[f64], ybar: f64, omega: [f64; 4]) -> [f64; 4] {
+/// recurrences, resynchronised every 32 samples, so the latency chains overlap); at recorded
+/// instants `n` is the sample's position `uₙ` and every phasor is an exact `sin_cos`.
+fn periodogram4(y: &[f64], grid: Grid<'_>, ybar: f64, omega: [f64; 4]) -> [f64; 4] {
     const RESYNC: usize = 32;
+    if let Grid::At { .. } = grid {
+        let (mut sc, mut ss) = ([0.0; 4], [0.0; 4]);
+        for (n, &v) in y.iter().enumerate() {
+            let u = grid.position(n);
+            for k in 0..4 {
+                let (s, c) = (omega[k] * u).sin_cos();
+                sc[k] += (v - ybar) * c;
+                ss[k] += (v - ybar) * s;
+            }
+        }
+        return [0, 1, 2, 3].map(|k| sc[k] * sc[k] + ss[k] * ss[k]);
+    }
     let step = omega.map(f64::sin_cos);
     let mut sc = [0.0; 4];
     let mut ss = [0.0; 4];

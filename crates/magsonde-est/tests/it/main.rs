@@ -34,6 +34,7 @@ mod reduce_noise;
 mod reduce_props;
 mod reduce_sine;
 mod reduce_streaming;
+mod reduce_times;
 #[path = "../common/reduce_tol.rs"]
 mod reduce_tol;
 mod report_arl_mr_524;
