@@ -80,6 +80,7 @@
 
 pub mod phase;
 mod qr;
+pub mod rate;
 mod sine;
 mod stream;
 mod window;

@@ -15,10 +15,10 @@ use magsonde_est::calib::{
 };
 use magsonde_est::outliers::RobustOptions;
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
-use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
+use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, reduce_record};
 use serde::Serialize;
 
-use crate::input::{Data, InputError, SeriesRecord, sample_rate};
+use crate::input::{Data, InputError, RateSource, SeriesRecord, check_spin, series_of, timing};
 use crate::recorded::{
     AdcRails, RecordedAnalysis, Warning, adc_rails_warning, input_warnings,
     orthogonal_slope_warning,
@@ -129,6 +129,7 @@ pub fn reduce_series(
     amplitude: Reduction,
 ) -> Result<Vec<ReducedRecord>, InputError> {
     let file = path.display();
+    let spin_hz_flag = spin_hz;
     let mut out = Vec::with_capacity(series.len());
     for r in series {
         let spin_hz = match (spin_hz, r.spin_hz) {
@@ -143,9 +144,16 @@ pub fn reduce_series(
         if !(spin_hz.is_finite() && spin_hz > 0.0) {
             bail!("spin frequency {spin_hz} Hz: expected a finite number > 0");
         }
-        let fs = sample_rate(path, r)?;
-        let s = Series::with_t0(&r.output, fs, r.t_s[0])
+        let timing = timing(path, r)?;
+        let fs = timing.fs;
+        let s = series_of(r, &timing)
             .map_err(|e| err!("{file}:{}: record {}: {e}", r.first_line, r.record))?;
+        let source = if spin_hz_flag.is_some() {
+            RateSource::Flag
+        } else {
+            RateSource::Column
+        };
+        check_spin(r, &s, spin_hz, source)?;
         let cfg = ReductionConfig {
             level,
             amplitude,
@@ -153,10 +161,12 @@ pub fn reduce_series(
         };
         let reduction = reduce_record(&s, &cfg).map_err(|e| {
             err!(
-                "{file}:{}: record {} ({} samples at {fs} Hz, spin {spin_hz} Hz): cannot reduce with {level},{amplitude}: {e}",
+                "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {level},{amplitude}: {e}",
                 r.first_line,
-                r.record,
-                r.output.len()
+                crate::input::record_name(r),
+                r.output.len(),
+                crate::input::rounded(fs),
+                crate::input::rounded(spin_hz)
             )
         })?;
         out.push(ReducedRecord {

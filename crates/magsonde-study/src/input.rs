@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
+use magsonde_est::reduce::{ReduceError, Series, rate};
 
 /// A data file that cannot be read as calibration data. The message names the
 /// file, the line (and column where it helps) and the form that was expected.
@@ -726,49 +727,246 @@ fn csv_kind(e: &csv::Error, delimiter: u8) -> String {
     }
 }
 
-/// The sample rate of a record from its time column: 1/Δt, which must be
-/// uniform (to 1e-6 relative) and positive.
+/// A number for messages, rounded to 3 significant digits: `0.00102`, `2.00`, `1000`,
+/// `3.55e-7` (never `0.0010199999999999999`).
+pub fn rounded(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if !(-4..6).contains(&e) {
+        return format!("{x:.2e}");
+    }
+    let decimals = (2 - e).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// A step in a record's time column at most this many median steps long is jitter or the
+/// logger's time resolution; a longer one is a gap (a dropped sample, a pause).
+pub const MAX_STEP_RATIO: f64 = 1.5;
+/// A step shorter than this many median steps is two samples at one instant (less than
+/// half a sample period apart).
+pub const MIN_STEP_RATIO: f64 = 0.5;
+/// Steps within this fraction of the median step are a uniform grid.
+pub const UNIFORM_TOLERANCE: f64 = 1e-6;
+
+/// How a record was sampled ([`timing`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// The mean sample rate `(N − 1)/(t_{N−1} − t₀)` (Hz).
+    pub fs: f64,
+    /// Every step within [`UNIFORM_TOLERANCE`] of the median: the samples sit on a uniform
+    /// grid; otherwise the reductions use the recorded instants.
+    pub uniform: bool,
+}
+
+/// The sampling of a record from its time column. Steps between
+/// [`MIN_STEP_RATIO`] and [`MAX_STEP_RATIO`] median steps are jitter or quantized
+/// timestamps and are analysed at the recorded instants; a repeated time, time running
+/// backwards, a gap (longer step) and a step shorter than that are refused at their line.
 ///
-/// Each step is compared with the median step, so a duplicated or dropped sample is
-/// reported at its own line (the mean step, which the message also gives, is shifted by
-/// it).
-pub fn sample_rate(file: &Path, r: &SeriesRecord) -> Result<f64, InputError> {
+/// # Errors
+/// Fewer than 2 samples, or one of the steps above, naming the file, line and record.
+pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
     let file = file.display();
     let name = record_name(r);
-    if r.t_s.len() < 2 {
-        bail!(
-            "{file}:{}: record {name} has {} sample(s); a time series needs at least 2 samples per record",
-            r.first_line,
-            r.t_s.len()
-        );
-    }
     let n = r.t_s.len();
-    let dt = (r.t_s[n - 1] - r.t_s[0]) / (n - 1) as f64;
-    if dt.is_nan() || dt <= 0.0 {
+    if n < 2 {
         bail!(
-            "{file}:{}: record {name}: t_s does not increase",
+            "{file}:{}: record {name} has {n} sample(s); a time series needs at least 2 samples per record",
             r.first_line
         );
     }
+    let line = |k: usize| r.lines.get(k).copied().unwrap_or(r.first_line + k as u64);
     let mut steps: Vec<f64> = r.t_s.windows(2).map(|w| w[1] - w[0]).collect();
-    steps.sort_by(f64::total_cmp);
-    let reference = steps[steps.len() / 2];
-    for (k, w) in r.t_s.windows(2).enumerate() {
-        let step = w[1] - w[0];
-        if (step - reference).abs() > 1e-6 * reference.abs() + 1e-12 {
-            let line = r
-                .lines
-                .get(k + 1)
-                .copied()
-                .unwrap_or(r.first_line + k as u64 + 1);
+    for (k, &step) in steps.iter().enumerate() {
+        let (a, b) = (r.t_s[k], r.t_s[k + 1]);
+        if step == 0.0 {
             bail!(
-                "{file}:{line}: record {name}: t_s is not uniformly sampled (step {step} s at sample {}, mean step {dt} s); \
-                 expected samples at a constant rate",
-                k + 1
+                "{file}:{}: record {name}: time {} s is repeated (the same as on line {}); \
+                 expected every sample at its own time: remove the duplicated row",
+                line(k + 1),
+                rounded(b),
+                line(k)
+            );
+        }
+        if step < 0.0 {
+            bail!(
+                "{file}:{}: record {name}: time runs backwards, from {} s to {} s; expected \
+                 increasing times: sort the rows, or give each run its own record id",
+                line(k + 1),
+                rounded(a),
+                rounded(b)
             );
         }
     }
-    Ok(1.0 / dt)
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    for (k, &step) in steps.iter().enumerate() {
+        let ratio = step / median;
+        if !(MIN_STEP_RATIO..=MAX_STEP_RATIO).contains(&ratio) {
+            let what = if ratio > 1.0 {
+                "a gap (a dropped sample or a pause)"
+            } else {
+                "two samples closer than half a sample period"
+            };
+            bail!(
+                "{file}:{}: record {name}: t_s steps by {} s at sample {}, {} median steps \
+                 of {} s: {what}; expected steps within {MIN_STEP_RATIO}–{MAX_STEP_RATIO} \
+                 median steps (jitter is accepted): split the record at the gap, or check \
+                 the time column and --time-unit",
+                line(k + 1),
+                rounded(step),
+                k + 1,
+                rounded(ratio),
+                rounded(median)
+            );
+        }
+    }
+    steps.retain(|s| (s - median).abs() > UNIFORM_TOLERANCE * median + 1e-12);
+    let fs = (n - 1) as f64 / (r.t_s[n - 1] - r.t_s[0]);
+    Ok(Timing {
+        fs,
+        uniform: steps.is_empty(),
+    })
+}
+
+/// The sample rate of a record from its time column ([`timing`]'s `fs`).
+///
+/// # Errors
+/// As [`timing`].
+pub fn sample_rate(file: &Path, r: &SeriesRecord) -> Result<f64, InputError> {
+    timing(file, r).map(|t| t.fs)
+}
+
+/// The fewest samples per spin cycle a record may have (the sine fits need more than 2,
+/// the Nyquist limit; 4 keeps the cycle resolved).
+pub const MIN_SAMPLES_PER_CYCLE: f64 = 4.0;
+/// A stated spin rate agrees with the data when the measured rate is within this fraction of
+/// it (or within half a periodogram bin, `0.5/T`).
+pub const SPIN_RATE_TOLERANCE: f64 = 0.05;
+
+/// Where a record's stated spin rate comes from, for messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RateSource {
+    /// `--spin-hz`.
+    Flag,
+    /// The file's `spin_hz` column, or the run sheet's.
+    Column,
+}
+
+/// A record's samples as a [`Series`]: on the uniform grid, or at the recorded instants.
+///
+/// # Errors
+/// The series' validation error.
+pub fn series_of<'a>(r: &'a SeriesRecord, timing: &Timing) -> Result<Series<'a>, ReduceError> {
+    if timing.uniform {
+        Series::with_t0(&r.output, timing.fs, r.t_s[0])
+    } else {
+        Series::with_times(&r.output, &r.t_s)
+    }
+}
+
+/// Checks a record's stated spin rate against its data and its length: the rate measured
+/// from the roll reference (the slope of the unwrapped angle) or, without one, from the
+/// samples ([`rate::rate_from_samples`]) must agree within [`SPIN_RATE_TOLERANCE`] (or
+/// `0.5/T`) unless the sine fit at the stated rate explains at least half the measured
+/// amplitude; the record must hold at least one spin cycle and [`MIN_SAMPLES_PER_CYCLE`]
+/// samples per cycle.
+///
+/// # Errors
+/// Each case, naming the file, the record's line, the stated and measured rates and the
+/// option that fixes it.
+pub fn check_spin(
+    r: &SeriesRecord,
+    series: &Series<'_>,
+    spin_hz: f64,
+    source: RateSource,
+) -> Result<(), InputError> {
+    let file = r.file.display();
+    let name = record_name(r);
+    let length = r.output.len() as f64 / series.fs();
+    let (measured, from) = match &r.roll_rad {
+        Some(roll) => (rate::rate_from_roll(&r.t_s, roll), "its roll reference"),
+        None => (
+            rate::rate_from_samples(series)
+                .filter(|m| rate::amplitude_at(series, spin_hz) < 0.5 * m.amplitude)
+                .map(|m| m.spin_hz),
+            "its samples",
+        ),
+    };
+    if let Some(f) = measured
+        && (f - spin_hz).abs() > (SPIN_RATE_TOLERANCE * spin_hz).max(0.5 / length)
+    {
+        let stated = match source {
+            RateSource::Flag => format!("--spin-hz {} is given", rounded(spin_hz)),
+            RateSource::Column => format!("spin_hz is {} Hz", rounded(spin_hz)),
+        };
+        let fix = unit_hint(f / spin_hz).unwrap_or(match source {
+            RateSource::Flag => {
+                "drop --spin-hz and give a spin_hz column, or a run sheet (--manifest) with \
+                 each record's rate"
+                    .to_owned()
+            }
+            RateSource::Column => "correct the record's spin_hz".to_owned(),
+        });
+        bail!(
+            "{file}:{}: {stated} but record {name} of {file} spins at {} Hz (from {from}); \
+             expected a rate within {}% of the data's: {fix}",
+            r.first_line,
+            rounded(f),
+            SPIN_RATE_TOLERANCE * 100.0
+        );
+    }
+    let cycles = length * spin_hz;
+    if cycles < 1.0 {
+        bail!(
+            "{file}:{}: record {name} holds {} s ({} samples at {} Hz), {} of a spin cycle at \
+             {} Hz; expected at least one whole cycle: record longer, or check --spin-hz and \
+             --time-unit",
+            r.first_line,
+            rounded(length),
+            r.output.len(),
+            rounded(series.fs()),
+            rounded(cycles),
+            rounded(spin_hz)
+        );
+    }
+    let per_cycle = series.fs() / spin_hz;
+    if per_cycle < MIN_SAMPLES_PER_CYCLE {
+        bail!(
+            "{file}:{}: record {name} has {} samples per spin cycle ({} Hz sampling, spin {} \
+             Hz); expected at least {MIN_SAMPLES_PER_CYCLE}: sample faster, or check --spin-hz \
+             and --time-unit",
+            r.first_line,
+            rounded(per_cycle),
+            rounded(series.fs()),
+            rounded(spin_hz)
+        );
+    }
+    Ok(())
+}
+
+/// The `--time-unit` a ratio of measured to stated rate near a power of 1000 points to.
+fn unit_hint(ratio: f64) -> Option<String> {
+    let near = |target: f64| (ratio / target - 1.0).abs() < 0.1;
+    let hint = if near(1e-3) {
+        "the data spin 1000× slower than stated, as when a time column in ms is read as \
+         seconds: give --time-unit ms"
+    } else if near(1e-6) {
+        "the data spin 10⁶× slower than stated, as when a time column in µs is read as \
+         seconds: give --time-unit us"
+    } else if near(1e3) {
+        "the data spin 1000× faster than stated, as when a time column in seconds is read as \
+         ms: give --time-unit s (or the unit the column is in)"
+    } else if near(1e6) {
+        "the data spin 10⁶× faster than stated, as when a time column in seconds is read as \
+         µs: give --time-unit s"
+    } else {
+        return None;
+    };
+    Some(hint.to_owned())
 }
 
 /// How messages name a record: its number, or its string id in backticks.

@@ -52,7 +52,7 @@ use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, 
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
-use crate::input::{self, InputError, SeriesRecord};
+use crate::input::{self, InputError, RateSource, SeriesRecord};
 
 /// Whether a multi-rate recording is also calibrated as one pooled set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -703,19 +703,28 @@ fn reduce_one(
     cfg: &RecordedConfig,
 ) -> Result<ReducedRecord, RecordedError> {
     let file = r.file.display().to_string();
-    let fs = input::sample_rate(&r.file, r)?;
+    let timing = input::timing(&r.file, r)?;
+    let fs = timing.fs;
     let name = input::record_name(r);
     let fail = |error: String| RecordedError::Reduce {
         at: format!(
-            "{file}:{}: record {name} ({} samples at {fs} Hz, spin {spin_hz} Hz): cannot reduce with {},{}",
+            "{file}:{}: record {name} ({} samples at {} Hz, spin {} Hz): cannot reduce with {},{}",
             r.first_line,
             r.output.len(),
+            input::rounded(fs),
+            input::rounded(spin_hz),
             cfg.level,
             cfg.amplitude
         ),
         error,
     };
-    let s = Series::with_t0(&r.output, fs, r.t_s[0]).map_err(|e| fail(e.to_string()))?;
+    let s = input::series_of(r, &timing).map_err(|e| fail(e.to_string()))?;
+    let source = if cfg.spin_hz.is_some() {
+        RateSource::Flag
+    } else {
+        RateSource::Column
+    };
+    input::check_spin(r, &s, spin_hz, source)?;
     let rcfg = ReductionConfig {
         level: cfg.level,
         amplitude: cfg.amplitude,

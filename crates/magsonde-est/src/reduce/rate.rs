@@ -1,0 +1,101 @@
+//! The spin rate a record shows: from its roll reference (the slope of the unwrapped angle)
+//! or from its samples (a periodogram peak), to check a stated rate against the data.
+//!
+//! From the samples: the mean-removed record's crossings of `±h` (hysteresis `h` = half its
+//! RMS·√2, so noise between the levels is not counted) give a coarse rate `c/(2T)`, `c` the
+//! number of crossings and `T = N/fs` the record's length; the periodogram peak within ±50 %
+//! of it ([`dft_peak_frequency`], 8× oversampled) refines it. The rate counts only if the
+//! three-parameter fit there has an amplitude above [`MIN_AMPLITUDE_SE`] standard errors
+//! (records at θm = 0° or 180° carry no spin signal and give none).
+
+use std::f64::consts::TAU;
+
+use super::{Series, dft_peak_frequency, sine_fit_3};
+
+/// The amplitude a rate measured from the samples needs, in standard errors of the fit.
+pub const MIN_AMPLITUDE_SE: f64 = 5.0;
+
+/// A spin rate measured from a record's samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredRate {
+    /// The rate (Hz).
+    pub spin_hz: f64,
+    /// The amplitude of the three-parameter fit at it.
+    pub amplitude: f64,
+}
+
+/// The spin rate the samples show (module docs); `None` when they have no significant
+/// spin-frequency component.
+pub fn rate_from_samples(series: &Series<'_>) -> Option<MeasuredRate> {
+    let y = series.samples();
+    let n = y.len();
+    if n < 8 {
+        return None;
+    }
+    let mean = y.iter().sum::<f64>() / n as f64;
+    let rms = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+    let h = 0.5 * rms * std::f64::consts::SQRT_2;
+    if h <= 0.0 {
+        return None;
+    }
+    let (mut state, mut crossings) = (0i8, 0usize);
+    for v in y {
+        let s = if v - mean > h {
+            1
+        } else if v - mean < -h {
+            -1
+        } else {
+            0
+        };
+        if s != 0 && s != state {
+            if state != 0 {
+                crossings += 1;
+            }
+            state = s;
+        }
+    }
+    let length = n as f64 / series.fs();
+    let coarse = (crossings.max(1) as f64) / (2.0 * length);
+    let coarse = coarse.min(0.45 * series.fs());
+    let f = dft_peak_frequency(series, coarse, 0.5, 8).ok()?;
+    let fit = sine_fit_3(series, f).ok()?;
+    let se = fit.se_amplitude?;
+    (fit.amplitude > MIN_AMPLITUDE_SE * se).then_some(MeasuredRate {
+        spin_hz: f,
+        amplitude: fit.amplitude,
+    })
+}
+
+/// The amplitude of the three-parameter fit at `spin_hz`, or 0 where the fit is impossible
+/// (at or above fs/2, too few samples).
+pub fn amplitude_at(series: &Series<'_>, spin_hz: f64) -> f64 {
+    sine_fit_3(series, spin_hz).map_or(0.0, |f| f.amplitude)
+}
+
+/// The spin rate of a roll reference: `|slope|/2π` of the least-squares line through the
+/// unwrapped angles (radians) against the times; `None` for fewer than 2 samples or no
+/// time span.
+pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
+    let n = times.len().min(roll_rad.len());
+    if n < 2 {
+        return None;
+    }
+    let mut unwrapped = Vec::with_capacity(n);
+    let mut prev = roll_rad[0];
+    let mut acc = roll_rad[0];
+    unwrapped.push(acc);
+    for &r in &roll_rad[1..n] {
+        let d = r - prev;
+        acc += d - TAU * (d / TAU).round();
+        prev = r;
+        unwrapped.push(acc);
+    }
+    let tm = times[..n].iter().sum::<f64>() / n as f64;
+    let rm = unwrapped.iter().sum::<f64>() / n as f64;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (t, r) in times.iter().zip(&unwrapped) {
+        sxy += (t - tm) * (r - rm);
+        sxx += (t - tm) * (t - tm);
+    }
+    (sxx > 0.0).then(|| (sxy / sxx).abs() / TAU)
+}
