@@ -21,7 +21,7 @@ use std::path::PathBuf;
 use magsonde_est::outliers::OutlierPolicy;
 use magsonde_est::rate_models::Latency;
 use magsonde_study::calibration::{CalibrateRequest, Sensor, parse_latency};
-use magsonde_study::recorded::Pooling;
+use magsonde_study::recorded::{ClippedAmplitudes, LevelChange, Pooling};
 use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
 
 use crate::console::{Console, ConsoleConfig};
@@ -120,6 +120,18 @@ pub struct CalibrateArgs {
     /// At the limit the last iterate is reported with a warning and `converged: false`.
     #[arg(long, default_value_t = 50)]
     pub max_iter: usize,
+    /// Unit of the angle column: deg or rad (converted). Without it, angles that all lie
+    /// within ±2π are refused as probably radians.
+    #[arg(long, value_name = "deg|rad")]
+    pub angle_unit: Option<String>,
+    /// A bias or Sf_avg that changes between rates (two sensors, or drift) is warned about
+    /// but does not withhold the verdict: the rates come from one sensor in one state.
+    #[arg(long)]
+    pub accept_level_change: bool,
+    /// Keep records with samples at the ADC rails in the amplitude line (by default they
+    /// are left out, and the per-rate table names them).
+    #[arg(long)]
+    pub keep_clipped: bool,
     /// Run sheet with columns file,angle_deg,spin_hz: one data file per record, paths
     /// relative to the run sheet's folder.
     #[arg(long, value_name = "RUNS.csv")]
@@ -154,6 +166,17 @@ impl CalibrateArgs {
             delimiter: self.delimiter.clone(),
             columns: self.columns.clone(),
             time_unit: self.time_unit.clone(),
+            angle_unit: self.angle_unit.clone(),
+            level_change: if self.accept_level_change {
+                LevelChange::Accept
+            } else {
+                LevelChange::Withhold
+            },
+            clipped_amplitudes: if self.keep_clipped {
+                ClippedAmplitudes::Keep
+            } else {
+                ClippedAmplitudes::LeaveOut
+            },
         }
     }
 }

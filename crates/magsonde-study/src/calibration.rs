@@ -18,7 +18,7 @@ use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, reduce_record};
 use serde::Serialize;
 
-use crate::input::{Data, InputError, RateSource, SeriesRecord, check_spin, series_of, timing};
+use crate::input::{Data, InputError, RateSource, SeriesRecord, check_spins, series_of, timing};
 use crate::recorded::{
     AdcRails, RecordedAnalysis, Warning, adc_rails_warning, input_warnings,
     orthogonal_slope_warning,
@@ -129,8 +129,7 @@ pub fn reduce_series(
     amplitude: Reduction,
 ) -> Result<Vec<ReducedRecord>, InputError> {
     let file = path.display();
-    let spin_hz_flag = spin_hz;
-    let mut out = Vec::with_capacity(series.len());
+    let mut spins = Vec::with_capacity(series.len());
     for r in series {
         let spin_hz = match (spin_hz, r.spin_hz) {
             (Some(s), _) => s,
@@ -144,16 +143,20 @@ pub fn reduce_series(
         if !(spin_hz.is_finite() && spin_hz > 0.0) {
             bail!("spin frequency {spin_hz} Hz: expected a finite number > 0");
         }
+        spins.push(spin_hz);
+    }
+    let source = if spin_hz.is_some() {
+        RateSource::Flag
+    } else {
+        RateSource::Column
+    };
+    check_spins(series, &spins, source)?;
+    let mut out = Vec::with_capacity(series.len());
+    for (r, &spin_hz) in series.iter().zip(&spins) {
         let timing = timing(path, r)?;
         let fs = timing.fs;
         let s = series_of(r, &timing)
             .map_err(|e| err!("{file}:{}: record {}: {e}", r.first_line, r.record))?;
-        let source = if spin_hz_flag.is_some() {
-            RateSource::Flag
-        } else {
-            RateSource::Column
-        };
-        check_spin(r, &s, spin_hz, source)?;
         let cfg = ReductionConfig {
             level,
             amplitude,

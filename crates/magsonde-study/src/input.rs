@@ -114,6 +114,60 @@ impl std::str::FromStr for TimeUnit {
     }
 }
 
+/// The unit of the angle column (`--angle-unit`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AngleUnit {
+    /// Degrees (magsonde's unit).
+    Deg,
+    /// Radians: converted to degrees on reading.
+    Rad,
+}
+
+impl std::str::FromStr for AngleUnit {
+    type Err = InputError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "deg" => Ok(AngleUnit::Deg),
+            "rad" => Ok(AngleUnit::Rad),
+            _ => Err(err!("angle unit `{s}`: expected deg or rad")),
+        }
+    }
+}
+
+/// Angles that look like radians: at least 3 distinct values, every |angle| within 2π and
+/// the largest above 0.5. Returns the largest |angle|.
+pub fn radians_suspected(angles_deg: &[f64]) -> Option<f64> {
+    let mut distinct = angles_deg.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let amax = angles_deg.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    (distinct.len() >= 3 && amax <= std::f64::consts::TAU + 1e-9 && amax > 0.5).then_some(amax)
+}
+
+/// Refuses angles that look like radians ([`radians_suspected`]) when the unit is not given.
+///
+/// # Errors
+/// Naming the file, the largest angle and the flag to give.
+pub fn check_angle_unit(
+    file: &str,
+    angles_deg: &[f64],
+    unit: Option<AngleUnit>,
+) -> Result<(), InputError> {
+    if unit.is_none()
+        && let Some(amax) = radians_suspected(angles_deg)
+    {
+        bail!(
+            "{file}: every angle lies within ±2π (largest |angle| {}): the angles look like \
+             radians, but magsonde reads degrees; give --angle-unit rad to convert them, or \
+             --angle-unit deg if they are degrees",
+            rounded(amax)
+        );
+    }
+    Ok(())
+}
+
 /// The columns magsonde knows, for [`ColumnMap`].
 pub const KNOWN_COLUMNS: [&str; 11] = [
     "record",
@@ -168,6 +222,9 @@ pub struct ReadConfig {
     pub columns: ColumnMap,
     /// Unit of the time column; `None`: seconds, or the unit of a `t_ms`/`t_us` column.
     pub time_unit: Option<TimeUnit>,
+    /// Unit of the angle column; `None`: degrees, and angles that look like radians are
+    /// refused by [`check_angle_unit`].
+    pub angle_unit: Option<AngleUnit>,
 }
 
 /// The delimiter of `text`: the most frequent of `,` `;` tab on its first line that is
@@ -212,12 +269,13 @@ impl Sheet {
     }
 }
 
-/// Reads the header and rows; `check` may reject the header before any row is read.
+/// Reads the header and rows; `check` may reject the header (after renames; it is also
+/// handed the file's own header line, for messages) before any row is read.
 fn read_sheet(
     file: &str,
     text: &str,
     cfg: &ReadConfig,
-    check: &dyn Fn(&[String]) -> Result<(), InputError>,
+    check: &dyn Fn(&[String], &str) -> Result<(), InputError>,
 ) -> Result<Sheet, InputError> {
     let delimiter = cfg.delimiter.unwrap_or_else(|| detect_delimiter(text));
     let mut rdr = csv::ReaderBuilder::new()
@@ -236,9 +294,10 @@ fn read_sheet(
         .iter()
         .map(str::to_owned)
         .collect();
+    let original = header.join(",");
     let time_scale = rename_columns(file, header_line, &mut header, cfg)?;
     // The checks name line 1; the header may sit below comment lines.
-    check(&header).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
+    check(&header, &original).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
         Some(rest) if header_line != 1 => err!("{file}:{header_line}:{rest}"),
         _ => e,
     })?;
@@ -271,16 +330,29 @@ fn rename_columns(
     header: &mut [String],
     cfg: &ReadConfig,
 ) -> Result<f64, InputError> {
+    let original = header.join(",");
+    let mut time_scale = cfg.time_unit.unwrap_or_default().seconds();
     for (ours, theirs) in &cfg.columns.0 {
         match header.iter().position(|h| h == theirs) {
-            Some(i) => header[i] = ours.clone(),
+            Some(i) => {
+                // `t_s=t_ms`: the file's column name says the unit, unless --time-unit does.
+                if ours == "t_s" {
+                    let unit = match theirs.as_str() {
+                        "t_ms" => Some(TimeUnit::Ms),
+                        "t_us" => Some(TimeUnit::Us),
+                        _ => None,
+                    };
+                    if let Some(u) = cfg.time_unit.or(unit) {
+                        time_scale = u.seconds();
+                    }
+                }
+                header[i] = ours.clone();
+            }
             None => bail!(
-                "{file}:{header_line}: column mapping {ours}={theirs}: the file has no column `{theirs}` (found `{}`)",
-                header.join(",")
+                "{file}:{header_line}: column mapping {ours}={theirs}: the file has no column `{theirs}` (found `{original}`)"
             ),
         }
     }
-    let mut time_scale = cfg.time_unit.unwrap_or_default().seconds();
     if !header.iter().any(|h| h == "t_s") {
         for (name, unit) in [("t_ms", TimeUnit::Ms), ("t_us", TimeUnit::Us)] {
             if let Some(i) = header.iter().position(|h| h == name) {
@@ -388,19 +460,28 @@ pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, Inp
             SERIES_COLUMNS.join(",")
         );
     }
-    let check = |header: &[String]| check_data_header(file, header);
+    let check = |header: &[String], found: &str| check_data_header(file, header, found);
     let sheet = read_sheet(file, text, cfg, &check)?;
     let is_series = SERIES_COLUMNS.iter().all(|c| sheet.col(c).is_some());
+    let rad = cfg.angle_unit == Some(AngleUnit::Rad);
     if is_series {
-        Ok(Data::Series(parse_series(path, file, &sheet)?))
+        let mut s = parse_series(path, file, &sheet)?;
+        if rad {
+            s.iter_mut().for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
+        }
+        Ok(Data::Series(s))
     } else {
-        Ok(Data::Table(parse_table(file, &sheet)?))
+        let mut t = parse_table(file, &sheet)?;
+        if rad {
+            t.iter_mut().for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
+        }
+        Ok(Data::Table(t))
     }
 }
 
 /// Rejects a header that is neither a time series nor a reduced table, naming the first
 /// missing column (of a time series if the header has a `record` column).
-fn check_data_header(file: &str, header: &[String]) -> Result<(), InputError> {
+fn check_data_header(file: &str, header: &[String], found: &str) -> Result<(), InputError> {
     let col = |name: &str| header.iter().position(|h| h == name);
     let is_series = SERIES_COLUMNS.iter().all(|c| col(c).is_some());
     if !is_series {
@@ -414,10 +495,9 @@ fn check_data_header(file: &str, header: &[String]) -> Result<(), InputError> {
         if let Some(missing) = wanted.iter().find(|c| col(c).is_none()) {
             bail!(
                 "{file}:1: missing column `{missing}`; expected a reduced table with columns `{}` \
-                 or a time series with columns `{}` (found `{}`)",
+                 or a time series with columns `{}` (found `{found}`)",
                 TABLE_COLUMNS.join(","),
-                SERIES_COLUMNS.join(","),
-                header.join(",")
+                SERIES_COLUMNS.join(",")
             );
         }
     }
@@ -611,15 +691,14 @@ pub fn parse_manifest(
             MANIFEST_COLUMNS.join(",")
         );
     }
-    let check = |header: &[String]| -> Result<(), InputError> {
+    let check = |header: &[String], found: &str| -> Result<(), InputError> {
         if let Some(missing) = MANIFEST_COLUMNS
             .iter()
             .find(|c| !header.iter().any(|h| h == *c))
         {
             bail!(
-                "{mfile}:1: missing column `{missing}`; expected a run sheet with columns `{}` (found `{}`)",
-                MANIFEST_COLUMNS.join(","),
-                header.join(",")
+                "{mfile}:1: missing column `{missing}`; expected a run sheet with columns `{}` (found `{found}`)",
+                MANIFEST_COLUMNS.join(",")
             );
         }
         Ok(())
@@ -659,7 +738,11 @@ pub fn parse_manifest(
         let mut r = parse_data_file(&path, &data, cfg)?;
         r.record = out.len() as u64;
         r.id = name;
-        r.angle_deg = angle;
+        r.angle_deg = if cfg.angle_unit == Some(AngleUnit::Rad) {
+            angle.to_degrees()
+        } else {
+            angle
+        };
         r.spin_hz = Some(spin);
         out.push(r);
     }
@@ -676,13 +759,13 @@ fn parse_data_file(path: &Path, text: &str, cfg: &ReadConfig) -> Result<SeriesRe
             "{file}: the file is empty; expected a header line `t_s,output` (and optionally `roll_deg`)"
         );
     }
-    let check = |header: &[String]| -> Result<(), InputError> {
+    let check = |header: &[String], found: &str| -> Result<(), InputError> {
         for c in ["t_s", "output"] {
             if !header.iter().any(|h| h == c) {
                 bail!(
                     "{file}:1: missing column `{c}`; expected a record file with columns `t_s,output` \
-                     (or `t_ms`, `t_us`; optionally `roll_deg` or `roll_rad`) (found `{}`)",
-                    header.join(",")
+                     (or `t_ms`, `t_us`; optionally `roll_deg` or `roll_rad`) (found `{found}`): \
+                     rename your columns with --columns, such as output=adc"
                 );
             }
         }
@@ -868,17 +951,42 @@ pub fn series_of<'a>(r: &'a SeriesRecord, timing: &Timing) -> Result<Series<'a>,
     }
 }
 
-/// Checks a record's stated spin rate against its data and its length: the rate measured
-/// from the roll reference (the slope of the unwrapped angle) or, without one, from the
-/// samples ([`rate::rate_from_samples`]) must agree within [`SPIN_RATE_TOLERANCE`] (or
-/// `0.5/T`) unless the sine fit at the stated rate explains at least half the measured
-/// amplitude; the record must hold at least one spin cycle and [`MIN_SAMPLES_PER_CYCLE`]
-/// samples per cycle.
+/// Checks every record's stated spin rate against its data ([`check_rate`]), then each
+/// record's length ([`check_length`]): a wrong rate or time unit is named before the record
+/// lengths it makes wrong.
 ///
 /// # Errors
-/// Each case, naming the file, the record's line, the stated and measured rates and the
-/// option that fixes it.
-pub fn check_spin(
+/// The first record that fails, as those functions.
+pub fn check_spins(
+    records: &[SeriesRecord],
+    spins: &[f64],
+    source: RateSource,
+) -> Result<(), InputError> {
+    let mut checked = Vec::with_capacity(records.len());
+    for (r, &f) in records.iter().zip(spins) {
+        let t = timing(&r.file, r)?;
+        let s = series_of(r, &t).map_err(|e| {
+            err!("{}:{}: record {}: {e}", r.file.display(), r.first_line, record_name(r))
+        })?;
+        check_rate(r, &s, f, source)?;
+        checked.push((t.fs, f));
+    }
+    for (r, (fs, f)) in records.iter().zip(checked) {
+        check_length(r, fs, f)?;
+    }
+    Ok(())
+}
+
+/// Checks a record's stated spin rate against its data: the rate measured from the roll
+/// reference (the slope of the unwrapped angle) or, without one, from the samples
+/// ([`rate::rate_from_samples`]) must agree within [`SPIN_RATE_TOLERANCE`] (or half a
+/// periodogram bin, `0.5/T`); from the samples, a mismatch counts only when the sine fit at
+/// the stated rate has less than half the amplitude of the fit at the measured one.
+///
+/// # Errors
+/// A mismatch, naming the file, the record's line, the stated and measured rates and the
+/// option that fixes it (`--time-unit` when the ratio is near a power of 1000).
+pub fn check_rate(
     r: &SeriesRecord,
     series: &Series<'_>,
     spin_hz: f64,
@@ -900,8 +1008,8 @@ pub fn check_spin(
         && (f - spin_hz).abs() > (SPIN_RATE_TOLERANCE * spin_hz).max(0.5 / length)
     {
         let stated = match source {
-            RateSource::Flag => format!("--spin-hz {} is given", rounded(spin_hz)),
-            RateSource::Column => format!("spin_hz is {} Hz", rounded(spin_hz)),
+            RateSource::Flag => format!("--spin-hz {spin_hz} is given"),
+            RateSource::Column => format!("spin_hz is {spin_hz} Hz"),
         };
         let fix = unit_hint(f / spin_hz).unwrap_or(match source {
             RateSource::Flag => {
@@ -919,6 +1027,18 @@ pub fn check_spin(
             SPIN_RATE_TOLERANCE * 100.0
         );
     }
+    Ok(())
+}
+
+/// Checks that a record sampled at `fs` holds at least one spin cycle at `spin_hz` and at
+/// least [`MIN_SAMPLES_PER_CYCLE`] samples per cycle.
+///
+/// # Errors
+/// Either case, naming the file, the record's line and the options to check.
+pub fn check_length(r: &SeriesRecord, fs: f64, spin_hz: f64) -> Result<(), InputError> {
+    let file = r.file.display();
+    let name = record_name(r);
+    let length = r.output.len() as f64 / fs;
     let cycles = length * spin_hz;
     if cycles < 1.0 {
         bail!(
@@ -928,12 +1048,12 @@ pub fn check_spin(
             r.first_line,
             rounded(length),
             r.output.len(),
-            rounded(series.fs()),
+            rounded(fs),
             rounded(cycles),
             rounded(spin_hz)
         );
     }
-    let per_cycle = series.fs() / spin_hz;
+    let per_cycle = fs / spin_hz;
     if per_cycle < MIN_SAMPLES_PER_CYCLE {
         bail!(
             "{file}:{}: record {name} has {} samples per spin cycle ({} Hz sampling, spin {} \
@@ -941,7 +1061,7 @@ pub fn check_spin(
              and --time-unit",
             r.first_line,
             rounded(per_cycle),
-            rounded(series.fs()),
+            rounded(fs),
             rounded(spin_hz)
         );
     }

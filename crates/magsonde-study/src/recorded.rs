@@ -106,6 +106,37 @@ pub enum RatioUncertainty {
     AsReported,
 }
 
+/// What to do with the amplitudes of records with samples at the ADC rails, whose
+/// `(max − min)/2` and sine-fit amplitude are cut short by the clipping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClippedAmplitudes {
+    /// Leave them out of the amplitude line (and so of R and the verdict), when no amplitude
+    /// outlier policy is set and at least 3 records remain (default); the per-rate table
+    /// names them.
+    #[default]
+    LeaveOut,
+    /// Keep them (`--keep-clipped`).
+    Keep,
+}
+
+/// What a bias or Sf_avg that changes between rates does to the verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LevelChange {
+    /// Withhold the verdict (`undecided`, with the reason) and warn (default).
+    #[default]
+    Withhold,
+    /// Warn only: the user confirms that the rates come from one sensor
+    /// (`--accept-level-change`).
+    Accept,
+}
+
+/// Two rates whose bias or Sf_avg differ by more than this many combined standard errors
+/// `√(se₁² + se₂²)` are a level change: two sensors in one call, or a sensor that drifted.
+/// A roll-off or a mount error changes neither (both act on the spin-frequency term only).
+pub const LEVEL_CHANGE_SE: f64 = 6.0;
+
 /// ADC rails for the clipping check.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -150,6 +181,10 @@ pub struct RecordedConfig {
     pub zero_angle_amplitudes: ZeroAngleAmplitudes,
     /// The per-rate ratio uncertainty handed to the frequency analysis.
     pub ratio_uncertainty: RatioUncertainty,
+    /// Records with samples at the ADC rails in the amplitude line.
+    pub clipped_amplitudes: ClippedAmplitudes,
+    /// A level change between rates withholds the verdict, or is accepted.
+    pub level_change: LevelChange,
     /// Robust-IRLS controls of the Huber and Tukey policies (iteration limit; whether
     /// reaching it is an error or returns the last iterate with `converged: false` and a
     /// [`WarningCode::RobustNotConverged`] warning).
@@ -177,6 +212,8 @@ impl RecordedConfig {
             rate_models: RateModelConfig::default(),
             adc_rails: AdcRails::Detect,
             zero_angle_amplitudes: ZeroAngleAmplitudes::LeaveOut,
+            clipped_amplitudes: ClippedAmplitudes::LeaveOut,
+            level_change: LevelChange::Withhold,
             ratio_uncertainty: RatioUncertainty::TEquivalent,
             robust: RobustOptions::default(),
         }
@@ -270,6 +307,8 @@ pub enum WarningCode {
     RateLeftOut,
     /// Robust IRLS stopped at its iteration limit: the estimates are the last iterate.
     RobustNotConverged,
+    /// The bias or Sf_avg changes between rates (two sensors, or drift).
+    LevelChange,
 }
 
 /// A warning, as data.
@@ -302,9 +341,12 @@ impl Expanded {
     }
 }
 
-/// One record of a rate.
+/// One record of a rate. A record is identified by its file and its record id: records of
+/// two files with the same ids are different records.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReducedRecord {
+    /// The file it came from.
+    pub file: String,
     /// Record number.
     pub record: u64,
     /// Record id as written.
@@ -342,6 +384,9 @@ pub struct RateRow {
     pub phase_lag_deg: Option<Expanded>,
 }
 
+/// Records of a rate with samples at the ADC rails, as `(file, record id)`.
+pub type ClippedRecords = Vec<(String, String)>;
+
 /// One rate's calibration (the single-rate object of the JSON contract).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RateCalibration {
@@ -349,6 +394,11 @@ pub struct RateCalibration {
     pub spin_hz: f64,
     /// The table row.
     pub row: RateRow,
+    /// Records left out of the amplitude line for samples at the ADC rails.
+    pub clipped_left_out: ClippedRecords,
+    /// Records with samples at the ADC rails that stayed in the amplitude line (kept with
+    /// [`ClippedAmplitudes::Keep`], or because too few records would remain).
+    pub clipped_kept: ClippedRecords,
     /// Per-record reductions.
     pub reductions: Vec<ReducedRecord>,
     /// The records calibrated.
@@ -368,6 +418,112 @@ pub struct RecordedAnalysis {
     pub pooled: Option<Calibration>,
     /// Warnings and notes.
     pub warnings: Vec<Warning>,
+    /// The verdict the frequency analysis gave, when it was withheld for a level change
+    /// ([`LevelChange::Withhold`]); the analysis' own verdict is then `undecided`.
+    pub withheld_verdict: Option<rate_models::Verdict>,
+}
+
+/// The warning for the largest change of the bias or of Sf_avg between two rates, if it
+/// exceeds [`LEVEL_CHANGE_SE`] combined standard errors; it names both rates and their
+/// files.
+fn level_change_warning(rates: &[RateCalibration]) -> Option<Warning> {
+    let quantities: [(&str, fn(&Calibration) -> Option<Estimate>); 2] = [
+        ("bias", |c| Some(c.bias)),
+        ("Sf_avg", |c| c.sf_average),
+    ];
+    let mut worst: Option<(f64, &str, usize, usize, Estimate, Estimate)> = None;
+    for (name, get) in quantities {
+        for i in 0..rates.len() {
+            for j in i + 1..rates.len() {
+                let (Some(a), Some(b)) = (get(&rates[i].calibration), get(&rates[j].calibration))
+                else {
+                    continue;
+                };
+                let se = a.std_error.hypot(b.std_error);
+                let z = (a.value - b.value).abs() / se;
+                if se > 0.0 && z.is_finite() && worst.as_ref().is_none_or(|w| z > w.0) {
+                    worst = Some((z, name, i, j, a, b));
+                }
+            }
+        }
+    }
+    let (z, name, i, j, a, b) = worst.filter(|w| w.0 > LEVEL_CHANGE_SE)?;
+    let files = |rc: &RateCalibration| {
+        let mut f: Vec<&str> = rc.reductions.iter().map(|r| r.file.as_str()).collect();
+        f.dedup();
+        f.join(", ")
+    };
+    let (ri, rj) = (&rates[i], &rates[j]);
+    Some(Warning {
+        code: WarningCode::LevelChange,
+        message: format!(
+            "{name} changes between rates: {} ± {} at {} Hz ({}, records {}) but {} ± {} at \
+             {} Hz ({}, records {}), {} standard errors apart (more than {LEVEL_CHANGE_SE}); a \
+             roll-off or a mount error changes neither: are these two sensors, or did the \
+             sensor drift? The verdict is withheld; if the files come from one sensor in one \
+             state, confirm with --accept-level-change",
+            input::rounded(a.value),
+            input::rounded(a.std_error),
+            input::rounded(ri.spin_hz),
+            files(ri),
+            record_list(ri),
+            input::rounded(b.value),
+            input::rounded(b.std_error),
+            input::rounded(rj.spin_hz),
+            files(rj),
+            record_list(rj),
+            input::rounded(z)
+        ),
+    })
+}
+
+/// The warning for clipped records that could not be left out of their rate's amplitude
+/// line (under [`ClippedAmplitudes::LeaveOut`]): the verdict would rest on them.
+fn clipped_kept_warning(rates: &[RateCalibration], mode: ClippedAmplitudes) -> Option<Warning> {
+    if mode == ClippedAmplitudes::Keep {
+        return None;
+    }
+    let kept: Vec<String> = rates
+        .iter()
+        .filter(|r| !r.clipped_kept.is_empty())
+        .map(|r| format!("{} Hz: {}", input::rounded(r.spin_hz), by_file(&r.clipped_kept)))
+        .collect();
+    (!kept.is_empty()).then(|| Warning {
+        code: WarningCode::AdcRails,
+        message: format!(
+            "records with samples at the ADC rails could not be left out of the amplitude \
+             line, too few records would remain ({}); the verdict is withheld: record them \
+             with more headroom, or give --keep-clipped to use them as they are",
+            kept.join("; ")
+        ),
+    })
+}
+
+/// The record ids of a rate, as `0–11` when they run consecutively, else listed.
+fn record_list(rc: &RateCalibration) -> String {
+    let ids: Vec<&str> = rc.reductions.iter().map(|r| r.id.as_str()).collect();
+    let nums: Vec<u64> = rc.reductions.iter().map(|r| r.record).collect();
+    let consecutive = nums.windows(2).all(|w| w[1] == w[0] + 1)
+        && rc.reductions.iter().all(|r| r.id == r.record.to_string());
+    match (ids.first(), ids.last()) {
+        (Some(a), Some(b)) if ids.len() > 2 && consecutive => format!("{a}–{b}"),
+        _ => ids.join(", "),
+    }
+}
+
+/// Replaces the analysis' verdict by `undecided` with the reason `why` and returns the
+/// verdict it had.
+fn withhold(f: &mut RateAnalysis, why: &str) -> rate_models::Verdict {
+    let undecided = rate_models::Verdict {
+        explanation: rate_models::Explanation::Undecided,
+        model: None,
+        reason: format!("verdict withheld: {why}"),
+        evidence: None,
+        rescaled: false,
+        lrt: None,
+    };
+    f.verdict_without_rescaling = None;
+    std::mem::replace(&mut f.verdict, undecided)
 }
 
 /// Group indices of `rates` by rate (see the module docs); groups by ascending rate, each
@@ -464,16 +620,14 @@ fn rails_warning(
     counts: &[[usize; 2]],
     rail: Option<(Option<f64>, Option<f64>)>,
 ) -> Option<Warning> {
-    let clipped: Vec<String> = counts
+    let clipped: Vec<(String, String)> = counts
         .iter()
         .zip(records)
         .filter(|(c, _)| **c != [0, 0])
         .map(|(c, r)| {
-            format!(
-                "record {} ({} low, {} high)",
-                input::record_name(r),
-                c[0],
-                c[1]
+            (
+                r.file.display().to_string(),
+                format!("{} ({} low, {} high)", input::record_name(r), c[0], c[1]),
             )
         })
         .collect();
@@ -490,9 +644,24 @@ fn rails_warning(
             show(lo),
             show(hi),
             clipped.len(),
-            clipped.join(", ")
+            by_file(&clipped)
         ),
     })
+}
+
+/// `(file, item)` pairs as `file: records a, b; file2: records c`.
+fn by_file(items: &[(String, String)]) -> String {
+    let mut out: Vec<(String, Vec<&str>)> = Vec::new();
+    for (f, item) in items {
+        match out.iter_mut().find(|(g, _)| g == f) {
+            Some((_, v)) => v.push(item),
+            None => out.push((f.clone(), vec![item])),
+        }
+    }
+    out.iter()
+        .map(|(f, v)| format!("{f} record(s) {}", v.join(", ")))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The ADC-rails check of [`analyze_recording`] on any time series (a single-rate one
@@ -509,11 +678,7 @@ pub fn adc_rails_warning(records: &[SeriesRecord], adc_rails: AdcRails) -> Optio
 pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warning> {
     let mut warnings = Vec::new();
     let angles = angles_deg;
-    let mut distinct = angles.to_vec();
-    distinct.sort_by(f64::total_cmp);
-    distinct.dedup();
-    let amax = angles.iter().fold(0.0f64, |m, a| m.max(a.abs()));
-    if distinct.len() >= 3 && amax <= TAU + 1e-9 && amax > 0.5 {
+    if let Some(amax) = input::radians_suspected(angles) {
         warnings.push(Warning {
             code: WarningCode::AnglesLookLikeRadians,
             message: format!(
@@ -587,24 +752,50 @@ fn check_config(cfg: &RecordedConfig) -> Result<(), RecordedError> {
     Ok(())
 }
 
-/// The calibration options of one set of records: the amplitude outlier policy leaves out
-/// the records at θm = 0° or 180° under [`ZeroAngleAmplitudes::LeaveOut`].
-fn records_config(records: &[CalRecord], cfg: &RecordedConfig) -> CalibrationConfig {
+/// The calibration options of one set of records (`clipped`: whether each has samples at
+/// the ADC rails), and the indices of the clipped records left out. With no amplitude
+/// outlier policy, the amplitude line leaves out the records at θm = 0° or 180° under
+/// [`ZeroAngleAmplitudes::LeaveOut`] and the clipped ones under
+/// [`ClippedAmplitudes::LeaveOut`], as long as 3 records remain.
+fn records_config(
+    records: &[CalRecord],
+    clipped: &[bool],
+    cfg: &RecordedConfig,
+) -> (CalibrationConfig, Vec<usize>) {
     let mut c = cfg.calibration.clone();
-    if cfg.zero_angle_amplitudes == ZeroAngleAmplitudes::LeaveOut
-        && c.amplitude_outliers == OutlierPolicy::None
-    {
-        let zero: Vec<usize> = records
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.angle_deg.to_radians().sin().abs() < 1e-9)
-            .map(|(i, _)| i + 1)
-            .collect();
-        if !zero.is_empty() && records.len() >= zero.len() + 3 {
-            c.amplitude_outliers = OutlierPolicy::Manual(zero);
-        }
+    if c.amplitude_outliers != OutlierPolicy::None {
+        return (c, Vec::new());
     }
-    c
+    let zero = |r: &CalRecord| {
+        cfg.zero_angle_amplitudes == ZeroAngleAmplitudes::LeaveOut
+            && r.angle_deg.to_radians().sin().abs() < 1e-9
+    };
+    let clip = |i: usize| {
+        cfg.clipped_amplitudes == ClippedAmplitudes::LeaveOut && clipped.get(i) == Some(&true)
+    };
+    let mut out: Vec<usize> = (0..records.len())
+        .filter(|&i| zero(&records[i]) || clip(i))
+        .collect();
+    // The amplitude line needs 3 records at 2 distinct |sin θm| at least.
+    let fits = |out: &[usize]| {
+        let mut s: Vec<i64> = (0..records.len())
+            .filter(|i| !out.contains(i))
+            .map(|i| (records[i].angle_deg.to_radians().sin().abs() * 1e9).round() as i64)
+            .collect();
+        s.sort_unstable();
+        let n = s.len();
+        s.dedup();
+        n >= 3 && s.len() >= 2
+    };
+    if !fits(&out) {
+        out.retain(|&i| !clip(i));
+    }
+    if out.is_empty() || !fits(&out) {
+        return (c, Vec::new());
+    }
+    let left_clipped = out.iter().copied().filter(|&i| clip(i)).collect();
+    c.amplitude_outliers = OutlierPolicy::Manual(out.iter().map(|i| i + 1).collect());
+    (c, left_clipped)
 }
 
 /// Calibrate a recording rate by rate and run the frequency analysis (module docs).
@@ -623,6 +814,12 @@ pub fn analyze_recording(
     }
     let mut warnings = Vec::new();
     let spins = spin_rates(records, cfg)?;
+    let source = if cfg.spin_hz.is_some() {
+        RateSource::Flag
+    } else {
+        RateSource::Column
+    };
+    input::check_spins(records, &spins, source)?;
     // Sanity checks on the input.
     let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
     warnings.extend(input_warnings(&angles, cfg.calibration.geometry));
@@ -633,7 +830,16 @@ pub fn analyze_recording(
         reduced.push(reduce_one(r, spin_hz, rail, cfg)?);
     }
     let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
-    warnings.extend(rails_warning(records, &counts, rail));
+    warnings.extend(rails_warning(records, &counts, rail).map(|mut w| {
+        w.message.push_str(match cfg.clipped_amplitudes {
+            ClippedAmplitudes::LeaveOut => {
+                "; they are left out of the amplitude line (and so of R and the verdict) where \
+                 3 records remain, as the per-rate table says: --keep-clipped keeps them"
+            }
+            ClippedAmplitudes::Keep => "; they are kept (--keep-clipped)",
+        });
+        w
+    }));
     // Per rate.
     let groups = group_by_rate(&spins, cfg.rate_tolerance);
     let rate_cx = RateContext {
@@ -648,13 +854,32 @@ pub fn analyze_recording(
         rates.push(calibrate_rate(g, &rate_cx, &mut warnings)?);
     }
     warnings.extend(one_rate_warning(&rates));
-    let frequency = frequency_analysis(&rates, cfg, &mut warnings)?;
+    let level = level_change_warning(&rates);
+    let mut frequency = frequency_analysis(&rates, cfg, &mut warnings)?;
     let pooled = pooled_calibration(&rates, cfg)?;
+    let mut withheld_verdict = None;
+    if let Some(w) = level {
+        if cfg.level_change == LevelChange::Withhold
+            && let Some(f) = frequency.as_mut()
+        {
+            withheld_verdict = Some(withhold(f, &w.message));
+        }
+        warnings.push(w);
+    }
+    if let Some(w) = clipped_kept_warning(&rates, cfg.clipped_amplitudes) {
+        if let Some(f) = frequency.as_mut()
+            && withheld_verdict.is_none()
+        {
+            withheld_verdict = Some(withhold(f, &w.message));
+        }
+        warnings.push(w);
+    }
     Ok(RecordedAnalysis {
         rates,
         frequency,
         pooled,
         warnings,
+        withheld_verdict,
     })
 }
 
@@ -719,12 +944,6 @@ fn reduce_one(
         error,
     };
     let s = input::series_of(r, &timing).map_err(|e| fail(e.to_string()))?;
-    let source = if cfg.spin_hz.is_some() {
-        RateSource::Flag
-    } else {
-        RateSource::Column
-    };
-    input::check_spin(r, &s, spin_hz, source)?;
     let rcfg = ReductionConfig {
         level: cfg.level,
         amplitude: cfg.amplitude,
@@ -737,6 +956,7 @@ fn reduce_one(
     };
     let at_rails = rail_counts(r, rail);
     Ok(ReducedRecord {
+        file: file.clone(),
         record: r.record,
         id: r.id.clone(),
         angle_deg: r.angle_deg,
@@ -789,7 +1009,14 @@ fn calibrate_rate(
         .iter()
         .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
         .collect();
-    let ccfg = records_config(&cal_records, cfg);
+    let clipped: Vec<bool> = recs.iter().map(|r| r.at_rails != [0, 0]).collect();
+    let (ccfg, left) = records_config(&cal_records, &clipped, cfg);
+    let name = |i: usize| (recs[i].file.clone(), recs[i].id.clone());
+    let clipped_left_out = left.iter().map(|&i| name(i)).collect();
+    let clipped_kept = (0..recs.len())
+        .filter(|&i| clipped[i] && !left.contains(&i))
+        .map(name)
+        .collect();
     let cal = calib::calibrate_with(&cal_records, &ccfg, &cfg.robust).map_err(|error| {
         RecordedError::Calibrate {
             spin_hz,
@@ -825,6 +1052,8 @@ fn calibrate_rate(
     Ok(RateCalibration {
         spin_hz,
         row,
+        clipped_left_out,
+        clipped_kept,
         reductions: recs,
         records: cal_records,
         calibration: cal,
@@ -989,8 +1218,13 @@ fn pooled_calibration(
         Pooling::PerRate => Ok(None),
         Pooling::AlsoPooled => {
             let all: Vec<CalRecord> = rates.iter().flat_map(|r| r.records.clone()).collect();
+            let clipped: Vec<bool> = rates
+                .iter()
+                .flat_map(|r| r.reductions.iter().map(|x| x.at_rails != [0, 0]))
+                .collect();
+            let (ccfg, _) = records_config(&all, &clipped, cfg);
             Ok(Some(
-                calib::calibrate_with(&all, &records_config(&all, cfg), &cfg.robust).map_err(
+                calib::calibrate_with(&all, &ccfg, &cfg.robust).map_err(
                     |error| RecordedError::CalibratePooled {
                         n: all.len(),
                         error: Box::new(error),

@@ -29,7 +29,7 @@ use magsonde_study::calibration::{
     calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data, SeriesRecord};
-use magsonde_study::recorded::analyze_recording;
+use magsonde_study::recorded::{WarningCode, analyze_recording};
 use serde::Serialize;
 
 use crate::VERSION;
@@ -175,7 +175,9 @@ pub fn calibrate(
             reader.read(p).map_err(|e| chain(&e))
         })
         .map_err(Error::input)?;
-        return recorded(&reader, monitor, job, records, &m.display().to_string());
+        let label = m.display().to_string();
+        check_angles(&label, &series_angles(&records), &read_cfg)?;
+        return recorded(&reader, monitor, job, records, &label);
     }
     if job.data.len() > 1 {
         let records = read_series(&mut reader, &job.data, &read_cfg)?;
@@ -185,6 +187,7 @@ pub fn calibrate(
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(" ");
+        check_angles(&label, &series_angles(&records), &read_cfg)?;
         return recorded(&reader, monitor, job, records, &label);
     }
     let path = job
@@ -194,12 +197,32 @@ pub fn calibrate(
     let file = path.display().to_string();
     let text = reader.read(path)?;
     let data = table::parse_with(path, &text, &read_cfg).map_err(Error::input)?;
+    let angles = match &data {
+        Data::Series(s) => series_angles(s),
+        Data::Table(t) => t.iter().map(|r| r.angle_deg).collect(),
+    };
+    check_angles(&file, &angles, &read_cfg)?;
     if req.workflow(&file, &data).map_err(Error::input)? == Workflow::Recorded
         && let Data::Series(series) = data
     {
         return recorded(&reader, monitor, job, series, &file);
     }
     one_rate(&reader, monitor, job, path, &data)
+}
+
+/// The angle of every record.
+fn series_angles(records: &[SeriesRecord]) -> Vec<f64> {
+    records.iter().map(|r| r.angle_deg).collect()
+}
+
+/// Refuses angles that look like radians unless `--angle-unit` is given.
+fn check_angles(label: &str, angles: &[f64], cfg: &table::ReadConfig) -> Result<()> {
+    table::check_angle_unit(label, angles, cfg.angle_unit).map_err(Error::input)
+}
+
+/// Whether a warning is the radians check that `--angle-unit` has answered.
+fn answered(cfg: &table::ReadConfig, code: WarningCode) -> bool {
+    cfg.angle_unit.is_some() && code == WarningCode::AnglesLookLikeRadians
 }
 
 /// An error's message with its causes, as one line.
@@ -253,7 +276,12 @@ fn one_rate(
     let cfg = req.calibration_config();
     let prepared = prepare_one_rate(path, data, req.reduce.as_deref(), req.spin_hz, &cfg)
         .map_err(Error::input)?;
-    for w in &prepared.warnings {
+    let read_cfg = req.read_config().map_err(Error::input)?;
+    for w in prepared
+        .warnings
+        .iter()
+        .filter(|w| !answered(&read_cfg, w.code))
+    {
         if w.message.starts_with(&file) {
             monitor.warning(&w.message);
         } else {
@@ -308,7 +336,12 @@ fn recorded(
     let analysis = analyze_recording(&records, &cfg)
         .map_err(|e| failed(Failure::of_recorded(&e), label, e))?;
     drop(records);
-    for w in &analysis.warnings {
+    let read_cfg = job.request.read_config().map_err(Error::input)?;
+    for w in analysis
+        .warnings
+        .iter()
+        .filter(|w| !answered(&read_cfg, w.code))
+    {
         monitor.warning(&w.message);
     }
     let mut album = Album::new();

@@ -67,8 +67,12 @@ pub fn rate_from_samples(series: &Series<'_>) -> Option<MeasuredRate> {
 }
 
 /// The amplitude of the three-parameter fit at `spin_hz`, or 0 where the fit is impossible
-/// (at or above fs/2, too few samples).
+/// (at or above fs/2, too few samples) or meaningless (the record holds less than one cycle
+/// at `spin_hz`, where the sinusoid is confounded with the offset).
 pub fn amplitude_at(series: &Series<'_>, spin_hz: f64) -> f64 {
+    if (series.len() as f64 / series.fs()) * spin_hz < 1.0 {
+        return 0.0;
+    }
     sine_fit_3(series, spin_hz).map_or(0.0, |f| f.amplitude)
 }
 

@@ -10,7 +10,9 @@ use magsonde_est::reduce::Reduction;
 
 use super::parse_reduce;
 use crate::input::{ColumnMap, Data, InputError, ReadConfig};
-use crate::recorded::{Pooling, RecordedConfig, RecordedError, group_by_rate};
+use crate::recorded::{
+    ClippedAmplitudes, LevelChange, Pooling, RecordedConfig, RecordedError, group_by_rate,
+};
 
 /// Which of the report's sensors the data come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -59,6 +61,12 @@ pub struct CalibrateRequest {
     pub columns: Option<String>,
     /// Unit of the time column.
     pub time_unit: Option<String>,
+    /// Unit of the angle column (`deg` or `rad`).
+    pub angle_unit: Option<String>,
+    /// A level change between rates warns but does not withhold the verdict.
+    pub level_change: LevelChange,
+    /// Records with samples at the ADC rails stay in the amplitude line.
+    pub clipped_amplitudes: ClippedAmplitudes,
 }
 
 /// What is wrong with a [`CalibrateRequest`] or its data.
@@ -190,10 +198,18 @@ impl CalibrateRequest {
             ),
             None => None,
         };
+        let angle_unit = match &self.angle_unit {
+            Some(u) => Some(
+                u.parse()
+                    .map_err(|e: InputError| bad(format!("--angle-unit {u}: {e}")))?,
+            ),
+            None => None,
+        };
         Ok(ReadConfig {
             delimiter,
             columns,
             time_unit,
+            angle_unit,
         })
     }
 
@@ -270,6 +286,8 @@ impl CalibrateRequest {
         cfg.rate_models.latency = self.latency;
         cfg.robust = self.robust_options();
         cfg.pooling = self.pooling;
+        cfg.level_change = self.level_change;
+        cfg.clipped_amplitudes = self.clipped_amplitudes;
         Ok(cfg)
     }
 
