@@ -41,6 +41,12 @@ pub enum SensorArg {
 
 /// Arguments of `magsonde calibrate`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Examples (from the repository's folder; a test runs each of them):
+  magsonde calibrate scenarios/data/arl-mr-524-table-2.csv --sensor inclined --outliers-average manual:3,4
+  magsonde calibrate scenarios/recorded/rolloff-10hz.csv --sensor inclined --json
+  magsonde calibrate scenarios/recorded/rolloff-2hz.csv scenarios/recorded/rolloff-5hz.csv scenarios/recorded/rolloff-10hz.csv scenarios/recorded/rolloff-20hz.csv --sensor inclined
+  magsonde calibrate --manifest crates/magsonde-study/tests/data/rec_rolloff_lab/runs.csv --columns output=adc,t_s=t_ms --sensor inclined")]
 pub struct CalibrateArgs {
     /// Reduced table (angle_deg,average,amplitude) or time series
     /// (record,angle_deg,t_s,output[,spin_hz][,roll_deg]) CSV file(s). Several files, or
@@ -72,7 +78,8 @@ pub struct CalibrateArgs {
     /// Default: sine3 (unbiased; the report's reduction is mean,p2p).
     #[arg(long)]
     pub reduce: Option<String>,
-    /// Spin frequency (Hz) of a time series without a spin_hz column.
+    /// Spin frequency (Hz) of a time series without a spin_hz column. Each record's rate is
+    /// checked against its roll reference or samples (within 5 %).
     #[arg(long)]
     pub spin_hz: Option<f64>,
     /// Confidence level of every interval.
@@ -110,7 +117,8 @@ pub struct CalibrateArgs {
     /// Field delimiter of the data files: `,`, `;` or `tab` (default: detected).
     #[arg(long)]
     pub delimiter: Option<String>,
-    /// Column renames OURS=THEIRS, such as output=adc,t_s=t_ms.
+    /// Column renames OURS=THEIRS, such as output=adc,t_s=t_ms (a t_ms or t_us column
+    /// renamed to t_s keeps its unit unless --time-unit says otherwise).
     #[arg(long)]
     pub columns: Option<String>,
     /// Unit of the time column: s, ms or us.

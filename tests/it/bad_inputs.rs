@@ -592,8 +592,9 @@ const CASES: &[Case] = &[
         &[
             "ser_nonuniform_t.csv:6",
             "record 0",
-            "not uniformly sampled",
-            "constant rate",
+            "steps by 0.0155 s at sample 4",
+            "a gap",
+            "jitter is accepted",
         ],
     ),
     c(
@@ -651,7 +652,7 @@ const CASES: &[Case] = &[
             "at least 2 samples",
         ],
     ),
-    // The report's mean over whole cycles needs 10 samples per record.
+    // A record shorter than one spin cycle.
     c(
         "ser_short_record.csv",
         &[
@@ -665,8 +666,10 @@ const CASES: &[Case] = &[
         2,
         &[
             "ser_short_record.csv:2",
-            "record 0",
-            "at least 10 samples, got 5",
+            "record 0 holds 0.0500 s (5 samples at 100 Hz)",
+            "0.500 of a spin cycle at 10.0 Hz",
+            "at least one whole cycle",
+            "--time-unit",
         ],
     ),
     c(
@@ -795,13 +798,19 @@ const CASES: &[Case] = &[
     c(
         "rec_radians.csv",
         CAL,
-        0,
+        2,
         &[
-            "warning: every angle_deg lies within ±2π",
-            "largest |angle| 4.712389",
-            "radians? magsonde reads degrees",
-            "calibration per spin rate",
+            "rec_radians.csv: every angle lies within ±2π",
+            "largest |angle| 4.71",
+            "magsonde reads degrees",
+            "give --angle-unit rad",
         ],
+    ),
+    c(
+        "rec_radians.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "rad"],
+        0,
+        &["calibration per spin rate", "Verdict: ROLLOFF"],
     ),
     c(
         "rec_ok.csv",
@@ -826,8 +835,31 @@ const CASES: &[Case] = &[
         0,
         &[
             "warning: samples at the ADC rails (0 / 255) in 9 record(s)",
-            "record 3 (14 low, 12 high)",
+            "rec_clipped.csv record(s) 1 (0 low, 8 high), 2 (3 low, 12 high), 3 (14 low, 12 high)",
             "clipped records bias",
+            "warning: records with samples at the ADC rails could not be left out",
+            "4.00 Hz: rec_clipped.csv record(s) 1, 2, 3, 4, 6, 7",
+            "--keep-clipped",
+            "Verdict: UNDECIDED",
+            "verdict withheld",
+        ],
+    ),
+    c(
+        "rec_clipped.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--keep-clipped"],
+        0,
+        &["they are kept (--keep-clipped)", "Verdict: ROLLOFF"],
+    ),
+    c(
+        "rec_clipped_some.csv",
+        CAL,
+        0,
+        &[
+            "warning: samples at the ADC rails (- / 255) in 4 record(s): rec_clipped_some.csv record(s) 2",
+            "left out of the amplitude line (and so of R and the verdict)",
+            "4.0000 Hz: record(s) left out of the amplitude line (samples at the ADC rails): \
+             rec_clipped_some.csv 2, rec_clipped_some.csv 3, rec_clipped_some.csv 9, rec_clipped_some.csv 10",
+            "Verdict: ROLLOFF",
         ],
     ),
     c(
@@ -844,12 +876,30 @@ const CASES: &[Case] = &[
     c(
         "tab_radians.csv",
         CAL_JSON,
-        0,
+        2,
         &[
-            "warning: tab_radians.csv: every angle_deg lies within ±2π",
+            "tab_radians.csv: every angle lies within ±2π",
             "magsonde reads degrees",
-            "\"angles_look_like_radians\"",
+            "--angle-unit rad",
         ],
+    ),
+    c(
+        "tab_radians.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "rad", "--json"],
+        0,
+        &["\"angle_deg\": 45.0"],
+    ),
+    c(
+        "tab_radians.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "deg"],
+        0,
+        &["Scale factors"],
+    ),
+    c(
+        "tab_radians.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "grad"],
+        2,
+        &["--angle-unit grad", "expected deg or rad"],
     ),
     c(
         "tab_crlf.csv",
@@ -879,7 +929,7 @@ const CASES: &[Case] = &[
         0,
         &[
             "warning: ser_clipped.csv: samples at the ADC rails (0 / 255) in 6 record(s)",
-            "record 3 (14 low, 12 high)",
+            "ser_clipped.csv record(s) 1 (0 low, 8 high), 2 (3 low, 12 high), 3 (14 low, 12 high)",
         ],
     ),
     c(
@@ -1036,7 +1086,7 @@ const CASES: &[Case] = &[
         &[
             "lab_comment_header.csv:3",
             "missing column `output`",
-            "found `record,angle_deg,spin_hz,t_s,adc`",
+            "found `record,angle_deg,spin_hz,t_ms,adc`",
         ],
     ),
     c(
@@ -1062,9 +1112,8 @@ const CASES: &[Case] = &[
         2,
         &[
             "ser_duplicated_sample.csv:92",
-            "record 2",
-            "step 0 s at sample 10",
-            "expected samples at a constant rate",
+            "record 2: time 0.0900 s is repeated (the same as on line 91)",
+            "remove the duplicated row",
         ],
     ),
     c(
@@ -1073,10 +1122,9 @@ const CASES: &[Case] = &[
         2,
         &[
             "ser_dropped_sample.csv:141",
-            "record 3",
-            "not uniformly sampled",
-            "at sample 19",
-            "expected samples at a constant rate",
+            "record 3: t_s steps by 0.0200 s at sample 19, 2.00 median steps of 0.0100 s",
+            "a gap (a dropped sample or a pause)",
+            "split the record at the gap",
         ],
     ),
     // --- Inputs that cannot be right (issue 21) ---
@@ -1101,6 +1149,141 @@ const CASES: &[Case] = &[
         ],
         2,
         &["--latency fre: expected `free` or a latency in seconds"],
+    ),
+    // --- Stated rates and time units against the data (issue 21 item 4) ---
+    c(
+        "rec_rates_nospin.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--spin-hz", "10"],
+        2,
+        &[
+            "rec_rates_nospin.csv:302: --spin-hz 10 is given but record 1 of rec_rates_nospin.csv \
+             spins at 2.03 Hz (from its samples)",
+            "within 5%",
+            "drop --spin-hz and give a spin_hz column, or a run sheet (--manifest)",
+        ],
+    ),
+    c(
+        "rec_rates_nospin_roll.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--spin-hz", "10"],
+        2,
+        &[
+            "rec_rates_nospin_roll.csv:2: --spin-hz 10 is given but record 0 of \
+             rec_rates_nospin_roll.csv spins at 2.00 Hz (from its roll reference)",
+            "drop --spin-hz",
+        ],
+    ),
+    c(
+        "ser_ok.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--time-unit", "ms"],
+        2,
+        &[
+            "ser_ok.csv:42: spin_hz is 10 Hz but record 1 of ser_ok.csv spins at 9911 Hz \
+             (from its samples)",
+            "1000× faster than stated",
+            "--time-unit s",
+        ],
+    ),
+    c(
+        "ser_t_in_ms.csv",
+        CAL,
+        2,
+        &[
+            "ser_t_in_ms.csv:62: spin_hz is 10 Hz but record 1 of ser_t_in_ms.csv spins at 0.0",
+            "a time column in ms is read as seconds: give --time-unit ms",
+        ],
+    ),
+    c(
+        "ser_t_in_ms.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--time-unit", "ms"],
+        0,
+        &["Scale factors"],
+    ),
+    // The help's example of a lab file's column names: t_ms keeps its unit.
+    c(
+        "ser_lab_t_ms.csv",
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--columns",
+            "output=adc,t_s=t_ms",
+        ],
+        0,
+        &["Scale factors"],
+    ),
+    c(
+        "ser_undersampled.csv",
+        CAL,
+        2,
+        &[
+            "ser_undersampled.csv:2: record 0 has 3.00 samples per spin cycle (30.0 Hz \
+             sampling, spin 10.0 Hz)",
+            "at least 4",
+            "--time-unit",
+        ],
+    ),
+    // --- Real timestamps (item 6) ---
+    c("ser_jitter.csv", CAL, 0, &["Scale factors"]),
+    c("ser_quantized_t.csv", CAL, 0, &["Scale factors"]),
+    c(
+        "ser_jitter.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        0,
+        &["Scale factors"],
+    ),
+    c(
+        "ser_quantized_t.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        0,
+        &["Scale factors"],
+    ),
+    c("ser_offgrid_t.csv", CAL, 0, &["Scale factors"]),
+    c(
+        "ser_offgrid_t.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        2,
+        &[
+            "ser_offgrid_t.csv:62: record 2",
+            "mean needs samples on a uniform grid, but sample 10 lies 0.00400 s from it",
+            "use a sine fit (sine3)",
+        ],
+    ),
+    c(
+        "ser_time_backwards.csv",
+        CAL,
+        2,
+        &[
+            "ser_time_backwards.csv:47: record 1: time runs backwards, from 0.140 s to 0.0500 s",
+            "give each run its own record id",
+        ],
+    ),
+    // --- Records of several files, suspicious levels (items 4, 5) ---
+    // Record ids 0–15 in both files: 16 distinct records per rate.
+    c(
+        "rec_repeat_a.csv",
+        &["calibrate", "rec_sensor_a.csv", "{f}", "--sensor", "inclined", "--json"],
+        0,
+        &["\"n\": 16", "\"file\": \"rec_repeat_a.csv\"", "\"file\": \"rec_sensor_a.csv\""],
+    ),
+    c(
+        "rec_sensor_a.csv",
+        &["calibrate", "{f}", "rec_sensor_b.csv", "--sensor", "inclined"],
+        0,
+        &[
+            "warning: bias changes between rates: 128 ± 0.0155 at 4.00 Hz (rec_sensor_a.csv, \
+             records 0–7) but 100.0 ± 0.0298 at 6.00 Hz (rec_sensor_b.csv, records 0–7)",
+            "are these two sensors, or did the sensor drift?",
+            "--accept-level-change",
+            "Verdict: UNDECIDED",
+            "verdict withheld: bias changes",
+        ],
+    ),
+    c(
+        "rec_sensor_b.csv",
+        &["calibrate", "rec_sensor_a.csv", "{f}", "--sensor", "inclined", "--accept-level-change"],
+        0,
+        &["warning: bias changes between rates", "Verdict: ROLLOFF"],
     ),
 ];
 

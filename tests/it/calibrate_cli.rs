@@ -420,3 +420,96 @@ fn plots_writes_figures_1_to_3_for_each_line() {
         }
     }
 }
+
+/// The commands of `magsonde calibrate --help`'s examples and of docs/guide.md's calibrate
+/// examples whose files ship with the repository, each as its arguments after `magsonde`
+/// (a `*` in a file name expanded, `--plots DIR` pointed at `out`).
+fn example_commands(out: &Path) -> Vec<(String, Vec<String>)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let help = super::common::magsonde()
+        .args(["calibrate", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8(help.stdout).unwrap();
+    let mut commands: Vec<String> = help
+        .lines()
+        .map(str::trim)
+        .filter_map(|l| l.strip_prefix("magsonde "))
+        .map(str::to_owned)
+        .collect();
+    assert!(commands.len() >= 4, "the help has {} examples", commands.len());
+    let guide = std::fs::read_to_string(root.join("docs/guide.md")).unwrap();
+    let mut joined = String::new();
+    for line in guide.lines() {
+        joined.push_str(line.trim_end_matches('\\').trim_end());
+        if line.ends_with('\\') {
+            joined.push(' ');
+        } else {
+            if let Some(rest) = joined.trim().strip_prefix("cargo run --release -- ")
+                && rest.starts_with("calibrate ")
+            {
+                commands.push(rest.to_owned());
+            }
+            joined.clear();
+        }
+    }
+    let mut runs = Vec::new();
+    for c in commands {
+        let mut args = Vec::new();
+        let mut words = c.split_whitespace();
+        while let Some(w) = words.next() {
+            if w == "--plots" {
+                words.next();
+                args.push(w.to_owned());
+                args.push(out.join(format!("ex{}", runs.len())).display().to_string());
+            } else if let Some((dir, pat)) = w.rsplit_once('/')
+                && let Some((pre, post)) = pat.split_once('*')
+            {
+                let mut names: Vec<String> = std::fs::read_dir(root.join(dir))
+                    .map(|d| {
+                        d.filter_map(|e| e.ok())
+                            .map(|e| e.file_name().to_string_lossy().into_owned())
+                            .filter(|n| n.starts_with(pre) && n.ends_with(post))
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                names.sort();
+                args.extend(names.into_iter().map(|n| format!("{dir}/{n}")));
+            } else {
+                args.push(w.to_owned());
+            }
+        }
+        // Only the examples whose input files ship with the repository.
+        let ships = args
+            .iter()
+            .filter(|a| a.ends_with(".csv"))
+            .all(|a| root.join(a).exists());
+        if ships {
+            runs.push((c, args));
+        }
+    }
+    runs
+}
+
+#[test]
+fn every_calibrate_example_of_the_help_and_the_guide_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = example_commands(tmp.path());
+    assert!(runs.len() >= 8, "{} examples", runs.len());
+    let mut failures = Vec::new();
+    for (text, args) in &runs {
+        let out = super::common::magsonde()
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        if out.status.code() != Some(0) {
+            failures.push(format!(
+                "`{text}`: exit {:?}: {}",
+                out.status.code(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

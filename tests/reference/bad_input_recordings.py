@@ -91,6 +91,14 @@ def main():
         t = [math.floor(k / 300.0 * 1000.0) / 1000.0 for k in range(90)]
         rows += record_rows(rng, rec, ang, 10.0, t, fc=1e9)
     write(f"{out}/ser_quantized_t.csv", "record,angle_deg,spin_hz,t_s,output", rows)
+    # 100 Hz with one late sample in record 2 (4 ms late: 0.4 of a step off the grid).
+    rows = []
+    for rec, ang in enumerate(ANGLES[:4]):
+        t = uniform(100.0, 30)
+        if rec == 2:
+            t[10] += 0.004
+        rows += record_rows(rng, rec, ang, 10.0, t, fc=1e9)
+    write(f"{out}/ser_offgrid_t.csv", "record,angle_deg,spin_hz,t_s,output", rows)
     # Time running backwards in record 1 (two runs appended under one id).
     rows = []
     for rec, ang in enumerate(ANGLES[:4]):

@@ -204,9 +204,11 @@ pub enum ReduceError {
     },
     /// `mean` or `rms` on recorded instants too far from a uniform grid.
     #[error(
-        "{reduction} needs samples on a uniform grid, but sample {index} lies {deviation_s:.3e} s \
-         from it (more than {GRID_TOLERANCE} of the step {step_s:.3e} s); use a sine fit \
-         (sine3), which uses the recorded times"
+        "{reduction} needs samples on a uniform grid, but sample {index} lies {} s from it \
+         (more than {GRID_TOLERANCE} of the step {} s); use a sine fit (sine3), which uses \
+         the recorded times",
+        rounded(*.deviation_s),
+        rounded(*.step_s)
     )]
     NotOnGrid {
         /// The reduction.
@@ -235,6 +237,20 @@ pub(crate) fn validate_frequency(freq_hz: f64, fs: f64) -> Result<(), ReduceErro
     } else {
         Err(ReduceError::InvalidFrequency { freq_hz, nyquist })
     }
+}
+
+/// A number for messages, rounded to 3 significant digits: `0.00102`, `2.00`, `1000`,
+/// `3.55e-7` (never `0.0010199999999999999`).
+pub fn rounded(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if !(-4..6).contains(&e) {
+        return format!("{x:.2e}");
+    }
+    let decimals = (2 - e).max(0) as usize;
+    format!("{x:.decimals$}")
 }
 
 /// The largest distance of a recorded instant from the uniform grid `t₀ + n/fs` at which the

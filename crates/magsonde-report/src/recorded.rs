@@ -2,7 +2,10 @@
 //! experiment ([`magsonde_study::recorded::RecordedAnalysis`]): the per-rate magnitude and
 //! phase table (ISO 16063-11 style, U with k = 2), every frequency model with its
 //! parameters, χ², dof, lack-of-fit p, AICc and BIC, the test, the verdict with its reason
-//! and evidence, and the rate to record next. (The warnings go to stderr.)
+//! and evidence, and the rate to record next; the records left out of the amplitude line
+//! for samples at the ADC rails. A verdict withheld for a suspicious input reads
+//! `undecided` with the reason (the JSON keeps the withheld one). (The warnings go to
+//! stderr.)
 
 use std::fmt::Write as _;
 
@@ -157,9 +160,26 @@ pub fn text_section(name: &str, a: &RecordedAnalysis) -> String {
         );
     }
     let _ = writeln!(s, "U: expanded uncertainty, k = 2");
+    for r in &a.rates {
+        for (list, what) in [
+            (&r.clipped_left_out, "left out of the amplitude line (samples at the ADC rails)"),
+            (&r.clipped_kept, "at the ADC rails but kept in the amplitude line"),
+        ] {
+            if !list.is_empty() {
+                let names: Vec<String> = list.iter().map(|(f, id)| format!("{f} {id}")).collect();
+                let _ = writeln!(
+                    s,
+                    "{} Hz: record(s) {what}: {}",
+                    num(r.spin_hz, 4),
+                    names.join(", ")
+                );
+            }
+        }
+    }
     if let Some(f) = &a.frequency {
         frequency(&mut s, f);
     }
+
     if let Some(p) = &a.pooled {
         let _ = writeln!(s, "\n{RULE}\nPooled over every rate (--pool)\n{RULE}");
         let _ = writeln!(

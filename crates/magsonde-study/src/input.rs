@@ -810,19 +810,7 @@ fn csv_kind(e: &csv::Error, delimiter: u8) -> String {
     }
 }
 
-/// A number for messages, rounded to 3 significant digits: `0.00102`, `2.00`, `1000`,
-/// `3.55e-7` (never `0.0010199999999999999`).
-pub fn rounded(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let e = x.abs().log10().floor() as i32;
-    if !(-4..6).contains(&e) {
-        return format!("{x:.2e}");
-    }
-    let decimals = (2 - e).max(0) as usize;
-    format!("{x:.decimals$}")
-}
+pub use magsonde_est::reduce::rounded;
 
 /// A step in a record's time column at most this many median steps long is jitter or the
 /// logger's time resolution; a longer one is a gap (a dropped sample, a pause).
