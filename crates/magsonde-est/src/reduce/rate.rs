@@ -4,13 +4,14 @@
 //! From the samples: the mean-removed record's crossings of `±h` (hysteresis `h` = half its
 //! RMS·√2, so noise between the levels is not counted) give a coarse rate `c/(2T)`, `c` the
 //! number of crossings and `T = N/fs` the record's length; the periodogram peak within ±50 %
-//! of it ([`dft_peak_frequency`], 8× oversampled) refines it. The rate counts only if the
+//! of it ([`dft_peak_frequency`], 8× oversampled) refines it, and the four-parameter sine
+//! fit started there ([`sine_fit_4`]) refines it again. The rate counts only if the
 //! three-parameter fit there has an amplitude above [`MIN_AMPLITUDE_SE`] standard errors
 //! (records at θm = 0° or 180° carry no spin signal and give none).
 
 use std::f64::consts::TAU;
 
-use super::{Series, dft_peak_frequency, sine_fit_3};
+use super::{FrequencyStart, Series, SineFit4Config, dft_peak_frequency, sine_fit_3, sine_fit_4};
 
 /// The amplitude a rate measured from the samples needs, in standard errors of the fit.
 pub const MIN_AMPLITUDE_SE: f64 = 5.0;
@@ -58,6 +59,12 @@ pub fn rate_from_samples(series: &Series<'_>) -> Option<MeasuredRate> {
     let coarse = (crossings.max(1) as f64) / (2.0 * length);
     let coarse = coarse.min(0.45 * series.fs());
     let f = dft_peak_frequency(series, coarse, 0.5, 8).ok()?;
+    // The four-parameter fit from the peak refines it (keep the peak if it fails).
+    let nominal = SineFit4Config {
+        start: FrequencyStart::Nominal,
+        ..SineFit4Config::default()
+    };
+    let f = sine_fit_4(series, f, &nominal).map_or(f, |s| s.frequency_hz);
     let fit = sine_fit_3(series, f).ok()?;
     let se = fit.se_amplitude?;
     (fit.amplitude > MIN_AMPLITUDE_SE * se).then_some(MeasuredRate {

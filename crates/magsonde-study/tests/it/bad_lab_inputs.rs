@@ -53,14 +53,14 @@ fn every_bad_lab_file_names_file_line_and_expectation() {
             &plain,
             &[
                 "lab_dropped_sample.csv:6:",
-                "not uniformly sampled",
-                "constant rate",
+                "t_s steps by 0.0200 s",
+                "a gap",
             ],
         ),
         (
             "lab_duplicated_sample.csv",
             &plain,
-            &["lab_duplicated_sample.csv:4:", "step 0 s"],
+            &["lab_duplicated_sample.csv:4:", "is repeated (the same as on line 3)"],
         ),
         (
             "lab_two_roll_columns.csv",

@@ -41,7 +41,7 @@ fn a_dropped_sample_is_reported_at_its_own_line() {
     let e = sample_rate(Path::new("lab.csv"), &s[0]).unwrap_err();
     assert!(
         e.message
-            .starts_with("lab.csv:5: record 0: t_s is not uniformly sampled"),
+            .starts_with("lab.csv:5: record 0: t_s steps by 0.0200 s at sample 3"),
         "{}",
         e.message
     );
@@ -297,4 +297,54 @@ fn header_errors_name_the_header_line_below_comments() {
         "{}",
         e.message
     );
+}
+
+#[test]
+fn message_numbers_are_rounded_to_three_digits() {
+    use magsonde_study::input::rounded;
+    assert_eq!(rounded(0.0010199999999999999), "0.00102");
+    assert_eq!(rounded(2.0), "2.00");
+    assert_eq!(rounded(1000.4), "1000");
+    assert_eq!(rounded(-12.345), "-12.3");
+    assert_eq!(rounded(3.55e-7), "3.55e-7");
+    assert_eq!(rounded(0.0), "0");
+}
+
+/// A one-record time series `84 + 20 sin(2π f t)` sampled at `fs` for `n` samples, with a
+/// spin_hz column saying `stated`.
+fn one_record(f: f64, stated: f64, fs: f64, n: usize) -> String {
+    let mut text = String::from("record,angle_deg,spin_hz,t_s,output\n");
+    for k in 0..n {
+        let t = k as f64 / fs;
+        let y = 84.0 + 20.0 * (std::f64::consts::TAU * f * t).sin() + 0.1 * ((k * 7919) % 13) as f64;
+        text.push_str(&format!("0,45,{stated},{t},{y}\n"));
+    }
+    text
+}
+
+#[test]
+fn a_stated_rate_is_checked_against_the_samples() {
+    use magsonde_est::reduce::Series;
+    use magsonde_study::input::{RateSource, check_length, check_rate, timing};
+    let check = |f: f64, stated: f64| {
+        let s = series(&one_record(f, stated, 200.0, 300), &ReadConfig::default()).unwrap();
+        let t = timing(Path::new("lab.csv"), &s[0]).unwrap();
+        let ser = Series::with_t0(&s[0].output, t.fs, 0.0).unwrap();
+        check_rate(&s[0], &ser, stated, RateSource::Column)
+    };
+    // Within 5 %: accepted; 2 vs 10 Hz and 10 vs 10.6 Hz: refused, naming both rates.
+    assert!(check(10.0, 10.0).is_ok());
+    assert!(check(10.0, 10.3).is_ok());
+    let e = check(2.0, 10.0).unwrap_err().message;
+    assert!(e.contains("spin_hz is 10 Hz but record 0 of lab.csv spins at 2.00 Hz"), "{e}");
+    assert!(e.contains("correct the record's spin_hz"), "{e}");
+    let e = check(10.0, 10.6).unwrap_err().message;
+    assert!(e.contains("spins at 10.0 Hz (from its samples)"), "{e}");
+    // Shorter than a cycle, too few samples per cycle.
+    let s = series(&one_record(10.0, 10.0, 200.0, 15), &ReadConfig::default()).unwrap();
+    let e = check_length(&s[0], 200.0, 10.0).unwrap_err().message;
+    assert!(e.contains("less") || e.contains("of a spin cycle"), "{e}");
+    assert!(check_length(&s[0], 200.0, 20.0).is_ok());
+    let e = check_length(&s[0], 30.0, 10.0).unwrap_err().message;
+    assert!(e.contains("3.00 samples per spin cycle"), "{e}");
 }

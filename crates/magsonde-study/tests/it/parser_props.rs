@@ -76,6 +76,7 @@ fn config() -> impl Strategy<Value = ReadConfig> {
         delimiter,
         time_unit,
         columns: c.parse::<ColumnMap>().unwrap_or_default(),
+        angle_unit: None,
     })
 }
 

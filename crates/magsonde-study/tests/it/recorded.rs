@@ -296,10 +296,30 @@ fn samples_at_the_adc_rails_are_counted_per_record() {
         .unwrap();
     assert!(
         w.message
-            .contains(&format!("record 3 (0 low, {n_clip} high)")),
+            .contains(&format!("rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)")),
         "{}",
         w.message
     );
+    // Record 3 leaves its rate's amplitude line (the table names it); kept, it moves R.
+    let rate = a
+        .rates
+        .iter()
+        .find(|r| r.reductions.iter().any(|x| x.record == 3))
+        .unwrap();
+    assert_eq!(
+        rate.clipped_left_out,
+        vec![("rec_rolloff.csv".to_owned(), "3".to_owned())]
+    );
+    let keep = RecordedConfig {
+        clipped_amplitudes: ClippedAmplitudes::Keep,
+        ..cfg()
+    };
+    let k = analyze_recording(&recs, &keep).unwrap();
+    let kr = k.rates.iter().find(|r| r.spin_hz == rate.spin_hz).unwrap();
+    assert!(kr.clipped_left_out.is_empty());
+    assert_eq!(kr.clipped_kept.len(), 1);
+    let (r_out, r_keep) = (rate.row.ratio.unwrap().value, kr.row.ratio.unwrap().value);
+    assert!((r_out - r_keep).abs() > 1e-4, "{r_out} {r_keep}");
     let off = RecordedConfig {
         adc_rails: AdcRails::Off,
         ..cfg()
@@ -365,4 +385,72 @@ fn a_known_roll_offset_fixes_the_phase_offset() {
         .unwrap();
     assert!(p.fixed);
     assert!((p.estimate.unwrap() - 7.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
+    // The same recording with the records of the fastest rate shifted by 5 counts: the
+    // bias changes between rates (a second sensor), which no roll-off does.
+    let mut recs = series("rec_rolloff.csv", ROLLOFF);
+    let top = recs
+        .iter()
+        .map(|r| r.spin_hz.unwrap())
+        .fold(0.0f64, f64::max);
+    for r in recs.iter_mut().filter(|r| r.spin_hz.unwrap() > 0.9 * top) {
+        r.output.iter_mut().for_each(|v| *v += 5.0);
+    }
+    let a = analyze_recording(&recs, &cfg()).unwrap();
+    let w = a
+        .warnings
+        .iter()
+        .find(|w| w.code == WarningCode::LevelChange)
+        .expect("a level-change warning");
+    assert!(w.message.starts_with("bias changes between rates"), "{}", w.message);
+    assert!(w.message.contains("rec_rolloff.csv"), "{}", w.message);
+    assert!(w.message.contains("--accept-level-change"), "{}", w.message);
+    let f = a.frequency.as_ref().unwrap();
+    assert_eq!(f.verdict.explanation, Explanation::Undecided);
+    assert!(f.verdict.reason.starts_with("verdict withheld: bias changes"));
+    let withheld = a.withheld_verdict.as_ref().unwrap();
+    assert_eq!(withheld.explanation, Explanation::Rolloff);
+    // Accepted: the warning stays, the verdict is given.
+    let accept = RecordedConfig {
+        level_change: LevelChange::Accept,
+        ..cfg()
+    };
+    let b = analyze_recording(&recs, &accept).unwrap();
+    assert!(b.warnings.iter().any(|w| w.code == WarningCode::LevelChange));
+    assert!(b.withheld_verdict.is_none());
+    assert_eq!(
+        b.frequency.unwrap().verdict.explanation,
+        Explanation::Rolloff
+    );
+    // The recording as written has no level change.
+    let clean = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &cfg()).unwrap();
+    assert!(!clean.warnings.iter().any(|w| w.code == WarningCode::LevelChange));
+    assert!(clean.withheld_verdict.is_none());
+}
+
+#[test]
+fn records_of_two_files_with_the_same_ids_stay_distinct() {
+    let a = series("a.csv", ROLLOFF);
+    let mut b = series("b.csv", ROLLOFF);
+    // The second file: the same sensor, other noise (one count off in every 7th sample).
+    for r in &mut b {
+        for (k, v) in r.output.iter_mut().enumerate() {
+            if k % 7 == 0 {
+                *v += 1.0;
+            }
+        }
+    }
+    let n = a.len();
+    let both: Vec<_> = a.into_iter().chain(b).collect();
+    let x = analyze_recording(&both, &cfg()).unwrap();
+    let total: usize = x.rates.iter().map(|r| r.row.n).sum();
+    assert_eq!(total, 2 * n);
+    for r in &x.rates {
+        let files: std::collections::BTreeSet<&str> =
+            r.reductions.iter().map(|x| x.file.as_str()).collect();
+        assert_eq!(files.len(), 2, "{files:?}");
+    }
 }

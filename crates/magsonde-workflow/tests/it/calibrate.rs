@@ -8,7 +8,7 @@ use magsonde_est::rate_models::Latency;
 use magsonde_mc::scenario::Scenario;
 use magsonde_plot::Format;
 use magsonde_study::calibration::{CalibrateRequest, Sensor};
-use magsonde_study::recorded::Pooling;
+use magsonde_study::recorded::{ClippedAmplitudes, LevelChange, Pooling};
 use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
 use magsonde_workflow::simulate::{SimulateJob, simulate};
 use magsonde_workflow::{ErrorKind, MemoryStore, Silent};
@@ -36,6 +36,9 @@ fn request() -> CalibrateRequest {
         delimiter: None,
         columns: None,
         time_unit: None,
+        angle_unit: None,
+        level_change: LevelChange::Withhold,
+        clipped_amplitudes: ClippedAmplitudes::LeaveOut,
     }
 }
 
