@@ -808,7 +808,14 @@ const CASES: &[Case] = &[
     ),
     c(
         "rec_radians.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "rad"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--angle-unit",
+            "rad",
+        ],
         0,
         &["calibration per spin rate", "Verdict: ROLLOFF"],
     ),
@@ -885,19 +892,41 @@ const CASES: &[Case] = &[
     ),
     c(
         "tab_radians.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "rad", "--json"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--angle-unit",
+            "rad",
+            "--json",
+        ],
         0,
         &["\"angle_deg\": 45.0"],
     ),
     c(
         "tab_radians.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "deg"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--angle-unit",
+            "deg",
+        ],
         0,
         &["Scale factors"],
     ),
     c(
         "tab_radians.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--angle-unit", "grad"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--angle-unit",
+            "grad",
+        ],
         2,
         &["--angle-unit grad", "expected deg or rad"],
     ),
@@ -1153,18 +1182,32 @@ const CASES: &[Case] = &[
     // --- Stated rates and time units against the data (issue 21 item 4) ---
     c(
         "rec_rates_nospin.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--spin-hz", "10"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--spin-hz",
+            "10",
+        ],
         2,
         &[
             "rec_rates_nospin.csv:302: --spin-hz 10 is given but record 1 of rec_rates_nospin.csv \
-             spins at 2.03 Hz (from its samples)",
+             spins at 2.00 Hz (from its samples)",
             "within 5%",
             "drop --spin-hz and give a spin_hz column, or a run sheet (--manifest)",
         ],
     ),
     c(
         "rec_rates_nospin_roll.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--spin-hz", "10"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--spin-hz",
+            "10",
+        ],
         2,
         &[
             "rec_rates_nospin_roll.csv:2: --spin-hz 10 is given but record 0 of \
@@ -1174,10 +1217,17 @@ const CASES: &[Case] = &[
     ),
     c(
         "ser_ok.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--time-unit", "ms"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--time-unit",
+            "ms",
+        ],
         2,
         &[
-            "ser_ok.csv:42: spin_hz is 10 Hz but record 1 of ser_ok.csv spins at 9911 Hz \
+            "ser_ok.csv:42: spin_hz is 10 Hz but record 1 of ser_ok.csv spins at 10011 Hz \
              (from its samples)",
             "1000× faster than stated",
             "--time-unit s",
@@ -1194,7 +1244,14 @@ const CASES: &[Case] = &[
     ),
     c(
         "ser_t_in_ms.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--time-unit", "ms"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--time-unit",
+            "ms",
+        ],
         0,
         &["Scale factors"],
     ),
@@ -1228,20 +1285,41 @@ const CASES: &[Case] = &[
     c("ser_quantized_t.csv", CAL, 0, &["Scale factors"]),
     c(
         "ser_jitter.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--reduce",
+            "mean,p2p",
+        ],
         0,
         &["Scale factors"],
     ),
     c(
         "ser_quantized_t.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--reduce",
+            "mean,p2p",
+        ],
         0,
         &["Scale factors"],
     ),
     c("ser_offgrid_t.csv", CAL, 0, &["Scale factors"]),
     c(
         "ser_offgrid_t.csv",
-        &["calibrate", "{f}", "--sensor", "inclined", "--reduce", "mean,p2p"],
+        &[
+            "calibrate",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--reduce",
+            "mean,p2p",
+        ],
         2,
         &[
             "ser_offgrid_t.csv:62: record 2",
@@ -1262,13 +1340,30 @@ const CASES: &[Case] = &[
     // Record ids 0–15 in both files: 16 distinct records per rate.
     c(
         "rec_repeat_a.csv",
-        &["calibrate", "rec_sensor_a.csv", "{f}", "--sensor", "inclined", "--json"],
+        &[
+            "calibrate",
+            "rec_sensor_a.csv",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--json",
+        ],
         0,
-        &["\"n\": 16", "\"file\": \"rec_repeat_a.csv\"", "\"file\": \"rec_sensor_a.csv\""],
+        &[
+            "\"n\": 16",
+            "\"file\": \"rec_repeat_a.csv\"",
+            "\"file\": \"rec_sensor_a.csv\"",
+        ],
     ),
     c(
         "rec_sensor_a.csv",
-        &["calibrate", "{f}", "rec_sensor_b.csv", "--sensor", "inclined"],
+        &[
+            "calibrate",
+            "{f}",
+            "rec_sensor_b.csv",
+            "--sensor",
+            "inclined",
+        ],
         0,
         &[
             "warning: bias changes between rates: 128 ± 0.0155 at 4.00 Hz (rec_sensor_a.csv, \
@@ -1281,7 +1376,14 @@ const CASES: &[Case] = &[
     ),
     c(
         "rec_sensor_b.csv",
-        &["calibrate", "rec_sensor_a.csv", "{f}", "--sensor", "inclined", "--accept-level-change"],
+        &[
+            "calibrate",
+            "rec_sensor_a.csv",
+            "{f}",
+            "--sensor",
+            "inclined",
+            "--accept-level-change",
+        ],
         0,
         &["warning: bias changes between rates", "Verdict: ROLLOFF"],
     ),

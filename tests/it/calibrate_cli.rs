@@ -437,7 +437,11 @@ fn example_commands(out: &Path) -> Vec<(String, Vec<String>)> {
         .filter_map(|l| l.strip_prefix("magsonde "))
         .map(str::to_owned)
         .collect();
-    assert!(commands.len() >= 4, "the help has {} examples", commands.len());
+    assert!(
+        commands.len() >= 4,
+        "the help has {} examples",
+        commands.len()
+    );
     let guide = std::fs::read_to_string(root.join("docs/guide.md")).unwrap();
     let mut joined = String::new();
     for line in guide.lines() {

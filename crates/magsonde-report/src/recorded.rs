@@ -162,8 +162,14 @@ pub fn text_section(name: &str, a: &RecordedAnalysis) -> String {
     let _ = writeln!(s, "U: expanded uncertainty, k = 2");
     for r in &a.rates {
         for (list, what) in [
-            (&r.clipped_left_out, "left out of the amplitude line (samples at the ADC rails)"),
-            (&r.clipped_kept, "at the ADC rails but kept in the amplitude line"),
+            (
+                &r.clipped_left_out,
+                "left out of the amplitude line (samples at the ADC rails)",
+            ),
+            (
+                &r.clipped_kept,
+                "at the ADC rails but kept in the amplitude line",
+            ),
         ] {
             if !list.is_empty() {
                 let names: Vec<String> = list.iter().map(|(f, id)| format!("{f} {id}")).collect();

@@ -163,6 +163,7 @@ pub fn reduce_series(
             ..ReductionConfig::new(spin_hz)
         };
         let reduction = reduce_record(&s, &cfg).map_err(|e| {
+            let e = crate::recorded::with_hint(&e);
             err!(
                 "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {level},{amplitude}: {e}",
                 r.first_line,

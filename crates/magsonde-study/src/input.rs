@@ -269,13 +269,16 @@ impl Sheet {
     }
 }
 
+/// A check of a header (after renames) that is also handed the file's own header line.
+type HeaderCheck<'a> = dyn Fn(&[String], &str) -> Result<(), InputError> + 'a;
+
 /// Reads the header and rows; `check` may reject the header (after renames; it is also
 /// handed the file's own header line, for messages) before any row is read.
 fn read_sheet(
     file: &str,
     text: &str,
     cfg: &ReadConfig,
-    check: &dyn Fn(&[String], &str) -> Result<(), InputError>,
+    check: &HeaderCheck<'_>,
 ) -> Result<Sheet, InputError> {
     let delimiter = cfg.delimiter.unwrap_or_else(|| detect_delimiter(text));
     let mut rdr = csv::ReaderBuilder::new()
@@ -467,13 +470,15 @@ pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, Inp
     if is_series {
         let mut s = parse_series(path, file, &sheet)?;
         if rad {
-            s.iter_mut().for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
+            s.iter_mut()
+                .for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
         }
         Ok(Data::Series(s))
     } else {
         let mut t = parse_table(file, &sheet)?;
         if rad {
-            t.iter_mut().for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
+            t.iter_mut()
+                .for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
         }
         Ok(Data::Table(t))
     }
@@ -954,7 +959,12 @@ pub fn check_spins(
     for (r, &f) in records.iter().zip(spins) {
         let t = timing(&r.file, r)?;
         let s = series_of(r, &t).map_err(|e| {
-            err!("{}:{}: record {}: {e}", r.file.display(), r.first_line, record_name(r))
+            err!(
+                "{}:{}: record {}: {e}",
+                r.file.display(),
+                r.first_line,
+                record_name(r)
+            )
         })?;
         check_rate(r, &s, f, source)?;
         checked.push((t.fs, f));

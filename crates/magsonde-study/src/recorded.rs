@@ -48,7 +48,9 @@ use magsonde_est::ols::{self, FitConfig};
 use magsonde_est::outliers::{OutlierPolicy, RobustOptions};
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
 use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
-use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, Series, reduce_record};
+use magsonde_est::reduce::{
+    RecordReduction, ReduceError, Reduction, ReductionConfig, Series, reduce_record,
+};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
@@ -423,14 +425,15 @@ pub struct RecordedAnalysis {
     pub withheld_verdict: Option<rate_models::Verdict>,
 }
 
+/// A quantity of a rate's calibration.
+type Getter = fn(&Calibration) -> Option<Estimate>;
+
 /// The warning for the largest change of the bias or of Sf_avg between two rates, if it
 /// exceeds [`LEVEL_CHANGE_SE`] combined standard errors; it names both rates and their
 /// files.
 fn level_change_warning(rates: &[RateCalibration]) -> Option<Warning> {
-    let quantities: [(&str, fn(&Calibration) -> Option<Estimate>); 2] = [
-        ("bias", |c| Some(c.bias)),
-        ("Sf_avg", |c| c.sf_average),
-    ];
+    let quantities: [(&str, Getter); 2] =
+        [("bias", |c| Some(c.bias)), ("Sf_avg", |c| c.sf_average)];
     let mut worst: Option<(f64, &str, usize, usize, Estimate, Estimate)> = None;
     for (name, get) in quantities {
         for i in 0..rates.len() {
@@ -486,7 +489,13 @@ fn clipped_kept_warning(rates: &[RateCalibration], mode: ClippedAmplitudes) -> O
     let kept: Vec<String> = rates
         .iter()
         .filter(|r| !r.clipped_kept.is_empty())
-        .map(|r| format!("{} Hz: {}", input::rounded(r.spin_hz), by_file(&r.clipped_kept)))
+        .map(|r| {
+            format!(
+                "{} Hz: {}",
+                input::rounded(r.spin_hz),
+                by_file(&r.clipped_kept)
+            )
+        })
         .collect();
     (!kept.is_empty()).then(|| Warning {
         code: WarningCode::AdcRails,
@@ -949,7 +958,7 @@ fn reduce_one(
         amplitude: cfg.amplitude,
         ..ReductionConfig::new(spin_hz)
     };
-    let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(e.to_string()))?;
+    let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(with_hint(&e)))?;
     let phase = match &r.roll_rad {
         Some(roll) => significant_phase(&s, roll, spin_hz, r.angle_deg),
         None => None,
@@ -967,6 +976,17 @@ fn reduce_one(
         phase,
         at_rails,
     })
+}
+
+/// A reduction error's message, with the options to check when it is about the spin or
+/// sample rate.
+pub fn with_hint(e: &ReduceError) -> String {
+    match e {
+        ReduceError::InvalidFrequency { .. } | ReduceError::TooFewSamples { .. } => {
+            format!("{e}; check --spin-hz (or the spin_hz column) and --time-unit")
+        }
+        _ => e.to_string(),
+    }
 }
 
 /// The lag of a series behind its roll reference, if its fitted amplitude is significant
@@ -1224,12 +1244,12 @@ fn pooled_calibration(
                 .collect();
             let (ccfg, _) = records_config(&all, &clipped, cfg);
             Ok(Some(
-                calib::calibrate_with(&all, &ccfg, &cfg.robust).map_err(
-                    |error| RecordedError::CalibratePooled {
+                calib::calibrate_with(&all, &ccfg, &cfg.robust).map_err(|error| {
+                    RecordedError::CalibratePooled {
                         n: all.len(),
                         error: Box::new(error),
-                    },
-                )?,
+                    }
+                })?,
             ))
         }
     }

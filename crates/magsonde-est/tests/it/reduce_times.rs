@@ -77,7 +77,7 @@ fn mean_accepts_small_jitter_and_refuses_instants_off_the_grid() {
         ),
         "{e:?}"
     );
-    assert!(GRID_TOLERANCE < 0.4);
+    const { assert!(GRID_TOLERANCE < 0.4) };
     assert!(e.to_string().contains("sine3"), "{e}");
 }
 

@@ -60,7 +60,10 @@ fn every_bad_lab_file_names_file_line_and_expectation() {
         (
             "lab_duplicated_sample.csv",
             &plain,
-            &["lab_duplicated_sample.csv:4:", "is repeated (the same as on line 3)"],
+            &[
+                "lab_duplicated_sample.csv:4:",
+                "is repeated (the same as on line 3)",
+            ],
         ),
         (
             "lab_two_roll_columns.csv",

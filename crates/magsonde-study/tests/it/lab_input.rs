@@ -316,7 +316,8 @@ fn one_record(f: f64, stated: f64, fs: f64, n: usize) -> String {
     let mut text = String::from("record,angle_deg,spin_hz,t_s,output\n");
     for k in 0..n {
         let t = k as f64 / fs;
-        let y = 84.0 + 20.0 * (std::f64::consts::TAU * f * t).sin() + 0.1 * ((k * 7919) % 13) as f64;
+        let y =
+            84.0 + 20.0 * (std::f64::consts::TAU * f * t).sin() + 0.1 * ((k * 7919) % 13) as f64;
         text.push_str(&format!("0,45,{stated},{t},{y}\n"));
     }
     text
@@ -336,7 +337,10 @@ fn a_stated_rate_is_checked_against_the_samples() {
     assert!(check(10.0, 10.0).is_ok());
     assert!(check(10.0, 10.3).is_ok());
     let e = check(2.0, 10.0).unwrap_err().message;
-    assert!(e.contains("spin_hz is 10 Hz but record 0 of lab.csv spins at 2.00 Hz"), "{e}");
+    assert!(
+        e.contains("spin_hz is 10 Hz but record 0 of lab.csv spins at 2.00 Hz"),
+        "{e}"
+    );
     assert!(e.contains("correct the record's spin_hz"), "{e}");
     let e = check(10.0, 10.6).unwrap_err().message;
     assert!(e.contains("spins at 10.0 Hz (from its samples)"), "{e}");

@@ -295,8 +295,9 @@ fn samples_at_the_adc_rails_are_counted_per_record() {
         .find(|w| w.code == WarningCode::AdcRails)
         .unwrap();
     assert!(
-        w.message
-            .contains(&format!("rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)")),
+        w.message.contains(&format!(
+            "rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)"
+        )),
         "{}",
         w.message
     );
@@ -405,12 +406,20 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         .iter()
         .find(|w| w.code == WarningCode::LevelChange)
         .expect("a level-change warning");
-    assert!(w.message.starts_with("bias changes between rates"), "{}", w.message);
+    assert!(
+        w.message.starts_with("bias changes between rates"),
+        "{}",
+        w.message
+    );
     assert!(w.message.contains("rec_rolloff.csv"), "{}", w.message);
     assert!(w.message.contains("--accept-level-change"), "{}", w.message);
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
-    assert!(f.verdict.reason.starts_with("verdict withheld: bias changes"));
+    assert!(
+        f.verdict
+            .reason
+            .starts_with("verdict withheld: bias changes")
+    );
     let withheld = a.withheld_verdict.as_ref().unwrap();
     assert_eq!(withheld.explanation, Explanation::Rolloff);
     // Accepted: the warning stays, the verdict is given.
@@ -419,7 +428,11 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         ..cfg()
     };
     let b = analyze_recording(&recs, &accept).unwrap();
-    assert!(b.warnings.iter().any(|w| w.code == WarningCode::LevelChange));
+    assert!(
+        b.warnings
+            .iter()
+            .any(|w| w.code == WarningCode::LevelChange)
+    );
     assert!(b.withheld_verdict.is_none());
     assert_eq!(
         b.frequency.unwrap().verdict.explanation,
@@ -427,7 +440,12 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
     );
     // The recording as written has no level change.
     let clean = analyze_recording(&series("rec_rolloff.csv", ROLLOFF), &cfg()).unwrap();
-    assert!(!clean.warnings.iter().any(|w| w.code == WarningCode::LevelChange));
+    assert!(
+        !clean
+            .warnings
+            .iter()
+            .any(|w| w.code == WarningCode::LevelChange)
+    );
     assert!(clean.withheld_verdict.is_none());
 }
 
