@@ -36,6 +36,7 @@ pub fn read_config(data: &[u8]) -> Option<(magsonde_study::input::ReadConfig, &s
             Some(TimeUnit::Us),
         ][usize::from(u % 4)],
         columns: spec.parse().unwrap_or_default(),
+        angle_unit: None,
     };
     Some((cfg, text))
 }
