@@ -1387,6 +1387,18 @@ const CASES: &[Case] = &[
         0,
         &["warning: bias changes between rates", "Verdict: ROLLOFF"],
     ),
+    c(
+        "rec_roll_deg_as_rad.csv",
+        CAL,
+        2,
+        &[
+            "rec_roll_deg_as_rad.csv:2: spin_hz is 3.99337 Hz but record 0 of \
+             rec_roll_deg_as_rad.csv spins at",
+            "(from its roll reference)",
+            "once degrees and radians are swapped",
+            "--columns",
+        ],
+    ),
 ];
 
 fn corpus() -> PathBuf {

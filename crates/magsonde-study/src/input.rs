@@ -15,6 +15,7 @@
 //! with one data file per record, the caller handing over each file's text.
 
 use std::collections::BTreeMap;
+use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
@@ -439,7 +440,7 @@ fn roll_column(file: &str, sheet: &Sheet) -> Result<Option<(&'static str, f64)>,
             "{file}:{}: both `roll_deg` and `roll_rad` columns; expected one roll reference column",
             sheet.header_line
         ),
-        (Some(_), None) => Ok(Some(("roll_deg", std::f64::consts::PI / 180.0))),
+        (Some(_), None) => Ok(Some(("roll_deg", PI / 180.0))),
         (None, Some(_)) => Ok(Some(("roll_rad", 1.0))),
         (None, None) => Ok(None),
     }
@@ -1009,7 +1010,26 @@ pub fn check_rate(
             RateSource::Flag => format!("--spin-hz {spin_hz} is given"),
             RateSource::Column => format!("spin_hz is {spin_hz} Hz"),
         };
-        let fix = unit_hint(f / spin_hz).unwrap_or(match source {
+        // Degrees read as radians (or the reverse) alias the unwrapping: test the rescaled
+        // reference itself.
+        let roll_unit = r.roll_rad.as_ref().is_some_and(|roll| {
+            [PI / 180.0, 180.0 / PI].iter().any(|k| {
+                let scaled: Vec<f64> = roll.iter().map(|v| v * k).collect();
+                rate::rate_from_roll(&r.t_s, &scaled)
+                    .is_some_and(|g| (g - spin_hz).abs() <= SPIN_RATE_TOLERANCE * spin_hz)
+            })
+        });
+        let fix = if roll_unit {
+            Some(
+                "the roll reference turns at the stated rate once degrees and radians are \
+                 swapped: is the column `roll_deg` or `roll_rad`? rename it with --columns \
+                 (such as roll_deg=roll_rad)"
+                    .to_owned(),
+            )
+        } else {
+            unit_hint(f / spin_hz)
+        };
+        let fix = fix.unwrap_or(match source {
             RateSource::Flag => {
                 "drop --spin-hz and give a spin_hz column, or a run sheet (--manifest) with \
                  each record's rate"

@@ -29,7 +29,7 @@ use magsonde_study::calibration::{
     calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data, SeriesRecord};
-use magsonde_study::recorded::{WarningCode, analyze_recording};
+use magsonde_study::recorded::{RecordedError, WarningCode, analyze_recording};
 use serde::Serialize;
 
 use crate::VERSION;
@@ -333,8 +333,11 @@ fn recorded(
     label: &str,
 ) -> Result<CalibrateOutcome> {
     let cfg = job.request.recorded_config().map_err(Error::input)?;
-    let analysis = analyze_recording(&records, &cfg)
-        .map_err(|e| failed(Failure::of_recorded(&e), label, e))?;
+    let analysis = analyze_recording(&records, &cfg).map_err(|e| match e {
+        // Bad input names its own file and line.
+        RecordedError::Input(ie) => Error::input(ie),
+        e => failed(Failure::of_recorded(&e), label, e),
+    })?;
     drop(records);
     let read_cfg = job.request.read_config().map_err(Error::input)?;
     for w in analysis
