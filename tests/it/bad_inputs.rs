@@ -959,6 +959,8 @@ const CASES: &[Case] = &[
         &[
             "warning: ser_clipped.csv: samples at the ADC rails (0 / 255) in 6 record(s)",
             "ser_clipped.csv record(s) 1 (0 low, 8 high), 2 (3 low, 12 high), 3 (14 low, 12 high)",
+            "warning: ser_clipped.csv: the records with samples at the ADC rails stay in the \
+             amplitude line: too few records would remain",
         ],
     ),
     c(
@@ -1397,6 +1399,25 @@ const CASES: &[Case] = &[
             "(from its roll reference)",
             "once degrees and radians are swapped",
             "--columns",
+        ],
+    ),
+    c(
+        "ser_clipped_some.csv",
+        CAL,
+        0,
+        &[
+            "warning: ser_clipped_some.csv: observation(s) 3, 4, 10, 11 have samples at the ADC \
+             rails and are left out of the amplitude line",
+            "outlier policy: manual:3,4,10,11",
+        ],
+    ),
+    c(
+        "ser_clipped_some.csv",
+        &["calibrate", "{f}", "--sensor", "inclined", "--keep-clipped"],
+        0,
+        &[
+            "samples at the ADC rails (- / 255) in 4 record(s)",
+            "Scale factors",
         ],
     ),
 ];

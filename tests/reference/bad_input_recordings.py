@@ -123,6 +123,10 @@ def main():
         ms.append(",".join(c))
     write(f"{out}/ser_t_in_ms.csv", "record,angle_deg,spin_hz,t_s,output", ms)
     write(f"{out}/ser_lab_t_ms.csv", "record,angle_deg,spin_hz,t_ms,adc", ms)
+    # The same at one rate (4 Hz).
+    write(f"{out}/ser_clipped_some.csv", "record,angle_deg,spin_hz,t_s,output",
+          multi_rate(rng, [4], True, False, angles=list(range(0, 360, 30)), bias=180.0,
+                     clip=(0, 255)))
 
 
 if __name__ == "__main__":

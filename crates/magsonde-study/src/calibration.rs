@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use crate::input::{Data, InputError, RateSource, SeriesRecord, check_spins, series_of, timing};
 use crate::recorded::{
-    AdcRails, RecordedAnalysis, Warning, adc_rails_warning, input_warnings,
+    AdcRails, RecordedAnalysis, Warning, adc_rails_warning, clipped_records, input_warnings,
     orthogonal_slope_warning,
 };
 
@@ -199,6 +199,8 @@ pub struct PreparedData {
     pub methods: Option<(Reduction, Reduction)>,
     /// The sanity checks of a recorded experiment, at one rate.
     pub warnings: Vec<Warning>,
+    /// Time series only: whether each record has samples at the ADC rails.
+    pub clipped: Vec<bool>,
 }
 
 /// Prepare the data read from `path` for calibration with `cfg`: reduce a
@@ -233,8 +235,10 @@ pub fn prepare_one_rate(
     check_records(&file, &records)?;
     let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
     let mut warnings = input_warnings(&angles, cfg.geometry);
+    let mut clipped = Vec::new();
     if let Data::Series(series) = data {
         warnings.extend(adc_rails_warning(series, AdcRails::Detect));
+        clipped = clipped_records(series, AdcRails::Detect);
     }
     if cfg.geometry == SensorGeometry::Orthogonal {
         warnings.extend(orthogonal_slope_warning(&records, &cfg.fit, 0.05, &file));
@@ -244,6 +248,7 @@ pub fn prepare_one_rate(
         reductions,
         methods,
         warnings,
+        clipped,
     })
 }
 

@@ -673,6 +673,33 @@ fn by_file(items: &[(String, String)]) -> String {
         .join("; ")
 }
 
+/// Whether each record has samples at the rails of `adc_rails`.
+pub fn clipped_records(records: &[SeriesRecord], adc_rails: AdcRails) -> Vec<bool> {
+    let rail = rails(records, adc_rails);
+    records
+        .iter()
+        .map(|r| rail_counts(r, rail) != [0, 0])
+        .collect()
+}
+
+/// The amplitude-line policy of a one-rate calibration under `mode`: with no amplitude
+/// outlier policy, the clipped records are left out (`Manual`, 1-based) when 3 records at 2
+/// distinct |sin θm| remain. Returns the configuration and the 0-based indices left out.
+pub fn leave_out_clipped(
+    records: &[CalRecord],
+    clipped: &[bool],
+    calibration: &CalibrationConfig,
+    mode: ClippedAmplitudes,
+) -> (CalibrationConfig, Vec<usize>) {
+    let cfg = RecordedConfig {
+        calibration: calibration.clone(),
+        zero_angle_amplitudes: ZeroAngleAmplitudes::Keep,
+        clipped_amplitudes: mode,
+        ..RecordedConfig::new(calibration.geometry)
+    };
+    records_config(records, clipped, &cfg)
+}
+
 /// The ADC-rails check of [`analyze_recording`] on any time series (a single-rate one
 /// too): samples at the rails of `adc_rails`, with the counts per record.
 pub fn adc_rails_warning(records: &[SeriesRecord], adc_rails: AdcRails) -> Option<Warning> {

@@ -29,7 +29,9 @@ use magsonde_study::calibration::{
     calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data, SeriesRecord};
-use magsonde_study::recorded::{RecordedError, WarningCode, analyze_recording};
+use magsonde_study::recorded::{
+    ClippedAmplitudes, RecordedError, WarningCode, analyze_recording, leave_out_clipped,
+};
 use serde::Serialize;
 
 use crate::VERSION;
@@ -287,6 +289,30 @@ fn one_rate(
         } else {
             monitor.warning(&format!("{file}: {}", w.message));
         }
+    }
+    let (cfg, left) = leave_out_clipped(
+        &prepared.records,
+        &prepared.clipped,
+        &cfg,
+        req.clipped_amplitudes,
+    );
+    if !left.is_empty() {
+        let obs: Vec<String> = left.iter().map(|i| (i + 1).to_string()).collect();
+        monitor.warning(&format!(
+            "{file}: observation(s) {} have samples at the ADC rails and are left out of the \
+             amplitude line (manual:{} in the outlier audit); --keep-clipped keeps them",
+            obs.join(", "),
+            obs.join(",")
+        ));
+    }
+    if left.is_empty()
+        && req.clipped_amplitudes == ClippedAmplitudes::LeaveOut
+        && prepared.clipped.contains(&true)
+    {
+        monitor.warning(&format!(
+            "{file}: the records with samples at the ADC rails stay in the amplitude line: too \
+             few records would remain without them; record them with more headroom"
+        ));
     }
     let result = calibrate_one_rate(&prepared, &cfg, &req.robust_options())
         .map_err(|e| failed(Failure::of(&e), &file, e))?;
