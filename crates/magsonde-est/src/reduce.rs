@@ -245,7 +245,11 @@ pub fn rounded(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
-    let e = x.abs().log10().floor() as i32;
+    let mut e = x.abs().log10().floor() as i32;
+    // 0.009999 rounds to 0.0100, not 0.01000.
+    if (x.abs() / 10f64.powi(e - 2)).round() >= 1000.0 {
+        e += 1;
+    }
     if !(-4..6).contains(&e) {
         return format!("{x:.2e}");
     }

@@ -308,6 +308,8 @@ fn message_numbers_are_rounded_to_three_digits() {
     assert_eq!(rounded(-12.345), "-12.3");
     assert_eq!(rounded(3.55e-7), "3.55e-7");
     assert_eq!(rounded(0.0), "0");
+    assert_eq!(rounded(0.009999999), "0.0100");
+    assert_eq!(rounded(99.96), "100");
 }
 
 /// A one-record time series `84 + 20 sin(2π f t)` sampled at `fs` for `n` samples, with a
