@@ -523,14 +523,15 @@ fn record_list(rc: &RateCalibration) -> String {
 /// Replaces the analysis' verdict by `undecided` with the reason `why` and returns the
 /// verdict it had.
 fn withhold(f: &mut RateAnalysis, why: &str) -> rate_models::Verdict {
-    let undecided = rate_models::Verdict {
-        explanation: rate_models::Explanation::Undecided,
-        model: None,
-        reason: format!("verdict withheld: {why}"),
-        evidence: None,
-        rescaled: false,
-        lrt: None,
-    };
+    // Built from the verdict it replaces (its fields are public), so that a field the
+    // frequency analysis adds keeps a value.
+    let mut undecided = f.verdict.clone();
+    undecided.explanation = rate_models::Explanation::Undecided;
+    undecided.model = None;
+    undecided.reason = format!("verdict withheld: {why}");
+    undecided.evidence = None;
+    undecided.rescaled = false;
+    undecided.lrt = None;
     f.verdict_without_rescaling = None;
     std::mem::replace(&mut f.verdict, undecided)
 }
