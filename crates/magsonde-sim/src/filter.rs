@@ -35,6 +35,17 @@
 //!   form `y[m] = a·y[m−1] + (1 − a)·u[m]`, `a = exp(−2π fc T)`; first-order
 //!   filters only.
 //!
+//! - [`Discretization::Analog`] — no recursion. The deterministic input of a record
+//!   at a constant spin rate is `u(t) = a₀ + r t + a_s sin θs(t) + a_c cos θs(t)`; an
+//!   analog filter with unit DC gain maps it, in steady state, exactly to
+//!   `y(t) = a₀ + r (t − τ₀) + |H| [a_s sin(θs + ∠H) + a_c cos(θs + ∠H)]`, with
+//!   `H = H(j2πf)` at the spin rate and `τ₀` the group delay at DC
+//!   ([`Bandwidth::dc_group_delay_s`]). The simulator evaluates `y` at each sampling
+//!   instant (the jittered one, with clock jitter: an analog output read by a jittery
+//!   ADC). It needs what makes the closed form exact: a constant spin rate, no
+//!   random walk and no noise before the filter (the simulator refuses the rest).
+//!   The record's response is then `H(j2πf)` itself: no hold delay, no warping.
+//!
 //! The discrete transfer function is `H(z) = Cd (zI − Ad)⁻¹ Bd + Dd`, evaluated by
 //! [`DiscreteFilter::response`] at `z = e^{j2πf T}`. Because the simulator reads
 //! every k-th internal output, the steady-state response of the *decimated* record
@@ -219,6 +230,25 @@ impl Bandwidth {
     }
 }
 
+impl Bandwidth {
+    /// Group delay at DC, `τ₀ = −d arg H(jω)/dω` at `ω = 0` (seconds): the sum over the
+    /// sections of `1/ωc` (first order) and `2ζ/ωc` (second order). A ramp `r·t` leaves an
+    /// analog filter with unit DC gain, in steady state, as `r·(t − τ₀)`.
+    pub fn dc_group_delay_s(&self) -> f64 {
+        let Some(fc) = self.cutoff_hz() else {
+            return 0.0;
+        };
+        let w = 2.0 * std::f64::consts::PI * fc;
+        self.sections(w)
+            .iter()
+            .map(|sec| match *sec {
+                Section::First(w) => 1.0 / w,
+                Section::Second(w, z) => 2.0 * z / w,
+            })
+            .sum()
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 enum Section {
     First(f64),
@@ -248,6 +278,11 @@ pub enum Discretization {
     Bilinear,
     /// `y[m] = a y[m−1] + (1 − a) u[m]`, `a = exp(−2π fc T)` — first order only.
     MatchedFirstOrder,
+    /// No recursion: the analog filter's exact steady-state output at the sampling
+    /// instants, for the deterministic input of a record at a constant spin rate
+    /// (the module docs' *Analog output*). What an analog sensor read by an ADC
+    /// outputs.
+    Analog,
 }
 
 /// Initial filter state of a record.
@@ -334,6 +369,11 @@ impl DiscreteFilter {
         let Some(fc) = bandwidth.cutoff_hz() else {
             return Ok(f);
         };
+        if discretization == Discretization::Analog {
+            // Applied in closed form by the simulator: no states to run.
+            f.order = 0;
+            return Ok(f);
+        }
         let t = 1.0 / fs_internal_hz;
         let nyq = fs_internal_hz / 2.0;
         let w = 2.0 * std::f64::consts::PI * fc;
@@ -355,6 +395,8 @@ impl DiscreteFilter {
             Discretization::MatchedFirstOrder => f.discretize_matched(w, t)?,
             Discretization::Exact => f.discretize_exact(w, t),
             Discretization::Bilinear => f.discretize_bilinear(w, t)?,
+            // Returned above: nothing to discretize.
+            Discretization::Analog => {}
         }
         f.set_unit_dc_state()?;
         Ok(f)
@@ -490,7 +532,8 @@ impl DiscreteFilter {
         self.fs_internal_hz
     }
 
-    /// Number of states.
+    /// Number of states of the recursion (0 for [`Discretization::Analog`], whose
+    /// response is applied in closed form).
     pub fn order(&self) -> usize {
         self.order
     }
@@ -513,8 +556,13 @@ impl DiscreteFilter {
 
     /// Discrete response `H(e^{j2πf/fs_internal})` of the recursion — the exact
     /// steady-state gain and phase of the simulated (and decimated) output
-    /// relative to the input sampled on the internal grid.
+    /// relative to the input sampled on the internal grid. For
+    /// [`Discretization::Analog`] the analog response `H(j2πf)`, which is then
+    /// the record's.
     pub fn response(&self, freq_hz: f64) -> FrequencyResponse {
+        if self.discretization == Discretization::Analog {
+            return self.analog_response(freq_hz);
+        }
         let n = self.order;
         if n == 0 {
             return FrequencyResponse::from_c64(C64::ONE);

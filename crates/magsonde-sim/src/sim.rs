@@ -81,7 +81,8 @@ use crate::adc::{Adc, floor_fast};
 use crate::cpu::{Avx2, CpuPath};
 use crate::error::{SimError, SimWarning, finite};
 use crate::filter::{
-    DiscreteFilter, FilterRunner, FrequencyResponse, Pass, SsLanes, Step, check_freq,
+    DiscreteFilter, Discretization, FilterRunner, FrequencyResponse, Pass, SsLanes, Step,
+    check_freq,
 };
 use crate::geometry::cos_sin_deg;
 use crate::noise::NoisePlacement;
@@ -223,6 +224,31 @@ struct Plan {
     sigma_after: f64,
     jitter: f64,
     rw_step: f64,
+    /// The analog filter's output coefficients ([`Discretization::Analog`]).
+    analog: Option<AnalogOut>,
+}
+
+/// The steady-state output `a_dc + drift·t + a_s sin θs + a_c cos θs` of the analog
+/// filter for the plan's input (the filter module's *Analog output*).
+#[derive(Debug, Clone, Copy)]
+struct AnalogOut {
+    a_dc: f64,
+    a_s: f64,
+    a_c: f64,
+}
+
+impl AnalogOut {
+    /// The filter `h` (its response at the spin rate and its DC group delay `tau0`)
+    /// applied to the input coefficients of `p`.
+    fn of(p: &Plan, h: FrequencyResponse, tau0: f64) -> Self {
+        let (sin_h, cos_h) = h.phase_rad.sin_cos();
+        // a_s sin(θ + φ) + a_c cos(θ + φ) = sin θ (a_s cos φ − a_c sin φ) + cos θ (a_c cos φ + a_s sin φ)
+        AnalogOut {
+            a_dc: p.a_dc - p.drift * tau0,
+            a_s: h.gain * (p.a_s * cos_h - p.a_c * sin_h),
+            a_c: h.gain * (p.a_c * cos_h + p.a_s * sin_h),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -296,6 +322,31 @@ impl Source for PhasorSource<'_> {
         let v = self.p.a_dc + self.p.drift * t + self.pc * self.cos_t[j] + self.qs * self.sin_t[j];
         self.j = if j + 1 == BLOCK { 0 } else { j + 1 };
         (v, v)
+    }
+}
+
+/// [`Discretization::Analog`]: the analog filter's output in closed form at the
+/// (jittered) instant, with the unfiltered input at the nominal instant as the ideal.
+/// The filter that follows is [`Pass`](crate::filter::Pass).
+struct AnalogSource {
+    p: Plan,
+    out: AnalogOut,
+}
+
+impl Source for AnalogSource {
+    #[inline(always)]
+    fn next<R: Rng + ?Sized>(&mut self, m_rel: i64, rng: &mut R) -> (f64, f64) {
+        let (p, o) = (&self.p, &self.out);
+        let t = m_rel as f64 * p.dt;
+        let (s0, c0) = p.phase.roll(t).sin_cos();
+        let ideal = p.a_dc + p.drift * t + p.a_s * s0 + p.a_c * c0;
+        let (tj, (s, c)) = if p.jitter > 0.0 {
+            let tj = t + p.jitter * normal(rng);
+            (tj, p.phase.roll(tj).sin_cos())
+        } else {
+            (t, (s0, c0))
+        };
+        (o.a_dc + p.drift * tj + o.a_s * s + o.a_c * c, ideal)
     }
 }
 
@@ -581,6 +632,33 @@ where
     clipped
 }
 
+/// What makes [`Discretization::Analog`]'s closed form exact: a constant spin rate, no
+/// bias random walk and no noise before the filter.
+fn check_analog(sensor: &SensorModel, spec: &RecordSpec) -> Result<(), SimError> {
+    let conflict = if spec.spin_rate_change_hz_per_s() != 0.0 {
+        Some("a changing spin rate")
+    } else if sensor.noise.bias_random_walk() > 0.0 {
+        Some("a bias random walk")
+    } else if sensor.noise.placement() == NoisePlacement::BeforeFilter
+        && sensor.noise.sigma_at_rate(spec.fs_internal_hz()) > 0.0
+    {
+        Some("noise before the filter")
+    } else {
+        None
+    };
+    match conflict {
+        None => Ok(()),
+        Some(what) => Err(SimError::Incompatible {
+            param: "discretization",
+            reason: format!(
+                "the analog output is exact for a constant spin rate, no random walk and no \
+                 noise before the filter, but the configuration has {what}; use the exact \
+                 (zero-order-hold) discretization for it"
+            ),
+        }),
+    }
+}
+
 impl Simulator {
     /// Validates the combination and designs the filter at `k·fs`.
     pub fn new(sensor: SensorModel, spec: RecordSpec) -> Result<Self, SimError> {
@@ -591,6 +669,9 @@ impl Simulator {
             sensor.discretization,
             spec.fs_internal_hz(),
         )?;
+        if sensor.discretization == Discretization::Analog {
+            check_analog(&sensor, &spec)?;
+        }
         let mut warnings = spec.warnings();
         warnings.extend_from_slice(filter.warnings());
         let delta = TAU * spec.spin_hz() / spec.fs_internal_hz();
@@ -734,6 +815,18 @@ impl Simulator {
             sigma_after,
             jitter: self.spec.jitter_s(),
             rw_step: noise.bias_random_walk() * dt.sqrt(),
+            analog: None,
+        };
+        let plan = Plan {
+            analog: (self.sensor.discretization == Discretization::Analog).then(|| {
+                let bw = &self.sensor.bandwidth;
+                AnalogOut::of(
+                    &plan,
+                    bw.analog_response(self.spec.spin_hz()),
+                    bw.dc_group_delay_s(),
+                )
+            }),
+            ..plan
         };
         (plan, phi0)
     }
@@ -974,7 +1067,8 @@ impl Simulator {
     }
 
     fn is_general(&self) -> bool {
-        self.spec.jitter_s() > 0.0
+        self.sensor.discretization == Discretization::Analog
+            || self.spec.jitter_s() > 0.0
             || self.sensor.noise.bias_random_walk() > 0.0
             || self.spec.spin_rate_change_hz_per_s() != 0.0
     }
@@ -1033,7 +1127,10 @@ impl Simulator {
         Q: Quant,
         E: FnMut(&PhaseFn, &SampleBlock<'_>),
     {
-        if p.jitter > 0.0 || p.rw_step > 0.0 || p.phase.half_fdot != 0.0 {
+        if let Some(out) = p.analog {
+            // The filter (`f`) is `Pass`: the design has no states.
+            run_general(p, AnalogSource { p: *p, out }, f, q, rng, flags, emit)
+        } else if p.jitter > 0.0 || p.rw_step > 0.0 || p.phase.half_fdot != 0.0 {
             run_general(p, GeneralSource { p: *p, rw: 0.0 }, f, q, rng, flags, emit)
         } else if p.k == 1 && p.sigma_before == 0.0 && !self.general_only {
             run_phasor(

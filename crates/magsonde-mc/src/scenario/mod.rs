@@ -580,6 +580,7 @@ fn bandwidth_from_raw(
     let discretization = match disc {
         RawDiscretization::Exact => Discretization::Exact,
         RawDiscretization::Bilinear => Discretization::Bilinear,
+        RawDiscretization::Analog => Discretization::Analog,
         RawDiscretization::Matched => {
             if !matches!(bandwidth, Bandwidth::FirstOrder { .. }) {
                 return Err(cx.err(

@@ -84,6 +84,9 @@ pub enum RawDiscretization {
     Bilinear,
     /// First order only: `y[n] = a·y[n−1] + (1−a)·x[n]`, `a = exp(−2π fc/fs)`.
     Matched,
+    /// The analog filter's exact output at the sampling instants (constant spin rate,
+    /// no random walk, no noise before the filter).
+    Analog,
 }
 
 /// Filter initial state names.

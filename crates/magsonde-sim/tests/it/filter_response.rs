@@ -22,7 +22,11 @@ fn all_bandwidths(fc: f64) -> Vec<Bandwidth> {
 }
 
 fn discretizations(bw: &Bandwidth) -> Vec<Discretization> {
-    let mut d = vec![Discretization::Exact, Discretization::Bilinear];
+    let mut d = vec![
+        Discretization::Exact,
+        Discretization::Bilinear,
+        Discretization::Analog,
+    ];
     if bw.order() == 1 {
         d.push(Discretization::MatchedFirstOrder);
     }

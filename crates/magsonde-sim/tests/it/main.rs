@@ -7,6 +7,7 @@
 )]
 
 mod adc;
+mod analog_output;
 mod block_kernel;
 #[path = "../common/mod.rs"]
 mod common;

@@ -1,22 +1,21 @@
 //! Coverage of the recorded-experiment analysis over many simulated
 //! recordings: the frequency experiment of `scenarios/recorded/rolloff.toml`
-//! (a 16 Hz first-order sensor at 75°, 8-bit ADC) simulated by magsonde-sim
-//! at 2, 5, 10 and 20 Hz with a new seed per recording, then analysed as a
-//! user's recording would be (`analyze_recording`, free latency: the
-//! discretized filter delays by about half a sample).
+//! (a 16 Hz first-order *analog* sensor at 75°, 8-bit ADC, `discretization =
+//! "analog"`) simulated by magsonde-sim at 2, 5, 10 and 20 Hz with a new seed
+//! per recording, then analysed as a user's recording would be
+//! (`analyze_recording`).
 //!
-//! The independent check of the same property is
-//! `tests/reference/recording_coverage.py` on the numpy generator, which
-//! writes the *analog* steady state (150 seeds: verdict 150/150, fc covered
-//! 144/150). On simulate-written data the analysis model, an analog
-//! first-order |H| and atan(f/fc), is not exactly the simulated filter (ZOH
-//! discretized at fs = 200 Hz): over 40 seeds the fc estimate averages
-//! 16.105 Hz (+0.66 %) and its 95 % interval covers 16 Hz in 31/40. The test
-//! pins the verdict, bounds that bias, and guards the coverage against
-//! getting worse.
+//! The simulator writes the analog filter's exact output at the sampling
+//! instants, which is what the analysis models (analog |H| and atan(f/fc)), so
+//! the chosen model's 95 % interval of fc must cover 16 Hz in 95 ± 2 % of the
+//! recordings (JCGM 101's check of a coverage interval by simulation). Before
+//! the analog output (the zero-order-hold recursion at fs = 200 Hz) the same
+//! check covered 16 Hz in 31/40: the hold's O(T²) gain error biased fc by
+//! +0.66 %. The independent check on the numpy generator is
+//! `tests/reference/recording_coverage.py`.
 
 use magsonde_est::calib::SensorGeometry;
-use magsonde_est::rate_models::{Explanation, Latency, ModelName, ParamName};
+use magsonde_est::rate_models::{Explanation, ParamName};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::{RecordKey, Simulator};
 use magsonde_study::input::SeriesRecord;
@@ -26,12 +25,11 @@ const SCENARIO: &str = include_str!("../../../../scenarios/recorded/rolloff.toml
 const RATES_HZ: [f64; 4] = [2.0, 5.0, 10.0, 20.0];
 const TRUE_FC_HZ: f64 = 16.0;
 /// Recordings simulated.
-const SEEDS: u64 = 40;
-/// Fewest recordings whose 95 % interval must cover 16 Hz (31/40 measured;
-/// see the module docs for why it is below 38).
-const MIN_COVERED: usize = 27;
-/// Largest accepted |mean fc − 16 Hz| / 16 Hz (0.66 % measured).
-const MAX_REL_BIAS: f64 = 0.01;
+const SEEDS: u64 = 200;
+/// The accepted coverage of the nominal 95 % interval: 95 ± 2 % of [`SEEDS`].
+const COVERED: std::ops::RangeInclusive<usize> = 186..=194;
+/// Largest accepted |mean fc − 16 Hz| / 16 Hz.
+const MAX_REL_BIAS: f64 = 0.002;
 
 /// One recording: every rate's records, as the CSV reader would give them.
 fn recording(seed: u64) -> Vec<SeriesRecord> {
@@ -63,21 +61,27 @@ fn recording(seed: u64) -> Vec<SeriesRecord> {
     out
 }
 
+/// The default analysis (no option set) on [`SEEDS`] recordings: the verdict is
+/// `rolloff` every time, and the chosen model's 95 % interval of fc covers 16 Hz in
+/// 95 ± 2 % of them.
 #[test]
 fn simulated_rolloff_recordings_give_rolloff_and_cover_the_cutoff() {
+    let cfg = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
     let mut estimates = Vec::new();
-    let mut cfg = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
-    cfg.rate_models.latency = Latency::Free;
-    let mut rolloff = 0;
-    let mut covered = 0;
+    let (mut rolloff, mut covered) = (0, 0);
     for seed in 0..SEEDS {
         let a = analyze_recording(&recording(1000 + seed), &cfg).unwrap();
         let freq = a.frequency.as_ref().unwrap();
-        if freq.verdict.explanation == Explanation::Rolloff {
-            rolloff += 1;
-        }
+        let Some(model) = freq
+            .verdict
+            .model
+            .filter(|_| freq.verdict.explanation == Explanation::Rolloff)
+        else {
+            continue;
+        };
+        rolloff += 1;
         let fc = freq
-            .model(ModelName::FirstOrder)
+            .model(model)
             .unwrap()
             .params
             .get(ParamName::CutoffHz)
@@ -92,7 +96,8 @@ fn simulated_rolloff_recordings_give_rolloff_and_cover_the_cutoff() {
     }
     let mean = estimates.iter().sum::<f64>() / estimates.len() as f64;
     println!(
-        "fc: mean {mean:.4} Hz over {SEEDS} recordings; its interval covers {TRUE_FC_HZ} Hz in {covered}"
+        "fc: mean {mean:.4} Hz over {SEEDS} recordings; the chosen model's interval covers \
+         {TRUE_FC_HZ} Hz in {covered}"
     );
     assert_eq!(
         rolloff, SEEDS as usize,
@@ -103,7 +108,7 @@ fn simulated_rolloff_recordings_give_rolloff_and_cover_the_cutoff() {
         "mean fc {mean} Hz"
     );
     assert!(
-        covered >= MIN_COVERED,
-        "the first-order fc interval covers {TRUE_FC_HZ} Hz in {covered}/{SEEDS}"
+        COVERED.contains(&covered),
+        "the fc interval covers {TRUE_FC_HZ} Hz in {covered}/{SEEDS}, expected {COVERED:?}"
     );
 }
