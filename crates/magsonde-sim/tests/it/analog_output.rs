@@ -151,7 +151,10 @@ fn sine_fit(y: &[f64], f: f64, fs: f64) -> (f64, f64, f64) {
 }
 
 /// Gaussian elimination with partial pivoting of a 3×3 system.
-#[allow(clippy::needless_range_loop, reason = "index loops over rows and columns")]
+#[allow(
+    clippy::needless_range_loop,
+    reason = "index loops over rows and columns"
+)]
 fn solve3(mut m: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
     for c in 0..3 {
         let piv = (c..3)

@@ -7,6 +7,7 @@
 )]
 
 mod bad_lab_inputs;
+mod default_path_coverage;
 mod design_scenario;
 mod lab_input;
 mod parser_props;
