@@ -8,7 +8,8 @@
 //! - every image is embedded as a `data:` URI (SVG as `image/svg+xml`, PNG
 //!   as `image/png`), so the file can be mailed; an image the caller cannot
 //!   supply is an error, never a broken link;
-//! - a navigation list links every level-2 and level-3 heading;
+//! - a navigation list, right after the title (the first level-1 heading), links every
+//!   level-2 and level-3 heading;
 //! - the results are embedded as JSON in
 //!   `<script type="application/json" id="magsonde-results">`, so every number
 //!   can be recomputed from the file ([`extract_results`] reads it back);
@@ -93,6 +94,8 @@ nav li.h3{margin-left:1.5rem;font-size:.92em}\
 table{border-collapse:collapse;margin:.8rem 0;font-size:.9em;display:block;overflow-x:auto}\
 th,td{border:1px solid #bbb;padding:.25rem .5rem;text-align:left;vertical-align:top}\
 th{background:#eee}\
+blockquote{border:2px solid #3a7;border-radius:6px;background:#f3faf5;margin:1rem 0;padding:.3rem 1rem}\
+blockquote p{margin:.35rem 0}\
 img{max-width:100%;height:auto;border:1px solid #ddd;margin:.5rem 0}\
 pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.85em}\
 code{font-size:.92em}\
@@ -119,8 +122,13 @@ pub fn render_html(
     for ev in parser {
         b.push(ev, figure)?;
     }
-    let mut body = String::new();
-    pulldown_cmark::html::push_html(&mut body, b.events.into_iter());
+    // The navigation follows the title (the first level-1 heading), or opens the page.
+    let split = b.after_title.unwrap_or(0);
+    let mut rest = b.events;
+    let tail = rest.split_off(split);
+    let (mut head, mut body) = (String::new(), String::new());
+    pulldown_cmark::html::push_html(&mut head, rest.into_iter());
+    pulldown_cmark::html::push_html(&mut body, tail.into_iter());
     let mut out = String::new();
     let _ = write!(
         out,
@@ -128,8 +136,9 @@ pub fn render_html(
         version = env!("CARGO_PKG_VERSION"),
         title = escape(doc.title)
     );
-    write_nav(&mut out, &b.nav);
     out.push_str("<main>\n");
+    out.push_str(&head);
+    write_nav(&mut out, &b.nav);
     out.push_str(&body);
     out.push_str("</main>\n");
     let _ = write!(
@@ -169,6 +178,8 @@ struct Body<'a> {
     heading: Option<(usize, HeadingLevel, String)>,
     /// Inside an image: its text events are the `alt` attribute.
     in_image: bool,
+    /// The event index after the first level-1 heading (the title).
+    after_title: Option<usize>,
 }
 
 impl<'a> Body<'a> {
@@ -221,6 +232,8 @@ impl<'a> Body<'a> {
             ))));
             if matches!(lvl, HeadingLevel::H2 | HeadingLevel::H3) {
                 self.nav.push((lvl, id, text));
+            } else if lvl == HeadingLevel::H1 && self.after_title.is_none() {
+                self.after_title = Some(self.events.len());
             }
         }
     }

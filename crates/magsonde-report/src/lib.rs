@@ -4,6 +4,8 @@
 //!   results become the view models of `magsonde-plot`, rendered in memory as
 //!   [`figures::Rendered`] figures (a file stem and PNG or SVG bytes).
 //! - [`format`](mod@format): number formatting, one home for every renderer.
+//! - [`doc`]: a report document (headings, tables with units, a boxed verdict),
+//!   rendered to text and to Markdown from one source.
 //! - [`calibration`]: the readable report of `magsonde calibrate`.
 //! - [`design`]: the experiment design's text table and figures.
 //! - [`html`]: the self-contained `report.html` exporter (figures embedded,
@@ -52,6 +54,7 @@
 pub mod bench;
 pub mod calibration;
 pub mod design;
+pub mod doc;
 mod error;
 pub mod figures;
 pub mod format;

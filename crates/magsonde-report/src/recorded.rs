@@ -1,17 +1,27 @@
-//! The per-rate and frequency section of `magsonde calibrate` on a recorded multi-rate
-//! experiment ([`magsonde_study::recorded::RecordedAnalysis`]): the per-rate magnitude and
-//! phase table (ISO 16063-11 style, U with k = 2), every frequency model with its
-//! parameters, χ², dof, lack-of-fit p, AICc and BIC, the test, the verdict with its reason
-//! and evidence, and the rate to record next. (The warnings go to stderr.)
+//! The report of `magsonde calibrate` on a recorded multi-rate experiment
+//! ([`magsonde_study::recorded::RecordedAnalysis`]), as a [`Document`] rendered to text
+//! and to Markdown (report.html) from one source:
+//!
+//! 1. the verdict first, in a box: the explanation with its model and evidence, the
+//!    one-sentence answer, the cutoff or mount angle with its interval, the reason, the
+//!    rate to record next and every warning;
+//! 2. the per-rate magnitude and phase table (ISO 16063-11 style, U with k = 2) with units
+//!    in its headers;
+//! 3. the frequency models: one table of χ², dof, lack-of-fit p, AICc and BIC, one of
+//!    every parameter with its unit, standard error and 95 % interval, and the test;
+//! 4. the pooled calibration (with `--pool`).
+//!
+//! Units: "out" is the data's output unit (ADC bits for a MAGSONDE), "field" the unit
+//! of `--field` (gauss in ARL-MR-524).
 
-use std::fmt::Write as _;
-
-use magsonde_est::rate_models::{ModelFit, Param, ParamName, RateAnalysis, Verdict};
+use magsonde_est::rate_models::{Explanation, ModelFit, Param, ParamName, RateAnalysis, Verdict};
 use magsonde_study::recorded::RecordedAnalysis;
 
+use crate::doc::{Block, Document, Table};
 use crate::format::{num, opt_num, p_value};
 
-const RULE: &str = "==============================================================================";
+/// The scale factors' unit in table headers.
+const SF_UNIT: &str = "out/field";
 
 fn ci(p: &Param, prec: usize) -> String {
     match p.ci {
@@ -27,158 +37,309 @@ fn ci(p: &Param, prec: usize) -> String {
     }
 }
 
-fn model_block(s: &mut String, m: &ModelFit) {
-    let _ = writeln!(
-        s,
-        "{:<19} χ² = {:>10}  dof {:>2}  lack-of-fit p {:>8}  AICc {:>10}  BIC {:>10}",
-        m.name.as_str(),
-        num(m.chi2, 3),
-        m.dof,
-        m.p_lack_of_fit.map_or_else(|| "—".to_owned(), p_value),
-        opt_num(m.aicc, 3),
-        num(m.bic, 3)
-    );
-    for (name, p) in &m.params.0 {
-        let prec = if *name == ParamName::LatencyS { 6 } else { 4 };
-        let _ = writeln!(
-            s,
-            "    {:<18} {:>12}  ± {:>10}   {}",
-            name.as_str(),
-            opt_num(p.estimate, prec),
-            opt_num(p.std_err, prec),
-            ci(p, prec)
-        );
-    }
+/// A parameter's name with its unit, as the model table shows it.
+fn param_label(name: ParamName) -> String {
+    let unit = match name {
+        ParamName::Ratio | ParamName::Scale | ParamName::Damping => "",
+        ParamName::MountDeg | ParamName::PhaseOffsetDeg => " (°)",
+        ParamName::CutoffHz => " (Hz)",
+        ParamName::LatencyS => " (s)",
+    };
+    format!("{}{unit}", name.as_str())
 }
 
-fn verdict_block(s: &mut String, title: &str, v: &Verdict) {
+fn precision(name: ParamName) -> usize {
+    if name == ParamName::LatencyS { 6 } else { 4 }
+}
+
+/// The verdict's title line: `Verdict: ROLLOFF (model first_order; evidence both)`.
+fn verdict_title(title: &str, v: &Verdict) -> String {
     let model = v.model.map_or("—", |m| m.as_str());
     let evidence = v.evidence.map_or("—", |e| e.as_str());
-    let _ = writeln!(
-        s,
-        "{title}: {}  (model {model}; evidence {evidence})",
+    format!(
+        "{title}: {} (model {model}; evidence {evidence})",
         v.explanation.as_str().to_uppercase()
-    );
-    let _ = writeln!(s, "  {}", v.reason);
+    )
 }
 
-fn frequency(s: &mut String, f: &RateAnalysis) {
-    let _ = writeln!(
-        s,
-        "\n{RULE}\nFrequency analysis: R(f) and the phase lag against spin rate\n{RULE}"
-    );
-    let _ = writeln!(
-        s,
-        "{} rates, {}; weighted least squares with the per-rate standard errors",
-        f.n_rates,
-        if f.has_phase {
-            "ratios and phase lags"
-        } else {
-            "ratios only (no roll reference)"
-        }
-    );
-    for m in &f.models {
-        model_block(s, m);
+/// The verdict model's key number with its interval: the cutoff of a roll-off model, the
+/// implied mount angle of the constant.
+fn key_number(f: &RateAnalysis) -> Option<String> {
+    let m = f.verdict.model.and_then(|m| f.model(m))?;
+    let (name, label) = if m.params.get(ParamName::CutoffHz).is_some() {
+        (ParamName::CutoffHz, "cutoff fc")
+    } else {
+        (ParamName::MountDeg, "implied mount angle θ2′")
+    };
+    let p = m.params.get(name)?;
+    let unit = if name == ParamName::CutoffHz {
+        " Hz"
+    } else {
+        "°"
+    };
+    let value = match (p.estimate, p.ci) {
+        (_, [Some(lo), None]) => format!("> {}{unit} (one-sided 95 %)", num(lo, 4)),
+        (Some(e), [Some(lo), Some(hi)]) => format!(
+            "{}{unit}, 95 % interval [{}, {}]{unit}",
+            num(e, 4),
+            num(lo, 4),
+            num(hi, 4)
+        ),
+        (Some(e), _) => format!("{}{unit}", num(e, 4)),
+        (None, _) => return None,
+    };
+    Some(format!("{label} = {value} (model {})", m.name.as_str()))
+}
+
+/// The answer to ARL-MR-524's question in one sentence.
+fn answer(v: &Verdict) -> String {
+    let model = v.model.map_or("a low-pass", |m| m.as_str());
+    match v.explanation {
+        Explanation::Rolloff => format!(
+            "Answer: a roll-off. The scale factors disagree because the sensor's bandwidth is \
+             too low for the spin rate: R (and the phase lag) change with spin rate as a \
+             {model} low-pass does."
+        ),
+        Explanation::Constant => "Answer: no roll-off. R does not change with spin rate: a \
+             mount-angle error (or Eq 5's two scale factors), not the bandwidth."
+            .to_owned(),
+        Explanation::Undecided => "Answer: not yet. These data cannot tell a roll-off from a \
+             mount error; the reason and the next rate to record follow."
+            .to_owned(),
     }
-    for (m, why) in &f.skipped {
-        let _ = writeln!(s, "{:<19} not fitted: {why}", m.as_str());
-    }
-    if let Some(t) = &f.verdict.lrt {
-        let _ = writeln!(
-            s,
-            "\nconstant vs first_order_scaled: Λ = {}, p = {} (½χ²₀ + ½χ²₁){}",
-            num(t.statistic, 3),
-            p_value(t.p_value),
-            if t.scale != 1.0 {
-                format!(", rescaled by χ²/dof = {}", num(t.scale, 3))
-            } else {
-                String::new()
-            }
-        );
-    }
-    let _ = writeln!(s);
-    verdict_block(s, "Verdict", &f.verdict);
+}
+
+/// The boxed verdict: its title, the answer, the key number, the reason, the unscaled
+/// verdict, the next rate and the warnings.
+fn verdict_box(f: &RateAnalysis, warnings: &[String]) -> Block {
+    let mut lines = vec![answer(&f.verdict)];
+    lines.extend(key_number(f));
+    lines.push(f.verdict.reason.clone());
     if let Some(v) = &f.verdict_without_rescaling {
-        verdict_block(s, "Without rescaling", v);
+        lines.push(format!(
+            "{} — {}",
+            verdict_title("Without rescaling", v),
+            v.reason
+        ));
     }
-    if let Some(n) = &f.next_rate {
-        let _ = writeln!(
-            s,
+    lines.extend(next_rate(f));
+    lines.extend(warnings.iter().map(|w| format!("warning: {w}")));
+    Block::Callout {
+        title: verdict_title("Verdict", &f.verdict),
+        lines,
+    }
+}
+
+fn next_rate(f: &RateAnalysis) -> Option<String> {
+    f.next_rate.as_ref().map(|n| {
+        format!(
             "Next rate: record at {} Hz (predicted Δχ² {} between {} and {})",
             num(n.best_hz, 3),
             num(n.best_delta_chi2, 2),
             n.models[0].as_str(),
             n.models[1].as_str()
-        );
+        )
+    })
+}
+
+/// The per-rate magnitude and phase table.
+fn rate_table(a: &RecordedAnalysis) -> Table {
+    let headers = [
+        "f\n(Hz)".to_owned(),
+        "records".to_owned(),
+        format!("Sf_avg\n({SF_UNIT})"),
+        format!("Sf_amp\n({SF_UNIT})"),
+        "R".to_owned(),
+        "U(R)".to_owned(),
+        "lag\n(°)".to_owned(),
+        "U(lag)\n(°)".to_owned(),
+    ];
+    let rows = a
+        .rates
+        .iter()
+        .map(|r| {
+            let row = &r.row;
+            vec![
+                num(row.spin_hz, 4),
+                row.n.to_string(),
+                opt_num(row.sf_avg.map(|e| e.value), 3),
+                num(row.sf_amp.value, 3),
+                opt_num(row.ratio.map(|r| r.value), 5),
+                opt_num(row.ratio.map(|r| r.u), 5),
+                opt_num(row.phase_lag_deg.map(|p| p.value), 3),
+                opt_num(row.phase_lag_deg.map(|p| p.u), 3),
+            ]
+        })
+        .collect();
+    Table {
+        headers: headers.into(),
+        rows,
+        notes: vec![
+            "R = Sf_amp/|Sf_avg|; lag: the output behind the roll reference; U: expanded \
+             uncertainty, k = 2; out: the data's output unit (ADC bits for a MAGSONDE); \
+             field: the unit of --field (gauss in ARL-MR-524)."
+                .to_owned(),
+        ],
+        label_columns: 0,
     }
+}
+
+/// The models' fit statistics.
+fn model_table(f: &RateAnalysis) -> Table {
+    let mut rows: Vec<Vec<String>> = f
+        .models
+        .iter()
+        .map(|m| {
+            vec![
+                m.name.as_str().to_owned(),
+                num(m.chi2, 3),
+                m.dof.to_string(),
+                m.p_lack_of_fit.map_or_else(|| "—".to_owned(), p_value),
+                opt_num(m.aicc, 3),
+                num(m.bic, 3),
+            ]
+        })
+        .collect();
+    for (m, why) in &f.skipped {
+        rows.push(vec![
+            m.as_str().to_owned(),
+            format!("not fitted: {why}"),
+            String::new(),
+            String::new(),
+            String::new(),
+            String::new(),
+        ]);
+    }
+    Table {
+        headers: ["model", "χ²", "dof", "lack-of-fit p", "AICc", "BIC"]
+            .map(str::to_owned)
+            .into(),
+        rows,
+        notes: vec![format!(
+            "{} rates, {}; weighted least squares with the per-rate standard errors",
+            f.n_rates,
+            if f.has_phase {
+                "ratios and phase lags"
+            } else {
+                "ratios only (no roll reference)"
+            }
+        )],
+        label_columns: 1,
+    }
+}
+
+/// Every model's parameters.
+fn param_table(models: &[ModelFit]) -> Table {
+    let rows = models
+        .iter()
+        .flat_map(|m| {
+            m.params.0.iter().map(move |(name, p)| {
+                let prec = precision(*name);
+                vec![
+                    m.name.as_str().to_owned(),
+                    param_label(*name),
+                    opt_num(p.estimate, prec),
+                    opt_num(p.std_err, prec),
+                    ci(p, prec),
+                ]
+            })
+        })
+        .collect();
+    Table {
+        headers: [
+            "model",
+            "parameter",
+            "estimate",
+            "std. error",
+            "95 % interval",
+        ]
+        .map(str::to_owned)
+        .into(),
+        rows,
+        notes: Vec::new(),
+        label_columns: 2,
+    }
+}
+
+/// The boundary test's line.
+fn test_line(f: &RateAnalysis) -> Option<Block> {
+    let t = f.verdict.lrt.as_ref()?;
+    Some(Block::Para(format!(
+        "constant vs first_order_scaled: Λ = {}, p = {} (½χ²₀ + ½χ²₁){}",
+        num(t.statistic, 3),
+        p_value(t.p_value),
+        if t.scale != 1.0 {
+            format!(", rescaled by χ²/dof = {}", num(t.scale, 3))
+        } else {
+            String::new()
+        }
+    )))
 }
 
 /// The frequency note of a time series at one spin rate: the verdict (`undecided`) and
 /// the rate to record next.
 pub fn one_rate_section(f: &RateAnalysis) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "\nFrequency analysis (one spin rate)");
-    verdict_block(&mut s, "Verdict", &f.verdict);
-    if let Some(n) = &f.next_rate {
-        let _ = writeln!(
-            s,
-            "Next rate: record at {} Hz (predicted Δχ² {} between {} and {})",
-            num(n.best_hz, 3),
-            num(n.best_delta_chi2, 2),
-            n.models[0].as_str(),
-            n.models[1].as_str()
-        );
-    }
-    s
+    let mut lines = vec![f.verdict.reason.clone()];
+    lines.extend(next_rate(f));
+    let doc = Document(vec![Block::Callout {
+        title: verdict_title("Verdict", &f.verdict),
+        lines,
+    }]);
+    format!("\nFrequency analysis (one spin rate)\n{}", doc.to_text())
 }
 
-/// The text section.
-pub fn text_section(name: &str, a: &RecordedAnalysis) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "{RULE}\n{name}: calibration per spin rate\n{RULE}");
-    let _ = writeln!(
-        s,
-        "{:>10} {:>4} {:>10} {:>10} {:>9} {:>8} {:>10} {:>8}",
-        "spin_hz", "n", "Sf_avg", "Sf_amp", "R", "U(R)", "lag_deg", "U(lag)"
-    );
-    for r in &a.rates {
-        let row = &r.row;
-        let _ = writeln!(
-            s,
-            "{:>10} {:>4} {:>10} {:>10} {:>9} {:>8} {:>10} {:>8}",
-            num(row.spin_hz, 4),
-            row.n,
-            opt_num(row.sf_avg.map(|e| e.value), 3),
-            num(row.sf_amp.value, 3),
-            opt_num(row.ratio.map(|r| r.value), 5),
-            opt_num(row.ratio.map(|r| r.u), 5),
-            opt_num(row.phase_lag_deg.map(|p| p.value), 3),
-            opt_num(row.phase_lag_deg.map(|p| p.u), 3)
-        );
-    }
-    let _ = writeln!(s, "U: expanded uncertainty, k = 2");
+/// The report of a recorded multi-rate experiment (module docs), for the data set `name`.
+pub fn document(name: &str, a: &RecordedAnalysis) -> Document {
+    let warnings: Vec<String> = a.warnings.iter().map(|w| w.message.clone()).collect();
+    let mut blocks = vec![Block::Heading(
+        2,
+        format!("{name}: calibration per spin rate"),
+    )];
     if let Some(f) = &a.frequency {
-        frequency(&mut s, f);
+        blocks.push(verdict_box(f, &warnings));
+    } else if !warnings.is_empty() {
+        blocks.push(Block::Callout {
+            title: "Warnings".to_owned(),
+            lines: warnings,
+        });
+    }
+    blocks.push(Block::Table(rate_table(a)));
+    if let Some(f) = &a.frequency {
+        blocks.push(Block::Heading(
+            2,
+            "Frequency analysis: R(f) and the phase lag against spin rate".to_owned(),
+        ));
+        blocks.push(Block::Table(model_table(f)));
+        blocks.push(Block::Table(param_table(&f.models)));
+        blocks.extend(test_line(f));
     }
     if let Some(p) = &a.pooled {
-        let _ = writeln!(s, "\n{RULE}\nPooled over every rate (--pool)\n{RULE}");
-        let _ = writeln!(
-            s,
+        blocks.push(Block::Heading(
+            2,
+            "Pooled over every rate (--pool)".to_owned(),
+        ));
+        let mut text = format!(
             "Sf_amp {}  Sf_avg {}  R {}",
             num(p.sf_amplitude.value, 3),
             opt_num(p.sf_average.map(|e| e.value), 3),
             opt_num(p.ratio.map(|r| r.ratio.value), 5)
         );
         if let Some(j) = &p.joint_mount {
-            let _ = writeln!(
-                s,
-                "joint (b, Sf, θ2): θ2 = {} ± {}°: pooled over rates, a roll-off reads as a mount error",
+            text.push_str(&format!(
+                "; joint (b, Sf, θ2): θ2 = {} ± {}°: pooled over rates, a roll-off reads as a \
+                 mount error",
                 num(j.mount_deg.value, 3),
                 num(j.mount_deg.std_error, 3)
-            );
+            ));
         }
+        blocks.push(Block::Para(text));
     }
-    s
+    Document(blocks)
+}
+
+/// The text report ([`document`] as plain text).
+pub fn text_section(name: &str, a: &RecordedAnalysis) -> String {
+    document(name, a).to_text()
 }
 
 #[cfg(test)]
@@ -203,13 +364,19 @@ mod tests {
             "rec_mount: calibration per spin rate",
             "U(R)",
             "first_order_scaled",
-            "cutoff_hz",
+            "cutoff_hz (Hz)",
             "(one-sided 95 %)",
             "Verdict: CONSTANT",
             "implied mount angle",
         ] {
             assert!(s.contains(want), "{want}\n{s}");
         }
-        assert_eq!(s.lines().filter(|l| l.contains("   12 ")).count(), 4);
+        assert_eq!(
+            s.lines().filter(|l| l.contains("       12  ")).count(),
+            4,
+            "{s}"
+        );
+        // The verdict comes before the tables.
+        assert!(s.find("Verdict: CONSTANT") < s.find("(out/field)"), "{s}");
     }
 }

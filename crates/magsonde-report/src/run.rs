@@ -9,6 +9,7 @@ use magsonde_mc::engine::RunResult;
 use magsonde_mc::scenario::Scenario;
 use magsonde_mc::summary::to_markdown;
 
+use crate::doc::{Block, Document};
 use crate::format::markdown_text;
 
 /// The run's document. `figures` are the figure links relative to the
@@ -49,13 +50,20 @@ pub fn markdown(sc: &Scenario, result: &RunResult, figures: &[String]) -> String
     s
 }
 
-/// A document around a preformatted text report (`calibrate`, `design`):
+/// A document around a preformatted text report (`calibrate` at one rate, `design`):
 /// the title, the text as a code block, and the figures.
 pub fn text_document(title: &str, text: &str, figures: &[String]) -> String {
-    let mut s = format!(
-        "# {}\n\n## Report\n\n```text\n{text}```\n",
-        markdown_text(title)
-    );
+    let body = Document(vec![
+        Block::Heading(2, "Report".to_owned()),
+        Block::Pre(text.to_owned()),
+    ]);
+    report_document(title, &body, figures)
+}
+
+/// The Markdown of report.html: the title, the [`Document`] and the figures.
+pub fn report_document(title: &str, body: &Document, figures: &[String]) -> String {
+    let mut s = format!("# {}\n\n", markdown_text(title));
+    s.push_str(&body.to_markdown());
     figure_section(&mut s, figures);
     s
 }
@@ -107,7 +115,7 @@ fn figure_section(s: &mut String, figures: &[String]) {
         s.push_str("\n## Figures\n\n");
         for f in figures {
             let name = f.rsplit('/').next().unwrap_or(f);
-            let _ = writeln!(s, "![{name}]({f})\n");
+            let _ = writeln!(s, "![{}]({f})\n", markdown_text(name));
         }
     }
 }

@@ -20,10 +20,11 @@ use magsonde_plot::Format;
 use magsonde_report::calibration::{
     amplitude_axis_name, one_rate_mount_warning, one_rate_report, robust_unconverged_warning,
 };
+use magsonde_report::doc::{Block, Document};
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::html::HtmlReport;
 use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
-use magsonde_report::run::text_document;
+use magsonde_report::run::report_document;
 use magsonde_study::calibration::{
     CalibrateJson, CalibrateRequest, Failure, RecordedInputJson, RecordedJson, Workflow,
     calibrate_one_rate, prepare_one_rate,
@@ -292,7 +293,11 @@ fn one_rate(
         figures.iter().map(|p| p.display().to_string()).collect(),
     );
     let text = one_rate_report(&name, &out.input.file, &prepared, &result);
-    finish(reader, job, &name, text, (figures, &album), &out)
+    let body = Document(vec![
+        Block::Heading(2, "Report".to_owned()),
+        Block::Pre(text.clone()),
+    ]);
+    finish(reader, job, &name, (text, &body), (figures, &album), &out)
 }
 
 /// A recorded multi-rate experiment: each rate calibrated, the frequency
@@ -339,8 +344,15 @@ fn recorded(
         figures: figures.iter().map(|p| p.display().to_string()).collect(),
     };
     let name = job.name.clone().unwrap_or_else(|| label.to_owned());
-    let text = magsonde_report::recorded::text_section(&name, &analysis);
-    finish(reader, job, &name, text, (figures, &album), &out)
+    let body = magsonde_report::recorded::document(&name, &analysis);
+    finish(
+        reader,
+        job,
+        &name,
+        (body.to_text(), &body),
+        (figures, &album),
+        &out,
+    )
 }
 
 /// The figures' file stem of a recording: the name, else the one data
@@ -359,12 +371,13 @@ fn figure_stem(job: &CalibrateJob) -> String {
     }
 }
 
-/// Write report.html (with figures) and hand back the report and the JSON.
+/// Write report.html (with figures) and hand back the report and the JSON. The report
+/// is its terminal text and the document report.html shows.
 fn finish(
     reader: &Reader<'_>,
     job: &CalibrateJob,
     name: &str,
-    text: String,
+    (text, body): (String, &Document),
     (figures, album): (Vec<PathBuf>, &Album),
     out: &impl Serialize,
 ) -> Result<CalibrateOutcome> {
@@ -383,7 +396,7 @@ fn finish(
             &plots.dir,
             &HtmlReport {
                 title: &title,
-                markdown: &text_document(&title, &text, &links),
+                markdown: &report_document(&title, body, &links),
                 results_json: &json,
                 inputs_hash: &scenario_hash(&inputs),
             },
