@@ -100,5 +100,5 @@ pub use error::{AxisName, PlotError, Result};
 pub use fit::{BandPoint, FitPlot, ObsPoint, PointStatus};
 pub use influence::{InfluencePlot, InfluencePoint};
 pub use residuals::{ResidualPlot, ResidualPoint, blom_normal_quantiles};
-pub use sweep::{Curve, SweepPlot, SweepPoint, SweepSeries};
+pub use sweep::{Curve, CurveStyle, SweepPlot, SweepPoint, SweepSeries};
 pub use timeseries::{RecordPlot, Reductions};

@@ -72,6 +72,53 @@ pub struct SweepPlot {
     /// What the error bars show, for the note under the figure; `None`:
     /// "mean ± Monte Carlo error" (a Monte Carlo sweep).
     pub error_note: Option<String>,
+    /// How the analytic curves are told apart.
+    pub curve_style: CurveStyle,
+}
+
+/// How a [`SweepPlot`]'s analytic curves are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CurveStyle {
+    /// Dashed, one colour each.
+    #[default]
+    Dashed,
+    /// One colour, line style (dashed, solid in turn) and marker each, the markers at six
+    /// points along the curve and staggered between curves, so that curves lying on top
+    /// of each other stay visible.
+    Distinct,
+}
+
+/// The markers of the analytic curves under [`CurveStyle::Distinct`], in order (the
+/// measured series use [`Shape::SERIES`], starting with a filled circle).
+const CURVE_SHAPES: [Shape; 4] = [Shape::Square, Shape::Triangle, Shape::Diamond, Shape::Cross];
+
+/// Markers per curve under [`CurveStyle::Distinct`].
+const CURVE_MARKS: usize = 6;
+
+impl CurveStyle {
+    /// Whether curve `i` is dashed.
+    fn dashed(self, i: usize) -> bool {
+        self == CurveStyle::Dashed || i.is_multiple_of(2)
+    }
+
+    /// Curve `i`'s marker, if it has any.
+    fn shape(self, i: usize) -> Option<Shape> {
+        (self == CurveStyle::Distinct).then(|| CURVE_SHAPES[i % CURVE_SHAPES.len()])
+    }
+}
+
+/// Where curve `i` of `n` puts its markers among `len` points: [`CURVE_MARKS`] evenly
+/// spaced indices, shifted by `(i + 1)/(n + 1)` of a spacing so that curves that coincide
+/// show each of their markers.
+fn mark_indices(i: usize, n: usize, len: usize) -> Vec<usize> {
+    if len == 0 {
+        return Vec::new();
+    }
+    let step = len as f64 / CURVE_MARKS as f64;
+    let shift = (i + 1) as f64 / (n + 1) as f64;
+    (0..CURVE_MARKS)
+        .map(|k| (((k as f64 + shift) * step) as usize).min(len - 1))
+        .collect()
 }
 
 impl SweepPlot {
@@ -271,6 +318,33 @@ impl SweepPlot {
         }
     }
 
+    /// Draws analytic curve `i` of `n` in its colour and line style, with its markers.
+    fn draw_curve<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        root: &DrawingArea<DB, Shift>,
+        st: &Style,
+        (i, n): (usize, usize),
+        pts: &[(f64, f64)],
+    ) -> Result<()> {
+        let color = CURVE_COLORS[i % CURVE_COLORS.len()];
+        let style = ShapeStyle::from(color).stroke_width(st.line());
+        if self.curve_style.dashed(i) {
+            dashed(chart, pts.to_vec(), style, st)?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts.to_vec(), style))
+                .draw_err()?;
+        }
+        if let Some(shape) = self.curve_style.shape(i) {
+            for k in mark_indices(i, n, pts.len()) {
+                let c = chart.backend_coord(&pts[k]);
+                draw_marker(root, c, shape, st.marker(), color.to_rgba())?;
+            }
+        }
+        Ok(())
+    }
+
     /// Adds the legend rows of the curves and the reference values, and the note on
     /// what the error bars and the shading show.
     fn push_curve_legend_and_note(
@@ -281,12 +355,18 @@ impl SweepPlot {
         deco: Decorations,
     ) {
         for (i, (label, _)) in curves.iter().enumerate() {
-            fr.legend.push(LegendEntry::line(
-                label.clone(),
-                CURVE_COLORS[i % CURVE_COLORS.len()].to_rgba(),
-                st.line(),
-                true,
-            ));
+            let color = CURVE_COLORS[i % CURVE_COLORS.len()].to_rgba();
+            let mut glyphs = vec![Glyph::Line {
+                color,
+                width: st.line(),
+                dashed: self.curve_style.dashed(i),
+            }];
+            glyphs.extend(
+                self.curve_style
+                    .shape(i)
+                    .map(|shape| Glyph::Marker { shape, color }),
+            );
+            fr.legend.push(LegendEntry::new(label.clone(), glyphs));
         }
         for r in &self.references {
             fr.legend.push(LegendEntry::line(
@@ -427,9 +507,7 @@ impl Draw for SweepPlot {
             // Bands first (all series), so markers and bars stay on top.
             draw_bands(chart, st, &series)?;
             for (i, (_, pts)) in curves.iter().enumerate() {
-                let style =
-                    ShapeStyle::from(CURVE_COLORS[i % CURVE_COLORS.len()]).stroke_width(st.line());
-                dashed(chart, pts.clone(), style, st)?;
+                self.draw_curve(chart, root, st, (i, curves.len()), pts)?;
             }
             for (i, (_, pts)) in series.iter().enumerate() {
                 draw_series_points(chart, root, st, (i, n_series), pts)?;

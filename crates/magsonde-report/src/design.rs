@@ -2,8 +2,8 @@
 //! prints, and its figures.
 
 use magsonde_plot::{
-    Curve, DotPlot, DotPoint, DotSeries, FigureConfig, Format, Quantity, SweepPlot, SweepPoint,
-    SweepSeries,
+    Curve, CurveStyle, DotPlot, DotPoint, DotSeries, FigureConfig, Format, Quantity, SweepPlot,
+    SweepPoint, SweepSeries,
 };
 use magsonde_study::design::{
     ALPHA, DesignReport, DesignRow, EngineSe, McRate, McSe, PlanReport, RecordNoise, TARGET_POWER,
@@ -506,6 +506,7 @@ fn power_plot(f: &PlanReport) -> SweepPlot {
         }],
         references: vec![],
         error_note: None,
+        curve_style: CurveStyle::Dashed,
     }
 }
 

@@ -59,10 +59,10 @@ use magsonde_mc::scenario::Scenario;
 use magsonde_mc::scenario::raw::RawFilterModel;
 use magsonde_mc::sweep::{PointParam, PointParams, RawSweepScale, SweepMode};
 use magsonde_plot::{
-    BandPoint, Curve, DistributionPlot, Figure, FigureConfig, FitPlot, Format, HistogramData,
-    HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint, PlotError,
-    PointStatus, Quantity, RecordPlot, Reductions, ReferenceLine, ResidualPlot, ResidualPoint,
-    SweepPlot, SweepPoint, SweepSeries,
+    BandPoint, Curve, CurveStyle, DistributionPlot, Figure, FigureConfig, FitPlot, Format,
+    HistogramData, HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint,
+    PlotError, PointStatus, Quantity, RecordPlot, Reductions, ReferenceLine, ResidualPlot,
+    ResidualPoint, SweepPlot, SweepPoint, SweepSeries,
 };
 use magsonde_sim::sim::Record;
 
@@ -1272,6 +1272,7 @@ fn sweep_group_figures(
             analytic,
             references,
             error_note: None,
+            curve_style: CurveStyle::Dashed,
         };
         run_figure(
             &format!("sweep-{}{suffix}", q.name().replace('_', "-")),

@@ -16,8 +16,12 @@
 //! The error bars of the sweep figures are ± U, which the series labels say
 //! (magsonde-plot's own note names them after its Monte Carlo use).
 
-use magsonde_est::rate_models::{Curve as ModelCurve, ModelFit, ParamName, RateAnalysis};
-use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
+use magsonde_est::rate_models::{
+    Curve as ModelCurve, ModelFit, ModelName, ParamName, RateAnalysis,
+};
+use magsonde_plot::{
+    Curve, CurveStyle, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries,
+};
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::figures::{Rendered, sanitize_name};
@@ -146,6 +150,69 @@ fn model_label(m: &ModelFit) -> String {
     }
 }
 
+/// A model's phase-figure label: its phase law, with its cutoff.
+fn phase_label(m: &ModelFit) -> String {
+    let delay = if m
+        .params
+        .get(ParamName::LatencyS)
+        .is_some_and(|p| !p.fixed || p.estimate.is_some_and(|t| t != 0.0))
+    {
+        " + 2πfτ"
+    } else {
+        ""
+    };
+    let law = match m.name {
+        ModelName::Constant => format!("φ₀{delay} (no filter lag)"),
+        ModelName::SecondOrder => format!("φ₀{delay} + second-order lag"),
+        ModelName::FirstOrder | ModelName::FirstOrderScaled => {
+            format!("φ₀{delay} + atan(f/fc)")
+        }
+    };
+    match m.params.get(ParamName::CutoffHz).and_then(|p| p.estimate) {
+        Some(fc) => format!("{}: {law}, fc = {} Hz", m.name.as_str(), num(fc, 3)),
+        None => format!("{}: {law}", m.name.as_str()),
+    }
+}
+
+/// `note` followed by the pairs of models whose curves (`value`) agree within 0.1 % of
+/// the curves' range at every drawn rate, drawn on top of each other.
+fn with_coincidences(
+    note: Option<String>,
+    models: &[ModelFit],
+    fs: &[f64],
+    value: impl Fn(&ModelFit, f64) -> f64,
+) -> Option<String> {
+    let curves: Vec<Vec<f64>> = models
+        .iter()
+        .map(|m| fs.iter().map(|&f| value(m, f)).collect())
+        .collect();
+    let all = curves.iter().flatten().copied().filter(|v| v.is_finite());
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+        (l.min(v), h.max(v))
+    });
+    let tol = 1e-3 * (hi - lo).max(f64::MIN_POSITIVE);
+    let mut pairs = Vec::new();
+    for (i, a) in curves.iter().enumerate() {
+        for (j, b) in curves.iter().enumerate().skip(i + 1) {
+            if a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol) {
+                pairs.push(format!(
+                    "{} and {}",
+                    models[i].name.as_str(),
+                    models[j].name.as_str()
+                ));
+            }
+        }
+    }
+    if pairs.is_empty() {
+        return note;
+    }
+    let joined = format!("curves that coincide (within 0.1 %): {}", pairs.join("; "));
+    Some(match note {
+        Some(n) => format!("{n}; {joined}"),
+        None => joined,
+    })
+}
+
 fn ratio_series(a: &RecordedAnalysis) -> Option<SweepSeries> {
     let points: Vec<SweepPoint> = a
         .rates
@@ -201,7 +268,8 @@ impl RateFigures<'_> {
             series: vec![self.measured.clone()],
             analytic: curves,
             references: Vec::new(),
-            error_note: u_note(),
+            error_note: with_coincidences(u_note(), &freq.models, &self.fs, |m, f| m.curve.gain(f)),
+            curve_style: CurveStyle::Distinct,
         };
         render(
             format!("{}-ratio-vs-f", self.stem),
@@ -237,6 +305,7 @@ impl RateFigures<'_> {
             ],
             references: Vec::new(),
             error_note: u_note(),
+            curve_style: CurveStyle::Dashed,
         };
         render(
             format!(
@@ -280,7 +349,7 @@ impl RateFigures<'_> {
                 .models
                 .iter()
                 .map(|m| Curve {
-                    label: model_label(m),
+                    label: phase_label(m),
                     points: self
                         .fs
                         .iter()
@@ -289,7 +358,10 @@ impl RateFigures<'_> {
                 })
                 .collect(),
             references: Vec::new(),
-            error_note: u_note(),
+            error_note: with_coincidences(u_note(), &freq.models, &self.fs, |m, f| {
+                m.curve.phase(f).to_degrees()
+            }),
+            curve_style: CurveStyle::Distinct,
         };
         render(
             format!("{}-phase-vs-f", self.stem),
@@ -427,6 +499,7 @@ fn line_figures(
             analytic: Vec::new(),
             references: Vec::new(),
             error_note: u_note(),
+            curve_style: CurveStyle::Dashed,
         };
         out.push(render(
             format!("{stem}-{key}-by-rate"),
@@ -531,5 +604,25 @@ mod tests {
         assert!(figs.iter().all(|f| f.file_name().ends_with(".svg")));
         let svg = std::str::from_utf8(figs[0].figure.as_bytes()).unwrap();
         assert!(svg.contains("<svg") && !svg.contains("NaN"));
+    }
+
+    #[test]
+    fn coinciding_curves_are_named_in_the_note() {
+        let a = analysis();
+        let freq = a.frequency.unwrap();
+        let fs = grid(2.0, 20.0, 50);
+        let gain = |m: &ModelFit, f: f64| m.curve.gain(f);
+        // A model and its exact copy under another name coincide.
+        let mut models = freq.models.clone();
+        let mut twin = models[0].clone();
+        twin.name = ModelName::SecondOrder;
+        models = vec![models[0].clone(), twin];
+        let note = with_coincidences(None, &models, &fs, gain).unwrap();
+        assert!(note.contains("constant and second_order"), "{note}");
+        // A curve 1 % away is not said to coincide.
+        let mut apart = models[0].clone();
+        apart.curve.scale *= 1.01;
+        let note = with_coincidences(Some("bars".into()), &[models[0].clone(), apart], &fs, gain);
+        assert_eq!(note.as_deref(), Some("bars"));
     }
 }

@@ -21,10 +21,13 @@ use std::fmt::Write as _;
 
 use magsonde_est::calib::{Calibration, Estimate, SensorGeometry};
 use magsonde_est::freq::first_order_phase_lag_rad;
+use magsonde_est::inverse::{InverseFit, Plausibility};
 use magsonde_mc::analysis::Quantity as McQuantity;
 use magsonde_mc::summary::SummaryRow;
 use magsonde_mc::sweep::SweepPoint as McSweepPoint;
-use magsonde_plot::{Curve, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries};
+use magsonde_plot::{
+    Curve, CurveStyle, FigureConfig, Format, Quantity, SweepPlot, SweepPoint, SweepSeries,
+};
 use magsonde_sim::Discretization;
 use magsonde_study::discrepancy::{
     ASSUMED_SAMPLES_PER_RECORD, CalCase, FIELD, Hypothesis, HypothesisRun, InverseCase, LagPoint,
@@ -138,6 +141,7 @@ pub fn markdown(doc: &StudyDocument<'_>) -> String {
         if doc.full { " --full" } else { "" },
         env!("CARGO_PKG_VERSION")
     );
+    write_answer(&mut md, doc);
     let _ = writeln!(
         md,
         "\n## 1. Reproducing the report\n\nThe four tables (`scenarios/data/arl-mr-524-table-{{1..4}}.csv`), |M| = 0.46, θ2 = 75° for the inclined sensors, calibrated by `magsonde_est::calib::calibrate` with the report's outlier choices. Intervals are 95 % t intervals; the ratio test treats the two lines as independent (Welch–Satterthwaite degrees of freedom; docs/estimation.md)."
@@ -184,6 +188,70 @@ pub fn markdown(doc: &StudyDocument<'_>) -> String {
     }
     write_frequency(&mut md, doc);
     md
+}
+
+/// The study's answer, before the reproduction: which explanations remain (plausible
+/// in every inclined data set), which are ruled out and why (the first data set's
+/// grading), and which experiment settles it.
+fn write_answer(s: &mut String, doc: &StudyDocument<'_>) {
+    let _ = writeln!(s, "\n## The answer\n");
+    let Some(first) = doc.inverse.first() else {
+        let _ = writeln!(
+            s,
+            "No inclined data set was inverted, so no explanation is graded."
+        );
+        return;
+    };
+    let remain: Vec<&InverseFit> = first
+        .fits
+        .iter()
+        .filter(|f| {
+            doc.inverse.iter().all(|c| {
+                c.fits.iter().any(|g| {
+                    g.hypothesis == f.hypothesis && g.plausibility == Plausibility::Plausible
+                })
+            })
+        })
+        .collect();
+    let names = |fits: &[&InverseFit]| {
+        fits.iter()
+            .map(|f| format!("{} (`{}`)", f.title, f.hypothesis))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        s,
+        "**Remain** (plausible in every inclined data set, and indistinguishable at one spin rate): {}.\n",
+        if remain.is_empty() {
+            "none".to_owned()
+        } else {
+            names(&remain)
+        }
+    );
+    let _ = writeln!(
+        s,
+        "**Ruled out** (data set {}, section 2):\n",
+        first.data_set
+    );
+    for f in first
+        .fits
+        .iter()
+        .filter(|f| f.plausibility != Plausibility::Plausible)
+    {
+        let why = f.explanation.split(". ").next().unwrap_or(&f.explanation);
+        let _ = writeln!(
+            s,
+            "- {} (`{}`): {}: {}",
+            f.title,
+            f.hypothesis,
+            f.plausibility,
+            why.replace('\n', " ").trim_end_matches('.')
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n**What settles it:** the frequency experiment (section 4). A roll-off makes R fall with the spin rate and delays the output behind the roll reference by its phase, a mount error (or Eq 5) keeps R constant in f and adds no lag. `magsonde design` plans the rates; `magsonde calibrate` on the multi-rate recording gives the verdict (docs/guide.md §3). Only a measurement of the mount angle then separates a mount error from Eq 5."
+    );
 }
 
 fn removed_list(cal: &Calibration) -> (String, String) {
@@ -905,6 +973,7 @@ pub fn phase_lag_figure(
         analytic,
         references: Vec::new(),
         error_note: None,
+        curve_style: CurveStyle::Dashed,
     };
     let cfg = FigureConfig {
         log_x: true,

@@ -7,10 +7,10 @@
 #![allow(dead_code)]
 
 use magsonde_plot::{
-    BandPoint, Curve, DistributionPlot, DotPlot, DotPoint, DotSeries, FitPlot, HistogramData,
-    HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint, PointStatus,
-    Quantity, RecordPlot, Reductions, ReferenceLine, ResidualPlot, ResidualPoint, SweepPlot,
-    SweepPoint, SweepSeries,
+    BandPoint, Curve, CurveStyle, DistributionPlot, DotPlot, DotPoint, DotSeries, FitPlot,
+    HistogramData, HistogramScale, HistogramSeries, InfluencePlot, InfluencePoint, ObsPoint,
+    PointStatus, Quantity, RecordPlot, Reductions, ReferenceLine, ResidualPlot, ResidualPoint,
+    SweepPlot, SweepPoint, SweepSeries,
 };
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
@@ -419,6 +419,7 @@ pub fn sweep_plot() -> SweepPlot {
             value: 82.0,
         }],
         error_note: None,
+        curve_style: CurveStyle::Dashed,
     }
 }
 

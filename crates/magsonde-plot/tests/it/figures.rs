@@ -2,7 +2,7 @@
 //! drawn content inside the plot area, SVG text with the expected title.
 
 use crate::common::*;
-use magsonde_plot::{Figure, FigureConfig, Format, PlotError};
+use magsonde_plot::{CurveStyle, Figure, FigureConfig, Format, PlotError};
 
 /// Tolerances and thresholds of these tests.
 mod tol {
@@ -71,6 +71,15 @@ fn cases() -> Vec<(&'static str, Render, &'static str)> {
                     log_y: true,
                     ..c.clone()
                 })
+            },
+            "Estimated scale factor vs spin frequency",
+        ),
+        (
+            "sweep distinct curves",
+            |c| {
+                let mut p = sweep_plot();
+                p.curve_style = CurveStyle::Distinct;
+                p.render(c)
             },
             "Estimated scale factor vs spin frequency",
         ),
@@ -370,5 +379,40 @@ fn dot_plot_names_the_categories_on_the_axis() {
     assert!(
         texts.iter().filter(|t| t.parse::<f64>().is_ok()).count() >= 3,
         "numeric ticks on the value axis: {texts:?}"
+    );
+}
+
+/// `CurveStyle::Distinct` draws every analytic curve with markers along it (one marker
+/// shape each) and alternating line styles: its SVG has more drawn elements than the
+/// dashed default's, and one more legend glyph per curve.
+#[test]
+fn distinct_curves_add_markers_to_every_curve() {
+    let svg = |style: CurveStyle| {
+        let mut p = sweep_plot();
+        p.curve_style = style;
+        let cfg = FigureConfig {
+            format: Format::Svg,
+            ..FigureConfig::default()
+        };
+        match p.render(&cfg).unwrap() {
+            Figure::Svg(text) => text,
+            other => panic!("expected SVG, got {:?}", other.format()),
+        }
+    };
+    let count = |s: &str| {
+        s.matches("<polygon").count()
+            + s.matches("<rect").count()
+            + s.matches("<line").count()
+            + s.matches("<circle").count()
+    };
+    let (dashed, distinct) = (svg(CurveStyle::Dashed), svg(CurveStyle::Distinct));
+    let curves = sweep_plot().analytic.len();
+    assert!(curves >= 1);
+    // Six markers per curve on the plot, one in the legend.
+    assert!(
+        count(&distinct) >= count(&dashed) + 7 * curves,
+        "{} elements with distinct curves, {} dashed, {curves} curves",
+        count(&distinct),
+        count(&dashed)
     );
 }
