@@ -18,7 +18,7 @@ use magsonde_est::rate_models::{Explanation, ModelFit, Param, ParamName, RateAna
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::doc::{Block, Document, Table};
-use crate::format::{num, opt_num, p_value};
+use crate::format::{num, opt_num, p_value, short};
 
 /// The scale factors' unit in table headers.
 const SF_UNIT: &str = "out/field";
@@ -160,7 +160,8 @@ fn rate_table(a: &RecordedAnalysis) -> Table {
         .map(|r| {
             let row = &r.row;
             vec![
-                num(row.spin_hz, 4),
+                // The rate as written in the data (the records' mean when they differ).
+                short(row.spin_hz),
                 row.n.to_string(),
                 opt_num(row.sf_avg.map(|e| e.value), 3),
                 num(row.sf_amp.value, 3),
