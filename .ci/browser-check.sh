@@ -5,7 +5,8 @@
 # so any message means something failed to load or parse). It also renders
 # the reports of a scenario and a data file with hostile names (script and
 # onerror tags) and fails if any element came from them or if they do not
-# show as text.
+# show as text. The shipped recorded experiment's report must show its verdict box in
+# the first screen without scrolling sideways (1280x900 and 1024x768).
 #   bash .ci/browser-check.sh [OUT_DIR]     (default /tmp/magsonde-browser-check)
 # Chromium comes from Debian's packages and is installed if missing; where
 # it cannot be installed the check is skipped with a message (exit 0).
@@ -39,12 +40,15 @@ sed -e "s|^description = .*|description = \"$hostile\"|" \
 bad_csv="$out/<img src=x onerror=alert(3)>.csv"
 cp scenarios/data/arl-mr-524-table-2.csv "$bad_csv"
 "$bin" calibrate "$bad_csv" --sensor inclined --plots "$out/hostile-cal" >/dev/null
+# The shipped recorded experiment: its report opens with the verdict box.
+"$bin" calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined --name rolloff \
+  --plots "$out/recorded" >/dev/null
 
 flags=(--headless --no-sandbox --disable-gpu --disable-quic --no-first-run
        --disable-background-networking --disable-component-update --disable-sync
        --enable-logging=stderr --v=0)
 status=0
-for page in run study hostile-run hostile-cal; do
+for page in run study hostile-run hostile-cal recorded; do
   html="$out/$page/report.html"
   profile=$(mktemp -d)
   timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --window-size=1280,2000 \
@@ -54,7 +58,7 @@ for page in run study hostile-run hostile-cal; do
     >"$out/$page.dom.html" 2>>"$out/$page.log" || true
   size=$(stat -c %s "$out/$page.png" 2>/dev/null || echo 0)
   imgs=$(grep -o '<img ' "$out/$page.dom.html" | wc -l || true)
-  cells=$(grep -o '<td>' "$out/$page.dom.html" | wc -l || true)
+  cells=$(grep -oE '<td[ >]' "$out/$page.dom.html" | wc -l || true)
   console=$(grep -c 'CONSOLE' "$out/$page.log" || true)
   echo "== $page: screenshot $size bytes, $imgs images, $cells table cells, $console console messages"
   # A blank 1280x2000 page compresses to a few kB; a rendered report is far larger.
@@ -82,5 +86,21 @@ for page in run study hostile-run hostile-cal; do
         || { echo "FAIL $page: the file name is not shown as text"; status=1; } ;;
   esac
 done
-[ $status = 0 ] && echo "browser-check OK: screenshots in $out/run.png and $out/study.png"
+# The verdict of the recorded report is visible in the first screen, without scrolling
+# sideways: the box (its border colour, #3a7) lies inside a 1280x900 and a 1024x768
+# window, and it holds the verdict's text.
+for size in 1280,900 1024,768; do
+  profile=$(mktemp -d)
+  shot="$out/recorded-$size.png"
+  timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --window-size=$size \
+    --hide-scrollbars --screenshot="$shot" "file://$out/recorded/report.html" 2>>"$out/recorded.log" >/dev/null || true
+  read -r x0 y0 x1 y1 w h < <(python3 .ci/png_box.py "$shot" 33aa77 12)
+  echo "== recorded at $size: verdict box $x0 $y0 $x1 $y1 in $w x $h"
+  if [ "$x0" = none ] || [ "$x1" -ge "$w" ] || [ "$y0" -ge "$h" ]; then
+    echo "FAIL recorded: the verdict box is not inside the first screen at $size"; status=1
+  fi
+done
+grep -q '<blockquote>' "$out/recorded.dom.html" && grep -q 'Verdict: ROLLOFF' "$out/recorded.dom.html" \
+  || { echo "FAIL recorded: no verdict box in the page"; status=1; }
+[ $status = 0 ] && echo "browser-check OK: screenshots in $out/run.png, $out/study.png and $out/recorded-1280,900.png"
 exit $status
