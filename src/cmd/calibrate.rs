@@ -103,9 +103,10 @@ pub struct CalibrateArgs {
     /// Known encoder offset of the roll reference (degrees); default: fitted.
     #[arg(long)]
     pub roll_offset_deg: Option<f64>,
-    /// Latency τ of the phase model: a fixed value in seconds (default 0), or `free`
-    /// (fitted; a discretized filter or an ADC adds a delay of about half a sample).
-    #[arg(long, default_value = "0", value_parser = parse_latency)]
+    /// Latency τ of the phase model: `auto` (fitted when phases at ≥ 3 rates can identify
+    /// it, else 0; the analysis says which), `free` (always fitted) or a fixed value in
+    /// seconds such as 0 (a discretized filter or an ADC adds a delay of about half a sample).
+    #[arg(long, default_value = "auto", value_parser = parse_latency)]
     pub latency: Latency,
     /// Field delimiter of the data files: `,`, `;` or `tab` (default: detected).
     #[arg(long)]

@@ -184,13 +184,59 @@ impl RatePoint {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Latency {
+    /// The default: τ free when the phases can identify it (phases at
+    /// [`MIN_PHASE_RATES_FOR_LATENCY`] or more rates, one fewer with a known encoder
+    /// offset), else fixed at 0 and reported as assumed ([`LatencyUse`]).
+    Auto,
     /// τ known (seconds; 0 = no latency).
     Fixed {
         /// τ in seconds.
         seconds: f64,
     },
-    /// τ a free parameter (needs phases at ≥ 3 rates to leave the roll-off identifiable).
+    /// τ a free parameter whatever the number of rates.
     Free,
+}
+
+/// Phases at this many distinct rates let [`Latency::Auto`] estimate τ when the encoder
+/// offset φ₀ is free: the phase line `φ₀ + 2πfτ` takes two of them and the third shows
+/// the roll-off's curvature `atan(f/fc)`, so the lack-of-fit test keeps its degrees of
+/// freedom (with a known φ₀ one rate fewer is enough).
+pub const MIN_PHASE_RATES_FOR_LATENCY: usize = 3;
+
+/// How the latency τ entered the analysis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LatencyMode {
+    /// τ a free parameter of every model with phases (its estimate and interval are
+    /// `latency_s` of each model).
+    Estimated,
+    /// τ fixed at the value the user gave.
+    Fixed,
+    /// τ fixed at 0 because the data cannot identify it (or there are no phases).
+    AssumedZero,
+}
+
+impl LatencyMode {
+    /// The JSON name: `estimated`, `fixed`, `assumed_zero`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LatencyMode::Estimated => "estimated",
+            LatencyMode::Fixed => "fixed",
+            LatencyMode::AssumedZero => "assumed_zero",
+        }
+    }
+}
+
+/// What the analysis did with the latency, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LatencyUse {
+    /// Estimated, fixed or assumed 0.
+    pub mode: LatencyMode,
+    /// The fixed value (seconds), `None` when estimated.
+    pub seconds: Option<f64>,
+    /// One sentence: the rule and the numbers it was applied to.
+    pub reason: String,
 }
 
 /// Options of [`analyze`].
@@ -204,8 +250,11 @@ pub struct RateModelConfig {
     pub alpha: f64,
     /// Known encoder offset φ₀ (radians); `None`: free.
     pub phase_offset_rad: Option<f64>,
-    /// Latency τ (default fixed at 0).
+    /// Latency τ (default [`Latency::Auto`]).
     pub latency: Latency,
+    /// The verdict is [`Explanation::Misfit`] when the best model's lack-of-fit p is below
+    /// this (default 1e-3).
+    pub misfit_p: f64,
     /// Candidate rates for [`NextRate`] (Hz); `None`: 25 rates, geometric from
     /// `f_min/4` to `4·f_max`.
     pub candidate_rates_hz: Option<Vec<f64>>,
@@ -218,7 +267,8 @@ impl Default for RateModelConfig {
             conf_level: 0.95,
             alpha: 0.05,
             phase_offset_rad: None,
-            latency: Latency::Fixed { seconds: 0.0 },
+            latency: Latency::Auto,
+            misfit_p: 1e-3,
             candidate_rates_hz: None,
         }
     }
@@ -305,7 +355,35 @@ pub struct Param {
     pub one_sided: bool,
     /// `true` when the parameter was held fixed (given, or Butterworth damping).
     pub fixed: bool,
+    /// The end of the searched range the estimate sits at (`None`: inside it). The
+    /// cutoff is searched over `g = 1/fc ∈ [0, 10³/f_max]` (`upper`: fc = ∞, no roll-off;
+    /// `lower`: fc = f_max/10³), the damping over [`DAMPING_RANGE`].
+    pub at_bound: Option<Bound>,
 }
+
+/// Which end of its searched range a parameter sits at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bound {
+    /// The lowest value searched.
+    Lower,
+    /// The highest value searched.
+    Upper,
+}
+
+impl Bound {
+    /// The JSON name: `lower`, `upper`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Bound::Lower => "lower",
+            Bound::Upper => "upper",
+        }
+    }
+}
+
+/// The range searched for the damping ζ of a free-damping second order.
+pub const DAMPING_RANGE: [f64; 2] = [ZETA_MIN, ZETA_MAX];
 
 impl Param {
     fn wald(est: f64, se: Option<f64>, z: f64) -> Self {
@@ -318,6 +396,7 @@ impl Param {
             },
             one_sided: false,
             fixed: false,
+            at_bound: None,
         }
     }
 
@@ -328,6 +407,7 @@ impl Param {
             ci: [None, None],
             one_sided: false,
             fixed: true,
+            at_bound: None,
         }
     }
 }
@@ -472,6 +552,13 @@ impl ModelFit {
     fn criterion(&self) -> f64 {
         self.aicc.unwrap_or(self.aic)
     }
+
+    /// Whether a parameter sits at an end of its searched range ([`Param::at_bound`]):
+    /// such a model is not the verdict's model and its band is not drawn.
+    #[must_use]
+    pub fn at_bound(&self) -> bool {
+        self.params.0.iter().any(|(_, p)| p.at_bound.is_some())
+    }
 }
 
 /// The likelihood-ratio test of `constant` against `first_order_scaled`.
@@ -495,6 +582,9 @@ pub enum Explanation {
     Constant,
     /// The data cannot tell.
     Undecided,
+    /// The best model does not fit (lack-of-fit p below [`RateModelConfig::misfit_p`]):
+    /// no verdict is built on it.
+    Misfit,
 }
 
 /// What the verdict rests on.
@@ -510,13 +600,14 @@ pub enum Evidence {
 }
 
 impl Explanation {
-    /// The name used in the JSON contract: `rolloff`, `constant`, `undecided`.
+    /// The name used in the JSON contract: `rolloff`, `constant`, `undecided`, `misfit`.
     #[must_use]
     pub fn as_str(self) -> &'static str {
         match self {
             Explanation::Rolloff => "rolloff",
             Explanation::Constant => "constant",
             Explanation::Undecided => "undecided",
+            Explanation::Misfit => "misfit",
         }
     }
 }
@@ -548,18 +639,55 @@ impl std::fmt::Display for Evidence {
 /// The verdict with its reason.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {
-    /// rolloff, constant or undecided.
+    /// rolloff, constant, undecided or misfit.
     pub explanation: Explanation,
-    /// The model it rests on (`None` when undecided).
+    /// The model it rests on (`None` when undecided; for misfit the best model, which
+    /// does not fit).
     pub model: Option<ModelName>,
     /// One sentence with the numbers.
     pub reason: String,
-    /// Which data decided (`None` when undecided).
+    /// Which data decided (`None` when undecided; for misfit the part that fails).
     pub evidence: Option<Evidence>,
     /// Whether the statistics were divided by a reduced χ².
     pub rescaled: bool,
     /// The test behind it.
     pub lrt: Option<BoundaryLrt>,
+    /// What does not fit (misfit only).
+    pub misfit: Option<Misfit>,
+}
+
+/// A standardized residual of the best model: `(observed − fitted)/se`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Residual {
+    /// Spin rate (Hz).
+    pub spin_hz: f64,
+    /// `gain` (the ratio) or `phase` (the lag).
+    pub part: Evidence,
+    /// The standardized residual.
+    pub z: f64,
+}
+
+/// Why the best model does not fit, and what to try.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Misfit {
+    /// The best model (least AICc of those without a parameter at a bound).
+    pub model: ModelName,
+    /// Its lack-of-fit p.
+    pub p_lack_of_fit: f64,
+    /// The threshold ([`RateModelConfig::misfit_p`]).
+    pub threshold: f64,
+    /// χ² of the ratios and their number.
+    pub chi2_gain: f64,
+    /// Ratios.
+    pub n_gain: usize,
+    /// χ² of the phase lags and their number.
+    pub chi2_phase: f64,
+    /// Phase lags.
+    pub n_phase: usize,
+    /// The largest standardized residuals (at most three, largest first).
+    pub worst: Vec<Residual>,
+    /// What to try, one item each.
+    pub hints: Vec<String>,
 }
 
 /// One candidate next rate.
@@ -599,6 +727,11 @@ pub struct RateAnalysis {
     pub verdict: Verdict,
     /// The verdict without rescaling, when `verdict` is rescaled.
     pub verdict_without_rescaling: Option<Verdict>,
+    /// When the verdict is misfit: the rule applied with every statistic divided by the
+    /// best model's reduced χ² (labelled `rescaled`; for reference, not a verdict).
+    pub rescaled_verdict: Option<Verdict>,
+    /// What the analysis did with the latency τ.
+    pub latency: LatencyUse,
     /// Which rate next (when undecided).
     pub next_rate: Option<NextRate>,
 }
@@ -1279,6 +1412,7 @@ fn push_scale_params(
         },
         one_sided: false,
         fixed: false,
+        at_bound: None,
     };
     params.push((ParamName::MountDeg, m));
 }
@@ -1310,19 +1444,34 @@ fn push_rolloff_params(
         ],
         one_sided,
         fixed: false,
+        // g = 0 is fc = ∞ (the top of fc's range), g at the grid's end the lowest fc.
+        at_bound: if raw.at_bound {
+            Some(Bound::Upper)
+        } else if th.g * obs.f_ref >= U_MAX * (1.0 - 1e-9) {
+            Some(Bound::Lower)
+        } else {
+            None
+        },
     };
     params.push((ParamName::CutoffHz, p));
     if spec.shape == Shape::Second {
-        let zeta_at_limit =
-            th.zeta <= ZETA_MIN * (1.0 + 1e-9) || th.zeta >= ZETA_MAX * (1.0 - 1e-9);
-        if spec.free_zeta && !raw.at_bound && !zeta_at_limit {
+        let zeta_bound = if th.zeta <= ZETA_MIN * (1.0 + 1e-9) {
+            Some(Bound::Lower)
+        } else if th.zeta >= ZETA_MAX * (1.0 - 1e-9) {
+            Some(Bound::Upper)
+        } else {
+            None
+        };
+        if spec.free_zeta && !raw.at_bound && zeta_bound.is_none() {
             params.push((
                 ParamName::Damping,
                 Param::wald(th.zeta, se_of(raw, P::Zeta), z),
             ));
-        } else if spec.free_zeta && zeta_at_limit {
+        } else if spec.free_zeta && zeta_bound.is_some() {
             // At the edge of the searched range [0.05, 5]: no standard error.
-            params.push((ParamName::Damping, Param::wald(th.zeta, None, z)));
+            let mut p = Param::wald(th.zeta, None, z);
+            p.at_bound = zeta_bound;
+            params.push((ParamName::Damping, p));
         } else {
             params.push((ParamName::Damping, Param::fixed(th.zeta)));
         }
@@ -1392,6 +1541,9 @@ fn validate(points: &[RatePoint], cfg: &RateModelConfig) -> Result<(), RateModel
     if !(cfg.alpha > 0.0 && cfg.alpha < 1.0) {
         return bad("alpha", cfg.alpha, "must be in (0, 1)");
     }
+    if !(cfg.misfit_p > 0.0 && cfg.misfit_p < 1.0) {
+        return bad("misfit_p", cfg.misfit_p, "must be in (0, 1)");
+    }
     let t = cfg.nominal_mount_deg.to_radians();
     if !(cfg.nominal_mount_deg.is_finite() && t.sin().abs() > 1e-9 && t.cos().abs() > 1e-9) {
         return bad(
@@ -1422,6 +1574,73 @@ fn validate(points: &[RatePoint], cfg: &RateModelConfig) -> Result<(), RateModel
     Ok(())
 }
 
+/// The latency rule (module docs): the latency the fits use (fixed or free, never
+/// [`Latency::Auto`]) on phases at `phase_rates` distinct rates, and what it did.
+fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, LatencyUse) {
+    let known_offset = cfg.phase_offset_rad.is_some();
+    let need = MIN_PHASE_RATES_FOR_LATENCY - usize::from(known_offset);
+    let zero = Latency::Fixed { seconds: 0.0 };
+    let used = |mode, seconds, reason| LatencyUse {
+        mode,
+        seconds,
+        reason,
+    };
+    match cfg.latency {
+        Latency::Fixed { seconds } => (
+            cfg.latency,
+            used(
+                LatencyMode::Fixed,
+                Some(seconds),
+                format!("fixed at the given τ = {seconds} s"),
+            ),
+        ),
+        Latency::Free => (
+            Latency::Free,
+            used(
+                LatencyMode::Estimated,
+                None,
+                format!("a free parameter, as asked (phases at {phase_rates} rates)"),
+            ),
+        ),
+        Latency::Auto if phase_rates == 0 => (
+            zero,
+            used(
+                LatencyMode::AssumedZero,
+                Some(0.0),
+                "no phase lags (no roll reference): τ does not enter the ratios; 0 assumed".into(),
+            ),
+        ),
+        Latency::Auto if phase_rates >= need => (
+            Latency::Free,
+            used(
+                LatencyMode::Estimated,
+                None,
+                format!(
+                    "estimated: phases at {phase_rates} rates (τ is fitted by default from \
+                     phases at ≥ {need} rates{})",
+                    if known_offset {
+                        " with a known encoder offset"
+                    } else {
+                        ""
+                    }
+                ),
+            ),
+        ),
+        Latency::Auto => (
+            zero,
+            used(
+                LatencyMode::AssumedZero,
+                Some(0.0),
+                format!(
+                    "assumed 0: phases at {phase_rates} rate(s), fewer than the {need} needed \
+                     to fit τ beside the encoder offset and the cutoff; a read-out delay \
+                     would read as roll-off phase"
+                ),
+            ),
+        ),
+    }
+}
+
 fn make_obs(points: &[RatePoint], cfg: &RateModelConfig) -> Obs {
     let mut o = Obs {
         f: Vec::new(),
@@ -1444,6 +1663,7 @@ fn make_obs(points: &[RatePoint], cfg: &RateModelConfig) -> Obs {
             o.wp.push(1.0 / (ph.se_rad * ph.se_rad));
         }
     }
+    o.latency = resolve_latency(cfg, distinct(&o.pf)).0;
     o
 }
 
@@ -1522,14 +1742,82 @@ fn label(gain: bool, phase: bool) -> Evidence {
     }
 }
 
-/// The roll-off model to report: among those within ΔAICc ≤ 2 of the least AICc, the one
-/// with the fewest parameters (then the least AICc); Burnham & Anderson §2.6.
-fn best_rolloff(a: &RateAnalysis) -> Option<&ModelFit> {
-    let roll = || a.models.iter().filter(|m| m.name.is_rolloff());
-    let min = roll().map(ModelFit::criterion).min_by(f64::total_cmp)?;
-    roll()
-        .filter(|m| m.criterion() <= min + 2.0)
-        .min_by(|x, y| x.k.cmp(&y.k).then(x.criterion().total_cmp(&y.criterion())))
+/// The roll-off model the verdict reports, and how the rule chose it.
+#[derive(Debug, Clone)]
+struct RolloffChoice<'a> {
+    /// The chosen model.
+    best: &'a ModelFit,
+    /// The least-AICc eligible roll-off model.
+    least: ModelName,
+    /// Eligible roll-off models within ΔAICc ≤ 2 of the least.
+    within: usize,
+    /// Roll-off models left out because a parameter is at a bound.
+    excluded: Vec<ModelName>,
+}
+
+/// The roll-off model to report: of the roll-off models without a parameter at a bound,
+/// those within ΔAICc ≤ 2 of the least AICc, and of these the one with the fewest
+/// parameters (then the least AICc); Burnham & Anderson §2.6.
+fn best_rolloff(a: &RateAnalysis) -> Option<RolloffChoice<'_>> {
+    let roll = || {
+        a.models
+            .iter()
+            .filter(|m| m.name.is_rolloff() && !m.at_bound())
+    };
+    let least = roll().min_by(|x, y| x.criterion().total_cmp(&y.criterion()))?;
+    let min = least.criterion();
+    let near = || roll().filter(|m| m.criterion() <= min + 2.0);
+    let best = near().min_by(|x, y| x.k.cmp(&y.k).then(x.criterion().total_cmp(&y.criterion())))?;
+    Some(RolloffChoice {
+        best,
+        least: least.name,
+        within: near().count(),
+        excluded: a
+            .models
+            .iter()
+            .filter(|m| m.name.is_rolloff() && m.at_bound())
+            .map(|m| m.name)
+            .collect(),
+    })
+}
+
+/// The rule that chose the roll-off model, as applied.
+fn choice_text(c: &RolloffChoice) -> String {
+    let name = c.best.name.as_str();
+    let mut s = if c.within == 1 {
+        format!("{name}, the least AICc and the only roll-off model within ΔAICc ≤ 2")
+    } else if c.best.name == c.least {
+        format!(
+            "{name}, the least AICc and the fewest parameters (k = {}) of the {} roll-off \
+             models within ΔAICc ≤ 2",
+            c.best.k, c.within
+        )
+    } else {
+        format!(
+            "{name}, the fewest parameters (k = {}) of the {} roll-off models within \
+             ΔAICc ≤ 2 of the least ({})",
+            c.best.k,
+            c.within,
+            c.least.as_str()
+        )
+    };
+    if !c.excluded.is_empty() {
+        let names: Vec<&str> = c.excluded.iter().map(|m| m.as_str()).collect();
+        s.push_str(&format!(
+            " ({} left out: a parameter at its bound)",
+            names.join(", ")
+        ));
+    }
+    s
+}
+
+/// The best model of the misfit check and of the χ² rescaling: the least AICc of the
+/// fitted models without a parameter at a bound.
+fn best_model(a: &RateAnalysis) -> Option<&ModelFit> {
+    a.models
+        .iter()
+        .filter(|m| !m.at_bound())
+        .min_by(|x, y| x.criterion().total_cmp(&y.criterion()))
 }
 
 /// `= 0.0123`, `= 1.2e-5`, or `< 1e-300` where the tail underflows.
@@ -1561,15 +1849,19 @@ enum Decision<'a> {
     OneRate,
     /// `constant` or `first_order_scaled` could not be fitted.
     TooFewObservations,
+    /// The best model does not fit ([`misfit`]).
+    Misfit(Box<Misfit>),
     /// The constant is rejected against `first_order_scaled`.
     Rolloff {
         lrt: BoundaryLrt,
         /// The roll-off model to report ([`best_rolloff`]).
-        best: &'a ModelFit,
+        choice: RolloffChoice<'a>,
         evidence: Evidence,
         /// Whether phases were fitted.
         has_phase: bool,
     },
+    /// The constant is rejected, but every roll-off model has a parameter at a bound.
+    NoEligibleRolloff { lrt: BoundaryLrt },
     /// The constant fits, and a first-order roll-off alone fits worse by
     /// `Δχ² = delta_chi2 > q2`.
     ConstantBeatsRolloff {
@@ -1663,9 +1955,10 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
     };
     let has_phase = !obs.pf.is_empty();
     if lrt.p_value < cfg.alpha {
-        // `sc` is a roll-off model, so `best_rolloff` finds one unless a criterion is
-        // NaN; then the scaled first-order fit that the test used is the choice.
-        let best = best_rolloff(a).unwrap_or(sc);
+        // A roll-off model at a bound is not the verdict's model.
+        let Some(choice) = best_rolloff(a) else {
+            return Decision::NoEligibleRolloff { lrt };
+        };
         // Evidence: separate gain-only and phase-only tests.
         let evidence = gain_or(obs, || {
             label(
@@ -1675,7 +1968,7 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
         });
         return Decision::Rolloff {
             lrt,
-            best,
+            choice,
             evidence,
             has_phase,
         };
@@ -1732,29 +2025,37 @@ fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdic
 /// The [`Verdict`] of a decision: its explanation, model, evidence and test,
 /// with the sentence of [`verdict_reason`].
 fn verdict(d: &Decision, rescaled: bool) -> Verdict {
-    let (explanation, model, evidence, lrt) = match *d {
+    let (explanation, model, evidence, lrt) = match d {
         Decision::OneRate | Decision::TooFewObservations => {
             (Explanation::Undecided, None, None, None)
         }
+        Decision::Misfit(m) => (
+            Explanation::Misfit,
+            Some(m.model),
+            Some(misfit_part(m)),
+            None,
+        ),
         Decision::Rolloff {
             lrt,
-            best,
+            choice,
             evidence,
             ..
         } => (
             Explanation::Rolloff,
-            Some(best.name),
-            Some(evidence),
-            Some(lrt),
+            Some(choice.best.name),
+            Some(*evidence),
+            Some(*lrt),
         ),
         Decision::ConstantBeatsRolloff { lrt, evidence, .. }
         | Decision::RatioIsOne { lrt, evidence, .. } => (
             Explanation::Constant,
             Some(ModelName::Constant),
-            Some(evidence),
-            Some(lrt),
+            Some(*evidence),
+            Some(*lrt),
         ),
-        Decision::NotResolved { lrt, .. } => (Explanation::Undecided, None, None, Some(lrt)),
+        Decision::NotResolved { lrt, .. } | Decision::NoEligibleRolloff { lrt } => {
+            (Explanation::Undecided, None, None, Some(*lrt))
+        }
     };
     Verdict {
         explanation,
@@ -1763,12 +2064,23 @@ fn verdict(d: &Decision, rescaled: bool) -> Verdict {
         evidence,
         rescaled,
         lrt,
+        misfit: match d {
+            Decision::Misfit(m) => Some((**m).clone()),
+            _ => None,
+        },
     }
 }
 
 /// The one sentence with the numbers that says why.
 fn verdict_reason(d: &Decision) -> String {
     match *d {
+        Decision::Misfit(ref m) => misfit_reason(m),
+        Decision::NoEligibleRolloff { lrt } => format!(
+            "the constant is rejected against first_order_scaled (Λ = {:.3}, p {}), but every \
+             roll-off model has a parameter at the bound of its range, so none is reported",
+            lrt.statistic,
+            fmt_p(lrt.p_value)
+        ),
         Decision::OneRate => "data at one spin rate: a roll-off and a mount error (or Eq 5) \
                               multiply the amplitude slope by one constant and read the same \
                               there; record at least two more spin rates"
@@ -1778,18 +2090,17 @@ fn verdict_reason(d: &Decision) -> String {
         }
         Decision::Rolloff {
             lrt,
-            best,
+            ref choice,
             has_phase,
             ..
         } => format!(
             "the ratio{} changes with spin rate: the constant is rejected against \
-             first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); best roll-off model \
-             {} (ΔAICc ≤ 2, fewest parameters), {}",
+             first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); roll-off model {}; {}",
             if has_phase { " or the phase" } else { "" },
             lrt.statistic,
             fmt_p(lrt.p_value),
-            best.name.as_str(),
-            fmt_fc(best.params.get(ParamName::CutoffHz))
+            choice_text(choice),
+            fmt_fc(choice.best.params.get(ParamName::CutoffHz))
         ),
         Decision::ConstantBeatsRolloff {
             lrt,
@@ -1839,9 +2150,122 @@ fn verdict_reason(d: &Decision) -> String {
     }
 }
 
+/// The misfit check of the verdict rule: with data at two or more rates, the best model
+/// ([`best_model`]) whose lack-of-fit p is below `cfg.misfit_p`, with its standardized
+/// residuals and what to try.
+fn misfit(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<Misfit> {
+    if a.n_rates < 2 {
+        return None;
+    }
+    let best = best_model(a)?;
+    let p = best.p_lack_of_fit.filter(|p| *p < cfg.misfit_p)?;
+    let c = &best.curve;
+    let mut worst: Vec<Residual> = obs
+        .f
+        .iter()
+        .zip(&obs.r)
+        .zip(&obs.wr)
+        .map(|((&f, r), w)| Residual {
+            spin_hz: f,
+            part: Evidence::Gain,
+            z: (r - c.gain(f)) * w.sqrt(),
+        })
+        .chain(
+            obs.pf
+                .iter()
+                .zip(&obs.pv)
+                .zip(&obs.wp)
+                .map(|((&f, v), w)| Residual {
+                    spin_hz: f,
+                    part: Evidence::Phase,
+                    z: (v - c.phase(f)) * w.sqrt(),
+                }),
+        )
+        .filter(|r| r.z.is_finite())
+        .collect();
+    worst.sort_by(|x, y| y.z.abs().total_cmp(&x.z.abs()));
+    worst.truncate(3);
+    let mut m = Misfit {
+        model: best.name,
+        p_lack_of_fit: p,
+        threshold: cfg.misfit_p,
+        chi2_gain: best.chi2_gain,
+        n_gain: obs.f.len(),
+        chi2_phase: best.chi2_phase,
+        n_phase: obs.pf.len(),
+        worst,
+        hints: Vec::new(),
+    };
+    m.hints = misfit_hints(&m, obs);
+    Some(m)
+}
+
+/// Which part fails: a part whose χ² alone is beyond the threshold for its number of
+/// observations (`P(χ²_n > χ²_part) < misfit_p`); both, or neither alone, is `both`.
+fn misfit_part(m: &Misfit) -> Evidence {
+    let fails = |chi2: f64, n: usize| n > 0 && chi2_sf(chi2, n) < m.threshold;
+    label(fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase))
+}
+
+/// What to try when the best model does not fit.
+fn misfit_hints(m: &Misfit, obs: &Obs) -> Vec<String> {
+    let part = misfit_part(m);
+    let mut h = Vec::new();
+    if !obs.pf.is_empty() && obs.latency != Latency::Free {
+        h.push("a read-out delay (ADC group delay, buffering): --latency free".to_owned());
+    }
+    if m.model != ModelName::SecondOrder {
+        h.push("a second-order sensor (see the second_order fit)".to_owned());
+    }
+    if part != Evidence::Gain && !obs.pf.is_empty() {
+        h.push(
+            "the roll reference: its sign and its encoder offset (--roll-offset-deg)".to_owned(),
+        );
+    }
+    h.push("the time unit, which scales every spin rate (--time-unit)".to_owned());
+    h
+}
+
+/// The misfit sentence: the model, its p, the failing part, the worst residuals and the
+/// hints.
+fn misfit_reason(m: &Misfit) -> String {
+    let part = match misfit_part(m) {
+        Evidence::Gain => "the ratios fail",
+        Evidence::Phase => "the phase lags fail",
+        Evidence::Both => "the ratios and the phase lags fail together",
+    };
+    let worst: Vec<String> = m
+        .worst
+        .iter()
+        .map(|r| format!("{} at {:.4} Hz: {:+.1}", r.part, r.spin_hz, r.z))
+        .collect();
+    format!(
+        "no model fits: the best, {} (least AICc), has lack-of-fit p {} < {}; {part} \
+         (χ²_gain = {:.1} over {} ratios, χ²_phase = {:.1} over {} lags); largest \
+         standardized residuals: {}; try {}",
+        m.model.as_str(),
+        fmt_p(m.p_lack_of_fit),
+        m.threshold,
+        m.chi2_gain,
+        m.n_gain,
+        m.chi2_phase,
+        m.n_phase,
+        worst.join(", "),
+        m.hints.join("; ")
+    )
+}
+
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
     let cst = a.model(ModelName::Constant)?;
-    let roll = best_rolloff(a)?;
+    let roll = best_rolloff(a).map_or_else(
+        || {
+            a.models
+                .iter()
+                .filter(|m| m.name.is_rolloff())
+                .min_by(|x, y| x.criterion().total_cmp(&y.criterion()))
+        },
+        |c| Some(c.best),
+    )?;
     let sg =
         crate::outliers::median(&mut obs.wr.iter().map(|w| 1.0 / w.sqrt()).collect::<Vec<_>>());
     let sp = (!obs.wp.is_empty()).then(|| {
@@ -1928,24 +2352,27 @@ pub fn analyze(
             evidence: None,
             rescaled: false,
             lrt: None,
+            misfit: None,
         },
         verdict_without_rescaling: None,
+        rescaled_verdict: None,
+        latency: resolve_latency(cfg, distinct(&obs.pf)).1,
         next_rate: None,
     };
     let plain = decide(&a, &obs, cfg, 1.0);
     // Rescale when the best model's lack of fit is significant.
-    let best = a
-        .models
-        .iter()
-        .min_by(|x, y| x.criterion().total_cmp(&y.criterion()));
-    let s2 = match best {
+    let s2 = match best_model(&a) {
         Some(b) if b.p_lack_of_fit.is_some_and(|p| p < cfg.alpha) => {
             b.reduced_chi2.unwrap_or(1.0).max(1.0)
         }
         _ => 1.0,
     };
-    if s2 > 1.0 {
-        a.verdict = decide(&a, &obs, cfg, s2);
+    let rescaled = (s2 > 1.0).then(|| decide(&a, &obs, cfg, s2));
+    if let Some(m) = misfit(&a, &obs, cfg) {
+        a.verdict = verdict(&Decision::Misfit(Box::new(m)), false);
+        a.rescaled_verdict = rescaled;
+    } else if let Some(r) = rescaled {
+        a.verdict = r;
         a.verdict_without_rescaling = Some(plain);
     } else {
         a.verdict = plain;

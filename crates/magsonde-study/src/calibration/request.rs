@@ -85,17 +85,20 @@ fn bad(m: String) -> RequestError {
     RequestError::Option(m)
 }
 
-/// The `--latency` option: `free` (fitted) or a fixed latency in seconds.
+/// The `--latency` option: `auto` (the default: fitted when the phases can identify it,
+/// else 0, [`Latency::Auto`]), `free` (fitted) or a fixed latency in seconds.
 ///
 /// # Errors
 /// The message for anything else, whatever the data are.
 pub fn parse_latency(text: &str) -> Result<Latency, String> {
     match text {
+        "auto" => Ok(Latency::Auto),
         "free" => Ok(Latency::Free),
         t => match t.parse::<f64>() {
             Ok(seconds) if seconds.is_finite() => Ok(Latency::Fixed { seconds }),
             _ => Err(format!(
-                "--latency {t}: expected `free` or a latency in seconds such as 0.0005"
+                "--latency {t}: expected `free` or a latency in seconds such as 0.0005, \
+                 or `auto` (the default)"
             )),
         },
     }

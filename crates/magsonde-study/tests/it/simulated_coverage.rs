@@ -2,8 +2,8 @@
 //! recordings: the frequency experiment of `scenarios/recorded/rolloff.toml`
 //! (a 16 Hz first-order sensor at 75°, 8-bit ADC) simulated by magsonde-sim
 //! at 2, 5, 10 and 20 Hz with a new seed per recording, then analysed as a
-//! user's recording would be (`analyze_recording`, free latency: the
-//! discretized filter delays by about half a sample).
+//! user's recording would be (`analyze_recording` with the default latency,
+//! which is fitted here: the discretized filter delays by about half a sample).
 //!
 //! The independent check of the same property is
 //! `tests/reference/recording_coverage.py` on the numpy generator, which
@@ -16,7 +16,7 @@
 //! getting worse.
 
 use magsonde_est::calib::SensorGeometry;
-use magsonde_est::rate_models::{Explanation, Latency, ModelName, ParamName};
+use magsonde_est::rate_models::{Explanation, LatencyMode, ModelName, ParamName};
 use magsonde_mc::scenario::Scenario;
 use magsonde_sim::{RecordKey, Simulator};
 use magsonde_study::input::SeriesRecord;
@@ -66,13 +66,19 @@ fn recording(seed: u64) -> Vec<SeriesRecord> {
 #[test]
 fn simulated_rolloff_recordings_give_rolloff_and_cover_the_cutoff() {
     let mut estimates = Vec::new();
-    let mut cfg = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
-    cfg.rate_models.latency = Latency::Free;
+    // The default latency (auto) is fitted: phases at 4 rates.
+    let cfg = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
     let mut rolloff = 0;
     let mut covered = 0;
     for seed in 0..SEEDS {
         let a = analyze_recording(&recording(1000 + seed), &cfg).unwrap();
         let freq = a.frequency.as_ref().unwrap();
+        assert_eq!(
+            freq.latency.mode,
+            LatencyMode::Estimated,
+            "{:?}",
+            freq.latency
+        );
         if freq.verdict.explanation == Explanation::Rolloff {
             rolloff += 1;
         }
