@@ -2229,27 +2229,37 @@ fn misfit_hints(m: &Misfit, obs: &Obs) -> Vec<String> {
 /// The misfit sentence: the model, its p, the failing part, the worst residuals and the
 /// hints.
 fn misfit_reason(m: &Misfit) -> String {
-    let part = match misfit_part(m) {
-        Evidence::Gain => "the ratios fail",
-        Evidence::Phase => "the phase lags fail",
-        Evidence::Both => "the ratios and the phase lags fail together",
+    let fails = |chi2: f64, n: usize| n > 0 && chi2_sf(chi2, n) < m.threshold;
+    let part = match (fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase)) {
+        (true, false) => "the ratios fail",
+        (false, true) => "the phase lags fail",
+        (true, true) => "the ratios and the phase lags each fail",
+        (false, false) => "neither part fails alone, together they do",
     };
     let worst: Vec<String> = m
         .worst
         .iter()
         .map(|r| format!("{} at {:.4} Hz: {:+.1}", r.part, r.spin_hz, r.z))
         .collect();
+    // `+ 0.0` prints a zero χ² as 0.0, not −0.0.
+    let mut parts = format!(
+        "χ²_gain = {:.1} over {} ratios",
+        m.chi2_gain + 0.0,
+        m.n_gain
+    );
+    if m.n_phase > 0 {
+        parts.push_str(&format!(
+            ", χ²_phase = {:.1} over {} lags",
+            m.chi2_phase + 0.0,
+            m.n_phase
+        ));
+    }
     format!(
         "no model fits: the best, {} (least AICc), has lack-of-fit p {} < {}; {part} \
-         (χ²_gain = {:.1} over {} ratios, χ²_phase = {:.1} over {} lags); largest \
-         standardized residuals: {}; try {}",
+         ({parts}); largest standardized residuals: {}; try {}",
         m.model.as_str(),
         fmt_p(m.p_lack_of_fit),
         m.threshold,
-        m.chi2_gain,
-        m.n_gain,
-        m.chi2_phase,
-        m.n_phase,
         worst.join(", "),
         m.hints.join("; ")
     )

@@ -14,6 +14,14 @@ use crate::format::{num, opt_num, p_value};
 const RULE: &str = "==============================================================================";
 
 fn ci(p: &Param, prec: usize) -> String {
+    let interval = interval(p, prec);
+    match p.at_bound {
+        Some(b) => format!("{interval}  at bound ({})", b.as_str()),
+        None => interval,
+    }
+}
+
+fn interval(p: &Param, prec: usize) -> String {
     match p.ci {
         [Some(lo), None] => format!("> {} (one-sided 95 %)", num(lo, prec)),
         [Some(lo), Some(hi)] => format!("[{}, {}]", num(lo, prec), num(hi, prec)),
@@ -77,6 +85,12 @@ fn frequency(s: &mut String, f: &RateAnalysis) {
             "ratios only (no roll reference)"
         }
     );
+    let _ = writeln!(
+        s,
+        "latency τ {}: {}",
+        f.latency.mode.as_str().replace('_', " "),
+        f.latency.reason
+    );
     for m in &f.models {
         model_block(s, m);
     }
@@ -100,6 +114,13 @@ fn frequency(s: &mut String, f: &RateAnalysis) {
     verdict_block(s, "Verdict", &f.verdict);
     if let Some(v) = &f.verdict_without_rescaling {
         verdict_block(s, "Without rescaling", v);
+    }
+    if let Some(v) = &f.rescaled_verdict {
+        verdict_block(
+            s,
+            "χ²-rescaled, for reference only (the best model does not fit)",
+            v,
+        );
     }
     if let Some(n) = &f.next_rate {
         let _ = writeln!(

@@ -6,7 +6,8 @@
 //!   uncertainty U (k = 2) against the spin rate, with every fitted model's curve;
 //! - `{stem}-ratio-vs-f-{model}`: the same for one model, with its band: the envelope of
 //!   the curve over the corners of its parameters' intervals (`ratio` or `scale`,
-//!   `cutoff_hz`, `damping`; a one-sided cutoff bound reaches fc = ∞, no roll-off);
+//!   `cutoff_hz`, `damping`; a one-sided cutoff bound reaches fc = ∞, no roll-off). A
+//!   model with a parameter at a bound is labelled "(at bound)" and drawn without a band;
 //! - `{stem}-phase-vs-f`: the per-rate lag behind the roll reference with U, and every
 //!   model's phase curve (when the recording has a roll reference);
 //! - `{stem}-average-by-rate` and `{stem}-amplitude-by-rate`: the average line
@@ -133,8 +134,18 @@ fn gain_band(m: &ModelFit, fs: &[f64]) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// A model's legend label: its name and cutoff (or ratio).
+/// A model's legend label: its name and cutoff (or ratio), and "(at bound)" when a
+/// parameter sits at the end of its searched range.
 fn model_label(m: &ModelFit) -> String {
+    let label = model_name_value(m);
+    if m.at_bound() {
+        format!("{label} (at bound)")
+    } else {
+        label
+    }
+}
+
+fn model_name_value(m: &ModelFit) -> String {
     let p = |n: ParamName| m.params.get(n).and_then(|p| p.estimate);
     match (p(ParamName::CutoffHz), p(ParamName::Ratio)) {
         (Some(fc), _) => format!("{}, fc = {} Hz", m.name.as_str(), num(fc, 3)),
@@ -211,30 +222,36 @@ impl RateFigures<'_> {
         )
     }
 
-    /// The measured ratio with one model's curve and its band.
+    /// The measured ratio with one model's curve and its band (no band for a model with
+    /// a parameter at a bound: its intervals do not describe it).
     fn ratio_one_model(&self, m: &ModelFit) -> Result<Rendered> {
-        let band = gain_band(m, &self.fs);
+        let band = if m.at_bound() {
+            Vec::new()
+        } else {
+            gain_band(m, &self.fs)
+        };
         // The band as one closed outline: the lower edge up in f, the upper edge back.
         let mut outline: Vec<(f64, f64)> = band.iter().map(|&(x, l, _)| (x, l)).collect();
         outline.extend(band.iter().rev().map(|&(x, _, h)| (x, h)));
         if let Some(&first) = outline.first() {
             outline.push(first);
         }
+        let mut analytic = vec![Curve {
+            label: model_label(m),
+            points: self.fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
+        }];
+        if !outline.is_empty() {
+            analytic.push(Curve {
+                label: "band: the curve over its parameters' 95 % intervals".into(),
+                points: outline,
+            });
+        }
         let plot = SweepPlot {
             dataset: format!("{}: {}", self.name, m.name.as_str()),
             x: self.f.clone(),
             y: self.r.clone(),
             series: vec![self.measured.clone()],
-            analytic: vec![
-                Curve {
-                    label: model_label(m),
-                    points: self.fs.iter().map(|&x| (x, m.curve.gain(x))).collect(),
-                },
-                Curve {
-                    label: "band: the curve over its parameters' 95 % intervals".into(),
-                    points: outline,
-                },
-            ],
+            analytic,
             references: Vec::new(),
             error_note: u_note(),
         };

@@ -28,6 +28,7 @@ mod outliers_policies;
 mod outliers_props;
 mod outliers_reference;
 mod rate_models;
+mod rate_verdict_table;
 mod reduce_closed_forms;
 mod reduce_errors;
 mod reduce_noise;

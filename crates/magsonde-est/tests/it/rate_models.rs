@@ -34,8 +34,12 @@ fn se(m: &ModelFit, name: ParamName) -> f64 {
     m.params.get(name).unwrap().std_err.unwrap()
 }
 
+/// The reference fits (scipy) fix τ = 0.
 fn cfg() -> RateModelConfig {
-    RateModelConfig::default()
+    RateModelConfig {
+        latency: Latency::Fixed { seconds: 0.0 },
+        ..RateModelConfig::default()
+    }
 }
 
 #[test]
