@@ -2203,8 +2203,14 @@ fn misfit(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<Misfit> 
 /// Which part fails: a part whose χ² alone is beyond the threshold for its number of
 /// observations (`P(χ²_n > χ²_part) < misfit_p`); both, or neither alone, is `both`.
 fn misfit_part(m: &Misfit) -> Evidence {
+    let (gain, phase) = parts_failing(m);
+    label(gain, phase)
+}
+
+/// Whether the ratios and the lags each fail alone: `P(χ²_n > χ²_part) < misfit_p`.
+fn parts_failing(m: &Misfit) -> (bool, bool) {
     let fails = |chi2: f64, n: usize| n > 0 && chi2_sf(chi2, n) < m.threshold;
-    label(fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase))
+    (fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase))
 }
 
 /// What to try when the best model does not fit.
@@ -2229,8 +2235,7 @@ fn misfit_hints(m: &Misfit, obs: &Obs) -> Vec<String> {
 /// The misfit sentence: the model, its p, the failing part, the worst residuals and the
 /// hints.
 fn misfit_reason(m: &Misfit) -> String {
-    let fails = |chi2: f64, n: usize| n > 0 && chi2_sf(chi2, n) < m.threshold;
-    let part = match (fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase)) {
+    let part = match parts_failing(m) {
         (true, false) => "the ratios fail",
         (false, true) => "the phase lags fail",
         (true, true) => "the ratios and the phase lags each fail",
