@@ -103,7 +103,10 @@
 //! predicts a constant R. The test of constancy is
 //! `Q = Σ (R̂_k − R̄_w)² / se_k²` (R̄_w the inverse-variance weighted mean),
 //! χ²_{K−1} under a constant ratio; under the roll-off it is noncentral
-//! χ²_{K−1}(λ) with `λ = Σ (R_k − R̄_w)²/se_k²` at the true R_k.
+//! χ²_{K−1}(λ) with `λ = Σ (R_k − R̄_w)²/se_k²` at the true R_k. `magsonde design`
+//! plans at least [`MIN_PLAN_RATES`] = 3 rates, the fewest from which the default
+//! frequency analysis ([`crate::rate_models`], latency auto) estimates the read-out delay
+//! and still tests lack of fit ([`MIN_PLAN_RATES_REASON`]).
 //!
 //! # Example: the report's table-2 angles against the D-optimal design
 //!
@@ -1007,6 +1010,15 @@ pub fn normal_two_sided_power(d: f64, alpha: f64) -> f64 {
 }
 
 pub use crate::response::first_order_gain_at as first_order_gain;
+
+/// The fewest spin rates of a frequency plan ([`MIN_PLAN_RATES_REASON`]).
+pub const MIN_PLAN_RATES: usize = crate::rate_models::MIN_PHASE_RATES_FOR_LATENCY;
+
+/// Why a frequency plan has at least [`MIN_PLAN_RATES`] rates.
+pub const MIN_PLAN_RATES_REASON: &str = "the default frequency analysis (--latency auto) \
+    fits the read-out delay only from phases at >= 3 rates (the encoder offset and the delay \
+    take two, the third shows the roll-off's curvature), and leaves degrees of freedom for \
+    the lack-of-fit test behind the misfit verdict; with 2 rates the delay is assumed 0";
 
 /// A frequency plan: spin rates and the repeats of the angle set at each.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -36,13 +36,26 @@
 //! | fc, g | cutoff (−3 dB, first order and Butterworth; natural frequency, second order) and its reciprocal | Hz, 1/Hz |
 //! | ζ | damping of the second-order model | |
 //! | φ₀ | encoder offset of the roll reference (free unless given) | rad (reported in degrees) |
-//! | τ | latency of encoder or ADC (fixed, 0 by default, or free) | s |
+//! | τ | latency of encoder or ADC (estimated by default when identifiable, else 0) | s |
 //! | θ₂ | nominal mount angle | degrees |
 //!
 //! The constant model stands for a mount error (or Eq 5): it reports the implied mount angle
 //! `θ₂′ = atan(r·tan θ₂)` (the amplitude slope is `Sf|M| sin θ₂′` while the nominal
 //! `Sf_amp = s_amp/(|M| sin θ₂)` and `Sf_avg = s_avg/(|M| cos θ₂)` give
 //! `R = tan θ₂′/tan θ₂`).
+//!
+//! # The latency
+//!
+//! A read-out delay τ (ADC group delay, a logger's buffering, a discretized filter's half
+//! sample) adds `2πfτ` to every lag. [`Latency::Auto`], the default, fits τ as a free
+//! parameter of every model with phases when there are phases at
+//! [`MIN_PHASE_RATES_FOR_LATENCY`] = 3 or more distinct rates (2 with a known encoder
+//! offset φ₀): the line `φ₀ + 2πfτ` takes two, the third shows the roll-off's curvature
+//! `atan(f/fc)`, and with the ratios the fit keeps degrees of freedom for the lack-of-fit
+//! test. With fewer phase rates τ is fixed at 0 and [`RateAnalysis::latency`] says it was
+//! assumed (`assumed_zero`, with the reason), as it does without phases.
+//! [`Latency::Fixed`] fixes τ at the given value, [`Latency::Free`] fits it whatever the
+//! rates.
 //!
 //! # Fitting
 //!
@@ -71,21 +84,40 @@
 //!
 //! # The test and the verdict
 //!
+//! **Parameters at a bound.** A parameter whose estimate sits at an end of its searched
+//! range is marked ([`Param::at_bound`], `lower` or `upper`): the cutoff at `g = 0`
+//! (fc = ∞, `upper`) or at the grid's end `g = 10³/f_max` (`lower`), a free damping at
+//! 0.05 or 5 ([`DAMPING_RANGE`]). Its standard error and Wald interval do not hold there,
+//! so such a model is never the verdict's model (nor the "best model" below) and its
+//! band is not drawn.
+//!
 //! `constant` is `first_order_scaled` with `g = 0` on the boundary of `g ≥ 0`. The
 //! likelihood-ratio statistic `Λ = (χ²_constant − χ²_scaled)/s²` then follows the mixture
 //! `½χ²₀ + ½χ²₁` (Self & Liang 1987, case 5), so `p = ½ P(χ²₁ > Λ)` for `Λ > 0` and 1 for
-//! `Λ = 0`. `s² = 1` unless the best model (least AICc) fails its lack-of-fit test at level
-//! α, in which case the standard errors are taken as too small and `s²` is its reduced χ²
-//! (every statistic of the verdict is divided by it; the unscaled verdict is kept too).
+//! `Λ = 0`. The best model is the least AICc of the fitted models without a parameter at
+//! a bound. `s² = 1` unless the best model fails its lack-of-fit test at level α, in which
+//! case the standard errors are taken as too small and `s²` is its reduced χ² (every
+//! statistic of the verdict is divided by it; the unscaled verdict is kept too).
 //! The rule (`decide`, applied by [`analyze`]), at level α (default 0.05):
 //!
 //! 1. one spin rate → `undecided` (a roll-off and a mount error read the same);
-//! 2. `p < α` → `rolloff`, model = the simplest roll-off model (fewest parameters) within
-//!    ΔAICc ≤ 2 of the least AICc (Burnham & Anderson §2.6);
-//! 3. `p ≥ α`, the constant fits (lack-of-fit `p ≥ α`) and either the pure roll-off
+//! 2. the best model's lack-of-fit `p < misfit_p` (default 1e-3) → `misfit`: no model
+//!    describes the data, so no roll-off or constant is claimed. The [`Misfit`] names the
+//!    model, which part fails (the ratios or the lags, each tested alone as
+//!    `P(χ²_n > χ²_part) < misfit_p`), the three largest standardized residuals with their
+//!    rates, and what to try (a delay, a second-order sensor, the roll reference, the time
+//!    unit). The rule below applied with `s²` is kept as [`RateAnalysis::rescaled_verdict`],
+//!    labelled rescaled, for reference;
+//! 3. `p < α` → `rolloff`. The model: of the roll-off models without a parameter at a
+//!    bound, those within ΔAICc ≤ 2 of the least AICc, and of these the one with the
+//!    fewest parameters, then the least AICc (Burnham & Anderson §2.6). The least-AICc
+//!    model is chosen when no other is within 2, whatever its number of parameters; the
+//!    reason says which case applied and which models were left out at a bound (none
+//!    eligible → `undecided`);
+//! 4. `p ≥ α`, the constant fits (lack-of-fit `p ≥ α`) and either the pure roll-off
 //!    `first_order` fits worse than `constant` by `Δχ²/s² > z²_{(1+level)/2}` (3.84), or
 //!    `r` is consistent with 1 (`|r − 1| ≤ z·se(r)`) → `constant`;
-//! 4. otherwise `undecided`, with the predicted [`NextRate`].
+//! 5. otherwise `undecided`, with the predicted [`NextRate`].
 //!
 //! The evidence is `gain`, `phase` or `both`: for `rolloff`, which of the separate gain-only
 //! and phase-only tests reject the constant at α (`both` also when only the joint test does);

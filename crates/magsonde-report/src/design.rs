@@ -265,10 +265,12 @@ fn format_frequency_plan(f: &PlanReport) -> String {
          angle set at each rate: {}\n",
         f.cutoff_hz, f.angle_set
     );
+    let [lo, hi] = f.rate_range;
+    s.push_str(&format!("  at least {lo} rates: {}\n", f.min_rates_reason));
     match &f.plan {
-        None => s.push_str(
-            "  no plan with 2-5 rates in the rate range and <= 20 repeats reaches the power\n",
-        ),
+        None => s.push_str(&format!(
+            "  no plan with {lo}-{hi} rates in the rate range and <= 20 repeats reaches the power\n"
+        )),
         Some(p) => {
             let rates: Vec<String> = p.rates_hz.iter().map(|x| format!("{x:.2}")).collect();
             s.push_str(&format!(

@@ -258,7 +258,14 @@ pub struct PlanReport {
     pub rate_noise: Vec<RateNoise>,
     /// Time-series engine check of the plan (power and size).
     pub engine: Option<PlanEngineCheck>,
+    /// Fewest and most rates of the plans searched.
+    pub rate_range: [usize; 2],
+    /// Why at least `rate_range[0]` rates ([`design::MIN_PLAN_RATES_REASON`]).
+    pub min_rates_reason: &'static str,
 }
+
+/// Most rates of a frequency plan searched.
+pub const MAX_PLAN_RATES: usize = 5;
 
 /// Everything `magsonde design` computes.
 #[derive(Debug, Clone, Serialize)]
@@ -796,7 +803,8 @@ fn plan(
         sf_axial: pb.sf_axial,
         alpha: ALPHA,
         power: TARGET_POWER,
-        rate_counts: vec![2, 3, 4, 5],
+        // At least 3 rates: the default analysis fits the delay (design::MIN_PLAN_RATES).
+        rate_counts: (design::MIN_PLAN_RATES..=MAX_PLAN_RATES).collect(),
         range: (args.rate_lo, args.rate_hi),
         max_repeats: 20,
     };
@@ -838,6 +846,8 @@ fn plan(
         reference_hz: pb.spin_hz,
         rate_noise,
         engine,
+        rate_range: [design::MIN_PLAN_RATES, MAX_PLAN_RATES],
+        min_rates_reason: design::MIN_PLAN_RATES_REASON,
     })
 }
 
