@@ -1623,7 +1623,7 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
             used(
                 LatencyMode::Fixed,
                 Some(seconds),
-                format!("fixed at the given τ = {seconds} s"),
+                format!("the given τ = {seconds} s"),
             ),
         ),
         Latency::Free => (
@@ -1639,7 +1639,7 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
             used(
                 LatencyMode::AssumedZero,
                 Some(0.0),
-                "no phase lags (no roll reference): τ does not enter the ratios; 0 assumed".into(),
+                "no phase lags (no roll reference): τ does not enter the ratios".into(),
             ),
         ),
         Latency::Auto if phase_rates >= need => (
@@ -1648,8 +1648,8 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
                 LatencyMode::Estimated,
                 None,
                 format!(
-                    "estimated: phases at {phase_rates} rates (τ is fitted by default from \
-                     phases at ≥ {need} rates{})",
+                    "phases at {phase_rates} rates (τ is fitted by default from phases at \
+                     ≥ {need} rates{})",
                     if known_offset {
                         " with a known encoder offset"
                     } else {
@@ -1664,8 +1664,8 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
                 LatencyMode::AssumedZero,
                 Some(0.0),
                 format!(
-                    "assumed 0: phases at {phase_rates} rate(s), fewer than the {need} needed \
-                     to fit τ beside the encoder offset and the cutoff; a read-out delay \
+                    "phases at {phase_rates} rate(s), fewer than the {need} needed to fit τ \
+                     beside the encoder offset and the cutoff; a read-out delay \
                      would read as roll-off phase"
                 ),
             ),

@@ -70,6 +70,27 @@ fn verdict_block(s: &mut String, title: &str, v: &Verdict) {
     let _ = writeln!(s, "  {}", v.reason);
 }
 
+/// The estimated τ of the verdict's model: `; first_order: τ = 2.712 ms [2.660, 2.763]`.
+fn verdict_latency(f: &RateAnalysis) -> String {
+    let tau = f
+        .verdict
+        .model
+        .and_then(|m| f.model(m))
+        .and_then(|m| Some((m.name, m.params.get(ParamName::LatencyS)?)))
+        .filter(|(_, p)| !p.fixed);
+    let ms = |v: Option<f64>| opt_num(v.map(|v| v * 1e3), 3);
+    match tau {
+        Some((name, p)) => format!(
+            "; {}: τ = {} ms [{}, {}]",
+            name.as_str(),
+            ms(p.estimate),
+            ms(p.ci[0]),
+            ms(p.ci[1])
+        ),
+        None => String::new(),
+    }
+}
+
 fn frequency(s: &mut String, f: &RateAnalysis) {
     let _ = writeln!(
         s,
@@ -87,9 +108,10 @@ fn frequency(s: &mut String, f: &RateAnalysis) {
     );
     let _ = writeln!(
         s,
-        "latency τ {}: {}",
+        "latency τ {}: {}{}",
         f.latency.mode.as_str().replace('_', " "),
-        f.latency.reason
+        f.latency.reason,
+        verdict_latency(f)
     );
     for m in &f.models {
         model_block(s, m);
