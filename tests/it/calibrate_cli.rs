@@ -420,3 +420,66 @@ fn plots_writes_figures_1_to_3_for_each_line() {
         }
     }
 }
+
+/// The shipped multi-rate example (a 16 Hz first-order sensor simulated at 2, 5, 10 and
+/// 20 Hz; the discretized filter lags by about half a sample, 2.5 ms at 200 samples/s):
+/// with the default flags the latency is fitted and the verdict is first_order with 16 Hz
+/// inside its interval; with the latency fixed at 0 no model fits and the verdict is
+/// misfit, with the rescaled verdict kept for reference.
+#[test]
+fn shipped_example_reads_first_order_by_default_and_misfit_with_no_latency() {
+    let files: Vec<String> = [2, 5, 10, 20]
+        .iter()
+        .map(|f| repo(&format!("scenarios/recorded/rolloff-{f}hz.csv")))
+        .collect();
+    let mut args: Vec<&str> = vec!["calibrate", "--sensor", "inclined", "--json"];
+    args.extend(files.iter().map(String::as_str));
+    let v = json(&args);
+    let fr = &v["frequency"];
+    assert_eq!(fr["latency"]["mode"], "estimated", "{}", fr["latency"]);
+    assert_eq!(fr["verdict"]["explanation"], "rolloff");
+    assert_eq!(fr["verdict"]["model"], "first_order");
+    let models = fr["models"].as_array().unwrap();
+    let model = |name: &str| models.iter().find(|m| m["name"] == name).unwrap();
+    let fc = &model("first_order")["params"]["cutoff_hz"];
+    assert!(f(&fc["ci"][0]) < 16.0 && 16.0 < f(&fc["ci"][1]), "{fc}");
+    assert!(fc["at_bound"].is_null());
+    let tau = f(&model("first_order")["params"]["latency_s"]["estimate"]);
+    assert!((0.002..0.003).contains(&tau), "τ = {tau}");
+    // second_order's damping is at the top of its range: marked, and not the verdict.
+    assert_eq!(
+        model("second_order")["params"]["damping"]["at_bound"],
+        "upper"
+    );
+    assert!(fr["rescaled_verdict"].is_null() && fr["verdict"]["misfit"].is_null());
+
+    let mut fixed = args.clone();
+    fixed.extend(["--latency", "0"]);
+    let v = json(&fixed);
+    let fr = &v["frequency"];
+    assert_eq!(fr["latency"]["mode"], "fixed");
+    assert_eq!(fr["verdict"]["explanation"], "misfit");
+    let m = &fr["verdict"]["misfit"];
+    assert!(f(&m["p_lack_of_fit"]) < 1e-3, "{m}");
+    assert!(
+        fr["verdict"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("--latency free")
+    );
+    assert_eq!(fr["rescaled_verdict"]["rescaled"], true);
+    assert_eq!(fr["rescaled_verdict"]["explanation"], "rolloff");
+    // The text says it too.
+    let mut text_args: Vec<&str> = vec!["calibrate", "--sensor", "inclined", "--latency", "0"];
+    text_args.extend(files.iter().map(String::as_str));
+    let out = magsonde(&text_args);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "latency τ fixed: the given τ = 0 s",
+        "Verdict: MISFIT  (model second_order",
+        "χ²-rescaled, for reference only",
+    ] {
+        assert!(text.contains(want), "missing {want:?} in:\n{text}");
+    }
+}

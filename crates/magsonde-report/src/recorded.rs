@@ -250,6 +250,7 @@ mod tests {
             "(one-sided 95 %)",
             "Verdict: CONSTANT",
             "implied mount angle",
+            "latency τ estimated: phases at 4 rates",
         ] {
             assert!(s.contains(want), "{want}\n{s}");
         }
