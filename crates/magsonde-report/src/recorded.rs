@@ -24,6 +24,14 @@ use crate::format::{num, opt_num, p_value, short};
 const SF_UNIT: &str = "out/field";
 
 fn ci(p: &Param, prec: usize) -> String {
+    let interval = interval(p, prec);
+    match p.at_bound {
+        Some(b) => format!("{interval}  at bound ({})", b.as_str()),
+        None => interval,
+    }
+}
+
+fn interval(p: &Param, prec: usize) -> String {
     match p.ci {
         [Some(lo), None] => format!("> {} (one-sided 95 %)", num(lo, prec)),
         [Some(lo), Some(hi)] => format!("[{}, {}]", num(lo, prec), num(hi, prec)),
@@ -106,21 +114,62 @@ fn answer(v: &Verdict) -> String {
         Explanation::Undecided => "Answer: not yet. These data cannot tell a roll-off from a \
              mount error; the reason and the next rate to record follow."
             .to_owned(),
+        Explanation::Misfit => "Answer: none. No model fits these data, so neither a \
+             roll-off nor a mount error is reported; the reason says which part fails and \
+             what to try."
+            .to_owned(),
     }
 }
 
-/// The boxed verdict: its title, the answer, the key number, the reason, the unscaled
-/// verdict, the next rate and the warnings.
+/// The estimated τ of the verdict's model: `; first_order: τ = 2.712 ms [2.660, 2.763]`.
+fn verdict_latency(f: &RateAnalysis) -> String {
+    let tau = f
+        .verdict
+        .model
+        .and_then(|m| f.model(m))
+        .and_then(|m| Some((m.name, m.params.get(ParamName::LatencyS)?)))
+        .filter(|(_, p)| !p.fixed);
+    let ms = |v: Option<f64>| opt_num(v.map(|v| v * 1e3), 3);
+    match tau {
+        Some((name, p)) => format!(
+            "; {}: τ = {} ms [{}, {}]",
+            name.as_str(),
+            ms(p.estimate),
+            ms(p.ci[0]),
+            ms(p.ci[1])
+        ),
+        None => String::new(),
+    }
+}
+
+/// The latency line: how τ was treated and why, and the verdict model's τ.
+fn latency_line(f: &RateAnalysis) -> String {
+    format!(
+        "latency τ {}: {}{}",
+        f.latency.mode.as_str().replace('_', " "),
+        f.latency.reason,
+        verdict_latency(f)
+    )
+}
+
+/// The boxed verdict: its title, the answer, the key number, the reason, the latency,
+/// the unscaled or the rescaled verdict, the next rate and the warnings.
 fn verdict_box(f: &RateAnalysis, warnings: &[String]) -> Block {
     let mut lines = vec![answer(&f.verdict)];
     lines.extend(key_number(f));
     lines.push(f.verdict.reason.clone());
-    if let Some(v) = &f.verdict_without_rescaling {
-        lines.push(format!(
-            "{} — {}",
-            verdict_title("Without rescaling", v),
-            v.reason
-        ));
+    lines.push(latency_line(f));
+    let other = [
+        ("Without rescaling", &f.verdict_without_rescaling),
+        (
+            "χ²-rescaled, for reference only (the best model does not fit)",
+            &f.rescaled_verdict,
+        ),
+    ];
+    for (title, v) in other {
+        if let Some(v) = v {
+            lines.push(format!("{} — {}", verdict_title(title, v), v.reason));
+        }
     }
     lines.extend(next_rate(f));
     lines.extend(warnings.iter().map(|w| format!("warning: {w}")));
@@ -369,6 +418,7 @@ mod tests {
             "(one-sided 95 %)",
             "Verdict: CONSTANT",
             "implied mount angle",
+            "latency τ estimated: phases at 4 rates",
         ] {
             assert!(s.contains(want), "{want}\n{s}");
         }
