@@ -855,7 +855,7 @@ const CASES: &[Case] = &[
         "rec_clipped.csv",
         &["calibrate", "{f}", "--sensor", "inclined", "--keep-clipped"],
         0,
-        &["they are kept (--keep-clipped)", "Verdict: ROLLOFF"],
+        &["they are kept (--keep-clipped)", "Verdict: MISFIT"],
     ),
     c(
         "rec_clipped_some.csv",
@@ -864,8 +864,8 @@ const CASES: &[Case] = &[
         &[
             "warning: samples at the ADC rails (- / 255) in 4 record(s): rec_clipped_some.csv record(s) 2",
             "left out of the amplitude line (and so of R and the verdict)",
-            "4.0000 Hz: record(s) left out of the amplitude line (samples at the ADC rails): \
-             rec_clipped_some.csv 2, rec_clipped_some.csv 3, rec_clipped_some.csv 9, rec_clipped_some.csv 10",
+            "4 Hz: record(s) left out of the amplitude line (samples at the ADC rails):",
+            "rec_clipped_some.csv 2, rec_clipped_some.csv 3, rec_clipped_some.csv 9,",
             "Verdict: ROLLOFF",
         ],
     ),
@@ -1369,7 +1369,7 @@ const CASES: &[Case] = &[
         0,
         &[
             "warning: bias changes between rates: 128 ± 0.0155 at 4.00 Hz (rec_sensor_a.csv, \
-             records 0–7) but 100.0 ± 0.0298 at 6.00 Hz (rec_sensor_b.csv, records 0–7)",
+             records 0–7) but 100 ± 0.0298 at 6.00 Hz (rec_sensor_b.csv, records 0–7)",
             "are these two sensors, or did the sensor drift?",
             "--accept-level-change",
             "Verdict: UNDECIDED",

@@ -532,7 +532,9 @@ fn withhold(f: &mut RateAnalysis, why: &str) -> rate_models::Verdict {
     undecided.evidence = None;
     undecided.rescaled = false;
     undecided.lrt = None;
+    undecided.misfit = None;
     f.verdict_without_rescaling = None;
+    f.rescaled_verdict = None;
     std::mem::replace(&mut f.verdict, undecided)
 }
 
