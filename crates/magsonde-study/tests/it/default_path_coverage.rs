@@ -21,8 +21,9 @@
 //! ```
 //!
 //! For each case, over [`SEEDS`] recordings, the verdict must be right in at least 90 % and
-//! the truth inside the chosen model's 95 % interval in at least 90 % (the figures are
-//! printed with `--nocapture`; `COVERAGE_DEBUG=1` also prints every recording's verdict).
+//! each true value inside the chosen model's 95 % interval in at least 90 % (the figures
+//! are printed with `--nocapture`; `COVERAGE_DEBUG=1` also prints every recording's
+//! verdict, `COVERAGE_SEEDS=N` runs N recordings).
 
 use std::f64::consts::TAU;
 use std::path::Path;
@@ -32,10 +33,12 @@ use magsonde_est::rate_models::{Explanation, ParamName, RateAnalysis};
 use magsonde_study::input::{self, Data};
 use magsonde_study::recorded::{RecordedConfig, analyze_recording};
 
-/// Recordings per case.
-const SEEDS: u64 = 40;
-/// The fewest recordings (of [`SEEDS`]) with the right verdict, and with the truth inside.
-const MIN_OK: usize = 36;
+/// Recordings per case (at 95 % true coverage the binomial SD of the observed share is
+/// 1.5 %, so ≥ 90 % holds by chance with near certainty; at 40 seeds it would not).
+const SEEDS: u64 = 200;
+/// The fewest recordings (of [`SEEDS`]) with the right verdict, and with each truth inside
+/// its interval: 90 %.
+const MIN_OK: usize = 180;
 /// Nominal mount angle θ₂ (degrees).
 const NOMINAL_MOUNT_DEG: f64 = 75.0;
 
@@ -191,10 +194,17 @@ fn covers(a: &RateAnalysis, param: ParamName, truth: f64) -> bool {
     }
 }
 
-/// Runs `case` over [`SEEDS`] recordings; the truth is `(param, value)` pairs.
+/// Runs `case` over [`SEEDS`] recordings (or `COVERAGE_SEEDS`); the truth is
+/// `(param, value)` pairs, each counted on its own: inside the interval of the verdict's
+/// model (none for `undecided` or `misfit`, which then counts as not covered).
 fn check(case: Case, truths: &[(ParamName, f64)]) {
-    let (mut right, mut inside) = (0, 0);
-    for seed in 0..SEEDS {
+    let seeds: u64 = std::env::var("COVERAGE_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(SEEDS);
+    let mut right = 0;
+    let mut inside = vec![0usize; truths.len()];
+    for seed in 0..seeds {
         let a = analyze(&case, 7000 + seed);
         if std::env::var_os("COVERAGE_DEBUG").is_some() {
             eprintln!(
@@ -202,27 +212,31 @@ fn check(case: Case, truths: &[(ParamName, f64)]) {
                 case.name, a.verdict.explanation, a.verdict.model, a.verdict.reason
             );
         }
-        if a.verdict.explanation == case.expected {
-            right += 1;
-            if truths.iter().all(|&(p, v)| covers(&a, p, v)) {
-                inside += 1;
-            }
+        right += usize::from(a.verdict.explanation == case.expected);
+        for (n, &(p, v)) in inside.iter_mut().zip(truths) {
+            *n += usize::from(covers(&a, p, v));
         }
     }
+    let min = usize::try_from(seeds).unwrap_or(usize::MAX) * MIN_OK / SEEDS as usize;
+    let covered: Vec<String> = truths
+        .iter()
+        .zip(&inside)
+        .map(|((p, v), n)| format!("{p} = {v} inside in {n}/{seeds}"))
+        .collect();
     println!(
-        "{}: verdict {:?} in {right}/{SEEDS}, truth inside the chosen model's interval in {inside}/{SEEDS}",
-        case.name, case.expected
+        "{}: verdict {:?} in {right}/{seeds}; {}",
+        case.name,
+        case.expected,
+        covered.join(", ")
     );
     assert!(
-        right >= MIN_OK,
-        "{}: right verdict in {right}/{SEEDS}",
+        right >= min,
+        "{}: right verdict in {right}/{seeds}",
         case.name
     );
-    assert!(
-        inside >= MIN_OK,
-        "{}: truth inside in {inside}/{SEEDS}",
-        case.name
-    );
+    for (c, n) in covered.iter().zip(&inside) {
+        assert!(*n >= min, "{}: {c}", case.name);
+    }
 }
 
 #[test]
