@@ -10,6 +10,7 @@ noise, 8-bit rounding and clipping, with the spin-table encoder angle as `roll_d
 
     --model rolloff:  θ2' = θ2, G = 1/√(1 + (f/fc)²), φ = atan(f/fc)   (first-order roll-off)
     --model mount:    θ2' = --true-mount-deg, G = 1, φ = 0              (mount error)
+    --delay-ms τ:     the output lags by τ more: sin(θs(t) − φ − 2π f τ) (read-out delay)
 
 The steady state of the first-order filter driven by the sinusoid is exact: the DC term
 passes unchanged, the spin-frequency term is scaled by G and delayed by φ.
@@ -46,6 +47,8 @@ def main():
     ap.add_argument("--sigma", type=float, default=0.5, help="noise SD before rounding (counts)")
     ap.add_argument("--rate-jitter", type=float, default=0.002, help="relative spread of each record's rate")
     ap.add_argument("--encoder-offset-deg", type=float, default=7.0)
+    ap.add_argument("--delay-ms", type=float, default=0.0,
+                    help="read-out delay of the output behind the roll reference (ms)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
@@ -73,7 +76,8 @@ def main():
                 g, phi = 1.0, 0.0
             tm = np.radians(ang)
             y = (a.bias + a.sf * a.field * np.cos(th2) * np.cos(tm)
-                 + a.sf * a.field * np.sin(th2) * np.sin(tm) * g * np.sin(ths - phi)
+                 + a.sf * a.field * np.sin(th2) * np.sin(tm) * g
+                 * np.sin(ths - phi - 2 * np.pi * f * a.delay_ms / 1000.0)
                  + a.sigma * rng.standard_normal(n))
             y = np.clip(np.round(y), 0, 255)
             roll = np.degrees(ths + np.radians(a.encoder_offset_deg)) % 360.0

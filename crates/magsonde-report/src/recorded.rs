@@ -71,8 +71,15 @@ fn verdict_title(title: &str, v: &Verdict) -> String {
 }
 
 /// The verdict model's key number with its interval: the cutoff of a roll-off model, the
-/// implied mount angle of the constant.
+/// implied mount angle of the constant; none for `misfit` and `undecided`.
 fn key_number(f: &RateAnalysis) -> Option<String> {
+    // A misfit (or undecided) verdict claims no number.
+    if !matches!(
+        f.verdict.explanation,
+        Explanation::Rolloff | Explanation::Constant
+    ) {
+        return None;
+    }
     let m = f.verdict.model.and_then(|m| f.model(m))?;
     let (name, label) = if m.params.get(ParamName::CutoffHz).is_some() {
         (ParamName::CutoffHz, "cutoff fc")
@@ -429,5 +436,40 @@ mod tests {
         );
         // The verdict comes before the tables.
         assert!(s.find("Verdict: CONSTANT") < s.find("(out/field)"), "{s}");
+    }
+
+    /// A misfit claims no cutoff: 15 Hz first order with a 2 ms delay, read with τ fixed
+    /// at 0 at eight rates, has no model that fits.
+    #[test]
+    fn a_misfit_box_claims_no_number() {
+        use magsonde_est::rate_models::{Latency, RateModelConfig, RatePoint, analyze};
+        let points: Vec<RatePoint> = [1.0, 2.0, 4.0, 6.0, 9.0, 13.0, 18.0, 25.0]
+            .iter()
+            .map(|&f: &f64| {
+                let x = f / 15.0;
+                let lag = x.atan() + std::f64::consts::TAU * f * 0.002 + 0.1;
+                RatePoint::with_phase(f, 1.0 / (1.0 + x * x).sqrt(), 0.001, lag, 0.0005)
+            })
+            .collect();
+        let cfg = RateModelConfig {
+            latency: Latency::Fixed { seconds: 0.0 },
+            ..RateModelConfig::default()
+        };
+        let a = analyze(&points, &cfg).unwrap();
+        assert_eq!(
+            a.verdict.explanation,
+            Explanation::Misfit,
+            "{}",
+            a.verdict.reason
+        );
+        assert_eq!(key_number(&a), None);
+        let Block::Callout { lines, .. } = verdict_box(&a, &[]) else {
+            panic!("a callout");
+        };
+        assert!(
+            lines.iter().all(|l| !l.starts_with("cutoff fc")),
+            "{lines:?}"
+        );
+        assert!(lines[0].starts_with("Answer: none."), "{lines:?}");
     }
 }
