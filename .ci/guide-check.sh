@@ -34,16 +34,19 @@ for f in 2 5 10 20; do
   cargo run --release -- simulate out/recorded/rolloff-$f.toml --out out/recorded/$f || exit 31
   cmp out/recorded/$f/records.csv scenarios/recorded/rolloff-${f}hz.csv || exit 32
 done
-cargo run --release -- calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined --latency free \
+cargo run --release -- calibrate scenarios/recorded/rolloff-*hz.csv --sensor inclined \
     --name rolloff --plots out/recorded/figures > /tmp/g-rec.txt || exit 33
 test -f out/recorded/figures/rolloff-ratio-vs-f.png || exit 40
 test -f out/recorded/figures/rolloff-ratio-vs-f-first-order.png || exit 41
 test -f out/recorded/figures/rolloff-phase-vs-f.png || exit 42
 test -f out/recorded/figures/rolloff-amplitude-by-rate.png || exit 43
-grep -F "Verdict: ROLLOFF  (model first_order; evidence both)" /tmp/g-rec.txt || exit 34
-grep -F "fc = 16.0266 Hz [15.8692, 16.1872]" /tmp/g-rec.txt || exit 35
+grep -F "Verdict: ROLLOFF (model first_order; evidence both)" /tmp/g-rec.txt || exit 34
+grep -F "cutoff fc = 15.8601 Hz, 95 % interval [15.6832, 16.0411] Hz" /tmp/g-rec.txt || exit 35
 cargo run --release -- calibrate scenarios/recorded/rolloff-10hz.csv --sensor inclined > /tmp/g-rec1.txt || exit 36
 grep -F "Verdict: UNDECIDED" /tmp/g-rec1.txt || exit 37
 cargo run --release -- calibrate --manifest crates/magsonde-study/tests/data/rec_rolloff_lab/runs.csv --columns output=adc --sensor inclined > /tmp/g-lab.txt || exit 38
-grep -F "fc = 16.0079 Hz [15.9550, 16.0610]" /tmp/g-lab.txt || exit 39
+grep -F "cutoff fc = 16.0465 Hz, 95 % interval [15.9437, 16.1506] Hz" /tmp/g-lab.txt || exit 39
+python3 tests/reference/recording.py --fc 15 --delay-ms 2 --seed 1 --out out/rec-delay || exit 44
+cargo run --release -- calibrate out/rec-delay/all.csv --sensor inclined --latency 0 > /tmp/g-delay.txt || exit 45
+grep -F "Verdict: MISFIT" /tmp/g-delay.txt || exit 46
 echo ALL-OK
