@@ -518,17 +518,61 @@ fn every_calibrate_example_of_the_help_and_the_guide_runs() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The shipped multi-rate example (a 16 Hz first-order sensor simulated at 2, 5, 10 and
-/// 20 Hz; the discretized filter lags by about half a sample, 2.5 ms at 200 samples/s):
-/// with the default flags the latency is fitted and the verdict is first_order with 16 Hz
-/// inside its interval; with the latency fixed at 0 no model fits and the verdict is
-/// misfit, with the rescaled verdict kept for reference.
+/// The shipped recorded example (`scenarios/recorded/rolloff-*hz.csv`: an analog 16 Hz
+/// first-order sensor at 2, 5, 10 and 20 Hz) with the default flags: the latency is
+/// estimated, none is found, and the verdict is first_order with 16 Hz inside its
+/// interval.
 #[test]
-fn shipped_example_reads_first_order_by_default_and_misfit_with_no_latency() {
+fn shipped_example_reads_first_order_by_default() {
     let files: Vec<String> = [2, 5, 10, 20]
         .iter()
         .map(|f| repo(&format!("scenarios/recorded/rolloff-{f}hz.csv")))
         .collect();
+    let mut args: Vec<&str> = vec!["calibrate", "--sensor", "inclined", "--json"];
+    args.extend(files.iter().map(String::as_str));
+    let v = json(&args);
+    let fr = &v["frequency"];
+    assert_eq!(fr["latency"]["mode"], "estimated", "{}", fr["latency"]);
+    assert_eq!(fr["verdict"]["explanation"], "rolloff");
+    assert_eq!(fr["verdict"]["model"], "first_order");
+    let models = fr["models"].as_array().unwrap();
+    let fo = models.iter().find(|m| m["name"] == "first_order").unwrap();
+    let fc = &fo["params"]["cutoff_hz"];
+    assert!(f(&fc["ci"][0]) < 16.0 && 16.0 < f(&fc["ci"][1]), "{fc}");
+    let tau = &fo["params"]["latency_s"];
+    assert!(f(&tau["ci"][0]) < 0.0 && 0.0 < f(&tau["ci"][1]), "{tau}");
+}
+
+/// The same experiment simulated with the zero-order-hold recursion instead of the analog
+/// output (`discretization = "exact"`): the hold lags by about half a sample, 2.5 ms at
+/// 200 samples/s. With the default flags the latency is fitted and the verdict is
+/// first_order with 16 Hz inside its interval; with the latency fixed at 0 no model fits
+/// and the verdict is misfit, with the rescaled verdict kept for reference.
+#[test]
+fn a_delayed_recording_reads_first_order_by_default_and_misfit_with_no_latency() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = std::fs::read_to_string(repo("scenarios/recorded/rolloff.toml")).unwrap();
+    let mut files = Vec::new();
+    for rate in [2, 5, 10, 20] {
+        let text = scenario
+            .replace("discretization = \"analog\"", "discretization = \"exact\"")
+            .replace("spin_hz = 10.0", &format!("spin_hz = {rate}.0"));
+        assert!(text.contains("\"exact\"") && text.contains(&format!("spin_hz = {rate}.0")));
+        let toml = write(dir.path(), &format!("rolloff-{rate}.toml"), &text);
+        let out_dir = dir.path().join(format!("rec-{rate}"));
+        let out = magsonde(&[
+            "simulate",
+            toml.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        files.push(out_dir.join("records.csv").to_str().unwrap().to_owned());
+    }
     let mut args: Vec<&str> = vec!["calibrate", "--sensor", "inclined", "--json"];
     args.extend(files.iter().map(String::as_str));
     let v = json(&args);
@@ -574,7 +618,7 @@ fn shipped_example_reads_first_order_by_default_and_misfit_with_no_latency() {
     let text = String::from_utf8_lossy(&out.stdout);
     for want in [
         "latency τ fixed: the given τ = 0 s",
-        "Verdict: MISFIT  (model second_order",
+        "Verdict: MISFIT (model second_order",
         "χ²-rescaled, for reference only",
     ] {
         assert!(text.contains(want), "missing {want:?} in:\n{text}");
