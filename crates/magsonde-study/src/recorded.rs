@@ -134,10 +134,12 @@ pub enum LevelChange {
     Accept,
 }
 
-/// Two rates whose bias or Sf_avg differ by more than this many combined standard errors
+/// Two rates (or two files at one rate) whose bias or Sf_avg differ by more than this many combined standard errors
 /// `√(se₁² + se₂²)` are a level change: two sensors in one call, or a sensor that drifted.
 /// A roll-off or a mount error changes neither (both act on the spin-frequency term only).
 pub const LEVEL_CHANGE_SE: f64 = 6.0;
+/// The fewest records of one file at one rate for the level check between files.
+pub const MIN_FILE_RECORDS: usize = 4;
 
 /// ADC rails for the clipping check.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -428,18 +430,24 @@ pub struct RecordedAnalysis {
 /// A quantity of a rate's calibration.
 type Getter = fn(&Calibration) -> Option<Estimate>;
 
-/// The warning for the largest change of the bias or of Sf_avg between two rates, if it
-/// exceeds [`LEVEL_CHANGE_SE`] combined standard errors; it names both rates and their
-/// files.
-fn level_change_warning(rates: &[RateCalibration]) -> Option<Warning> {
+/// One calibrated set of records that the level check compares with the others: what it
+/// is (a rate, or a file at a rate, with its records) and its calibration.
+struct LevelSet {
+    label: String,
+    cal: Calibration,
+}
+
+/// The largest change of the bias or of Sf_avg between two of `sets`, as a warning if it
+/// exceeds [`LEVEL_CHANGE_SE`] combined standard errors, naming both (`between`: "rates",
+/// "files at one rate").
+fn level_change_between(sets: &[LevelSet], between: &str) -> Option<Warning> {
     let quantities: [(&str, Getter); 2] =
         [("bias", |c| Some(c.bias)), ("Sf_avg", |c| c.sf_average)];
     let mut worst: Option<(f64, &str, usize, usize, Estimate, Estimate)> = None;
     for (name, get) in quantities {
-        for i in 0..rates.len() {
-            for j in i + 1..rates.len() {
-                let (Some(a), Some(b)) = (get(&rates[i].calibration), get(&rates[j].calibration))
-                else {
+        for i in 0..sets.len() {
+            for j in i + 1..sets.len() {
+                let (Some(a), Some(b)) = (get(&sets[i].cal), get(&sets[j].cal)) else {
                     continue;
                 };
                 let se = a.std_error.hypot(b.std_error);
@@ -451,32 +459,83 @@ fn level_change_warning(rates: &[RateCalibration]) -> Option<Warning> {
         }
     }
     let (z, name, i, j, a, b) = worst.filter(|w| w.0 > LEVEL_CHANGE_SE)?;
+    Some(Warning {
+        code: WarningCode::LevelChange,
+        message: format!(
+            "{name} changes between {between}: {} ± {} for {} but {} ± {} for {}, {} standard \
+             errors apart (more than {LEVEL_CHANGE_SE}); a roll-off or a mount error changes \
+             neither: are these two sensors, or did the sensor drift? The verdict is \
+             withheld; if the files come from one sensor in one state, confirm with \
+             --accept-level-change",
+            input::rounded(a.value),
+            input::rounded(a.std_error),
+            sets[i].label,
+            input::rounded(b.value),
+            input::rounded(b.std_error),
+            sets[j].label,
+            input::rounded(z)
+        ),
+    })
+}
+
+/// The level check between rates: each rate's bias and Sf_avg.
+fn level_change_warning(rates: &[RateCalibration]) -> Option<Warning> {
     let files = |rc: &RateCalibration| {
         let mut f: Vec<&str> = rc.reductions.iter().map(|r| r.file.as_str()).collect();
         f.dedup();
         f.join(", ")
     };
-    let (ri, rj) = (&rates[i], &rates[j]);
-    Some(Warning {
-        code: WarningCode::LevelChange,
-        message: format!(
-            "{name} changes between rates: {} ± {} at {} Hz ({}, records {}) but {} ± {} at \
-             {} Hz ({}, records {}), {} standard errors apart (more than {LEVEL_CHANGE_SE}); a \
-             roll-off or a mount error changes neither: are these two sensors, or did the \
-             sensor drift? The verdict is withheld; if the files come from one sensor in one \
-             state, confirm with --accept-level-change",
-            input::rounded(a.value),
-            input::rounded(a.std_error),
-            input::rounded(ri.spin_hz),
-            files(ri),
-            record_list(ri),
-            input::rounded(b.value),
-            input::rounded(b.std_error),
-            input::rounded(rj.spin_hz),
-            files(rj),
-            record_list(rj),
-            input::rounded(z)
-        ),
+    let sets: Vec<LevelSet> = rates
+        .iter()
+        .map(|rc| LevelSet {
+            label: format!(
+                "the rate {} Hz ({}, records {})",
+                input::rounded(rc.spin_hz),
+                files(rc),
+                record_list(&rc.reductions)
+            ),
+            cal: rc.calibration.clone(),
+        })
+        .collect();
+    level_change_between(&sets, "rates")
+}
+
+/// The level check between the files of one rate: at each rate whose records come from
+/// several files, each file with at least [`MIN_FILE_RECORDS`] records is calibrated on
+/// its own, and their bias and Sf_avg are compared (two sensors recorded at the same rate
+/// are otherwise one rate's records).
+fn file_level_warning(rates: &[RateCalibration], cfg: &RecordedConfig) -> Option<Warning> {
+    rates.iter().find_map(|rc| {
+        let mut files: Vec<&str> = rc.reductions.iter().map(|r| r.file.as_str()).collect();
+        files.sort_unstable();
+        files.dedup();
+        let sets: Vec<LevelSet> = files
+            .iter()
+            .filter_map(|&file| {
+                let idx: Vec<usize> = (0..rc.reductions.len())
+                    .filter(|&i| rc.reductions[i].file == file)
+                    .collect();
+                if idx.len() < MIN_FILE_RECORDS {
+                    return None;
+                }
+                let records: Vec<CalRecord> = idx.iter().map(|&i| rc.records[i]).collect();
+                let reductions: Vec<ReducedRecord> =
+                    idx.iter().map(|&i| rc.reductions[i].clone()).collect();
+                let (ccfg, _) = records_config(&records, &[], cfg);
+                let cal = calib::calibrate_with(&records, &ccfg, &cfg.robust).ok()?;
+                Some(LevelSet {
+                    label: format!(
+                        "{file} at {} Hz (records {})",
+                        input::rounded(rc.spin_hz),
+                        record_list(&reductions)
+                    ),
+                    cal,
+                })
+            })
+            .collect();
+        (sets.len() >= 2)
+            .then(|| level_change_between(&sets, "files at one rate"))
+            .flatten()
     })
 }
 
@@ -509,11 +568,11 @@ fn clipped_kept_warning(rates: &[RateCalibration], mode: ClippedAmplitudes) -> O
 }
 
 /// The record ids of a rate, as `0–11` when they run consecutively, else listed.
-fn record_list(rc: &RateCalibration) -> String {
-    let ids: Vec<&str> = rc.reductions.iter().map(|r| r.id.as_str()).collect();
-    let nums: Vec<u64> = rc.reductions.iter().map(|r| r.record).collect();
+fn record_list(reductions: &[ReducedRecord]) -> String {
+    let ids: Vec<&str> = reductions.iter().map(|r| r.id.as_str()).collect();
+    let nums: Vec<u64> = reductions.iter().map(|r| r.record).collect();
     let consecutive = nums.windows(2).all(|w| w[1] == w[0] + 1)
-        && rc.reductions.iter().all(|r| r.id == r.record.to_string());
+        && reductions.iter().all(|r| r.id == r.record.to_string());
     match (ids.first(), ids.last()) {
         (Some(a), Some(b)) if ids.len() > 2 && consecutive => format!("{a}–{b}"),
         _ => ids.join(", "),
@@ -893,7 +952,7 @@ pub fn analyze_recording(
         rates.push(calibrate_rate(g, &rate_cx, &mut warnings)?);
     }
     warnings.extend(one_rate_warning(&rates));
-    let level = level_change_warning(&rates);
+    let level = level_change_warning(&rates).or_else(|| file_level_warning(&rates, cfg));
     let mut frequency = frequency_analysis(&rates, cfg, &mut warnings)?;
     let pooled = pooled_calibration(&rates, cfg)?;
     let mut withheld_verdict = None;

@@ -388,6 +388,62 @@ fn a_known_roll_offset_fixes_the_phase_offset() {
     assert!((p.estimate.unwrap() - 7.0).abs() < 1e-9);
 }
 
+/// Two files at the same rates: the same sensor gives no warning; a second sensor (its
+/// records shifted by 5 counts) withholds the verdict, naming both files at one rate.
+#[test]
+fn two_sensors_at_the_same_rate_withhold_the_verdict() {
+    let recs = series("rec_rolloff.csv", ROLLOFF);
+    // The records split into two files by their angle: each file has every rate.
+    let split = |shift: f64| {
+        let mut r = recs.clone();
+        for x in r
+            .iter_mut()
+            .filter(|x| (x.angle_deg / 30.0).round() as i64 % 2 == 1)
+        {
+            x.file = "second.csv".into();
+            x.output.iter_mut().for_each(|v| *v += shift);
+        }
+        r
+    };
+    let same = analyze_recording(&split(0.0), &cfg()).unwrap();
+    assert!(
+        same.warnings
+            .iter()
+            .all(|w| w.code != WarningCode::LevelChange),
+        "{:?}",
+        same.warnings
+    );
+    assert_eq!(
+        same.frequency.unwrap().verdict.explanation,
+        Explanation::Rolloff
+    );
+    let two = analyze_recording(&split(5.0), &cfg()).unwrap();
+    let w = two
+        .warnings
+        .iter()
+        .find(|w| w.code == WarningCode::LevelChange)
+        .expect("a level-change warning");
+    assert!(
+        w.message
+            .starts_with("bias changes between files at one rate"),
+        "{}",
+        w.message
+    );
+    assert!(
+        w.message.contains("rec_rolloff.csv at") && w.message.contains("second.csv at"),
+        "{}",
+        w.message
+    );
+    assert_eq!(
+        two.frequency.unwrap().verdict.explanation,
+        Explanation::Undecided
+    );
+    assert_eq!(
+        two.withheld_verdict.unwrap().explanation,
+        Explanation::Rolloff
+    );
+}
+
 #[test]
 fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
     // The same recording with the records of the fastest rate shifted by 5 counts: the
