@@ -144,6 +144,21 @@ fn readable_report_has_tables_audit_and_ratio_test() {
     }
 }
 
+/// `magsonde simulate SCENARIO --out DIR`, which must succeed.
+fn simulate_into(scenario: &Path, out_dir: &Path) {
+    let out = magsonde(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -180,17 +195,7 @@ roll_phase_deg = "random"
 "#,
     );
     let sim_out = dir.path().join("sim");
-    let out = magsonde(&[
-        "simulate",
-        scenario.to_str().unwrap(),
-        "--out",
-        sim_out.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    simulate_into(&scenario, &sim_out);
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(sim_out.join("meta.json")).unwrap()).unwrap();
     let gain = f(&meta["filter_gain_at_spin"]);
@@ -560,17 +565,7 @@ fn a_delayed_recording_reads_first_order_by_default_and_misfit_with_no_latency()
         assert!(text.contains("\"exact\"") && text.contains(&format!("spin_hz = {rate}.0")));
         let toml = write(dir.path(), &format!("rolloff-{rate}.toml"), &text);
         let out_dir = dir.path().join(format!("rec-{rate}"));
-        let out = magsonde(&[
-            "simulate",
-            toml.to_str().unwrap(),
-            "--out",
-            out_dir.to_str().unwrap(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        simulate_into(&toml, &out_dir);
         files.push(out_dir.join("records.csv").to_str().unwrap().to_owned());
     }
     let mut args: Vec<&str> = vec!["calibrate", "--sensor", "inclined", "--json"];
