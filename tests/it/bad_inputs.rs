@@ -1368,8 +1368,9 @@ const CASES: &[Case] = &[
         ],
         0,
         &[
-            "warning: bias changes between rates: 128 ± 0.0155 at 4.00 Hz (rec_sensor_a.csv, \
-             records 0–7) but 100 ± 0.0298 at 6.00 Hz (rec_sensor_b.csv, records 0–7)",
+            "warning: bias changes between rates: 128 ± 0.0155 for the rate 4.00 Hz \
+             (rec_sensor_a.csv, records 0–7) but 100 ± 0.0298 for the rate 6.00 Hz \
+             (rec_sensor_b.csv, records 0–7)",
             "are these two sensors, or did the sensor drift?",
             "--accept-level-change",
             "Verdict: UNDECIDED",
