@@ -254,7 +254,12 @@ fn model_table(f: &RateAnalysis) -> Table {
         .iter()
         .map(|m| {
             vec![
-                m.name.as_str().to_owned(),
+                // A fit with a parameter at a bound is marked where its statistics stand.
+                if m.at_bound() {
+                    format!("{} (at bound)", m.name.as_str())
+                } else {
+                    m.name.as_str().to_owned()
+                },
                 num(m.chi2, 3),
                 m.dof.to_string(),
                 m.p_lack_of_fit.map_or_else(|| "—".to_owned(), p_value),
@@ -471,6 +476,11 @@ mod tests {
         );
         // The verdict comes before the tables.
         assert!(s.find("Verdict: CONSTANT") < s.find("(out/field)"), "{s}");
+        // A model with a parameter at a bound is marked in the model table, and only then.
+        for m in &a.frequency.as_ref().unwrap().models {
+            let marked = format!("{} (at bound)", m.name.as_str());
+            assert_eq!(s.contains(&marked), m.at_bound(), "{marked}\n{s}");
+        }
     }
 
     /// A misfit claims no cutoff: 15 Hz first order with a 2 ms delay, read with τ fixed
