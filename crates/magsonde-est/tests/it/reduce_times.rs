@@ -93,3 +93,37 @@ fn instants_that_do_not_increase_are_refused() {
     }
     assert!(Series::with_times(&y, &[0.0, 1.0]).is_err());
 }
+
+/// The rate a roll reference shows is the slope of its unwrapped angle: a reference at
+/// 7.3 Hz, wrapped to [0, 2π) and read at jittered instants, gives 7.3 Hz (to rounding);
+/// fewer than 2 samples give none.
+#[test]
+fn the_roll_reference_rate_is_its_unwrapped_slope() {
+    use magsonde_est::reduce::rate::rate_from_roll;
+    let (t, _) = jittered(60e-6, 3);
+    let roll: Vec<f64> = t
+        .iter()
+        .map(|&t| (TAU * 7.3 * t + 2.0).rem_euclid(TAU))
+        .collect();
+    let f = rate_from_roll(&t, &roll).unwrap();
+    assert!((f - 7.3).abs() < 1e-9, "{f}");
+    // Turning the other way gives the same rate.
+    let back: Vec<f64> = roll.iter().map(|r| (TAU - r).rem_euclid(TAU)).collect();
+    assert!((rate_from_roll(&t, &back).unwrap() - 7.3).abs() < 1e-9);
+    assert_eq!(rate_from_roll(&t[..1], &roll[..1]), None);
+}
+
+/// The rate the samples show: the jittered 12.5 Hz sinusoid of [`jittered`] gives 12.5 Hz
+/// (noise-free, to 1e-6); a constant record, with no spin signal, gives none.
+#[test]
+fn the_samples_show_their_spin_rate() {
+    use magsonde_est::reduce::rate::rate_from_samples;
+    let (t, y) = jittered(60e-6, 4);
+    let s = Series::with_times(&y, &t).unwrap();
+    let m = rate_from_samples(&s).unwrap();
+    assert!((m.spin_hz - 12.5).abs() < 1e-6, "{m:?}");
+    assert!((m.amplitude - 11.0).abs() < 1e-6, "{m:?}");
+    let flat = vec![84.0; t.len()];
+    let s = Series::with_times(&flat, &t).unwrap();
+    assert_eq!(rate_from_samples(&s), None);
+}
