@@ -18,7 +18,9 @@
 //! Units: "out" is the data's output unit (ADC bits for a MAGSONDE), "field" the unit
 //! of `--field` (gauss in ARL-MR-524).
 
-use magsonde_est::rate_models::{Explanation, ModelFit, Param, ParamName, RateAnalysis, Verdict};
+use magsonde_est::rate_models::{
+    Explanation, ModelFit, ModelName, Param, ParamName, RateAnalysis, Verdict,
+};
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::doc::{Block, Document, Table};
@@ -111,9 +113,19 @@ fn key_number(f: &RateAnalysis) -> Option<String> {
 }
 
 /// The answer to ARL-MR-524's question in one sentence.
-fn answer(v: &Verdict) -> String {
+fn answer(f: &RateAnalysis) -> String {
+    let v = &f.verdict;
     let model = v.model.map_or("a low-pass", |m| m.as_str());
+    // R's interval under the constant model holds 1: no disagreement to explain.
+    let ratio_is_one = f
+        .model(ModelName::Constant)
+        .and_then(|m| m.params.get(ParamName::Ratio))
+        .is_some_and(|p| matches!(p.ci, [Some(lo), Some(hi)] if lo <= 1.0 && 1.0 <= hi));
     match v.explanation {
+        Explanation::Constant if ratio_is_one => "Answer: no roll-off, and no disagreement: R \
+             does not change with spin rate and is consistent with 1, so the two scale \
+             factors agree."
+            .to_owned(),
         Explanation::Rolloff => format!(
             "Answer: a roll-off. The scale factors disagree because the sensor's bandwidth is \
              too low for the spin rate: R (and the phase lag) change with spin rate as a \
@@ -166,7 +178,7 @@ fn latency_line(f: &RateAnalysis) -> String {
 /// The boxed verdict: its title, the answer, the key number, the reason, the latency,
 /// the unscaled or the rescaled verdict, the next rate and the warnings.
 fn verdict_box(f: &RateAnalysis, warnings: &[String]) -> Block {
-    let mut lines = vec![answer(&f.verdict)];
+    let mut lines = vec![answer(f)];
     lines.extend(key_number(f));
     lines.push(f.verdict.reason.clone());
     lines.push(latency_line(f));
@@ -516,5 +528,29 @@ mod tests {
             "{lines:?}"
         );
         assert!(lines[0].starts_with("Answer: none."), "{lines:?}");
+    }
+
+    /// The answer follows the constant's R: consistent with 1 is no disagreement at all,
+    /// away from 1 a mount error (or Eq 5).
+    #[test]
+    fn a_constant_answer_says_whether_the_scale_factors_agree() {
+        use magsonde_est::rate_models::{RateModelConfig, RatePoint, analyze};
+        let answer_for = |r: f64| {
+            let points: Vec<RatePoint> = [2.0, 5.0, 10.0, 20.0]
+                .iter()
+                .map(|&f| RatePoint::gain(f, r, 0.004))
+                .collect();
+            let a = analyze(&points, &RateModelConfig::default()).unwrap();
+            assert_eq!(
+                a.verdict.explanation,
+                Explanation::Constant,
+                "{}",
+                a.verdict.reason
+            );
+            answer(&a)
+        };
+        assert!(answer_for(1.0).contains("consistent with 1"));
+        let mount = answer_for(0.9);
+        assert!(mount.contains("mount-angle error"), "{mount}");
     }
 }
