@@ -23,6 +23,7 @@ pub struct Console {
     cfg: ConsoleConfig,
     start: Instant,
     bar: OnceLock<Option<ProgressBar>>,
+    read_bar: OnceLock<Option<ProgressBar>>,
 }
 
 impl Console {
@@ -32,24 +33,28 @@ impl Console {
             cfg,
             start: Instant::now(),
             bar: OnceLock::new(),
+            read_bar: OnceLock::new(),
         }
     }
 
     /// The progress bar, made at the first progress (none off a terminal).
     fn bar(&self) -> Option<&ProgressBar> {
         self.bar
-            .get_or_init(|| {
-                (self.cfg.chatty && std::io::stderr().is_terminal()).then(|| {
-                    let bar = ProgressBar::new(0);
-                    if let Ok(style) = ProgressStyle::with_template(
-                        "{msg} [{bar:40}] {pos}/{len} trials, {elapsed_precise} elapsed, ETA {eta_precise}",
-                    ) {
-                        bar.set_style(style.progress_chars("=> "));
-                    }
-                    bar
-                })
-            })
+            .get_or_init(|| self.new_bar("{pos}/{len} trials"))
             .as_ref()
+    }
+
+    /// A bar counting `what` (none off a terminal or when not chatty).
+    fn new_bar(&self, what: &str) -> Option<ProgressBar> {
+        (self.cfg.chatty && std::io::stderr().is_terminal()).then(|| {
+            let bar = ProgressBar::new(0);
+            if let Ok(style) = ProgressStyle::with_template(&format!(
+                "{{msg}} [{{bar:40}}] {what}, {{elapsed_precise}} elapsed, ETA {{eta_precise}}"
+            )) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar
+        })
     }
 }
 
@@ -71,6 +76,26 @@ impl Monitor for Console {
     fn step(&self, what: &str) {
         if self.cfg.chatty {
             eprintln!("[{:6.1} s] {what}", self.start.elapsed().as_secs_f64());
+        }
+    }
+
+    /// Bytes read, on a bar made once reading has taken a second.
+    fn read_progress(&self, done: u64, total: u64) {
+        if self.read_bar.get().is_none() && self.start.elapsed().as_secs_f64() < 1.0 {
+            return;
+        }
+        if let Some(bar) = self
+            .read_bar
+            .get_or_init(|| self.new_bar("{bytes}/{total_bytes} read"))
+        {
+            bar.set_length(total);
+            bar.set_position(done);
+        }
+    }
+
+    fn read_done(&self) {
+        if let Some(Some(bar)) = self.read_bar.get() {
+            bar.finish_and_clear();
         }
     }
 

@@ -93,6 +93,10 @@ pub struct CalibrateArgs {
     /// Print one JSON object instead of the readable report.
     #[arg(long)]
     pub json: bool,
+    /// Threads reading the files of a run sheet or of several files [default: all
+    /// cores]. Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Write the figures of each fitted line (line of best fit with bands,
     /// residuals vs x and vs observation, normal Q–Q, Cook's distance,
     /// leverage) into DIR; for several spin rates: R and the phase lag against
@@ -216,6 +220,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             file,
             certificate: args.certificate.clone(),
         }),
+        threads: args.threads,
     };
     let console = Console::new(ConsoleConfig { chatty: true });
     let outcome = calibrate(&Disk, &console, &job)?;

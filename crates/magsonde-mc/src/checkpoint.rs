@@ -44,12 +44,43 @@ use serde::{Deserialize, Serialize};
 /// The 64-bit FNV-1a hash of `text`, as `fnv1a64:` + 16 lower-case hex
 /// digits (see the [module docs](self)).
 pub fn scenario_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in text.as_bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    let mut h = Fnv1a64::new();
+    h.update(text.as_bytes());
+    h.finish()
+}
+
+/// The 64-bit FNV-1a hash of bytes fed in pieces ([`scenario_hash`] of all of
+/// them at once): `h ← (h ⊕ b)·p` for each byte `b`, from the offset basis
+/// `0xcbf29ce484222325`, with the prime `p = 2⁴⁰ + 2⁸ + 0xb3`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fnv1a64(u64);
+
+impl Default for Fnv1a64 {
+    fn default() -> Self {
+        Self::new()
     }
-    format!("fnv1a64:{h:016x}")
+}
+
+impl Fnv1a64 {
+    /// The hash of no bytes.
+    #[must_use]
+    pub fn new() -> Self {
+        Fnv1a64(0xcbf2_9ce4_8422_2325)
+    }
+
+    /// Feed `bytes`.
+    pub fn update(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    /// The hash so far, as `fnv1a64:` + 16 lower-case hex digits.
+    #[must_use]
+    pub fn finish(&self) -> String {
+        format!("fnv1a64:{:016x}", self.0)
+    }
 }
 
 /// What a checkpoint or shard belongs to.

@@ -368,6 +368,7 @@ pub fn calibrate(
             file,
             certificate: None,
         }),
+        threads: None,
     };
     let files = Files::default();
     let monitor = PyMonitor::new(None);

@@ -15,10 +15,11 @@ use magsonde_est::calib::{
 };
 use magsonde_est::outliers::RobustOptions;
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
-use magsonde_est::reduce::{RecordReduction, Reduction, ReductionConfig, reduce_record};
+use magsonde_est::reduce::{RecordReduction, Reduction};
 use serde::Serialize;
 
-use crate::input::{Data, InputError, RateSource, SeriesRecord, check_spins, series_of, timing};
+use crate::input::InputError;
+use crate::record::{ReadData, ReadRecord, spin_checks};
 use crate::recorded::{
     AdcRails, RecordedAnalysis, Warning, adc_rails_warning, clipped_records, input_warnings,
     orthogonal_slope_warning,
@@ -155,26 +156,23 @@ pub fn check_records(file: &str, records: &[CalRecord]) -> Result<(), InputError
     Ok(())
 }
 
-/// Reduce every record of a time series read from `path` with `level` and
-/// `amplitude`, at the file's `spin_hz` or, where the file has none, at
-/// `spin_hz`.
+/// The reductions of every record of a time series read from `path` (checked and reduced
+/// at the file's `spin_hz` or, where the file has none, at `spin_hz`, with `level` and
+/// `amplitude`: [`ReadRecord::new`]).
 ///
 /// # Errors
 /// No spin frequency, a non-uniform time column, or a record the reduction
 /// rejects; each message names the file and the record's line.
 pub fn reduce_series(
     path: &Path,
-    series: &[SeriesRecord],
+    series: &[ReadRecord],
     spin_hz: Option<f64>,
-    level: Reduction,
-    amplitude: Reduction,
+    (level, amplitude): (Reduction, Reduction),
 ) -> Result<Vec<ReducedRecord>, InputError> {
     let file = path.display();
-    let mut spins = Vec::with_capacity(series.len());
     for r in series {
         let spin_hz = match (spin_hz, r.spin_hz) {
-            (Some(s), _) => s,
-            (None, Some(s)) => s,
+            (Some(s), _) | (None, Some(s)) => s,
             (None, None) => {
                 bail!(
                     "{file}: the time series has no spin_hz column; give the spin frequency with --spin-hz HZ"
@@ -184,42 +182,44 @@ pub fn reduce_series(
         if !(spin_hz.is_finite() && spin_hz > 0.0) {
             bail!("spin frequency {spin_hz} Hz: expected a finite number > 0");
         }
-        spins.push(spin_hz);
     }
-    let source = if spin_hz.is_some() {
-        RateSource::Flag
-    } else {
-        RateSource::Column
-    };
-    check_spins(series, &spins, source)?;
+    spin_checks(series)?;
     let mut out = Vec::with_capacity(series.len());
-    for (r, &spin_hz) in series.iter().zip(&spins) {
-        let timing = timing(path, r)?;
-        let fs = timing.fs;
-        let s = series_of(r, &timing)
-            .map_err(|e| err!("{file}:{}: record {}: {e}", r.first_line, r.record))?;
-        let cfg = ReductionConfig {
-            level,
-            amplitude,
-            ..ReductionConfig::new(spin_hz)
-        };
-        let reduction = reduce_record(&s, &cfg).map_err(|e| {
-            let e = crate::recorded::with_hint(&e);
-            err!(
-                "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {level},{amplitude}: {e}",
+    for r in series {
+        let at = |fs: f64, f: f64| {
+            format!(
+                "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {level},{amplitude}",
                 r.first_line,
-                crate::input::record_name(r),
-                r.output.len(),
+                r.name(),
+                r.samples,
                 crate::input::rounded(fs),
-                crate::input::rounded(spin_hz)
+                crate::input::rounded(f)
             )
-        })?;
+        };
+        let (Some(c), Some(fs)) = (
+            r.checks.as_ref(),
+            r.checks
+                .as_ref()
+                .and_then(|c| c.rate.as_ref().ok())
+                .map(|t| t.fs),
+        ) else {
+            bail!(
+                "{file}:{}: record {}: not checked at a spin rate",
+                r.first_line,
+                r.name()
+            );
+        };
+        let reduction = match &c.reduced {
+            Some(Ok(x)) => x.reduction.clone(),
+            Some(Err(e)) => bail!("{}: {}", at(fs, c.spin_hz), crate::recorded::with_hint(e)),
+            None => bail!("{}: not reduced", at(fs, c.spin_hz)),
+        };
         out.push(ReducedRecord {
             record: r.record,
             angle_deg: r.angle_deg,
-            spin_hz,
+            spin_hz: c.spin_hz,
             fs_hz: fs,
-            samples: r.output.len(),
+            samples: r.samples,
             reduction,
         });
     }
@@ -254,16 +254,16 @@ pub struct PreparedData {
 /// calibration can use; each message names the file.
 pub fn prepare_one_rate(
     path: &Path,
-    data: &Data,
+    data: &ReadData,
     reduce: Reductions,
     spin_hz: Option<f64>,
     cfg: &CalibrationConfig,
 ) -> Result<PreparedData, InputError> {
     let (records, reductions, methods) = match data {
-        Data::Table(rows) => (rows.clone(), None, None),
-        Data::Series(series) => {
+        ReadData::Table(rows) => (rows.clone(), None, None),
+        ReadData::Series(series) => {
             let Reductions { level, amplitude } = reduce;
-            let reduced = reduce_series(path, series, spin_hz, level, amplitude)?;
+            let reduced = reduce_series(path, series, spin_hz, (level, amplitude))?;
             let rows = reduced
                 .iter()
                 .map(|r| CalRecord::from_reduction(r.angle_deg, &r.reduction))
@@ -276,7 +276,7 @@ pub fn prepare_one_rate(
     let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
     let mut warnings = input_warnings(&angles, cfg.geometry);
     let mut clipped = Vec::new();
-    if let Data::Series(series) = data {
+    if let ReadData::Series(series) = data {
         warnings.extend(adc_rails_warning(series, AdcRails::Detect));
         clipped = clipped_records(series, AdcRails::Detect);
     }

@@ -250,7 +250,7 @@ fn series(table: &Table<'_, '_>) -> Result<Vec<SeriesRecord>, InputError> {
                 records.len() - 1
             }
         };
-        push_sample(label, line, &shown, &mut records[slot], &row)?;
+        push_sample(label, line, &|| shown.clone(), &mut records[slot], &row)?;
     }
     Ok(records)
 }

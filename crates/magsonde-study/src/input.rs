@@ -14,12 +14,17 @@
 //! [`SeriesRecord::roll_rad`]. [`parse_manifest`] reads a run sheet (`file,angle_deg,spin_hz`)
 //! with one data file per record, the caller handing over each file's text.
 
-use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
 use magsonde_est::reduce::{ReduceError, Series, rate};
+
+mod decimal;
+mod lines;
+mod stream;
+
+pub use stream::{Contents, ManifestRow, read_manifest, read_record_file, read_with};
 
 /// A data file that cannot be read as calibration data. The message names the
 /// file, the line (and column where it helps) and the form that was expected.
@@ -286,83 +291,13 @@ pub fn detect_delimiter(text: &str) -> u8 {
     }
 }
 
-fn delimiter_name(d: u8) -> &'static str {
+pub(crate) fn delimiter_name(d: u8) -> &'static str {
     match d {
         b';' => "semicolon-separated",
         b'\t' => "tab-separated",
         b',' => "comma-separated",
         _ => "delimited",
     }
-}
-
-/// A parsed CSV: header (after renames) and its line, rows with their lines, the time scale.
-struct Sheet {
-    header: Vec<String>,
-    header_line: u64,
-    rows: Vec<(u64, csv::StringRecord)>,
-    time_scale: f64,
-}
-
-impl Sheet {
-    fn col(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name)
-    }
-}
-
-/// A check of a header (after renames) that is also handed the file's own header line.
-type HeaderCheck<'a> = dyn Fn(&[String], &str) -> Result<(), InputError> + 'a;
-
-/// Reads the header and rows; `check` may reject the header (after renames; it is also
-/// handed the file's own header line, for messages) before any row is read.
-fn read_sheet(
-    file: &str,
-    text: &str,
-    cfg: &ReadConfig,
-    check: &HeaderCheck<'_>,
-) -> Result<Sheet, InputError> {
-    let delimiter = cfg.delimiter.unwrap_or_else(|| detect_delimiter(text));
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .delimiter(delimiter)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    // The header is the first line that is neither blank nor a `#` comment.
-    let header_line = text
-        .split('\n')
-        .position(|l| !(l.is_empty() || l == "\r" || l.starts_with('#')))
-        .map_or(1, |i| i as u64 + 1);
-    let mut header: Vec<String> = rdr
-        .headers()
-        .map_err(|e| err!("{file}:{header_line}: cannot read the header: {e}"))?
-        .iter()
-        .map(str::to_owned)
-        .collect();
-    let original = header.join(",");
-    let time_scale = rename_columns(file, header_line, &mut header, cfg)?;
-    // The checks name line 1; the header may sit below comment lines.
-    check(&header, &original).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
-        Some(rest) if header_line != 1 => err!("{file}:{header_line}:{rest}"),
-        _ => e,
-    })?;
-    let lines = LineCounter::new(text.as_bytes());
-    let mut rows = Vec::new();
-    for result in rdr.records() {
-        let rec = result.map_err(|e| match e.position() {
-            Some(p) => err!("{file}:{}: {}", lines.line_of(p), csv_kind(&e, delimiter)),
-            None => err!("{file}: {e}"),
-        })?;
-        let line = rec.position().map_or(0, |p| lines.line_of(p));
-        rows.push((line, rec));
-    }
-    if rows.is_empty() {
-        bail!("{file}: the header has no data rows below it");
-    }
-    Ok(Sheet {
-        header,
-        header_line,
-        rows,
-        time_scale,
-    })
 }
 
 /// Applies the column renames of `cfg` to the header and renames a `t_ms` or `t_us` column
@@ -408,119 +343,19 @@ pub(crate) fn rename_columns(
     Ok(time_scale)
 }
 
-/// The file lines of the csv reader's positions. The csv reader's line count leaves out the
-/// `#` comment and blank lines between rows, and a row's byte position is where the skipped
-/// lines before it start: skip them here and count the lines up to the row itself.
-struct LineCounter<'a> {
-    bytes: &'a [u8],
-    newlines: Vec<usize>,
-}
-
-impl<'a> LineCounter<'a> {
-    /// Indexes the newlines of `bytes`.
-    fn new(bytes: &'a [u8]) -> Self {
-        let newlines: Vec<usize> = bytes
-            .iter()
-            .enumerate()
-            .filter(|&(_, &b)| b == b'\n')
-            .map(|(i, _)| i)
-            .collect();
-        LineCounter { bytes, newlines }
-    }
-
-    /// The 1-based line of the row at `p`, past any blank or comment lines before it.
-    fn line_of(&self, p: &csv::Position) -> u64 {
-        let bytes = self.bytes;
-        let mut b = usize::try_from(p.byte())
-            .unwrap_or(usize::MAX)
-            .min(bytes.len());
-        while let Some(end) = bytes[b..].iter().position(|&c| c == b'\n') {
-            let l = &bytes[b..b + end];
-            if l.is_empty() || l == b"\r" || l.starts_with(b"#") {
-                b += end + 1;
-            } else {
-                break;
-            }
-        }
-        self.newlines.partition_point(|&i| i < b) as u64 + 1
-    }
-}
-
-fn number(
-    file: &str,
-    sheet: &Sheet,
-    line: u64,
-    rec: &csv::StringRecord,
-    name: &str,
-) -> Result<f64, InputError> {
-    let i = sheet
-        .col(name)
-        .ok_or_else(|| err!("{file}: missing column `{name}`"))?;
-    let cell = rec.get(i).unwrap_or("");
-    let v: f64 = cell.parse().map_err(|_| {
-        err!(
-            "{file}:{line}: column `{name}` (column {}): `{cell}` is not a number",
-            i + 1
-        )
-    })?;
-    if !v.is_finite() {
-        bail!(
-            "{file}:{line}: column `{name}` (column {}): `{cell}` is not a finite number",
-            i + 1
-        );
-    }
-    Ok(v)
-}
-
-/// The roll angle column of a sheet: `(index, radians per unit)`.
-fn roll_column(file: &str, sheet: &Sheet) -> Result<Option<(&'static str, f64)>, InputError> {
-    match (sheet.col("roll_deg"), sheet.col("roll_rad")) {
-        (Some(_), Some(_)) => bail!(
-            "{file}:{}: both `roll_deg` and `roll_rad` columns; expected one roll reference column",
-            sheet.header_line
-        ),
-        (Some(_), None) => Ok(Some(("roll_deg", PI / 180.0))),
-        (None, Some(_)) => Ok(Some(("roll_rad", 1.0))),
-        (None, None) => Ok(None),
-    }
-}
-
 /// Read a CSV file's text and decide from its header what it holds.
 pub fn parse(path: &Path, text: &str) -> Result<Data, InputError> {
     parse_with(path, text, &ReadConfig::default())
 }
 
 /// [`parse`] for lab files: comments, delimiter, column renames, time unit, string record
-/// ids and a roll reference column (module docs).
+/// ids and a roll reference column (module docs): [`read_with`] on text in memory, its
+/// records collected.
 pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, InputError> {
-    let file = path.display().to_string();
-    let file = file.as_str();
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    if text.trim().is_empty() {
-        bail!(
-            "{file}: the file is empty; expected a header line `{}` (reduced table) or `{}` (time series)",
-            TABLE_COLUMNS.join(","),
-            SERIES_COLUMNS.join(",")
-        );
-    }
-    let check = |header: &[String], found: &str| check_data_header(file, header, found);
-    let sheet = read_sheet(file, text, cfg, &check)?;
-    let is_series = SERIES_COLUMNS.iter().all(|c| sheet.col(c).is_some());
-    let rad = cfg.angle_unit == Some(AngleUnit::Rad);
-    if is_series {
-        let mut s = parse_series(path, file, &sheet)?;
-        if rad {
-            s.iter_mut()
-                .for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
-        }
-        Ok(Data::Series(s))
-    } else {
-        let mut t = parse_table(file, &sheet)?;
-        if rad {
-            t.iter_mut()
-                .for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
-        }
-        Ok(Data::Table(t))
+    let mut records = Vec::new();
+    match read_with(path, &mut text.as_bytes(), cfg, &mut |r| records.push(r))? {
+        Contents::Table(t) => Ok(Data::Table(t)),
+        Contents::Series(_) => Ok(Data::Series(records)),
     }
 }
 
@@ -553,26 +388,6 @@ pub(crate) fn check_data_header(
     Ok(())
 }
 
-/// The rows of a reduced table, each amplitude ≥ 0.
-fn parse_table(file: &str, sheet: &Sheet) -> Result<Vec<CalRecord>, InputError> {
-    let num = |line: u64, rec: &csv::StringRecord, name: &str| number(file, sheet, line, rec, name);
-    let mut out = Vec::with_capacity(sheet.rows.len());
-    for (line, rec) in &sheet.rows {
-        let amplitude = num(*line, rec, "amplitude")?;
-        if amplitude < 0.0 {
-            bail!(
-                "{file}:{line}: column `amplitude`: {amplitude} is negative; an amplitude (max−min)/2 is never negative"
-            );
-        }
-        out.push(CalRecord {
-            angle_deg: num(*line, rec, "angle_deg")?,
-            average: num(*line, rec, "average")?,
-            amplitude,
-        });
-    }
-    Ok(out)
-}
-
 /// One row of a time series: its record's id (and number, if it is one), θm, the spin rate,
 /// the time (s), the output and the roll angle (rad).
 pub(crate) struct SeriesRow {
@@ -585,122 +400,27 @@ pub(crate) struct SeriesRow {
     pub(crate) roll: Option<f64>,
 }
 
-/// The rows of a time series gathered into records, each record's samples in one block
-/// with one angle and one spin rate.
-fn parse_series(path: &Path, file: &str, sheet: &Sheet) -> Result<Vec<SeriesRecord>, InputError> {
-    let roll = roll_column(file, sheet)?;
-    let Some(rcol) = sheet.col("record") else {
-        bail!("{file}: missing column `record`");
-    };
-    let mut records: Vec<SeriesRecord> = Vec::new();
-    let mut index: BTreeMap<String, usize> = BTreeMap::new();
-    for (line, rec) in &sheet.rows {
-        let row = series_row(file, sheet, (*line, rec), rcol, roll)?;
-        let shown = row
-            .number
-            .map_or_else(|| format!("`{}`", row.id), |n| n.to_string());
-        let slot = match index.get(&row.id) {
-            Some(&k) => {
-                if k + 1 != records.len() {
-                    bail!(
-                        "{file}:{line}: record {shown} continues after another record started; expected each record's samples in one block"
-                    );
-                }
-                k
-            }
-            None => {
-                index.insert(row.id.clone(), records.len());
-                records.push(SeriesRecord {
-                    record: row.number.unwrap_or(records.len() as u64),
-                    id: row.id.clone(),
-                    angle_deg: row.angle,
-                    spin_hz: row.spin,
-                    t_s: Vec::new(),
-                    output: Vec::new(),
-                    first_line: *line,
-                    lines: Vec::new(),
-                    roll_rad: roll.map(|_| Vec::new()),
-                    file: path.to_path_buf(),
-                });
-                records.len() - 1
-            }
-        };
-        push_sample(file, *line, &shown, &mut records[slot], &row)?;
-    }
-    Ok(records)
-}
-
-/// Reads one row of a time series (`row`: its line and cells; `rcol`: the record column;
-/// `roll`: the roll column and its radians per unit). A record number must be 0, 1, 2, …;
-/// anything else is a string id.
-fn series_row(
-    file: &str,
-    sheet: &Sheet,
-    row: (u64, &csv::StringRecord),
-    rcol: usize,
-    roll: Option<(&'static str, f64)>,
-) -> Result<SeriesRow, InputError> {
-    let (line, rec) = row;
-    let num = |name: &str| number(file, sheet, line, rec, name);
-    let cell = rec.get(rcol).unwrap_or("");
-    // A number must be a record number 0, 1, 2, …; anything else is a string id.
-    let (id, number) = match cell.parse::<f64>() {
-        Ok(_) => {
-            let r = num("record")?;
-            if r < 0.0 || r.fract() != 0.0 {
-                bail!(
-                    "{file}:{line}: column `record`: expected a record number 0, 1, 2, …, got {r}"
-                );
-            }
-            ((r as u64).to_string(), Some(r as u64))
-        }
-        Err(_) if cell.is_empty() => bail!(
-            "{file}:{line}: column `record` (column {}): the record id is empty; expected a record number or name",
-            rcol + 1
-        ),
-        Err(_) => (cell.to_owned(), None),
-    };
-    let angle = num("angle_deg")?;
-    let spin = match sheet.col("spin_hz") {
-        Some(_) => Some(num("spin_hz")?),
-        None => None,
-    };
-    let t = num("t_s")? * sheet.time_scale;
-    let y = num("output")?;
-    let roll = match roll {
-        Some((name, k)) => Some(num(name)? * k),
-        None => None,
-    };
-    Ok(SeriesRow {
-        id,
-        number,
-        angle,
-        spin,
-        t,
-        y,
-        roll,
-    })
-}
-
 /// Appends a row's sample to its record (`shown`: the record as named in messages), which
 /// must keep one angle and one spin rate.
 pub(crate) fn push_sample(
     file: &str,
     line: u64,
-    shown: &str,
+    shown: &dyn Fn() -> String,
     sr: &mut SeriesRecord,
     row: &SeriesRow,
 ) -> Result<(), InputError> {
     let angle = row.angle;
     if sr.angle_deg != angle {
         bail!(
-            "{file}:{line}: record {shown} changes its angle_deg from {} to {angle}; expected one angle per record",
+            "{file}:{line}: record {} changes its angle_deg from {} to {angle}; expected one angle per record",
+            shown(),
             sr.angle_deg
         );
     }
     if sr.spin_hz != row.spin {
         bail!(
-            "{file}:{line}: record {shown} changes its spin_hz; expected one spin frequency per record"
+            "{file}:{line}: record {} changes its spin_hz; expected one spin frequency per record",
+            shown()
         );
     }
     sr.t_s.push(row.t);
@@ -716,11 +436,12 @@ pub(crate) fn push_sample(
 pub const MANIFEST_COLUMNS: [&str; 3] = ["file", "angle_deg", "spin_hz"];
 
 /// Read a run sheet (`file,angle_deg,spin_hz`, one data file per record) and the data files
-/// it names. Paths are relative to the manifest's folder; `load` is handed each joined path
-/// and returns the file's text (the caller does the reading) or a message. A data file needs
-/// a time column (`t_s`, or as renamed and scaled by `cfg`) and `output`, and may have a
-/// roll reference (`roll_deg`/`roll_rad`). The record id is the file as written in the
-/// manifest; records are numbered 0, 1, 2, … in manifest order.
+/// it names ([`read_manifest`], then [`read_record_file`] for each row). Paths are relative
+/// to the manifest's folder; `load` is handed each joined path and returns the file's text
+/// (the caller does the reading) or a message. A data file needs a time column (`t_s`, or
+/// as renamed and scaled by `cfg`) and `output`, and may have a roll reference
+/// (`roll_deg`/`roll_rad`). The record id is the file as written in the manifest; records
+/// are numbered 0, 1, 2, … in manifest order.
 ///
 /// # Errors
 /// [`InputError`] naming the manifest's line for a bad row or an unreadable file, and the
@@ -731,132 +452,24 @@ pub fn parse_manifest(
     cfg: &ReadConfig,
     load: &mut dyn FnMut(&Path) -> Result<String, String>,
 ) -> Result<Vec<SeriesRecord>, InputError> {
-    let mfile = manifest.display().to_string();
-    let mfile = mfile.as_str();
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    if text.trim().is_empty() {
-        bail!(
-            "{mfile}: the manifest is empty; expected a header line `{}`",
-            MANIFEST_COLUMNS.join(",")
-        );
-    }
-    let check = |header: &[String], found: &str| -> Result<(), InputError> {
-        if let Some(missing) = MANIFEST_COLUMNS
-            .iter()
-            .find(|c| !header.iter().any(|h| h == *c))
-        {
-            bail!(
-                "{mfile}:1: missing column `{missing}`; expected a run sheet with columns `{}` (found `{found}`)",
-                MANIFEST_COLUMNS.join(",")
-            );
-        }
-        Ok(())
-    };
-    // The manifest's own columns are never renamed; its delimiter is detected unless given.
-    let mcfg = ReadConfig {
-        delimiter: cfg.delimiter,
-        ..ReadConfig::default()
-    };
-    let sheet = read_sheet(mfile, text, &mcfg, &check)?;
-    let dir = manifest.parent().unwrap_or(Path::new(""));
-    let Some(fcol) = sheet.col("file") else {
-        bail!("{mfile}: missing column `file`");
-    };
-    // The whole sheet is checked before any data file is asked for.
-    let mut rows = Vec::with_capacity(sheet.rows.len());
-    let mut seen: BTreeMap<String, u64> = BTreeMap::new();
-    for (line, rec) in &sheet.rows {
-        let name = rec.get(fcol).unwrap_or("").to_owned();
-        if name.is_empty() {
-            bail!("{mfile}:{line}: column `file`: empty; expected the data file of this record");
-        }
-        if let Some(first) = seen.insert(name.clone(), *line) {
-            bail!(
-                "{mfile}:{line}: file `{name}` is listed twice (first on line {first}); expected one row per record"
-            );
-        }
-        let angle = number(mfile, &sheet, *line, rec, "angle_deg")?;
-        let spin = number(mfile, &sheet, *line, rec, "spin_hz")?;
-        rows.push((*line, name, angle, spin));
-    }
+    let rows = read_manifest(manifest, &mut text.as_bytes(), cfg)?;
     let mut out = Vec::with_capacity(rows.len());
-    for (line, name, angle, spin) in rows {
-        let path = dir.join(&name);
-        let data = load(&path)
-            .map_err(|e| err!("{mfile}:{line}: cannot read `{}`: {e}", path.display()))?;
-        let mut r = parse_data_file(&path, &data, cfg)?;
-        r.record = out.len() as u64;
-        r.id = name;
-        r.angle_deg = if cfg.angle_unit == Some(AngleUnit::Rad) {
-            angle.to_degrees()
-        } else {
-            angle
-        };
-        r.spin_hz = Some(spin);
-        out.push(r);
+    for (i, row) in rows.iter().enumerate() {
+        let data = load(&row.path).map_err(|e| cannot_read(manifest, row, &e))?;
+        out.push(read_record_file(&mut data.as_bytes(), cfg, row, i)?);
     }
     Ok(out)
 }
 
-/// One record's data file of a manifest: time, output and optionally a roll reference.
-fn parse_data_file(path: &Path, text: &str, cfg: &ReadConfig) -> Result<SeriesRecord, InputError> {
-    let file = path.display().to_string();
-    let file = file.as_str();
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    if text.trim().is_empty() {
-        bail!(
-            "{file}: the file is empty; expected a header line `t_s,output` (and optionally `roll_deg`)"
-        );
-    }
-    let check = |header: &[String], found: &str| -> Result<(), InputError> {
-        for c in ["t_s", "output"] {
-            if !header.iter().any(|h| h == c) {
-                bail!(
-                    "{file}:1: missing column `{c}`; expected a record file with columns `t_s,output` \
-                     (or `t_ms`, `t_us`; optionally `roll_deg` or `roll_rad`) (found `{found}`): \
-                     rename your columns with --columns, such as output=adc"
-                );
-            }
-        }
-        Ok(())
-    };
-    let sheet = read_sheet(file, text, cfg, &check)?;
-    let roll = roll_column(file, &sheet)?;
-    let mut r = SeriesRecord {
-        record: 0,
-        id: String::new(),
-        angle_deg: 0.0,
-        spin_hz: None,
-        t_s: Vec::with_capacity(sheet.rows.len()),
-        output: Vec::with_capacity(sheet.rows.len()),
-        first_line: sheet.rows[0].0,
-        lines: Vec::with_capacity(sheet.rows.len()),
-        roll_rad: roll.map(|_| Vec::with_capacity(sheet.rows.len())),
-        file: path.to_path_buf(),
-    };
-    for (line, rec) in &sheet.rows {
-        r.t_s
-            .push(number(file, &sheet, *line, rec, "t_s")? * sheet.time_scale);
-        r.output.push(number(file, &sheet, *line, rec, "output")?);
-        r.lines.push(*line);
-        if let (Some((name, k)), Some(v)) = (roll, r.roll_rad.as_mut()) {
-            v.push(number(file, &sheet, *line, rec, name)? * k);
-        }
-    }
-    Ok(r)
-}
-
-fn csv_kind(e: &csv::Error, delimiter: u8) -> String {
-    match e.kind() {
-        csv::ErrorKind::UnequalLengths {
-            expected_len, len, ..
-        } => format!(
-            "this row has {len} fields but the header has {expected_len}; expected every row to have {expected_len} {} fields",
-            delimiter_name(delimiter)
-        ),
-        csv::ErrorKind::Utf8 { .. } => "the row is not valid UTF-8 text".to_owned(),
-        _ => e.to_string(),
-    }
+/// The message of a run sheet's data file that cannot be read (`why`).
+#[must_use]
+pub fn cannot_read(manifest: &Path, row: &ManifestRow, why: &str) -> InputError {
+    err!(
+        "{}:{}: cannot read `{}`: {why}",
+        manifest.display(),
+        row.line,
+        row.path.display()
+    )
 }
 
 pub use magsonde_est::reduce::rounded;
@@ -921,8 +534,9 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
         }
     }
     let mut sorted = steps.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
+    let mid = sorted.len() / 2;
+    // The element a full sort would put at `mid`.
+    let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
     for (k, &step) in steps.iter().enumerate() {
         let ratio = step / median;
         if !(MIN_STEP_RATIO..=MAX_STEP_RATIO).contains(&ratio) {
@@ -986,37 +600,6 @@ pub fn series_of<'a>(r: &'a SeriesRecord, timing: &Timing) -> Result<Series<'a>,
     } else {
         Series::with_times(&r.output, &r.t_s)
     }
-}
-
-/// Checks every record's stated spin rate against its data ([`check_rate`]), then each
-/// record's length ([`check_length`]): a wrong rate or time unit is named before the record
-/// lengths it makes wrong.
-///
-/// # Errors
-/// The first record that fails, as those functions.
-pub fn check_spins(
-    records: &[SeriesRecord],
-    spins: &[f64],
-    source: RateSource,
-) -> Result<(), InputError> {
-    let mut checked = Vec::with_capacity(records.len());
-    for (r, &f) in records.iter().zip(spins) {
-        let t = timing(&r.file, r)?;
-        let s = series_of(r, &t).map_err(|e| {
-            err!(
-                "{}:{}: record {}: {e}",
-                r.file.display(),
-                r.first_line,
-                record_name(r)
-            )
-        })?;
-        check_rate(r, &s, f, source)?;
-        checked.push((t.fs, f));
-    }
-    for (r, (fs, f)) in records.iter().zip(checked) {
-        check_length(r, fs, f)?;
-    }
-    Ok(())
 }
 
 /// Checks a record's stated spin rate against its data: the rate measured from the roll
@@ -1152,9 +735,16 @@ fn unit_hint(ratio: f64) -> Option<String> {
 
 /// How messages name a record: its number, or its string id in backticks.
 pub fn record_name(r: &SeriesRecord) -> String {
-    if r.id.is_empty() || r.id == r.record.to_string() {
-        r.record.to_string()
+    record_label(&r.id, r.record)
+}
+
+/// How messages name record number `record` with id `id`: its number, or its string id in
+/// backticks.
+#[must_use]
+pub fn record_label(id: &str, record: u64) -> String {
+    if id.is_empty() || id == record.to_string() {
+        record.to_string()
     } else {
-        format!("`{}`", r.id)
+        format!("`{id}`")
     }
 }

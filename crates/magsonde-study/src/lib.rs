@@ -39,4 +39,5 @@ pub mod columns;
 pub mod design;
 pub mod discrepancy;
 pub mod input;
+pub mod record;
 pub mod recorded;

@@ -47,14 +47,13 @@ use magsonde_est::calib::{
 use magsonde_est::ols::{self, FitConfig};
 use magsonde_est::outliers::{OutlierPolicy, RobustOptions};
 use magsonde_est::rate_models::{self, RateAnalysis, RateModelConfig, RatePoint};
-use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
-use magsonde_est::reduce::{
-    RecordReduction, ReduceError, Reduction, ReductionConfig, Series, reduce_record,
-};
+use magsonde_est::reduce::phase::PhaseLag;
+use magsonde_est::reduce::{RecordReduction, ReduceError, Reduction};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
-use crate::input::{self, InputError, RateSource, SeriesRecord};
+use crate::input::{self, InputError, SeriesRecord};
+use crate::record::{self, ReadRecord, ReadSpec};
 
 /// Whether a multi-rate recording is also calibrated as one pooled set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -621,7 +620,7 @@ pub fn group_by_rate(rates: &[f64], tolerance: f64) -> Vec<Vec<usize>> {
     groups
 }
 
-fn wrap(x: f64) -> f64 {
+pub(crate) fn wrap(x: f64) -> f64 {
     let w = x - TAU * (x / TAU).round();
     if w <= -PI { w + TAU } else { w }
 }
@@ -650,18 +649,20 @@ fn combine_phase(lags: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some((mean, se))
 }
 
+/// Rails of the data under `cfg`: `(low, high)`, each if the data touch it.
+type Rails = Option<(Option<f64>, Option<f64>)>;
+
 /// Rails of the data under `cfg`.
-fn rails(records: &[SeriesRecord], cfg: AdcRails) -> Option<(Option<f64>, Option<f64>)> {
+fn rails(records: &[ReadRecord], cfg: AdcRails) -> Rails {
     match cfg {
         AdcRails::Off => None,
         AdcRails::Known { min, max } => Some((Some(min), Some(max))),
         AdcRails::Detect => {
-            let all = records.iter().flat_map(|r| r.output.iter().copied());
             let (mut lo, mut hi, mut integer) = (f64::INFINITY, f64::NEG_INFINITY, true);
-            for v in all {
-                lo = lo.min(v);
-                hi = hi.max(v);
-                integer &= v.fract() == 0.0;
+            for r in records.iter().filter(|r| r.samples > 0) {
+                lo = lo.min(r.output.min);
+                hi = hi.max(r.output.max);
+                integer &= r.output.integer;
             }
             if !integer {
                 return None;
@@ -675,22 +676,22 @@ fn rails(records: &[SeriesRecord], cfg: AdcRails) -> Option<(Option<f64>, Option
     }
 }
 
-/// Samples of `r` at the low and high rails.
-fn rail_counts(r: &SeriesRecord, rail: Option<(Option<f64>, Option<f64>)>) -> [usize; 2] {
-    match rail {
-        Some((lo, hi)) => [
-            lo.map_or(0, |lo| r.output.iter().filter(|&&v| v <= lo).count()),
-            hi.map_or(0, |hi| r.output.iter().filter(|&&v| v >= hi).count()),
+/// Samples of `r` at the low and high rails: at or beyond known rails; at detected rails
+/// (the extremes of all records), the samples at the record's own extreme where it is the
+/// rail.
+fn rail_counts(r: &ReadRecord, rail: Rails, cfg: AdcRails) -> [usize; 2] {
+    let o = &r.output;
+    match (rail, cfg) {
+        (None, _) | (_, AdcRails::Off) => [0, 0],
+        (Some(_), AdcRails::Known { .. }) => o.at_known,
+        (Some((lo, hi)), AdcRails::Detect) => [
+            lo.map_or(0, |lo| if o.min <= lo { o.at_min } else { 0 }),
+            hi.map_or(0, |hi| if o.max >= hi { o.at_max } else { 0 }),
         ],
-        None => [0, 0],
     }
 }
 
-fn rails_warning(
-    records: &[SeriesRecord],
-    counts: &[[usize; 2]],
-    rail: Option<(Option<f64>, Option<f64>)>,
-) -> Option<Warning> {
+fn rails_warning(records: &[ReadRecord], counts: &[[usize; 2]], rail: Rails) -> Option<Warning> {
     let clipped: Vec<(String, String)> = counts
         .iter()
         .zip(records)
@@ -698,7 +699,7 @@ fn rails_warning(
         .map(|(c, r)| {
             (
                 r.file.display().to_string(),
-                format!("{} ({} low, {} high)", input::record_name(r), c[0], c[1]),
+                format!("{} ({} low, {} high)", r.name(), c[0], c[1]),
             )
         })
         .collect();
@@ -736,11 +737,11 @@ fn by_file(items: &[(String, String)]) -> String {
 }
 
 /// Whether each record has samples at the rails of `adc_rails`.
-pub fn clipped_records(records: &[SeriesRecord], adc_rails: AdcRails) -> Vec<bool> {
+pub fn clipped_records(records: &[ReadRecord], adc_rails: AdcRails) -> Vec<bool> {
     let rail = rails(records, adc_rails);
     records
         .iter()
-        .map(|r| rail_counts(r, rail) != [0, 0])
+        .map(|r| rail_counts(r, rail, adc_rails) != [0, 0])
         .collect()
 }
 
@@ -764,9 +765,12 @@ pub fn leave_out_clipped(
 
 /// The ADC-rails check of [`analyze_recording`] on any time series (a single-rate one
 /// too): samples at the rails of `adc_rails`, with the counts per record.
-pub fn adc_rails_warning(records: &[SeriesRecord], adc_rails: AdcRails) -> Option<Warning> {
+pub fn adc_rails_warning(records: &[ReadRecord], adc_rails: AdcRails) -> Option<Warning> {
     let rail = rails(records, adc_rails);
-    let counts: Vec<[usize; 2]> = records.iter().map(|r| rail_counts(r, rail)).collect();
+    let counts: Vec<[usize; 2]> = records
+        .iter()
+        .map(|r| rail_counts(r, rail, adc_rails))
+        .collect();
     rails_warning(records, &counts, rail)
 }
 
@@ -897,14 +901,29 @@ fn records_config(
     (c, left_clipped)
 }
 
-/// Calibrate a recording rate by rate and run the frequency analysis (module docs).
+/// Calibrate a recording rate by rate and run the frequency analysis (module docs): each
+/// record checked and reduced ([`ReadRecord::new`]), then [`analyze_read`].
+///
+/// # Errors
+/// As [`analyze_read`].
+pub fn analyze_recording(
+    records: &[SeriesRecord],
+    cfg: &RecordedConfig,
+) -> Result<RecordedAnalysis, RecordedError> {
+    let spec = ReadSpec::of(cfg);
+    let read: Vec<ReadRecord> = records.iter().map(|r| ReadRecord::new(r, &spec)).collect();
+    analyze_read(&read, cfg)
+}
+
+/// Calibrate a recording read and reduced record by record under [`ReadSpec::of`] `cfg`
+/// (module docs).
 ///
 /// # Errors
 /// [`RecordedError`]: a spin rate given while the records have their own, a record without
 /// a rate, non-uniform times (naming the line), a record that cannot be reduced, a rate
 /// that cannot be calibrated, an invalid option.
-pub fn analyze_recording(
-    records: &[SeriesRecord],
+pub fn analyze_read(
+    records: &[ReadRecord],
     cfg: &RecordedConfig,
 ) -> Result<RecordedAnalysis, RecordedError> {
     check_config(cfg)?;
@@ -913,20 +932,15 @@ pub fn analyze_recording(
     }
     let mut warnings = Vec::new();
     let spins = spin_rates(records, cfg)?;
-    let source = if cfg.spin_hz.is_some() {
-        RateSource::Flag
-    } else {
-        RateSource::Column
-    };
-    input::check_spins(records, &spins, source)?;
+    record::spin_checks(records)?;
     // Sanity checks on the input.
     let angles: Vec<f64> = records.iter().map(|r| r.angle_deg).collect();
     warnings.extend(input_warnings(&angles, cfg.calibration.geometry));
     let rail = rails(records, cfg.adc_rails);
-    // Reduce every record.
+    // Every record's reductions.
     let mut reduced = Vec::with_capacity(records.len());
     for (r, &spin_hz) in records.iter().zip(&spins) {
-        reduced.push(reduce_one(r, spin_hz, rail, cfg)?);
+        reduced.push(reduced_record(r, spin_hz, rail, cfg)?);
     }
     let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
     warnings.extend(rails_warning(records, &counts, rail).map(|mut w| {
@@ -944,7 +958,7 @@ pub fn analyze_recording(
     let rate_cx = RateContext {
         spins: &spins,
         reduced: &reduced,
-        has_roll: records.iter().any(|r| r.roll_rad.is_some()),
+        has_roll: records.iter().any(|r| r.has_roll),
         n_rates: groups.len(),
         cfg,
     };
@@ -984,7 +998,7 @@ pub fn analyze_recording(
 
 /// The spin rate of every record: the one given (`cfg.spin_hz`) or the record's own, never
 /// both; each finite and > 0.
-fn spin_rates(records: &[SeriesRecord], cfg: &RecordedConfig) -> Result<Vec<f64>, RecordedError> {
+fn spin_rates(records: &[ReadRecord], cfg: &RecordedConfig) -> Result<Vec<f64>, RecordedError> {
     let mut spins = Vec::with_capacity(records.len());
     for r in records {
         let file = r.file.display().to_string();
@@ -1010,7 +1024,7 @@ fn spin_rates(records: &[SeriesRecord], cfg: &RecordedConfig) -> Result<Vec<f64>
                 return Err(RecordedError::NoSpinRate {
                     file,
                     line: r.first_line,
-                    record: input::record_name(r),
+                    record: r.name(),
                 });
             }
         }
@@ -1018,23 +1032,31 @@ fn spin_rates(records: &[SeriesRecord], cfg: &RecordedConfig) -> Result<Vec<f64>
     Ok(spins)
 }
 
-/// Reduce one record at its spin rate (level and amplitude of `cfg`), measure its lag
-/// behind the roll reference if it has one, and count its samples at the ADC rails.
-fn reduce_one(
-    r: &SeriesRecord,
+/// A record's reductions at its spin rate (level and amplitude of `cfg`), its lag behind
+/// the roll reference, and its samples at the ADC rails.
+fn reduced_record(
+    r: &ReadRecord,
     spin_hz: f64,
-    rail: Option<(Option<f64>, Option<f64>)>,
+    rail: Rails,
     cfg: &RecordedConfig,
 ) -> Result<ReducedRecord, RecordedError> {
     let file = r.file.display().to_string();
-    let timing = input::timing(&r.file, r)?;
-    let fs = timing.fs;
-    let name = input::record_name(r);
+    let checks = r.checks.as_ref();
+    let (Some(fs), Some(reduced)) = (
+        checks.and_then(|c| c.rate.as_ref().ok()).map(|t| t.fs),
+        checks.and_then(|c| c.reduced.as_ref()),
+    ) else {
+        return Err(RecordedError::Reduce {
+            at: format!("{file}:{}: record {}", r.first_line, r.name()),
+            error: "the record was not checked at a spin rate".to_owned(),
+        });
+    };
     let fail = |error: String| RecordedError::Reduce {
         at: format!(
-            "{file}:{}: record {name} ({} samples at {} Hz, spin {} Hz): cannot reduce with {},{}",
+            "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {},{}",
             r.first_line,
-            r.output.len(),
+            r.name(),
+            r.samples,
             input::rounded(fs),
             input::rounded(spin_hz),
             cfg.level,
@@ -1042,29 +1064,18 @@ fn reduce_one(
         ),
         error,
     };
-    let s = input::series_of(r, &timing).map_err(|e| fail(e.to_string()))?;
-    let rcfg = ReductionConfig {
-        level: cfg.level,
-        amplitude: cfg.amplitude,
-        ..ReductionConfig::new(spin_hz)
-    };
-    let reduction = reduce_record(&s, &rcfg).map_err(|e| fail(with_hint(&e)))?;
-    let phase = match &r.roll_rad {
-        Some(roll) => significant_phase(&s, roll, spin_hz, r.angle_deg),
-        None => None,
-    };
-    let at_rails = rail_counts(r, rail);
+    let reduced = reduced.as_ref().map_err(|e| fail(with_hint(e)))?;
     Ok(ReducedRecord {
-        file: file.clone(),
+        file,
         record: r.record,
         id: r.id.clone(),
         angle_deg: r.angle_deg,
         spin_hz,
         fs_hz: fs,
-        samples: r.output.len(),
-        reduction,
-        phase,
-        at_rails,
+        samples: r.samples,
+        reduction: reduced.reduction.clone(),
+        phase: reduced.phase.clone(),
+        at_rails: rail_counts(r, rail, cfg.adc_rails),
     })
 }
 
@@ -1077,21 +1088,6 @@ pub fn with_hint(e: &ReduceError) -> String {
         }
         _ => e.to_string(),
     }
-}
-
-/// The lag of a series behind its roll reference, if its fitted amplitude is significant
-/// (A > 3·se(A)); π is added (wrapped) where sin θm < 0, which flips the output's sign.
-fn significant_phase(s: &Series, roll: &[f64], spin_hz: f64, angle_deg: f64) -> Option<PhaseLag> {
-    phase_lag(s, roll, spin_hz).ok().and_then(|mut p| {
-        let significant = p
-            .fit
-            .se_amplitude
-            .is_some_and(|se| p.fit.amplitude > 3.0 * se);
-        if angle_deg.to_radians().sin() < 0.0 {
-            p.lag_rad = wrap(p.lag_rad + PI);
-        }
-        significant.then_some(p)
-    })
 }
 
 /// What every rate's calibration shares: the records' spin rates and reductions, whether

@@ -30,9 +30,10 @@ use magsonde_study::calibration::{
     CalibrateJson, CalibrateRequest, Failure, PreparedData, RecordedInputJson, RecordedJson,
     Workflow, calibrate_one_rate, prepare_one_rate,
 };
-use magsonde_study::input::{self as table, Data, SeriesRecord};
+use magsonde_study::input::{self as table, Data};
+use magsonde_study::record::{ReadData, ReadRecord, ReadSpec};
 use magsonde_study::recorded::{
-    ClippedAmplitudes, RecordedError, WarningCode, analyze_recording, leave_out_clipped,
+    ClippedAmplitudes, RecordedError, WarningCode, analyze_read, leave_out_clipped,
 };
 use serde::Serialize;
 
@@ -41,6 +42,9 @@ use crate::certificate::{self, BudgetJob, Subject};
 use crate::error::{Error, Result};
 use crate::figures::{Album, link};
 use crate::monitor::Monitor;
+pub use crate::read::FileDigest;
+use crate::read::Reading;
+use crate::run::thread_pool;
 use crate::store::Store;
 
 /// Where the figures of a calibration go.
@@ -67,6 +71,8 @@ pub struct CalibrateJob {
     pub plots: Option<PlotsConfig>,
     /// An uncertainty budget (and certificate) for a one-rate calibration.
     pub budget: Option<BudgetJob>,
+    /// Threads reading the files of a run sheet or of several files (`None`: all cores).
+    pub threads: Option<usize>,
 }
 
 /// What a calibration produced.
@@ -92,54 +98,10 @@ pub struct InputsDigest<'a> {
     pub files: &'a [FileDigest],
 }
 
-/// A file read: its name as given, its length and the FNV-1a hash of its text.
-#[derive(Debug, Clone, Serialize)]
-pub struct FileDigest {
-    /// The path as given.
-    pub file: String,
-    /// `fnv1a64:` and 16 hex digits.
-    pub hash: String,
-    /// Its length in bytes.
-    pub bytes: usize,
-}
-
-/// Reads the data files through the store and remembers their digests.
+/// What the calibration read: the store it writes through and the files' digests.
 struct Reader<'a> {
     store: &'a dyn Store,
     files: Vec<FileDigest>,
-}
-
-impl Reader<'_> {
-    /// Read `path`, refusing a file given before, by its path or by its
-    /// content (the same length and FNV-1a hash: a copy of it).
-    fn read(&mut self, path: &Path) -> Result<String> {
-        let file = path.display().to_string();
-        if let Some(first) = self.files.iter().find(|d| d.file == file) {
-            return Err(Error::input(format!(
-                "{file} is given twice; each recording must be given once: remove the second `{}`",
-                first.file
-            )));
-        }
-        let text = self.store.read_text(path)?;
-        let digest = FileDigest {
-            file,
-            hash: scenario_hash(&text),
-            bytes: text.len(),
-        };
-        if let Some(first) = self
-            .files
-            .iter()
-            .find(|d| d.hash == digest.hash && d.bytes == digest.bytes)
-        {
-            return Err(Error::input(format!(
-                "{}: the same content as {} (a copy: {} bytes, hash {}); each recording must be \
-                 given once: remove one of them",
-                digest.file, first.file, digest.bytes, digest.hash
-            )));
-        }
-        self.files.push(digest);
-        Ok(text)
-    }
 }
 
 /// A failed calibration as a bad-input or runtime error.
@@ -166,10 +128,14 @@ pub fn calibrate(
     let req = &job.request;
     req.validate().map_err(Error::input)?;
     let read_cfg = req.read_config();
-    let mut reader = Reader {
+    let reading = Reading {
         store,
-        files: Vec::new(),
+        monitor,
+        cfg: &read_cfg,
+        spec: ReadSpec::of(&req.recorded_config()),
+        hash_all: job.plots.is_some(),
     };
+    let pool = thread_pool(job.threads)?;
     if let Some(m) = &job.manifest {
         if !job.data.is_empty() {
             return Err(Error::input(format!(
@@ -177,34 +143,45 @@ pub fn calibrate(
                 m.display()
             )));
         }
-        let text = reader.read(m)?;
-        let records = table::parse_manifest(m, &text, &read_cfg, &mut |p: &Path| {
-            reader.read(p).map_err(|e| chain(&e))
-        })
-        .map_err(Error::input)?;
+        let (files, records) = reading.manifest(m, &pool)?;
         let label = m.display().to_string();
         check_angles(&label, &series_angles(&records), &read_cfg)?;
-        return recorded(&reader, monitor, job, records, &label);
+        return recorded(&Reader { store, files }, monitor, job, records, &label);
     }
-    if job.data.len() > 1 {
-        let records = read_series(&mut reader, &job.data, &read_cfg)?;
-        let label = job
-            .data
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(" ");
-        check_angles(&label, &series_angles(&records), &read_cfg)?;
-        return recorded(&reader, monitor, job, records, &label);
+    if job.data.is_empty() {
+        return Err(Error::input("expected a data file or --manifest RUNS.csv"));
     }
-    let path = job
+    let several = job.data.len() > 1;
+    let series_only = |p: &Path, d: &ReadData| match d {
+        ReadData::Table(_) if several => Err(Error::input(format!(
+            "{}: a reduced table; several files must all be time series",
+            p.display()
+        ))),
+        _ => Ok(()),
+    };
+    let (files, data) = reading.data_files(&job.data, &pool, &series_only)?;
+    let reader = Reader { store, files };
+    if let ([path], [_]) = (job.data.as_slice(), data.as_slice()) {
+        let data = data
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::input("no data"))?;
+        return calibrate_read(&reader, monitor, job, path, data, &read_cfg);
+    }
+    let mut records = Vec::new();
+    for d in data {
+        if let ReadData::Series(s) = d {
+            records.extend(s);
+        }
+    }
+    let label = job
         .data
-        .first()
-        .ok_or_else(|| Error::input("expected a data file or --manifest RUNS.csv"))?;
-    let text = reader.read(path)?;
-    let data = table::parse_with(path, &text, &read_cfg).map_err(Error::input)?;
-    drop(text);
-    calibrate_read(&reader, monitor, job, path, data, &read_cfg)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" ");
+    check_angles(&label, &series_angles(&records), &read_cfg)?;
+    recorded(&reader, monitor, job, records, &label)
 }
 
 /// Calibrate data already in memory (the Python package's arrays), as
@@ -228,6 +205,7 @@ pub fn calibrate_data(
         store,
         files: Vec::new(),
     };
+    let data = ReadData::of(&data, &ReadSpec::of(&req.recorded_config()));
     calibrate_read(&reader, monitor, job, Path::new(label), data, &read_cfg)
 }
 
@@ -238,17 +216,13 @@ fn calibrate_read(
     monitor: &dyn Monitor,
     job: &CalibrateJob,
     path: &Path,
-    data: Data,
+    data: ReadData,
     read_cfg: &table::ReadConfig,
 ) -> Result<CalibrateOutcome> {
     let file = path.display().to_string();
-    let angles = match &data {
-        Data::Series(s) => series_angles(s),
-        Data::Table(t) => t.iter().map(|r| r.angle_deg).collect(),
-    };
-    check_angles(&file, &angles, read_cfg)?;
+    check_angles(&file, &data.angles(), read_cfg)?;
     if job.request.workflow(&file, &data).map_err(Error::input)? == Workflow::Recorded
-        && let Data::Series(series) = data
+        && let ReadData::Series(series) = data
     {
         return recorded(reader, monitor, job, series, &file);
     }
@@ -256,7 +230,7 @@ fn calibrate_read(
 }
 
 /// The angle of every record.
-fn series_angles(records: &[SeriesRecord]) -> Vec<f64> {
+fn series_angles(records: &[ReadRecord]) -> Vec<f64> {
     records.iter().map(|r| r.angle_deg).collect()
 }
 
@@ -271,7 +245,7 @@ fn answered(cfg: &table::ReadConfig, code: WarningCode) -> bool {
 }
 
 /// An error's message with its causes, as one line.
-fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+pub(crate) fn chain(e: &(dyn std::error::Error + 'static)) -> String {
     let mut text = e.to_string();
     let mut source = e.source();
     while let Some(s) = source {
@@ -282,35 +256,13 @@ fn chain(e: &(dyn std::error::Error + 'static)) -> String {
     text
 }
 
-/// Several files, every one a time series: their records together.
-fn read_series(
-    reader: &mut Reader<'_>,
-    paths: &[PathBuf],
-    read_cfg: &table::ReadConfig,
-) -> Result<Vec<SeriesRecord>> {
-    let mut records = Vec::new();
-    for p in paths {
-        let text = reader.read(p)?;
-        match table::parse_with(p, &text, read_cfg).map_err(Error::input)? {
-            Data::Series(s) => records.extend(s),
-            Data::Table(_) => {
-                return Err(Error::input(format!(
-                    "{}: a reduced table; several files must all be time series",
-                    p.display()
-                )));
-            }
-        }
-    }
-    Ok(records)
-}
-
 /// One data set at one spin rate.
 fn one_rate(
     reader: &Reader<'_>,
     monitor: &dyn Monitor,
     job: &CalibrateJob,
     path: &Path,
-    data: &Data,
+    data: &ReadData,
 ) -> Result<CalibrateOutcome> {
     let req = &job.request;
     let file = path.display().to_string();
@@ -418,7 +370,7 @@ fn recorded(
     reader: &Reader<'_>,
     monitor: &dyn Monitor,
     job: &CalibrateJob,
-    records: Vec<SeriesRecord>,
+    records: Vec<ReadRecord>,
     label: &str,
 ) -> Result<CalibrateOutcome> {
     if let Some(b) = &job.budget {
@@ -429,7 +381,7 @@ fn recorded(
         )));
     }
     let cfg = job.request.recorded_config();
-    let analysis = analyze_recording(&records, &cfg).map_err(|e| match e {
+    let analysis = analyze_read(&records, &cfg).map_err(|e| match e {
         // Bad input names its own file and line.
         RecordedError::Input(ie) => Error::input(ie),
         e => failed(Failure::of_recorded(&e), label, e),

@@ -69,6 +69,7 @@ pub mod figures;
 pub mod merge;
 pub mod monitor;
 pub mod plot;
+pub mod read;
 pub mod run;
 pub mod simulate;
 pub mod store;

@@ -15,6 +15,13 @@ pub trait Monitor: Sync {
     /// The run that reported [`Monitor::progress`] has ended.
     fn progress_done(&self) {}
 
+    /// Data files are being read: `done` of `total` bytes (calibrations; called after
+    /// each piece read, from the threads reading).
+    fn read_progress(&self, _done: u64, _total: u64) {}
+
+    /// The reading that reported [`Monitor::read_progress`] has ended.
+    fn read_done(&self) {}
+
     /// A step of a long workflow begins ("inverse fits of data sets 2 and 4").
     fn step(&self, _what: &str) {}
 

@@ -8,7 +8,8 @@ use magsonde_est::outliers::{OnMaxIter, OutlierError, OutlierPolicy, RobustConfi
 use magsonde_est::rate_models::Latency;
 
 use super::Reductions;
-use crate::input::{AngleUnit, ColumnMap, Data, Delimiter, ReadConfig, TimeUnit};
+use crate::input::{AngleUnit, ColumnMap, Delimiter, ReadConfig, TimeUnit};
+use crate::record::ReadData;
 use crate::recorded::{
     ClippedAmplitudes, LevelChange, Pooling, RecordedConfig, RecordedError, group_by_rate,
 };
@@ -254,8 +255,8 @@ impl CalibrateRequest {
     ///
     /// # Errors
     /// [`spin_hz`](Self::spin_hz) given for a file with a spin_hz column.
-    pub fn workflow(&self, file: &str, data: &Data) -> Result<Workflow, RequestError> {
-        let Data::Series(series) = data else {
+    pub fn workflow(&self, file: &str, data: &ReadData) -> Result<Workflow, RequestError> {
+        let ReadData::Series(series) = data else {
             return Ok(Workflow::OneRate);
         };
         if let (Some(given), Some(r)) = (self.spin_hz, series.iter().find(|r| r.spin_hz.is_some()))

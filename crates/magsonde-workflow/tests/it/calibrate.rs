@@ -53,6 +53,7 @@ fn job(data: &str, plots: Option<&str>) -> CalibrateJob {
             format: Format::Svg,
         }),
         budget: None,
+        threads: None,
     }
 }
 

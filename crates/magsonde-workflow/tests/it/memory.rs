@@ -44,6 +44,7 @@ fn job(data: Vec<PathBuf>) -> CalibrateJob {
         name: None,
         plots: None,
         budget: None,
+        threads: None,
     }
 }
 

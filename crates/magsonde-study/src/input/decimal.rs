@@ -1,0 +1,68 @@
+//! Decimal numbers of a data file, parsed to `f64` exactly as `str::parse::<f64>` parses
+//! them, faster for the plain decimals a logger writes.
+//!
+//! A cell `[+-]digits[.digits]` with at most 15 digits in all is the integer `m < 10¹⁵`
+//! over `10ᵏ` (`k` fraction digits, `k ≤ 15`): both are exact doubles, so the one IEEE
+//! division `m / 10ᵏ` is the correctly rounded value of the decimal, which is what
+//! `str::parse` returns (it is correctly rounded too, and takes this same path first:
+//! Clinger's fast path). Every other cell (exponents, more digits, `inf`, `nan`, text)
+//! goes to `str::parse` itself, so the accepted syntax and every value are the standard
+//! library's. Hand-written because a crate's parser has its own syntax (what it accepts
+//! and rejects), which would change what a data file may hold.
+//!
+//! # References
+//! - W. D. Clinger (1990), "How to read floating point numbers accurately", *PLDI '90*,
+//!   92–101.
+
+/// Powers of ten that are exact doubles.
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// `cell` as `str::parse::<f64>` reads it.
+///
+/// # Errors
+/// Where `str::parse` fails.
+#[inline]
+pub(crate) fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
+    fast(cell.as_bytes()).map_or_else(|| cell.parse(), Ok)
+}
+
+/// The value of a plain decimal of at most 15 digits; `None` for anything else.
+#[inline]
+fn fast(b: &[u8]) -> Option<f64> {
+    let (negative, digits) = match b.first()? {
+        b'-' => (true, &b[1..]),
+        b'+' => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let mut m: u64 = 0;
+    let mut n = 0usize;
+    let mut frac: Option<usize> = None;
+    for (i, &c) in digits.iter().enumerate() {
+        match c {
+            b'0'..=b'9' => {
+                m = m * 10 + u64::from(c - b'0');
+                n += 1;
+                if n > 15 {
+                    return None;
+                }
+            }
+            b'.' if frac.is_none() && i > 0 => frac = Some(i),
+            _ => return None,
+        }
+    }
+    let k = match frac {
+        // A point must have digits on both sides.
+        Some(i) if i + 1 == digits.len() => return None,
+        Some(i) => digits.len() - i - 1,
+        None => 0,
+    };
+    if n == 0 {
+        return None;
+    }
+    // m < 10¹⁵ < 2⁵³ converts exactly.
+    #[allow(clippy::cast_precision_loss)]
+    let v = m as f64 / POW10[k];
+    Some(if negative { -v } else { v })
+}

@@ -1,0 +1,543 @@
+//! Data files read as a stream: the header, then one row at a time, a time series handed
+//! on record by record as soon as each record ends, so that only the record being read is
+//! in memory. [`read_with`] reads a data file, [`read_manifest`] a run sheet and
+//! [`read_record_file`] one record's file of a run sheet; [`super::parse_with`] and
+//! [`super::parse_manifest`] are these on text in memory.
+
+use std::collections::HashSet;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+use magsonde_est::calib::CalRecord;
+
+use super::lines::{Lines, Rows, split_quoted};
+use super::{
+    AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SeriesRecord, SeriesRow,
+    TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
+};
+
+macro_rules! err {
+    ($($t:tt)*) => { InputError { message: format!($($t)*) } };
+}
+
+macro_rules! bail {
+    ($($t:tt)*) => { return Err(err!($($t)*)) };
+}
+
+/// A file's header: its line, its names (after renames), the seconds per time unit and the
+/// delimiter.
+struct Header {
+    line: u64,
+    names: Vec<String>,
+    time_scale: f64,
+    delimiter: u8,
+}
+
+impl Header {
+    fn col(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|h| h == name)
+    }
+}
+
+/// A check of a header (after renames) that is also handed the file's own header line.
+type HeaderCheck<'a> = dyn Fn(&[String], &str) -> Result<(), InputError> + 'a;
+
+/// Reads the header (the first line that is neither empty nor a `#` comment), applies the
+/// renames of `cfg` and runs `check`, which names line 1 (moved to the header's line).
+/// `empty` is the message of a file with nothing but white space.
+fn read_header(
+    lines: &mut Lines<'_>,
+    cfg: &ReadConfig,
+    check: &HeaderCheck<'_>,
+    empty: &dyn Fn() -> String,
+) -> Result<Header, InputError> {
+    let file = lines.file.clone();
+    let first = lines.next_line()?.map(|(l, t)| (l, t.to_owned()));
+    let (line, text) = match first {
+        Some(lt) => lt,
+        None if !lines.any_text => bail!("{}", empty()),
+        None => (1, String::new()),
+    };
+    if text.trim().is_empty() {
+        // A header of white space: the file is empty if nothing but white space follows.
+        while lines.next_line()?.is_some() && !lines.any_text {}
+        if !lines.any_text {
+            bail!("{}", empty());
+        }
+    }
+    let delimiter = cfg.delimiter.unwrap_or_else(|| detect_delimiter(&text));
+    let mut names: Vec<String> = if text.is_empty() {
+        Vec::new()
+    } else if text.contains('"') {
+        split_quoted(&text, delimiter)
+            .map_err(|e| err!("{file}:{line}: cannot read the header: {e}"))?
+    } else {
+        text.split(char::from(delimiter))
+            .map(|f| f.trim().to_owned())
+            .collect()
+    };
+    let original = names.join(",");
+    let time_scale = rename_columns(&file, line, &mut names, cfg)?;
+    check(&names, &original).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
+        Some(rest) if line != 1 => err!("{file}:{line}:{rest}"),
+        _ => e,
+    })?;
+    Ok(Header {
+        line,
+        names,
+        time_scale,
+        delimiter,
+    })
+}
+
+/// A number cell of column `name` (the header's column `i`): finite.
+#[inline]
+fn number(file: &str, line: u64, cell: &str, name: &str, i: usize) -> Result<f64, InputError> {
+    match super::decimal::parse(cell) {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(not_a_number(file, line, cell, name, i, "a finite number")),
+        Err(_) => Err(not_a_number(file, line, cell, name, i, "a number")),
+    }
+}
+
+/// The message of a cell that is not `what` (a number, a finite number).
+#[cold]
+fn not_a_number(file: &str, line: u64, cell: &str, name: &str, i: usize, what: &str) -> InputError {
+    err!(
+        "{file}:{line}: column `{name}` (column {}): `{cell}` is not {what}",
+        i + 1
+    )
+}
+
+/// The roll angle column of a header: `(index, name, radians per unit)`.
+fn roll_column(file: &str, h: &Header) -> Result<Option<(usize, &'static str, f64)>, InputError> {
+    match (h.col("roll_deg"), h.col("roll_rad")) {
+        (Some(_), Some(_)) => bail!(
+            "{file}:{}: both `roll_deg` and `roll_rad` columns; expected one roll reference column",
+            h.line
+        ),
+        (Some(i), None) => Ok(Some((i, "roll_deg", PI / 180.0))),
+        (None, Some(i)) => Ok(Some((i, "roll_rad", 1.0))),
+        (None, None) => Ok(None),
+    }
+}
+
+/// What a data file held: a reduced table, or a time series whose records went to the sink.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Contents {
+    /// A reduced table, one row per record.
+    Table(Vec<CalRecord>),
+    /// A time series of this many records, each handed to the sink as it ended.
+    Series(usize),
+}
+
+/// Read a data file from `src` (named `path` in messages): a reduced table is returned
+/// whole; each record of a time series is handed to `sink` as soon as its last sample is
+/// read, in file order. The checks and messages are those of [`super::parse_with`].
+///
+/// # Errors
+/// [`InputError`] naming the file and line.
+pub fn read_with(
+    path: &Path,
+    src: &mut dyn std::io::Read,
+    cfg: &ReadConfig,
+    sink: &mut dyn FnMut(SeriesRecord),
+) -> Result<Contents, InputError> {
+    let file = path.display().to_string();
+    let mut lines = Lines::new(file.clone(), src);
+    let check = |header: &[String], found: &str| check_data_header(&file, header, found);
+    let empty = || {
+        format!(
+            "{file}: the file is empty; expected a header line `{}` (reduced table) or `{}` (time series)",
+            TABLE_COLUMNS.join(","),
+            SERIES_COLUMNS.join(",")
+        )
+    };
+    let header = read_header(&mut lines, cfg, &check, &empty)?;
+    let mut rows = Rows::new(lines, header.delimiter, header.names.len());
+    let is_series = SERIES_COLUMNS.iter().all(|c| header.col(c).is_some());
+    let rad = cfg.angle_unit == Some(AngleUnit::Rad);
+    let (read, n) = if is_series {
+        let n = read_series(path, &file, &header, &mut rows, rad, sink)?;
+        (Contents::Series(n), n)
+    } else {
+        let mut t = read_table(&file, &header, &mut rows)?;
+        if rad {
+            t.iter_mut()
+                .for_each(|r| r.angle_deg = r.angle_deg.to_degrees());
+        }
+        let n = t.len();
+        (Contents::Table(t), n)
+    };
+    if n == 0 {
+        bail!("{file}: the header has no data rows below it");
+    }
+    Ok(read)
+}
+
+/// The rows of a reduced table, each amplitude ≥ 0.
+fn read_table(file: &str, h: &Header, rows: &mut Rows<'_>) -> Result<Vec<CalRecord>, InputError> {
+    let col = |name: &str| {
+        h.col(name)
+            .ok_or_else(|| err!("{file}: missing column `{name}`"))
+    };
+    let (ia, iv, ip) = (col("angle_deg")?, col("average")?, col("amplitude")?);
+    let mut out = Vec::new();
+    rows.for_each(&mut |line, f| {
+        let amplitude = number(file, line, &f[ip], "amplitude", ip)?;
+        if amplitude < 0.0 {
+            bail!(
+                "{file}:{line}: column `amplitude`: {amplitude} is negative; an amplitude (max−min)/2 is never negative"
+            );
+        }
+        out.push(CalRecord {
+            angle_deg: number(file, line, &f[ia], "angle_deg", ia)?,
+            average: number(file, line, &f[iv], "average", iv)?,
+            amplitude,
+        });
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// The columns of a time series, by index.
+struct SeriesColumns {
+    record: usize,
+    angle: usize,
+    spin: Option<usize>,
+    t: usize,
+    y: usize,
+    roll: Option<(usize, &'static str, f64)>,
+}
+
+/// A cell whose number is kept while the next rows repeat it (a record's id, angle and
+/// spin rate are the same on all its rows): parsed only when its text changes.
+#[derive(Default)]
+struct Repeated<T> {
+    text: String,
+    value: Option<T>,
+}
+
+impl<T: Clone> Repeated<T> {
+    fn get(
+        &mut self,
+        cell: &str,
+        parse: impl FnOnce(&str) -> Result<T, InputError>,
+    ) -> Result<T, InputError> {
+        if let Some(v) = &self.value
+            && self.text == cell
+        {
+            return Ok(v.clone());
+        }
+        let v = parse(cell)?;
+        self.text.clear();
+        self.text.push_str(cell);
+        self.value = Some(v.clone());
+        Ok(v)
+    }
+
+    /// [`Repeated::get`] by reference.
+    fn get_ref(
+        &mut self,
+        cell: &str,
+        parse: impl FnOnce(&str) -> Result<T, InputError>,
+    ) -> Result<&T, InputError> {
+        if self.value.is_none() || self.text != cell {
+            let v = parse(cell)?;
+            self.text.clear();
+            self.text.push_str(cell);
+            self.value = Some(v);
+        }
+        self.value
+            .as_ref()
+            .ok_or_else(|| err!("a cell with no value"))
+    }
+}
+
+/// The record id of a cell: a record number 0, 1, 2, … (and its number), or a string id.
+fn record_id(
+    file: &str,
+    line: u64,
+    cell: &str,
+    rcol: usize,
+) -> Result<(String, Option<u64>), InputError> {
+    match cell.parse::<f64>() {
+        Ok(_) => {
+            let r = number(file, line, cell, "record", rcol)?;
+            if r < 0.0 || r.fract() != 0.0 {
+                bail!(
+                    "{file}:{line}: column `record`: expected a record number 0, 1, 2, …, got {r}"
+                );
+            }
+            Ok(((r as u64).to_string(), Some(r as u64)))
+        }
+        Err(_) if cell.is_empty() => bail!(
+            "{file}:{line}: column `record` (column {}): the record id is empty; expected a record number or name",
+            rcol + 1
+        ),
+        Err(_) => Ok((cell.to_owned(), None)),
+    }
+}
+
+/// The rows of a time series gathered into records, each record's samples in one block
+/// with one angle and one spin rate; each record goes to `sink` when the next one starts
+/// (and the last at the end). Returns the number of records.
+fn read_series(
+    path: &Path,
+    file: &str,
+    h: &Header,
+    rows: &mut Rows<'_>,
+    rad: bool,
+    sink: &mut dyn FnMut(SeriesRecord),
+) -> Result<usize, InputError> {
+    let must = |name: &str| {
+        h.col(name)
+            .ok_or_else(|| err!("{file}: missing column `{name}`"))
+    };
+    let c = SeriesColumns {
+        record: must("record")?,
+        angle: must("angle_deg")?,
+        spin: h.col("spin_hz"),
+        t: must("t_s")?,
+        y: must("output")?,
+        roll: roll_column(file, h)?,
+    };
+    let mut seen: HashSet<String> = HashSet::new();
+    let mut current: Option<SeriesRecord> = None;
+    let mut id_cell: Repeated<(String, Option<u64>)> = Repeated::default();
+    let (mut angle_cell, mut spin_cell) = (Repeated::default(), Repeated::default());
+    let mut count = 0usize;
+    let finish = |mut r: SeriesRecord, sink: &mut dyn FnMut(SeriesRecord)| {
+        if rad {
+            r.angle_deg = r.angle_deg.to_degrees();
+        }
+        sink(r);
+    };
+    rows.for_each(&mut |line, f| {
+        // The same id text as the row before: the same record.
+        let same_cell = id_cell.value.is_some() && id_cell.text == f[c.record];
+        let (id, rec_no) = id_cell.get_ref(&f[c.record], |s| record_id(file, line, s, c.record))?;
+        let rec_no = *rec_no;
+        let row = SeriesRow {
+            angle: angle_cell.get(&f[c.angle], |s| number(file, line, s, "angle_deg", c.angle))?,
+            spin: match c.spin {
+                Some(i) => Some(spin_cell.get(&f[i], |s| number(file, line, s, "spin_hz", i))?),
+                None => None,
+            },
+            t: number(file, line, &f[c.t], "t_s", c.t)? * h.time_scale,
+            y: number(file, line, &f[c.y], "output", c.y)?,
+            roll: match c.roll {
+                Some((i, name, k)) => Some(number(file, line, &f[i], name, i)? * k),
+                None => None,
+            },
+            id: String::new(),
+            number: rec_no,
+        };
+        let shown = || rec_no.map_or_else(|| format!("`{id}`"), |n| n.to_string());
+        if !same_cell && current.as_ref().is_none_or(|r| r.id != *id) {
+            if seen.contains(id) {
+                bail!(
+                    "{file}:{line}: record {} continues after another record started; expected each record's samples in one block",
+                    shown()
+                );
+            }
+            seen.insert(id.clone());
+            let capacity = current.as_ref().map_or(0, |r| r.t_s.len());
+            let next = new_record(path, (id, &row), line, count, (capacity, c.roll.is_some()));
+            count += 1;
+            if let Some(done) = current.replace(next) {
+                finish(done, sink);
+            }
+        }
+        let Some(r) = current.as_mut() else {
+            bail!("{file}:{line}: no record");
+        };
+        push_sample(file, line, &shown, r, &row)
+    })?;
+    if let Some(done) = current {
+        finish(done, sink);
+    }
+    Ok(count)
+}
+
+/// A new record `id` starting with `row` at `line` (the `index`-th of the file), its
+/// buffers sized for `capacity` samples (and a roll reference if `roll`).
+fn new_record(
+    path: &Path,
+    (id, row): (&str, &SeriesRow),
+    line: u64,
+    index: usize,
+    (capacity, roll): (usize, bool),
+) -> SeriesRecord {
+    SeriesRecord {
+        record: row.number.unwrap_or(index as u64),
+        id: id.to_owned(),
+        angle_deg: row.angle,
+        spin_hz: row.spin,
+        t_s: Vec::with_capacity(capacity),
+        output: Vec::with_capacity(capacity),
+        first_line: line,
+        lines: Vec::with_capacity(capacity),
+        roll_rad: roll.then(|| Vec::with_capacity(capacity)),
+        file: path.to_path_buf(),
+    }
+}
+
+/// One row of a run sheet: its line, the data file as written and as joined to the sheet's
+/// folder, θm (degrees) and the spin rate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManifestRow {
+    /// The run sheet's line.
+    pub line: u64,
+    /// The data file as written (the record's id).
+    pub name: String,
+    /// The data file, relative to the run sheet's folder.
+    pub path: PathBuf,
+    /// θm (degrees; converted from radians under `--angle-unit rad`).
+    pub angle_deg: f64,
+    /// Spin rate (Hz).
+    pub spin_hz: f64,
+}
+
+/// Read a run sheet (`file,angle_deg,spin_hz`, one data file per record) from `src`; every
+/// row is checked before any data file is read. Paths are relative to the sheet's folder.
+///
+/// # Errors
+/// [`InputError`] naming the sheet's line.
+pub fn read_manifest(
+    manifest: &Path,
+    src: &mut dyn std::io::Read,
+    cfg: &ReadConfig,
+) -> Result<Vec<ManifestRow>, InputError> {
+    let mfile = manifest.display().to_string();
+    let mut lines = Lines::new(mfile.clone(), src);
+    let check = |header: &[String], found: &str| -> Result<(), InputError> {
+        if let Some(missing) = MANIFEST_COLUMNS
+            .iter()
+            .find(|c| !header.iter().any(|h| h == *c))
+        {
+            bail!(
+                "{mfile}:1: missing column `{missing}`; expected a run sheet with columns `{}` (found `{found}`)",
+                MANIFEST_COLUMNS.join(",")
+            );
+        }
+        Ok(())
+    };
+    let empty = || {
+        format!(
+            "{mfile}: the manifest is empty; expected a header line `{}`",
+            MANIFEST_COLUMNS.join(",")
+        )
+    };
+    // The manifest's own columns are never renamed; its delimiter is detected unless given.
+    let mcfg = ReadConfig {
+        delimiter: cfg.delimiter,
+        ..ReadConfig::default()
+    };
+    let h = read_header(&mut lines, &mcfg, &check, &empty)?;
+    let col = |name: &str| {
+        h.col(name)
+            .ok_or_else(|| err!("{mfile}: missing column `{name}`"))
+    };
+    let (fcol, acol, scol) = (col("file")?, col("angle_deg")?, col("spin_hz")?);
+    let dir = manifest.parent().unwrap_or(Path::new(""));
+    let rad = cfg.angle_unit == Some(AngleUnit::Rad);
+    let mut out: Vec<ManifestRow> = Vec::new();
+    let mut rows = Rows::new(lines, h.delimiter, h.names.len());
+    rows.for_each(&mut |line, f| {
+        let name = f[fcol].to_owned();
+        if name.is_empty() {
+            bail!("{mfile}:{line}: column `file`: empty; expected the data file of this record");
+        }
+        if let Some(first) = out.iter().find(|r| r.name == name) {
+            bail!(
+                "{mfile}:{line}: file `{name}` is listed twice (first on line {}); expected one row per record",
+                first.line
+            );
+        }
+        let angle = number(&mfile, line, &f[acol], "angle_deg", acol)?;
+        let spin_hz = number(&mfile, line, &f[scol], "spin_hz", scol)?;
+        out.push(ManifestRow {
+            line,
+            path: dir.join(&name),
+            name,
+            angle_deg: if rad { angle.to_degrees() } else { angle },
+            spin_hz,
+        });
+        Ok(())
+    })?;
+    if out.is_empty() {
+        bail!("{mfile}: the header has no data rows below it");
+    }
+    Ok(out)
+}
+
+/// Read the data file of a run sheet's row (the `index`-th record) from `src`: time, output
+/// and optionally a roll reference; the record's id, angle and rate are the sheet's.
+///
+/// # Errors
+/// [`InputError`] naming the data file and line.
+pub fn read_record_file(
+    src: &mut dyn std::io::Read,
+    cfg: &ReadConfig,
+    row: &ManifestRow,
+    index: usize,
+) -> Result<SeriesRecord, InputError> {
+    let path = &row.path;
+    let file = path.display().to_string();
+    let mut lines = Lines::new(file.clone(), src);
+    let check = |header: &[String], found: &str| -> Result<(), InputError> {
+        for c in ["t_s", "output"] {
+            if !header.iter().any(|h| h == c) {
+                bail!(
+                    "{file}:1: missing column `{c}`; expected a record file with columns `t_s,output` \
+                     (or `t_ms`, `t_us`; optionally `roll_deg` or `roll_rad`) (found `{found}`): \
+                     rename your columns with --columns, such as output=adc"
+                );
+            }
+        }
+        Ok(())
+    };
+    let empty = || {
+        format!(
+            "{file}: the file is empty; expected a header line `t_s,output` (and optionally `roll_deg`)"
+        )
+    };
+    let h = read_header(&mut lines, cfg, &check, &empty)?;
+    let roll = roll_column(&file, &h)?;
+    let must = |name: &str| {
+        h.col(name)
+            .ok_or_else(|| err!("{file}: missing column `{name}`"))
+    };
+    let (tc, yc) = (must("t_s")?, must("output")?);
+    let mut r = SeriesRecord {
+        record: index as u64,
+        id: row.name.clone(),
+        angle_deg: row.angle_deg,
+        spin_hz: Some(row.spin_hz),
+        t_s: Vec::new(),
+        output: Vec::new(),
+        first_line: 0,
+        lines: Vec::new(),
+        roll_rad: roll.map(|_| Vec::new()),
+        file: path.clone(),
+    };
+    let mut rows = Rows::new(lines, h.delimiter, h.names.len());
+    rows.for_each(&mut |line, f| {
+        if r.lines.is_empty() {
+            r.first_line = line;
+        }
+        r.t_s
+            .push(number(&file, line, &f[tc], "t_s", tc)? * h.time_scale);
+        r.output.push(number(&file, line, &f[yc], "output", yc)?);
+        r.lines.push(line);
+        if let (Some((i, name, k)), Some(v)) = (roll, r.roll_rad.as_mut()) {
+            v.push(number(&file, line, &f[i], name, i)? * k);
+        }
+        Ok(())
+    })?;
+    if r.lines.is_empty() {
+        bail!("{file}: the header has no data rows below it");
+    }
+    Ok(r)
+}
