@@ -25,6 +25,9 @@
 //!
 //! The verdicts are reported, not enforced: the exit code is 0 unless the
 //! benchmark itself fails.
+//!
+//! `magsonde bench recorded …` is the recorded-data benchmark instead
+//! ([`super::bench_recorded`]): `calibrate` on a lab-size recording.
 
 use anyhow::Context;
 use magsonde_mc::bench::measure::{BenchPlan, measure};
@@ -38,7 +41,11 @@ pub const REPORT_MC: &str = include_str!("../../scenarios/bench/report-mc.toml")
 
 /// Arguments of `magsonde bench`.
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    /// Another benchmark instead of report-mc.
+    #[command(subcommand)]
+    pub mode: Option<BenchMode>,
     /// Engine trials per timed run.
     #[arg(long, default_value_t = 20_000)]
     pub trials: u64,
@@ -54,6 +61,14 @@ pub struct BenchArgs {
     /// Print the results as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The other benchmarks of `magsonde bench`.
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchMode {
+    /// Time `magsonde calibrate` on a lab-size recording (one CSV and a run sheet,
+    /// 1 and 2 threads): MB/s and peak memory against the targets of issue 25.
+    Recorded(super::bench_recorded::RecordedArgs),
 }
 
 fn proc_field(file: &str, key: &str) -> Option<String> {
@@ -88,6 +103,9 @@ fn process_cpu_s() -> Option<f64> {
 
 /// Wall and CPU time of one timed item.
 pub fn run(args: &BenchArgs) -> CliResult {
+    if let Some(BenchMode::Recorded(r)) = &args.mode {
+        return super::bench_recorded::run(r);
+    }
     if args.trials == 0 || args.loop_trials == 0 || args.repeat == 0 {
         return Err(CliError::input(anyhow::anyhow!(
             "--trials, --loop-trials and --repeat must be at least 1"

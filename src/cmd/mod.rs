@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_recorded;
 pub mod calibrate;
 pub mod design;
 pub mod merge;

@@ -7,6 +7,8 @@
 //!   ([`run::run_shard`]);
 //! - [`merge`]: shards folded into the single run's outputs;
 //! - [`study`]: the discrepancy study's report, figures and runs;
+//! - [`bench_recorded`]: the recorded-data benchmark's recording and the
+//!   timing of `magsonde calibrate` on it;
 //! - [`store`]: the [`Store`] the workflows read and write through (the
 //!   binary's is the file system; [`MemoryStore`] keeps files in memory);
 //! - [`monitor`]: the [`Monitor`] that hears progress and warnings;
@@ -61,6 +63,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bench_recorded;
 pub mod calibrate;
 pub mod certificate;
 pub mod design;
