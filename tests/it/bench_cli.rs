@@ -1,7 +1,9 @@
 //! `magsonde bench` as a user runs it: a small run reports every figure and
 //! verdict (values finite and positive, the two workloads' mean ratios
-//! close to each other), and bad arguments are bad input (exit 2). No
-//! assertion on speed: figures depend on the machine (docs/performance.md).
+//! close to each other), `magsonde bench recorded` on a small recording
+//! (every case run, each child's verdict read back), and bad arguments are
+//! bad input (exit 2). No assertion on speed: figures depend on the machine
+//! (docs/performance.md).
 
 use crate::common::magsonde;
 
@@ -96,9 +98,83 @@ fn bad_arguments_are_bad_input() {
         &["bench", "--repeat", "0"],
         &["bench", "--threads", "0"],
         &["bench", "--loop-trials", "x"],
+        &["bench", "--trials", "5", "recorded"],
+        &["bench", "recorded", "--mb", "0"],
+        &["bench", "recorded", "--mb", "1", "--repeat", "0"],
     ] {
         let out = magsonde().args(args).output().expect("runs");
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(!out.stderr.is_empty());
     }
+}
+
+#[test]
+fn recorded_bench_runs_calibrate_on_both_layouts() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = magsonde()
+        .args([
+            "bench",
+            "recorded",
+            "--mb",
+            "1.5",
+            "--sample-rate-hz",
+            "400",
+        ])
+        .args(["--repeat", "1", "--json", "--dir"])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let bytes = std::fs::metadata(dir.path().join("recording.csv"))
+        .unwrap()
+        .len();
+    assert_eq!(v["files"]["recording_bytes"].as_u64(), Some(bytes));
+    assert!(dir.path().join("runs/runs.csv").is_file());
+    assert_eq!(v["written"], true);
+    let cases = v["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 4);
+    for c in cases {
+        // Each child calibrated the recording and found its roll-off.
+        assert_eq!(c["verdict"], "rolloff", "{c}");
+        let (b, wall) = (c["bytes"].as_f64().unwrap(), c["wall_s"].as_f64().unwrap());
+        assert!(wall > 0.0 && b > 0.0);
+        assert!((c["mb_per_s"].as_f64().unwrap() - b * 1e-6 / wall).abs() < 1e-9);
+        if cfg!(target_os = "linux") {
+            assert!(c["peak_rss_mib"].as_f64().unwrap() > 1.0, "{c}");
+        }
+    }
+    for c in v["checks"].as_array().expect("checks") {
+        let (value, target) = (c["value"].as_f64().unwrap(), c["target"].as_f64().unwrap());
+        let pass = if c["goal"] == "at_least" {
+            value >= target
+        } else {
+            value <= target
+        };
+        assert_eq!(c["pass"].as_bool(), Some(pass), "{c}");
+    }
+    // Again: the files are reused.
+    let again = magsonde()
+        .args([
+            "bench",
+            "recorded",
+            "--mb",
+            "1.5",
+            "--sample-rate-hz",
+            "400",
+        ])
+        .args(["--repeat", "1", "--dir"])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&again.stdout);
+    assert!(
+        again.status.success() && text.contains("files reused"),
+        "{text}"
+    );
+    assert!(text.contains("targets (issue 25)"), "{text}");
 }

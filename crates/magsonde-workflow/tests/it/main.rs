@@ -7,6 +7,7 @@
     reason = "test code: a panic is how it reports a failure"
 )]
 
+mod bench_recorded;
 mod calibrate;
 mod common;
 mod memory;
