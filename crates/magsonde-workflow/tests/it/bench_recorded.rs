@@ -42,6 +42,10 @@ fn all_files(store: &MemoryStore) -> BTreeMap<String, Vec<u8>> {
 }
 
 /// Least squares of `y ≈ a + b cos x + c sin x`: (a, √(b² + c²)).
+#[allow(
+    clippy::needless_range_loop,
+    reason = "Gauss-Jordan elimination reads clearest with indices"
+)]
 fn sine_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
     let mut m = [[0.0; 4]; 3];
     for (&xi, &yi) in x.iter().zip(y) {
