@@ -63,6 +63,11 @@ pub fn run(args: &RecordedArgs) -> CliResult {
             args.mb
         )));
     }
+    if args.repeat == 0 {
+        return Err(CliError::input(anyhow::anyhow!(
+            "--repeat 0: expected at least 1 round"
+        )));
+    }
     let cfg = RecordingConfig {
         target_bytes: (args.mb * 1e6).round() as u64,
         sample_rate_hz: args.sample_rate_hz,
@@ -82,6 +87,7 @@ pub fn run(args: &RecordedArgs) -> CliResult {
     let mut report = measure(&Child { exe }, &args.dir, (&files, freshness), args.repeat)?;
     report.load_average_before = load_before;
     report.load_average_after = load_average();
+    report.own_peak_rss_mib = vm_hwm(std::process::id()).map(|b| b as f64 / f64::from(1u32 << 20));
     if args.json {
         let t = serde_json::to_string_pretty(&report)
             .context("cannot serialize the report")

@@ -99,12 +99,23 @@ fn bad_arguments_are_bad_input() {
         &["bench", "--threads", "0"],
         &["bench", "--loop-trials", "x"],
         &["bench", "--trials", "5", "recorded"],
-        &["bench", "recorded", "--mb", "0"],
-        &["bench", "recorded", "--mb", "1", "--repeat", "0"],
     ] {
         let out = magsonde().args(args).output().expect("runs");
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(!out.stderr.is_empty());
+    }
+    // Refused before any file is written.
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    for bad in [&["--mb", "0"][..], &["--mb", "1", "--repeat", "0"]] {
+        let out = magsonde()
+            .args(["bench", "recorded", "--dir"])
+            .arg(&rec)
+            .args(bad)
+            .output()
+            .expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+        assert!(!rec.exists(), "{bad:?}");
     }
 }
 

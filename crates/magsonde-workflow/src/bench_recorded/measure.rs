@@ -207,6 +207,9 @@ pub struct RecordedBenchReport {
     pub cases: Vec<CaseResult>,
     /// The targets.
     pub checks: Vec<Check>,
+    /// The benchmark process's own peak resident memory (MiB; the writer's
+    /// when the files were written now), where the platform tells.
+    pub own_peak_rss_mib: Option<f64>,
     /// `/proc/loadavg` before the rounds (Linux).
     pub load_average_before: Option<String>,
     /// `/proc/loadavg` after the rounds (Linux).
@@ -263,6 +266,7 @@ pub fn measure(
         memory_bound_mib: mib(memory_bound),
         checks: checks(&results, mib(memory_bound)),
         cases: results,
+        own_peak_rss_mib: None,
         load_average_before: None,
         load_average_after: None,
     })
@@ -393,6 +397,9 @@ pub fn text(r: &RecordedBenchReport) -> String {
     );
     if !r.threads_flag {
         s += "calibrate has no --threads yet: every case runs the default (marked *)\n";
+    }
+    if let Some(p) = r.own_peak_rss_mib {
+        s += &format!("peak memory of this process (the writer's, if it wrote): {p:.1} MiB\n");
     }
     if let Some(l) = &r.load_average_before {
         let after = r.load_average_after.as_deref().unwrap_or("?");
