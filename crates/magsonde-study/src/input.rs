@@ -24,6 +24,7 @@ mod decimal;
 mod lines;
 mod stream;
 
+pub use decimal::parse as parse_number;
 pub use stream::{Contents, ManifestRow, read_manifest, read_record_file, read_with};
 
 /// A data file that cannot be read as calibration data. The message names the

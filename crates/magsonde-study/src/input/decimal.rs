@@ -19,12 +19,12 @@ const POW10: [f64; 16] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 ];
 
-/// `cell` as `str::parse::<f64>` reads it.
+/// `cell` as `str::parse::<f64>` reads it (module docs).
 ///
 /// # Errors
 /// Where `str::parse` fails.
 #[inline]
-pub(crate) fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
+pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
     fast(cell.as_bytes()).map_or_else(|| cell.parse(), Ok)
 }
 

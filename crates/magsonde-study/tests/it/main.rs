@@ -14,3 +14,4 @@ mod lab_input;
 mod parser_props;
 mod recorded;
 mod simulated_coverage;
+mod streaming;

@@ -226,3 +226,62 @@ fn a_bad_budget_file_is_bad_input_naming_its_line_and_key() {
         "{err}"
     );
 }
+
+/// The four shipped recordings, in a store.
+fn recordings() -> (MemoryStore, Vec<&'static str>) {
+    let store = MemoryStore::new();
+    let files = [
+        (
+            "rolloff-2hz.csv",
+            include_str!("../../../../scenarios/recorded/rolloff-2hz.csv"),
+        ),
+        (
+            "rolloff-5hz.csv",
+            include_str!("../../../../scenarios/recorded/rolloff-5hz.csv"),
+        ),
+        (
+            "rolloff-10hz.csv",
+            include_str!("../../../../scenarios/recorded/rolloff-10hz.csv"),
+        ),
+        (
+            "rolloff-20hz.csv",
+            include_str!("../../../../scenarios/recorded/rolloff-20hz.csv"),
+        ),
+    ];
+    for (name, text) in files {
+        store.insert(name, text);
+    }
+    (store, files.iter().map(|f| f.0).collect())
+}
+
+#[test]
+fn several_files_read_alike_on_one_and_two_threads() {
+    let (store, names) = recordings();
+    let mut one = recording_job(&names);
+    one.threads = Some(1);
+    let mut two = one.clone();
+    two.threads = Some(2);
+    let a = calibrate(&store, &Silent, &one).unwrap();
+    let b = calibrate(&store, &Silent, &two).unwrap();
+    assert_eq!(a.json, b.json);
+    assert_eq!(a.text, b.text);
+    assert!(a.json.contains("\"spin_hz\": 20"), "the four rates");
+}
+
+#[test]
+fn the_first_bad_file_in_order_is_named_whatever_the_threads() {
+    let (store, mut names) = recordings();
+    // The second and the fourth file are bad; the second is named.
+    store.insert("bad-1.csv", "record,angle_deg,t_s,output\n0,0,0,x\n");
+    store.insert("bad-2.csv", "record,angle_deg,t_s\n0,0,0\n");
+    names[1] = "bad-1.csv";
+    names[3] = "bad-2.csv";
+    for threads in [1, 2] {
+        let mut job = recording_job(&names);
+        job.threads = Some(threads);
+        let err = calibrate(&store, &Silent, &job).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::Input);
+        let msg = err.to_string();
+        assert!(msg.starts_with("bad-1.csv:2: column `output`"), "{msg}");
+    }
+}
