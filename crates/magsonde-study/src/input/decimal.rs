@@ -1,9 +1,9 @@
 //! Decimal numbers of a data file, parsed to `f64` exactly as `str::parse::<f64>` parses
 //! them, faster for the plain decimals a logger writes.
 //!
-//! A cell `[+-]digits[.digits]` with at most 15 digits in all is the integer `m < 10¹⁵`
-//! over `10ᵏ` (`k` fraction digits, `k ≤ 15`): both are exact doubles, so the one IEEE
-//! division `m / 10ᵏ` is the correctly rounded value of the decimal, which is what
+//! A cell `[+-]digits[.digits]` whose digits, read as one integer, give `m ≤ 2⁵³` (at
+//! most 19 digits) with `k ≤ 22` fraction digits is `m / 10ᵏ`: both are exact doubles,
+//! so the one IEEE division is the correctly rounded value of the decimal, which is what
 //! `str::parse` returns (it is correctly rounded too, and takes this same path first:
 //! Clinger's fast path). Every other cell (exponents, more digits, `inf`, `nan`, text)
 //! goes to `str::parse` itself, so the accepted syntax and every value are the standard
@@ -15,9 +15,13 @@
 //!   92–101.
 
 /// Powers of ten that are exact doubles.
-const POW10: [f64; 16] = [
+const POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
+
+/// The largest integer every smaller one of which is an exact double.
+const EXACT: u64 = 1 << 53;
 
 /// `cell` as `str::parse::<f64>` reads it (module docs).
 ///
@@ -28,7 +32,8 @@ pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
     fast(cell.as_bytes()).map_or_else(|| cell.parse(), Ok)
 }
 
-/// The value of a plain decimal of at most 15 digits; `None` for anything else.
+/// The value of a plain decimal whose digits make an integer `m ≤ 2⁵³`; `None` for
+/// anything else.
 #[inline]
 fn fast(b: &[u8]) -> Option<f64> {
     let (negative, digits) = match b.first()? {
@@ -42,11 +47,12 @@ fn fast(b: &[u8]) -> Option<f64> {
     for (i, &c) in digits.iter().enumerate() {
         match c {
             b'0'..=b'9' => {
-                m = m * 10 + u64::from(c - b'0');
-                n += 1;
-                if n > 15 {
+                // 19 digits cannot overflow a u64.
+                if n == 19 {
                     return None;
                 }
+                m = m * 10 + u64::from(c - b'0');
+                n += 1;
             }
             b'.' if frac.is_none() && i > 0 => frac = Some(i),
             _ => return None,
@@ -58,10 +64,10 @@ fn fast(b: &[u8]) -> Option<f64> {
         Some(i) => digits.len() - i - 1,
         None => 0,
     };
-    if n == 0 {
+    if n == 0 || m > EXACT || k >= POW10.len() {
         return None;
     }
-    // m < 10¹⁵ < 2⁵³ converts exactly.
+    // m ≤ 2⁵³ converts exactly.
     #[allow(clippy::cast_precision_loss)]
     let v = m as f64 / POW10[k];
     Some(if negative { -v } else { v })

@@ -17,19 +17,26 @@ use super::{InputError, delimiter_name};
 /// Bytes read from the source at a time.
 pub const CHUNK: usize = 1 << 20;
 
-/// Lines of a file, in order, with their 1-based numbers.
+/// Lines of a file, in order, with their 1-based numbers. The bytes are read into `raw`;
+/// its whole lines are checked to be UTF-8 once, a piece at a time, and kept in `text`, from
+/// which lines are handed out as they are.
 pub(crate) struct Lines<'r> {
     /// The file's name in messages.
     pub(crate) file: String,
     src: &'r mut dyn Read,
-    buf: Vec<u8>,
-    start: usize,
-    end: usize,
+    raw: Vec<u8>,
+    /// Bytes of `raw` read and not yet moved to `text` (a partial line).
+    raw_len: usize,
+    text: String,
+    /// The next line of `text` starts here.
+    pos: usize,
     eof: bool,
     /// The number of the line last returned.
     line: u64,
     /// Whether any byte other than white space has been seen (an empty file is named so).
     pub(crate) any_text: bool,
+    /// `text` holds no `"` before this index (searched once per piece, not per line).
+    quote_at: usize,
 }
 
 impl<'r> Lines<'r> {
@@ -38,35 +45,35 @@ impl<'r> Lines<'r> {
         Lines {
             file,
             src,
-            buf: vec![0; CHUNK],
-            start: 0,
-            end: 0,
+            raw: vec![0; CHUNK],
+            raw_len: 0,
+            text: String::new(),
+            pos: 0,
             eof: false,
             line: 0,
             any_text: false,
+            quote_at: 0,
         }
     }
 
-    /// Fill the buffer until it holds a whole line past `start`, or the file ends.
-    fn fill(&mut self) -> Result<(), InputError> {
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        if self.end == self.buf.len() {
-            let n = self.buf.len();
-            self.buf.resize(2 * n, 0);
-        }
+    /// Read until `raw` holds a whole line or the file ends.
+    fn read_more(&mut self) -> Result<(), InputError> {
         loop {
-            match self.src.read(&mut self.buf[self.end..]) {
+            if self.raw_len == self.raw.len() {
+                let n = self.raw.len();
+                self.raw.resize(2 * n, 0);
+            }
+            match self.src.read(&mut self.raw[self.raw_len..]) {
                 Ok(0) => {
                     self.eof = true;
                     return Ok(());
                 }
                 Ok(n) => {
-                    self.end += n;
-                    return Ok(());
+                    let had = self.raw_len;
+                    self.raw_len += n;
+                    if memchr::memchr(b'\n', &self.raw[had..self.raw_len]).is_some() {
+                        return Ok(());
+                    }
                 }
                 Err(e) if e.kind() == ErrorKind::Interrupted => {}
                 Err(e) => {
@@ -82,69 +89,97 @@ impl<'r> Lines<'r> {
         }
     }
 
-    /// The byte range of the next line that is neither empty nor a `#` comment, without
-    /// its line end (and, on line 1, without a byte-order mark).
+    /// Move the next whole lines of the file (all the rest at its end) into `text`, checked
+    /// to be UTF-8. Returns `false` when nothing is left.
+    fn refill(&mut self) -> Result<bool, InputError> {
+        self.read_more()?;
+        let cut = if self.eof {
+            self.raw_len
+        } else {
+            memchr::memrchr(b'\n', &self.raw[..self.raw_len]).map_or(self.raw_len, |i| i + 1)
+        };
+        let piece = &self.raw[..cut];
+        let checked = std::str::from_utf8(piece).map_err(|e| {
+            let at = e.valid_up_to();
+            let before = &piece[..at];
+            let lines = memchr::memchr_iter(b'\n', before).count() as u64;
+            let column = at - memchr::memrchr(b'\n', before).map_or(0, |i| i + 1) + 1;
+            InputError {
+                message: format!(
+                    "{}:{}:{column}: byte 0x{:02x} is not valid UTF-8; expected a UTF-8 text file",
+                    self.file,
+                    self.line + lines + 1,
+                    piece[at]
+                ),
+            }
+        })?;
+        self.text.clear();
+        self.text.push_str(checked);
+        self.raw.copy_within(cut..self.raw_len, 0);
+        self.raw_len -= cut;
+        self.pos = 0;
+        self.quote_at = 0;
+        Ok(!self.text.is_empty())
+    }
+
+    /// The byte range in `text` of the next line that is neither empty nor a `#` comment,
+    /// without its line end (and, on line 1, without a byte-order mark).
     fn next_range(&mut self) -> Result<Option<(usize, usize)>, InputError> {
         loop {
-            let found = memchr::memchr(b'\n', &self.buf[self.start..self.end]);
-            let (mut from, mut to, next) = match found {
-                Some(i) => (self.start, self.start + i, self.start + i + 1),
-                None if !self.eof => {
-                    self.fill()?;
-                    continue;
-                }
-                None if self.start == self.end => return Ok(None),
-                None => (self.start, self.end, self.end),
+            if self.pos == self.text.len() && !self.refill()? {
+                return Ok(None);
+            }
+            let bytes = self.text.as_bytes();
+            let (mut from, mut to) = match memchr::memchr(b'\n', &bytes[self.pos..]) {
+                Some(i) => (self.pos, self.pos + i),
+                None => (self.pos, bytes.len()),
             };
-            self.start = next;
+            self.pos = (to + 1).min(bytes.len());
             self.line += 1;
-            if self.line == 1 && self.buf[from..to].starts_with(b"\xef\xbb\xbf") {
+            if self.line == 1 && bytes[from..to].starts_with("\u{feff}".as_bytes()) {
                 from += 3;
             }
-            if to > from && self.buf[to - 1] == b'\r' {
+            if to > from && bytes[to - 1] == b'\r' {
                 to -= 1;
             }
-            let bytes = &self.buf[from..to];
-            if !self.any_text && bytes.iter().any(|b| !b.is_ascii_whitespace()) {
+            let line = &bytes[from..to];
+            if !self.any_text && line.iter().any(|b| !b.is_ascii_whitespace()) {
                 self.any_text = true;
             }
-            if !(bytes.is_empty() || bytes[0] == b'#') {
+            if !(line.is_empty() || line[0] == b'#') {
                 return Ok(Some((from, to)));
             }
         }
     }
 
-    /// The next line that is neither empty nor a `#` comment: its number and its text.
+    /// The next line that is neither empty nor a `#` comment: its number, its text, and
+    /// whether it surely has no `"`.
     ///
     /// # Errors
     /// A read error, or text that is not UTF-8.
-    pub(crate) fn next_line(&mut self) -> Result<Option<(u64, &str)>, InputError> {
+    pub(crate) fn next_line(&mut self) -> Result<Option<(u64, &str, bool)>, InputError> {
         let Some((from, to)) = self.next_range()? else {
             return Ok(None);
         };
-        let line = self.line;
-        let bytes = &self.buf[from..to];
-        let text = std::str::from_utf8(bytes).map_err(|e| {
-            let at = e.valid_up_to();
-            InputError {
-                message: format!(
-                    "{}:{line}:{}: byte 0x{:02x} is not valid UTF-8; expected a UTF-8 text file",
-                    self.file,
-                    at + 1,
-                    bytes[at]
-                ),
-            }
-        })?;
-        Ok(Some((line, text)))
+        if self.quote_at < to {
+            self.quote_at = memchr::memchr(b'"', &self.text.as_bytes()[from..])
+                .map_or(self.text.len(), |i| from + i);
+        }
+        Ok(Some((self.line, &self.text[from..to], self.quote_at >= to)))
     }
 }
 
 /// Splits `text` at the ASCII byte `delimiter` into the spans of its trimmed fields
 /// ([`trim_span`]), appended to `out`. Returns `false` for a line with a `"` (its fields
-/// may be quoted: [`split_quoted`] reads it).
-pub(crate) fn split_spans(text: &str, delimiter: u8, out: &mut Vec<(usize, usize)>) -> bool {
+/// may be quoted: [`split_quoted`] reads it); `quote_free` says the line has none.
+pub(crate) fn split_spans(
+    text: &str,
+    delimiter: u8,
+    quote_free: bool,
+    out: &mut Vec<(usize, usize)>,
+) -> bool {
     let bytes = text.as_bytes();
-    if memchr::memchr(b'"', bytes).is_some() {
+    if !quote_free && memchr::memchr(b'"', bytes).is_some() {
         return false;
     }
     let mut start = 0;
@@ -255,9 +290,9 @@ impl<'r> Rows<'r> {
         each: &mut dyn FnMut(u64, &Fields<'_>) -> Result<(), InputError>,
     ) -> Result<(), InputError> {
         let (delimiter, width) = (self.delimiter, self.width);
-        while let Some((line, text)) = self.lines.next_line()? {
+        while let Some((line, text, quote_free)) = self.lines.next_line()? {
             self.spans.clear();
-            let text = if split_spans(text, delimiter, &mut self.spans) {
+            let text = if split_spans(text, delimiter, quote_free, &mut self.spans) {
                 text
             } else {
                 let owned = split_quoted(text, delimiter).map_err(|e| InputError {

@@ -52,7 +52,7 @@ fn read_header(
     empty: &dyn Fn() -> String,
 ) -> Result<Header, InputError> {
     let file = lines.file.clone();
-    let first = lines.next_line()?.map(|(l, t)| (l, t.to_owned()));
+    let first = lines.next_line()?.map(|(l, t, _)| (l, t.to_owned()));
     let (line, text) = match first {
         Some(lt) => lt,
         None if !lines.any_text => bail!("{}", empty()),
@@ -225,7 +225,7 @@ impl<T: Clone> Repeated<T> {
         parse: impl FnOnce(&str) -> Result<T, InputError>,
     ) -> Result<T, InputError> {
         if let Some(v) = &self.value
-            && self.text == cell
+            && same(&self.text, cell)
         {
             return Ok(v.clone());
         }
@@ -242,7 +242,7 @@ impl<T: Clone> Repeated<T> {
         cell: &str,
         parse: impl FnOnce(&str) -> Result<T, InputError>,
     ) -> Result<&T, InputError> {
-        if self.value.is_none() || self.text != cell {
+        if self.value.is_none() || !same(&self.text, cell) {
             let v = parse(cell)?;
             self.text.clear();
             self.text.push_str(cell);
@@ -252,6 +252,12 @@ impl<T: Clone> Repeated<T> {
             .as_ref()
             .ok_or_else(|| err!("a cell with no value"))
     }
+}
+
+/// `a == b` for the short cells of a row, compared in line rather than by a call.
+#[inline]
+fn same(a: &str, b: &str) -> bool {
+    a.len() == b.len() && a.bytes().zip(b.bytes()).all(|(x, y)| x == y)
 }
 
 /// The record id of a cell: a record number 0, 1, 2, … (and its number), or a string id.
@@ -315,7 +321,7 @@ fn read_series(
     };
     rows.for_each(&mut |line, f| {
         // The same id text as the row before: the same record.
-        let same_cell = id_cell.value.is_some() && id_cell.text == f[c.record];
+        let same_cell = id_cell.value.is_some() && same(&id_cell.text, &f[c.record]);
         let (id, rec_no) = id_cell.get_ref(&f[c.record], |s| record_id(file, line, s, c.record))?;
         let rec_no = *rec_no;
         let row = SeriesRow {
