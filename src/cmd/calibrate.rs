@@ -221,6 +221,7 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
             certificate: args.certificate.clone(),
         }),
         threads: args.threads,
+        min_split_bytes: magsonde_workflow::read::MIN_SPLIT_BYTES,
     };
     let console = Console::new(ConsoleConfig { chatty: true });
     let outcome = calibrate(&Disk, &console, &job)?;

@@ -369,6 +369,7 @@ pub fn calibrate(
             certificate: None,
         }),
         threads: None,
+        min_split_bytes: magsonde_workflow::read::MIN_SPLIT_BYTES,
     };
     let files = Files::default();
     let monitor = PyMonitor::new(None);

@@ -25,7 +25,10 @@ mod lines;
 mod stream;
 
 pub use decimal::parse as parse_number;
-pub use stream::{Contents, ManifestRow, read_manifest, read_record_file, read_with};
+pub use stream::{
+    Contents, ManifestRow, PartRead, SeriesHead, count_lines, find_record_start, read_head,
+    read_manifest, read_part, read_record_file, read_with,
+};
 
 /// A data file that cannot be read as calibration data. The message names the
 /// file, the line (and column where it helps) and the form that was expected.

@@ -71,8 +71,12 @@ pub struct CalibrateJob {
     pub plots: Option<PlotsConfig>,
     /// An uncertainty budget (and certificate) for a one-rate calibration.
     pub budget: Option<BudgetJob>,
-    /// Threads reading the files of a run sheet or of several files (`None`: all cores).
+    /// Threads reading the files of a run sheet or of several files, or the parts of a
+    /// large one (`None`: all cores).
     pub threads: Option<usize>,
+    /// A time series of at least this many bytes is read in parts when there are several
+    /// threads ([`crate::read::MIN_SPLIT_BYTES`] by default).
+    pub min_split_bytes: u64,
 }
 
 /// What a calibration produced.
@@ -134,6 +138,7 @@ pub fn calibrate(
         cfg: &read_cfg,
         spec: ReadSpec::of(&req.recorded_config()),
         hash_all: job.plots.is_some(),
+        min_split_bytes: job.min_split_bytes,
     };
     let pool = thread_pool(job.threads)?;
     if let Some(m) = &job.manifest {

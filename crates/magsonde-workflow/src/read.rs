@@ -22,6 +22,10 @@ use crate::error::{Error, Result};
 use crate::monitor::Monitor;
 use crate::store::Store;
 
+mod parts;
+
+pub use parts::MIN_SPLIT_BYTES;
+
 /// A file read: its name as given, its length and the FNV-1a hash of its bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct FileDigest {
@@ -47,6 +51,8 @@ pub(crate) struct Reading<'a> {
     /// Whether every file's hash is needed (report.html's inputs hash); otherwise only
     /// files of equal length are hashed, to tell copies.
     pub(crate) hash_all: bool,
+    /// A time series this long or longer is read in parts on several threads.
+    pub(crate) min_split_bytes: u64,
 }
 
 /// Bytes read so far, of a total, for the monitor.
@@ -58,7 +64,7 @@ struct Counter<'a> {
 
 /// A source that hashes and counts what passes through it.
 struct Tee<'a, 'c> {
-    inner: Box<dyn crate::store::ReadSeek>,
+    inner: Box<dyn Read + 'a>,
     hash: Option<Fnv1a64>,
     bytes: usize,
     counter: &'a Counter<'c>,
@@ -126,8 +132,21 @@ impl Reading<'_> {
         }
     }
 
-    /// A data file (a reduced table or a time series), its records checked and reduced.
-    fn data_file(&self, path: &Path, hash: bool, counter: &Counter<'_>) -> FileRead<ReadData> {
+    /// A data file (a reduced table or a time series), its records checked and reduced;
+    /// a large time series in parts on `pool` ([`Reading::in_parts`]).
+    fn data_file(
+        &self,
+        path: &Path,
+        hash: bool,
+        counter: &Counter<'_>,
+        pool: &rayon::ThreadPool,
+    ) -> FileRead<ReadData> {
+        if !hash
+            && pool.current_num_threads() > 1
+            && let Some(read) = self.in_parts(path, counter, pool)
+        {
+            return read;
+        }
         let (cfg, spec) = (self.cfg, &self.spec);
         self.through(path, hash, counter, &|src| {
             let mut records = Vec::new();
@@ -178,7 +197,9 @@ impl Reading<'_> {
         let reads: Vec<Option<FileRead<ReadData>>> = pool.install(|| {
             (0..paths.len())
                 .into_par_iter()
-                .map(|i| (twice[i].is_none()).then(|| self.data_file(&paths[i], hash[i], &counter)))
+                .map(|i| {
+                    (twice[i].is_none()).then(|| self.data_file(&paths[i], hash[i], &counter, pool))
+                })
                 .collect()
         });
         self.monitor.read_done();

@@ -37,6 +37,8 @@ pub(crate) struct Lines<'r> {
     pub(crate) any_text: bool,
     /// `text` holds no `"` before this index (searched once per piece, not per line).
     quote_at: usize,
+    /// The file offset of `text[0]` (from where reading started).
+    text_base: u64,
 }
 
 impl<'r> Lines<'r> {
@@ -53,7 +55,20 @@ impl<'r> Lines<'r> {
             line: 0,
             any_text: false,
             quote_at: 0,
+            text_base: 0,
         }
+    }
+
+    /// Lines of `src` whose first line is line `first` of the file (a part of it).
+    pub(crate) fn starting_at(file: String, src: &'r mut dyn Read, first: u64) -> Self {
+        let mut lines = Lines::new(file, src);
+        lines.line = first - 1;
+        lines
+    }
+
+    /// The offset, from where reading started, of the next line.
+    pub(crate) fn offset(&self) -> u64 {
+        self.text_base + self.pos as u64
     }
 
     /// Read until `raw` holds a whole line or the file ends.
@@ -113,6 +128,7 @@ impl<'r> Lines<'r> {
                 ),
             }
         })?;
+        self.text_base += self.text.len() as u64;
         self.text.clear();
         self.text.push_str(checked);
         self.raw.copy_within(cut..self.raw_len, 0);

@@ -26,6 +26,7 @@ macro_rules! bail {
 
 /// A file's header: its line, its names (after renames), the seconds per time unit and the
 /// delimiter.
+#[derive(Debug, Clone)]
 struct Header {
     line: u64,
     names: Vec<String>,
@@ -546,4 +547,136 @@ pub fn read_record_file(
         bail!("{file}: the header has no data rows below it");
     }
     Ok(r)
+}
+
+/// The header of a time series read on its own, for reading the file in parts
+/// ([`find_record_start`], [`read_part`]).
+#[derive(Debug, Clone)]
+pub struct SeriesHead {
+    header: Header,
+    rad: bool,
+    /// The offset of the first byte after the header line.
+    pub data_offset: u64,
+}
+
+impl SeriesHead {
+    /// The file line at [`SeriesHead::data_offset`].
+    #[must_use]
+    pub fn data_line(&self) -> u64 {
+        self.header.line + 1
+    }
+}
+
+/// Read the header of a data file; `None` for a reduced table (read it whole with
+/// [`read_with`]).
+///
+/// # Errors
+/// As [`read_with`] for the header.
+pub fn read_head(
+    path: &Path,
+    src: &mut dyn std::io::Read,
+    cfg: &ReadConfig,
+) -> Result<Option<SeriesHead>, InputError> {
+    let file = path.display().to_string();
+    let mut lines = Lines::new(file.clone(), src);
+    let check = |header: &[String], found: &str| check_data_header(&file, header, found);
+    let empty = || format!("{file}: the file is empty");
+    let header = read_header(&mut lines, cfg, &check, &empty)?;
+    let is_series = SERIES_COLUMNS.iter().all(|c| header.col(c).is_some());
+    Ok(is_series.then(|| SeriesHead {
+        header,
+        rad: cfg.angle_unit == Some(AngleUnit::Rad),
+        data_offset: lines.offset(),
+    }))
+}
+
+/// The offset, relative to where `src` starts (somewhere inside a time series' rows), of
+/// the first record that starts after the first whole line: the first row whose record id
+/// differs from the row's before it. `None` if there is none, or a row cannot be split
+/// plainly (a quoted field).
+///
+/// # Errors
+/// A read error or text that is not UTF-8.
+pub fn find_record_start(
+    src: &mut dyn std::io::Read,
+    head: &SeriesHead,
+) -> Result<Option<u64>, InputError> {
+    let h = &head.header;
+    let Some(rcol) = h.col("record") else {
+        return Ok(None);
+    };
+    let mut lines = Lines::new(String::new(), src);
+    // The first line may be cut: skip it.
+    if lines.next_line()?.is_none() {
+        return Ok(None);
+    }
+    let mut spans = Vec::new();
+    let mut first: Option<String> = None;
+    loop {
+        let at = lines.offset();
+        let Some((_, text, quote_free)) = lines.next_line()? else {
+            return Ok(None);
+        };
+        spans.clear();
+        if !super::lines::split_spans(text, h.delimiter, quote_free, &mut spans) {
+            return Ok(None);
+        }
+        let Some(&(a, b)) = spans.get(rcol) else {
+            return Ok(None);
+        };
+        // The id as reading gives it ("1" and "1.0" are one record).
+        let Ok((id, _)) = record_id("", 0, &text[a..b], rcol) else {
+            return Ok(None);
+        };
+        match &first {
+            None => first = Some(id),
+            Some(f) if *f != id => return Ok(Some(at)),
+            Some(_) => {}
+        }
+    }
+}
+
+/// What one part of a time series held: its records went to the sink.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PartRead {
+    /// Records in the part.
+    pub records: usize,
+}
+
+/// Read a part of a time series' rows from `src` (which starts at a record's first row,
+/// on line `first_line` of the file, and ends after a record's last): its records go to
+/// `sink` as they end, as [`read_with`] hands them, numbered from 0 within the part.
+///
+/// # Errors
+/// [`InputError`] naming the file and line, as [`read_with`].
+pub fn read_part(
+    path: &Path,
+    src: &mut dyn std::io::Read,
+    head: &SeriesHead,
+    first_line: u64,
+    sink: &mut dyn FnMut(SeriesRecord),
+) -> Result<PartRead, InputError> {
+    let file = path.display().to_string();
+    let lines = Lines::starting_at(file.clone(), src, first_line);
+    let h = &head.header;
+    let mut rows = Rows::new(lines, h.delimiter, h.names.len());
+    let records = read_series(path, &file, h, &mut rows, head.rad, sink)?;
+    Ok(PartRead { records })
+}
+
+/// Newlines in `src` (to number the lines of the parts after it).
+///
+/// # Errors
+/// A read error.
+pub fn count_lines(src: &mut dyn std::io::Read) -> std::io::Result<u64> {
+    let mut buf = vec![0u8; super::lines::CHUNK];
+    let mut n = 0u64;
+    loop {
+        match src.read(&mut buf) {
+            Ok(0) => return Ok(n),
+            Ok(k) => n += memchr::memchr_iter(b'\n', &buf[..k]).count() as u64,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
 }

@@ -54,6 +54,7 @@ fn job(data: &str, plots: Option<&str>) -> CalibrateJob {
         }),
         budget: None,
         threads: None,
+        min_split_bytes: magsonde_workflow::read::MIN_SPLIT_BYTES,
     }
 }
 
@@ -284,4 +285,83 @@ fn the_first_bad_file_in_order_is_named_whatever_the_threads() {
         let msg = err.to_string();
         assert!(msg.starts_with("bad-1.csv:2: column `output`"), "{msg}");
     }
+}
+
+/// The four shipped recordings as one file of string record ids (`f2-0`, `f2-1`, …).
+fn one_recording() -> String {
+    let mut out = String::new();
+    for (i, name) in ["2", "5", "10", "20"].iter().enumerate() {
+        let text = match i {
+            0 => include_str!("../../../../scenarios/recorded/rolloff-2hz.csv"),
+            1 => include_str!("../../../../scenarios/recorded/rolloff-5hz.csv"),
+            2 => include_str!("../../../../scenarios/recorded/rolloff-10hz.csv"),
+            _ => include_str!("../../../../scenarios/recorded/rolloff-20hz.csv"),
+        };
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        if i == 0 {
+            out.push_str(header);
+            out.push('\n');
+        }
+        for l in lines {
+            out.push_str(&format!("f{name}-{l}\n"));
+        }
+    }
+    out
+}
+
+/// Calibrate `text` as one file on `threads`, cut into parts wherever it can be.
+fn in_parts(text: &str, threads: usize) -> Result<String, String> {
+    let store = MemoryStore::new();
+    store.insert("all.csv", text);
+    let mut job = recording_job(&["all.csv"]);
+    job.threads = Some(threads);
+    job.min_split_bytes = 1;
+    calibrate(&store, &Silent, &job)
+        .map(|o| o.json)
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_file_read_in_parts_calibrates_as_in_one_piece() {
+    let text = one_recording();
+    let one = in_parts(&text, 1).unwrap();
+    assert_eq!(in_parts(&text, 2).unwrap(), one);
+    assert_eq!(in_parts(&text, 3).unwrap(), one);
+    // String ids are numbered over the whole file.
+    assert!(one.contains("\"id\": \"f20-11\""), "{one}");
+    assert!(one.contains("\"record\": 47"), "{one}");
+}
+
+#[test]
+fn a_file_read_in_parts_names_the_first_error_in_file_order() {
+    let text = one_recording();
+    // A record repeated at the end, after others: refused at its first line.
+    let first: Vec<&str> = text.lines().skip(1).take(3).collect();
+    let repeated = format!("{text}{}\n", first.join("\n"));
+    let one = in_parts(&repeated, 1).unwrap_err();
+    assert!(
+        one.contains("record `f2-0` continues after another record started"),
+        "{one}"
+    );
+    assert_eq!(in_parts(&repeated, 2).unwrap_err(), one);
+    // Two bad cells, early and late: the early one is named.
+    let n = text.lines().count();
+    let bad: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 5 || i == n - 5 {
+                // The t_s cell (the fourth) made text.
+                let mut cells: Vec<String> = l.split(',').map(str::to_owned).collect();
+                cells[3].push('x');
+                format!("{}\n", cells.join(","))
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let one = in_parts(&bad, 1).unwrap_err();
+    assert!(one.contains("all.csv:6:"), "{one}");
+    assert_eq!(in_parts(&bad, 2).unwrap_err(), one);
 }

@@ -45,6 +45,7 @@ fn job(data: Vec<PathBuf>) -> CalibrateJob {
         plots: None,
         budget: None,
         threads: None,
+        min_split_bytes: magsonde_workflow::read::MIN_SPLIT_BYTES,
     }
 }
 
