@@ -13,6 +13,12 @@
 //! may be strings; a roll reference column `roll_deg` or `roll_rad` is read into
 //! [`SeriesRecord::roll_rad`]. [`parse_manifest`] reads a run sheet (`file,angle_deg,spin_hz`)
 //! with one data file per record, the caller handing over each file's text.
+//!
+//! Files of any size are read as streams ([`read_with`], [`read_manifest`],
+//! [`read_record_file`], and a time series in parts: [`read_head`],
+//! [`find_record_start`], [`read_part`]): one line at a time from any `std::io::Read`, each
+//! record of a time series handed on as soon as it ends, so only the record being read is in
+//! memory. [`parse_with`] and [`parse_manifest`] are the same reader on text in memory.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -357,7 +363,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, InputError> {
 /// records collected.
 pub fn parse_with(path: &Path, text: &str, cfg: &ReadConfig) -> Result<Data, InputError> {
     let mut records = Vec::new();
-    match read_with(path, &mut text.as_bytes(), cfg, &mut |r| records.push(r))? {
+    match read_with(path, &mut text.as_bytes(), cfg, &mut |r| {
+        records.push(r.clone())
+    })? {
         Contents::Table(t) => Ok(Data::Table(t)),
         Contents::Series(_) => Ok(Data::Series(records)),
     }

@@ -1,7 +1,7 @@
 //! magsonde-study: the workflows of magsonde, callable from Rust.
 //!
-//! - [`input`]: calibration data from CSV text: reduced tables, time series, lab files
-//!   and run sheets.
+//! - [`input`]: calibration data from CSV, read as a stream: reduced tables, time
+//!   series, lab files and run sheets.
 //! - [`columns`]: the same data from named columns in memory (the Python package's
 //!   arrays and data frames).
 //! - [`calibration`]: one data set's calibration: `--reduce` names, the
@@ -12,11 +12,13 @@
 //! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
 //!   the report reproduced, inverse fits, the hypothesis scenarios and the
 //!   frequency experiment, as data.
+//! - [`record`]: a time-series record checked and reduced as it is read, without its
+//!   samples.
 //! - [`recorded`]: a recorded multi-rate experiment calibrated rate by rate, with the
 //!   frequency analysis that says roll-off, constant (mount error) or undecided.
 //!
-//! The crate does no file I/O and prints nothing: callers hand it text and
-//! typed configuration, and get results back as data.
+//! The crate does no file I/O and prints nothing: callers hand it text or a reader
+//! and typed configuration, and get results back as data.
 //!
 //! # Example: read a reduced table
 //!

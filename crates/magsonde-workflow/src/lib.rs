@@ -7,6 +7,8 @@
 //!   ([`run::run_shard`]);
 //! - [`merge`]: shards folded into the single run's outputs;
 //! - [`study`]: the discrepancy study's report, figures and runs;
+//! - [`calibrate`]: data files to a calibration, its report, JSON and figures, the files
+//!   read as streams on several threads by [`read`];
 //! - [`bench_recorded`]: the recorded-data benchmark's recording and the
 //!   timing of `magsonde calibrate` on it;
 //! - [`store`]: the [`Store`] the workflows read and write through (the

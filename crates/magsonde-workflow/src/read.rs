@@ -151,7 +151,7 @@ impl Reading<'_> {
         self.through(path, hash, counter, &|src| {
             let mut records = Vec::new();
             let contents = table::read_with(path, src, cfg, &mut |r| {
-                records.push(ReadRecord::new(&r, spec));
+                records.push(ReadRecord::new(r, spec));
             })?;
             Ok(match contents {
                 Contents::Table(t) => ReadData::Table(t),

@@ -133,7 +133,7 @@ pub enum Contents {
 }
 
 /// Read a data file from `src` (named `path` in messages): a reduced table is returned
-/// whole; each record of a time series is handed to `sink` as soon as its last sample is
+/// whole; each record of a time series is lent to `sink` as soon as its last sample is
 /// read, in file order. The checks and messages are those of [`super::parse_with`].
 ///
 /// # Errors
@@ -142,7 +142,7 @@ pub fn read_with(
     path: &Path,
     src: &mut dyn std::io::Read,
     cfg: &ReadConfig,
-    sink: &mut dyn FnMut(SeriesRecord),
+    sink: &mut dyn FnMut(&SeriesRecord),
 ) -> Result<Contents, InputError> {
     let file = path.display().to_string();
     let mut lines = Lines::new(file.clone(), src);
@@ -295,7 +295,7 @@ fn read_series(
     h: &Header,
     rows: &mut Rows<'_>,
     rad: bool,
-    sink: &mut dyn FnMut(SeriesRecord),
+    sink: &mut dyn FnMut(&SeriesRecord),
 ) -> Result<usize, InputError> {
     let must = |name: &str| {
         h.col(name)
@@ -314,7 +314,7 @@ fn read_series(
     let mut id_cell: Repeated<(String, Option<u64>)> = Repeated::default();
     let (mut angle_cell, mut spin_cell) = (Repeated::default(), Repeated::default());
     let mut count = 0usize;
-    let finish = |mut r: SeriesRecord, sink: &mut dyn FnMut(SeriesRecord)| {
+    let finish = |r: &mut SeriesRecord, sink: &mut dyn FnMut(&SeriesRecord)| {
         if rad {
             r.angle_deg = r.angle_deg.to_degrees();
         }
@@ -349,43 +349,69 @@ fn read_series(
                 );
             }
             seen.insert(id.clone());
-            let capacity = current.as_ref().map_or(0, |r| r.t_s.len());
-            let next = new_record(path, (id, &row), line, count, (capacity, c.roll.is_some()));
+            // The record that ended is handed on, and its buffers hold the next one.
+            let next = match current.take() {
+                Some(mut done) => {
+                    finish(&mut done, sink);
+                    reuse(done, (id, &row), line, count)
+                }
+                None => new_record(path, (id, &row), line, count, c.roll.is_some()),
+            };
+            current = Some(next);
             count += 1;
-            if let Some(done) = current.replace(next) {
-                finish(done, sink);
-            }
         }
         let Some(r) = current.as_mut() else {
             bail!("{file}:{line}: no record");
         };
         push_sample(file, line, &shown, r, &row)
     })?;
-    if let Some(done) = current {
-        finish(done, sink);
+    if let Some(mut done) = current {
+        finish(&mut done, sink);
     }
     Ok(count)
 }
 
-/// A new record `id` starting with `row` at `line` (the `index`-th of the file), its
-/// buffers sized for `capacity` samples (and a roll reference if `roll`).
+/// The buffers of record `r`, emptied, for record `id` starting with `row` at `line` (the
+/// `index`-th of the file).
+fn reuse(
+    mut r: SeriesRecord,
+    (id, row): (&str, &SeriesRow),
+    line: u64,
+    index: usize,
+) -> SeriesRecord {
+    r.t_s.clear();
+    r.output.clear();
+    r.lines.clear();
+    if let Some(v) = r.roll_rad.as_mut() {
+        v.clear();
+    }
+    r.record = row.number.unwrap_or(index as u64);
+    id.clone_into(&mut r.id);
+    r.angle_deg = row.angle;
+    r.spin_hz = row.spin;
+    r.first_line = line;
+    r
+}
+
+/// A new record `id` starting with `row` at `line` (the `index`-th of the file), with a
+/// roll reference if `roll`.
 fn new_record(
     path: &Path,
     (id, row): (&str, &SeriesRow),
     line: u64,
     index: usize,
-    (capacity, roll): (usize, bool),
+    roll: bool,
 ) -> SeriesRecord {
     SeriesRecord {
         record: row.number.unwrap_or(index as u64),
         id: id.to_owned(),
         angle_deg: row.angle,
         spin_hz: row.spin,
-        t_s: Vec::with_capacity(capacity),
-        output: Vec::with_capacity(capacity),
+        t_s: Vec::new(),
+        output: Vec::new(),
         first_line: line,
-        lines: Vec::with_capacity(capacity),
-        roll_rad: roll.then(|| Vec::with_capacity(capacity)),
+        lines: Vec::new(),
+        roll_rad: roll.then(Vec::new),
         file: path.to_path_buf(),
     }
 }
@@ -654,7 +680,7 @@ pub fn read_part(
     src: &mut dyn std::io::Read,
     head: &SeriesHead,
     first_line: u64,
-    sink: &mut dyn FnMut(SeriesRecord),
+    sink: &mut dyn FnMut(&SeriesRecord),
 ) -> Result<PartRead, InputError> {
     let file = path.display().to_string();
     let lines = Lines::starting_at(file.clone(), src, first_line);

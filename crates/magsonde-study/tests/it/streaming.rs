@@ -33,7 +33,9 @@ fn streamed(text: &str, sizes: Vec<usize>, cfg: &ReadConfig) -> Result<Data, Str
         next: 0,
     };
     let mut records: Vec<SeriesRecord> = Vec::new();
-    match input::read_with(Path::new("f.csv"), &mut src, cfg, &mut |r| records.push(r)) {
+    match input::read_with(Path::new("f.csv"), &mut src, cfg, &mut |r| {
+        records.push(r.clone())
+    }) {
         Ok(Contents::Table(t)) => Ok(Data::Table(t)),
         Ok(Contents::Series(n)) => {
             assert_eq!(n, records.len());

@@ -155,7 +155,7 @@ impl Reading<'_> {
         };
         let spec = &self.spec;
         let read = table::read_part(path, &mut tee, head, line, &mut |r| {
-            records.push(ReadRecord::new(&r, spec));
+            records.push(ReadRecord::new(r, spec));
         });
         (records, read)
     }
