@@ -71,7 +71,8 @@ pub enum BenchMode {
     Recorded(super::bench_recorded::RecordedArgs),
 }
 
-fn proc_field(file: &str, key: &str) -> Option<String> {
+/// A field of a `/proc` file (`key` empty: the whole file, trimmed).
+pub(crate) fn proc_field(file: &str, key: &str) -> Option<String> {
     let text = std::fs::read_to_string(file).ok()?;
     if key.is_empty() {
         return Some(text.trim().to_owned());
@@ -81,10 +82,15 @@ fn proc_field(file: &str, key: &str) -> Option<String> {
         .map(|v| v.trim().to_owned())
 }
 
+/// The peak resident memory (VmHWM) of process `pid` in bytes (Linux).
+pub(crate) fn vm_hwm(pid: u32) -> Option<u64> {
+    let v = proc_field(&format!("/proc/{pid}/status"), "VmHWM:")?;
+    let kb: u64 = v.trim_end_matches("kB").trim().parse().ok()?;
+    Some(kb * 1024)
+}
+
 fn peak_rss_mib() -> Option<f64> {
-    let v = proc_field("/proc/self/status", "VmHWM:")?;
-    let kb: f64 = v.trim_end_matches("kB").trim().parse().ok()?;
-    Some(kb / 1024.0)
+    vm_hwm(std::process::id()).map(|b| b as f64 / f64::from(1u32 << 20))
 }
 
 /// CPU time of the whole process so far, in seconds: the sum over its

@@ -25,6 +25,7 @@ use magsonde_workflow::Error;
 use magsonde_workflow::bench_recorded::measure::{ChildRun, Runner, measure, text};
 use magsonde_workflow::bench_recorded::{RecordingConfig, ensure_recording, write_recording};
 
+use super::bench::{proc_field, vm_hwm};
 use crate::console::{Console, ConsoleConfig};
 use crate::error::{CliError, CliResult};
 use crate::io::Disk;
@@ -83,10 +84,10 @@ pub fn run(args: &RecordedArgs) -> CliResult {
     let exe = std::env::current_exe()
         .context("cannot find this executable to run calibrate")
         .map_err(CliError::runtime)?;
-    let load_before = load_average();
+    let load_before = proc_field("/proc/loadavg", "");
     let mut report = measure(&Child { exe }, &args.dir, (&files, freshness), args.repeat)?;
     report.load_average_before = load_before;
-    report.load_average_after = load_average();
+    report.load_average_after = proc_field("/proc/loadavg", "");
     report.own_peak_rss_mib = vm_hwm(std::process::id()).map(|b| b as f64 / f64::from(1u32 << 20));
     if args.json {
         let t = serde_json::to_string_pretty(&report)
@@ -99,23 +100,9 @@ pub fn run(args: &RecordedArgs) -> CliResult {
     Ok(())
 }
 
-fn load_average() -> Option<String> {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .map(|t| t.trim().to_owned())
-}
-
 /// This executable, run as a child.
 struct Child {
     exe: PathBuf,
-}
-
-/// The VmHWM of process `pid` in bytes (Linux).
-fn vm_hwm(pid: u32) -> Option<u64> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let v = text.lines().find_map(|l| l.strip_prefix("VmHWM:"))?;
-    let kb: u64 = v.trim().trim_end_matches("kB").trim().parse().ok()?;
-    Some(kb * 1024)
 }
 
 impl Runner for Child {

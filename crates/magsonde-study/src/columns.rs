@@ -30,7 +30,7 @@
 
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
-use std::path::PathBuf;
+use std::path::Path;
 
 use magsonde_est::calib::CalRecord;
 
@@ -229,24 +229,19 @@ fn series(table: &Table<'_, '_>) -> Result<Vec<SeriesRecord>, InputError> {
             .number
             .map_or_else(|| format!("`{}`", row.id), |n| n.to_string());
         let slot = match index.get(&row.id) {
-            Some(&k) if k + 1 != records.len() => bail!(
-                "{label}:{line}: record {shown} continues after another record started; expected each record's samples in one block"
-            ),
+            Some(&k) if k + 1 != records.len() => {
+                return Err(crate::input::continues_after_another(label, line, &shown));
+            }
             Some(&k) => k,
             None => {
                 index.insert(row.id.clone(), records.len());
-                records.push(SeriesRecord {
-                    record: row.number.unwrap_or(records.len() as u64),
-                    id: row.id.clone(),
-                    angle_deg: row.angle,
-                    spin_hz: row.spin,
-                    t_s: Vec::new(),
-                    output: Vec::new(),
-                    first_line: line,
-                    lines: Vec::new(),
-                    roll_rad: roll.map(|_| Vec::new()),
-                    file: PathBuf::from(label),
-                });
+                records.push(crate::input::new_record(
+                    Path::new(label),
+                    (&row.id, &row),
+                    line,
+                    records.len(),
+                    roll.is_some(),
+                ));
                 records.len() - 1
             }
         };

@@ -31,6 +31,7 @@ mod lines;
 mod stream;
 
 pub use decimal::parse as parse_number;
+pub(crate) use stream::new_record;
 pub use stream::{
     Contents, ManifestRow, PartRead, SeriesHead, count_lines, find_record_start, read_head,
     read_manifest, read_part, read_record_file, read_with,
@@ -410,6 +411,16 @@ pub(crate) struct SeriesRow {
     pub(crate) t: f64,
     pub(crate) y: f64,
     pub(crate) roll: Option<f64>,
+}
+
+/// The message of a record (`shown` as messages name it) whose rows continue at `line`
+/// after another record started.
+#[must_use]
+pub fn continues_after_another(file: &str, line: u64, shown: &str) -> InputError {
+    err!(
+        "{file}:{line}: record {shown} continues after another record started; expected each \
+         record's samples in one block"
+    )
 }
 
 /// Appends a row's sample to its record (`shown`: the record as named in messages), which

@@ -8,6 +8,8 @@
 //! Each file's digest (its length and FNV-1a hash, [`FileDigest`]) is taken while it is
 //! read; a file given twice, by its path or as a copy, is refused.
 
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -284,8 +286,15 @@ impl Reading<'_> {
 
 /// For each path, the earlier index it repeats, if any.
 fn given_twice(paths: &[&Path]) -> Vec<Option<usize>> {
+    let mut first: HashMap<&Path, usize> = HashMap::with_capacity(paths.len());
     (0..paths.len())
-        .map(|i| (0..i).find(|&j| paths[j] == paths[i]))
+        .map(|i| match first.entry(paths[i]) {
+            Entry::Occupied(e) => Some(*e.get()),
+            Entry::Vacant(e) => {
+                e.insert(i);
+                None
+            }
+        })
         .collect()
 }
 
@@ -316,7 +325,8 @@ fn accept<T>(
     if !digest.hash.is_empty()
         && let Some(first) = digests
             .iter()
-            .find(|d| d.hash == digest.hash && d.bytes == digest.bytes)
+            .filter(|d| d.bytes == digest.bytes)
+            .find(|d| d.hash == digest.hash)
     {
         return Err(Error::input(format!(
             "{}: the same content as {} (a copy: {} bytes, hash {}); each recording must be \

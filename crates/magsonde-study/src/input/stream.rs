@@ -343,10 +343,7 @@ fn read_series(
         let shown = || rec_no.map_or_else(|| format!("`{id}`"), |n| n.to_string());
         if !same_cell && current.as_ref().is_none_or(|r| r.id != *id) {
             if seen.contains(id) {
-                bail!(
-                    "{file}:{line}: record {} continues after another record started; expected each record's samples in one block",
-                    shown()
-                );
+                return Err(super::continues_after_another(file, line, &shown()));
             }
             seen.insert(id.clone());
             // The record that ended is handed on, and its buffers hold the next one.
@@ -395,7 +392,7 @@ fn reuse(
 
 /// A new record `id` starting with `row` at `line` (the `index`-th of the file), with a
 /// roll reference if `roll`.
-fn new_record(
+pub(crate) fn new_record(
     path: &Path,
     (id, row): (&str, &SeriesRow),
     line: u64,
@@ -476,18 +473,19 @@ pub fn read_manifest(
     let dir = manifest.parent().unwrap_or(Path::new(""));
     let rad = cfg.angle_unit == Some(AngleUnit::Rad);
     let mut out: Vec<ManifestRow> = Vec::new();
+    let mut first_line: std::collections::HashMap<String, u64> = std::collections::HashMap::new();
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
     rows.for_each(&mut |line, f| {
         let name = f[fcol].to_owned();
         if name.is_empty() {
             bail!("{mfile}:{line}: column `file`: empty; expected the data file of this record");
         }
-        if let Some(first) = out.iter().find(|r| r.name == name) {
+        if let Some(first) = first_line.get(&name) {
             bail!(
-                "{mfile}:{line}: file `{name}` is listed twice (first on line {}); expected one row per record",
-                first.line
+                "{mfile}:{line}: file `{name}` is listed twice (first on line {first}); expected one row per record"
             );
         }
+        first_line.insert(name.clone(), line);
         let angle = number(&mfile, line, &f[acol], "angle_deg", acol)?;
         let spin_hz = number(&mfile, line, &f[scol], "spin_hz", scol)?;
         out.push(ManifestRow {

@@ -171,15 +171,12 @@ fn merge(parts: Vec<Part>) -> Result<Vec<ReadRecord>, InputError> {
                 r.record = out.len() as u64;
             }
             if !seen.insert(r.id.clone()) {
-                return Err(InputError {
-                    message: format!(
-                        "{}:{}: record {} continues after another record started; expected \
-                         each record's samples in one block",
-                        r.file.display(),
-                        r.first_line,
-                        r.name()
-                    ),
-                });
+                let file = r.file.display().to_string();
+                return Err(table::continues_after_another(
+                    &file,
+                    r.first_line,
+                    &r.name(),
+                ));
             }
             out.push(r);
         }
