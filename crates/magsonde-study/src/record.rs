@@ -15,9 +15,9 @@
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
-use magsonde_est::reduce::phase::{PhaseLag, phase_lag};
+use magsonde_est::reduce::phase::{PhaseLag, phase_lag_of_fit};
 use magsonde_est::reduce::{
-    RecordReduction, ReduceError, Reduction, ReductionConfig, Series, reduce_record,
+    RecordReduction, ReduceError, Reduction, ReductionConfig, Series, SineFit, reduce_record,
 };
 
 use magsonde_est::calib::CalRecord;
@@ -241,26 +241,40 @@ fn reduce(
         ..ReductionConfig::new(spin_hz)
     };
     let reduction = reduce_record(s, &cfg)?;
+    // A `sine3` reduction's fit is the one the lag needs: `sine_fit_3` of `s` at `spin_hz`.
+    let fit = reduction.sine.as_ref().filter(|f| {
+        [spec.level, spec.amplitude].contains(&Reduction::Sine3)
+            && f.n_params == 3
+            && f.frequency_hz == spin_hz
+    });
     let phase = r
         .roll_rad
         .as_ref()
-        .and_then(|roll| significant_phase(s, roll, spin_hz, r.angle_deg));
+        .and_then(|roll| significant_phase(s, roll, (spin_hz, fit), r.angle_deg));
     Ok(Reduced { reduction, phase })
 }
 
-/// The lag of a series behind its roll reference, if its fitted amplitude is significant
+/// The lag of a series behind its roll reference (`fit`: its `sine3` fit at `spin_hz`, if
+/// made), if its fitted amplitude is significant
 /// (A > 3·se(A)); π is added (wrapped) where sin θm < 0, which flips the output's sign.
-fn significant_phase(s: &Series, roll: &[f64], spin_hz: f64, angle_deg: f64) -> Option<PhaseLag> {
-    phase_lag(s, roll, spin_hz).ok().and_then(|mut p| {
-        let significant = p
-            .fit
-            .se_amplitude
-            .is_some_and(|se| p.fit.amplitude > 3.0 * se);
-        if angle_deg.to_radians().sin() < 0.0 {
-            p.lag_rad = crate::recorded::wrap(p.lag_rad + PI);
-        }
-        significant.then_some(p)
-    })
+fn significant_phase(
+    s: &Series,
+    roll: &[f64],
+    (spin_hz, fit): (f64, Option<&SineFit>),
+    angle_deg: f64,
+) -> Option<PhaseLag> {
+    phase_lag_of_fit(s, roll, spin_hz, fit)
+        .ok()
+        .and_then(|mut p| {
+            let significant = p
+                .fit
+                .se_amplitude
+                .is_some_and(|se| p.fit.amplitude > 3.0 * se);
+            if angle_deg.to_radians().sin() < 0.0 {
+                p.lag_rad = crate::recorded::wrap(p.lag_rad + PI);
+            }
+            significant.then_some(p)
+        })
 }
 
 /// The failures of the spin-rate checks, in the order reading the whole recording first

@@ -98,6 +98,21 @@ pub fn phase_lag(
     roll_rad: &[f64],
     spin_hz: f64,
 ) -> Result<PhaseLag, PhaseError> {
+    phase_lag_of_fit(output, roll_rad, spin_hz, None)
+}
+
+/// [`phase_lag`] with the output's three-parameter fit at `spin_hz` already made
+/// (`fit`: [`sine_fit_3`] of `output` at `spin_hz`, as a `sine3` reduction makes it; `None`:
+/// fitted here). The same fit gives the same lag, bit for bit.
+///
+/// # Errors
+/// As [`phase_lag`].
+pub fn phase_lag_of_fit(
+    output: &Series<'_>,
+    roll_rad: &[f64],
+    spin_hz: f64,
+    fit: Option<&SineFit>,
+) -> Result<PhaseLag, PhaseError> {
     if roll_rad.len() != output.len() {
         return Err(PhaseError::LengthMismatch {
             expected: output.len(),
@@ -107,7 +122,10 @@ pub fn phase_lag(
     if let Some((index, &value)) = roll_rad.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(PhaseError::NonFinite { index, value });
     }
-    let fit = sine_fit_3(output, spin_hz)?;
+    let fit = match fit {
+        Some(f) => f.clone(),
+        None => sine_fit_3(output, spin_hz)?,
+    };
     // An amplitude at rounding level (relative to the offset and the noise) has no phase.
     let floor = 1e-10 * fit.offset.abs().max(fit.sigma_hat);
     let se_out = match fit.se_phase {
