@@ -5,7 +5,8 @@
 
 use magsonde_est::rate_models::*;
 use magsonde_est::reduce::Series;
-use magsonde_est::reduce::phase::{PhaseError, phase_lag};
+use magsonde_est::reduce::phase::{PhaseError, phase_lag, phase_lag_of_fit};
+use magsonde_est::reduce::sine_fit_3;
 use proptest::prelude::*;
 
 const F: [f64; 7] = [2.0, 4.0, 7.0, 10.0, 14.0, 20.0, 28.0];
@@ -445,6 +446,9 @@ fn phase_lag_closed_form_and_errors() {
         .collect();
     let s = Series::with_t0(&y, fs, t0).unwrap();
     let p = phase_lag(&s, &roll, f).unwrap();
+    // Handing over the fit a sine3 reduction made gives the same lag, bit for bit.
+    let fit = sine_fit_3(&s, f).unwrap();
+    assert_eq!(phase_lag_of_fit(&s, &roll, f, Some(&fit)).unwrap(), p);
     assert!((p.lag_rad - lag).abs() < 1e-4, "{p:?}");
     assert!(p.se_rad > 0.0 && p.se_rad < 1e-3);
     assert!(p.reference_se_rad < 1e-12);
