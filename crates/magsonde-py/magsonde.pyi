@@ -241,12 +241,16 @@ def calibrate(
     plots: bool = False,
     format: str = "png",
     budget: Optional[_Path] = None,
+    threads: Optional[int] = None,
 ) -> Calibration:
     """Calibrate a sensor, as `magsonde calibrate` with the same options.
 
     `data` is a file, a list of files (a multi-rate recording), a table of
     columns (a dict of arrays, a pandas or polars DataFrame) or a Recording;
-    or give `manifest` (a run sheet file,angle_deg,spin_hz).
+    or give `manifest` (a run sheet file,angle_deg,spin_hz). Files are read as
+    streams: the files of a run sheet or of a list in parallel on `threads`
+    threads (None: all cores), a large file in parts; the result is the same
+    for any number.
 
     Example::
 

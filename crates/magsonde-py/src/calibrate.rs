@@ -293,7 +293,7 @@ pub fn collect_figures(files: &Files, paths: &[PathBuf], dir: &Path, doc: &mut D
     rate_tolerance=0.01, pool=false, roll_offset_deg=None, latency="auto", max_iter=50,
     accept_level_change=false, keep_clipped=false, manifest=None, columns=None,
     time_unit=None, angle_unit=None, delimiter=None, name=None, plots=false, format="png",
-    budget=None
+    budget=None, threads=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate(
@@ -324,6 +324,7 @@ pub fn calibrate(
     plots: bool,
     format: &str,
     budget: Option<PathBuf>,
+    threads: Option<usize>,
 ) -> PyResult<Calibration> {
     let opts = Options {
         sensor,
@@ -368,7 +369,7 @@ pub fn calibrate(
             file,
             certificate: None,
         }),
-        threads: None,
+        threads,
         min_split_bytes: magsonde_workflow::read::MIN_SPLIT_BYTES,
     };
     let files = Files::default();

@@ -156,6 +156,9 @@ def test_run_sheet_equals_the_cli(cli):
     out = cli("calibrate", "--manifest", LAB, "--columns", "output=adc,t_s=t_ms",
               "--sensor", "inclined", "--json").stdout
     assert cal.to_json() == out
+    one = magsonde.calibrate(manifest=LAB, columns="output=adc,t_s=t_ms", sensor="inclined",
+                             threads=1)
+    assert one.to_json() == out
     rec = magsonde.read_recording(manifest=LAB, columns="output=adc,t_s=t_ms")
     with open(LAB) as f:
         assert len(rec) == sum(1 for _ in f) - 1
