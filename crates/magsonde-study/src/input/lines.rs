@@ -7,8 +7,8 @@
 //! crate, which reads quoted fields (a quoted field cannot span lines). Text that is not
 //! UTF-8 is refused at its line and column.
 //!
-//! The reader holds one buffer of [`CHUNK`] bytes (more only for a longer line), so a file
-//! of any size is read in bounded memory.
+//! The reader holds one buffer of [`CHUNK`] bytes (more only for a longer line, up to
+//! [`MAX_LINE`]), so a file of any size is read in bounded memory.
 
 use std::io::{ErrorKind, Read};
 
@@ -16,6 +16,10 @@ use super::{InputError, delimiter_name};
 
 /// Bytes read from the source at a time.
 pub const CHUNK: usize = 1 << 20;
+
+/// The longest line read (bytes): a longer one is refused, so that a file without line
+/// ends is not read whole into memory.
+pub const MAX_LINE: usize = 64 << 20;
 
 /// Lines of a file, in order, with their 1-based numbers. The bytes are read into `raw`;
 /// its whole lines are checked to be UTF-8 once, a piece at a time, and kept in `text`, from
@@ -76,6 +80,17 @@ impl<'r> Lines<'r> {
         loop {
             if self.raw_len == self.raw.len() {
                 let n = self.raw.len();
+                if n >= MAX_LINE {
+                    return Err(InputError {
+                        message: format!(
+                            "{}:{}: a line longer than {} MiB; expected one row of delimited \
+                             values per line",
+                            self.file,
+                            self.line + 1,
+                            MAX_LINE >> 20
+                        ),
+                    });
+                }
                 self.raw.resize(2 * n, 0);
             }
             match self.src.read(&mut self.raw[self.raw_len..]) {

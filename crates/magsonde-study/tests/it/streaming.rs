@@ -119,6 +119,13 @@ fn an_error_names_the_same_line_read_in_pieces() {
     );
 }
 
+#[test]
+fn a_file_without_line_ends_is_refused_not_read_whole() {
+    let text = format!("angle_deg,average,amplitude{}", ",0".repeat(40 << 20));
+    let e = streamed(&text, vec![1 << 20], &ReadConfig::default()).unwrap_err();
+    assert!(e.starts_with("f.csv:1: a line longer than 64 MiB"), "{e}");
+}
+
 /// Cells a logger or a person may write, valid or not.
 fn cell() -> impl Strategy<Value = String> {
     prop_oneof![
