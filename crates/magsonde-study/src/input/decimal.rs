@@ -1,18 +1,24 @@
 //! Decimal numbers of a data file, parsed to `f64` exactly as `str::parse::<f64>` parses
 //! them, faster for the plain decimals a logger writes.
 //!
-//! A cell `[+-]digits[.digits]` whose digits, read as one integer, give `m ≤ 2⁵³` (at
-//! most 19 digits) with `k ≤ 22` fraction digits is `m / 10ᵏ`: both are exact doubles,
-//! so the one IEEE division is the correctly rounded value of the decimal, which is what
-//! `str::parse` returns (it is correctly rounded too, and takes this same path first:
-//! Clinger's fast path). Every other cell (exponents, more digits, `inf`, `nan`, text)
+//! A cell `[+-]digits[.digits]` whose digits, read as one integer, give `m ≤ 2⁵³` with
+//! `k ≤ 22` fraction digits is `m / 10ᵏ`: both are exact doubles, so the one IEEE
+//! division is the correctly rounded value of the decimal, which is what `str::parse`
+//! returns (it is correctly rounded too, and takes this same path first: Clinger's fast
+//! path). A larger `m` of at most 19 digits (the 17 digits of a double printed in full) is
+//! divided in 128-bit integers and rounded to nearest, ties to even, which is again the
+//! correctly rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text)
 //! goes to `str::parse` itself, so the accepted syntax and every value are the standard
-//! library's. Hand-written because a crate's parser has its own syntax (what it accepts
-//! and rejects), which would change what a data file may hold.
+//! library's. Digits are read eight at a time where eight follow one another (the SWAR
+//! conversion of Lemire's fast_float). Hand-written because a crate's parser has its own
+//! syntax (what it accepts and rejects), which would change what a data file may hold, and
+//! because [`plain`] reads a number in place in a line, where it ends at a delimiter.
 //!
 //! # References
 //! - W. D. Clinger (1990), "How to read floating point numbers accurately", *PLDI '90*,
 //!   92–101.
+//! - D. Lemire (2021), "Number parsing at a gigabyte per second", *Software: Practice and
+//!   Experience* 51(8), 1700–1727 (eight digits in one 64-bit word).
 
 /// Powers of ten that are exact doubles.
 const POW10: [f64; 23] = [
@@ -23,52 +29,191 @@ const POW10: [f64; 23] = [
 /// The largest integer every smaller one of which is an exact double.
 const EXACT: u64 = 1 << 53;
 
+/// The most digits read into a `u64` (19 cannot overflow it).
+const MAX_DIGITS: usize = 19;
+
 /// `cell` as `str::parse::<f64>` reads it (module docs).
 ///
 /// # Errors
 /// Where `str::parse` fails.
 #[inline]
 pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
-    fast(cell.as_bytes()).map_or_else(|| cell.parse(), Ok)
+    match scan(cell.as_bytes()) {
+        Some(s) if s.len == cell.len() => s.value().map_or_else(|| cell.parse(), Ok),
+        _ => cell.parse(),
+    }
 }
 
-/// The value of a plain decimal whose digits make an integer `m ≤ 2⁵³`; `None` for
-/// anything else.
+/// The plain decimal `[+-]digits[.digits]` at the start of `s`, which ends at the end of
+/// `s` or at the byte `delimiter`: its value (what [`parse`] gives the cell, and finite)
+/// and its length. `None` for anything else (white space, exponents, text, an empty cell),
+/// which the caller reads the general way.
 #[inline]
-fn fast(b: &[u8]) -> Option<f64> {
-    let (negative, digits) = match b.first()? {
-        b'-' => (true, &b[1..]),
-        b'+' => (false, &b[1..]),
-        _ => (false, b),
-    };
-    let mut m: u64 = 0;
-    let mut n = 0usize;
-    let mut frac: Option<usize> = None;
-    for (i, &c) in digits.iter().enumerate() {
-        match c {
-            b'0'..=b'9' => {
-                // 19 digits cannot overflow a u64.
-                if n == 19 {
-                    return None;
-                }
-                m = m * 10 + u64::from(c - b'0');
-                n += 1;
-            }
-            b'.' if frac.is_none() && i > 0 => frac = Some(i),
-            _ => return None,
-        }
-    }
-    let k = match frac {
-        // A point must have digits on both sides.
-        Some(i) if i + 1 == digits.len() => return None,
-        Some(i) => digits.len() - i - 1,
-        None => 0,
-    };
-    if n == 0 || m > EXACT || k >= POW10.len() {
+pub(crate) fn plain(s: &str, delimiter: u8) -> Option<(f64, usize)> {
+    let b = s.as_bytes();
+    let scanned = scan(b)?;
+    let len = scanned.len;
+    if len < b.len() && b[len] != delimiter {
         return None;
     }
-    // m ≤ 2⁵³ converts exactly.
+    let value = match scanned.value() {
+        Some(v) => v,
+        // More digits than the fast path takes: the standard library's value of this
+        // plain decimal.
+        None => s.get(..len)?.parse::<f64>().ok()?,
+    };
+    value.is_finite().then_some((value, len))
+}
+
+/// A plain decimal read from the start of a cell.
+struct Scanned {
+    negative: bool,
+    /// The digits as one integer (meaningful when `digits ≤ MAX_DIGITS`).
+    m: u64,
+    /// How many digits.
+    digits: usize,
+    /// How many of them follow the point.
+    fraction: usize,
+    /// The bytes read.
+    len: usize,
+}
+
+impl Scanned {
+    /// `m / 10ᵏ` correctly rounded where its digits fit a `u64` and `k ≤ 22` (module
+    /// docs); `None` where `str::parse` is needed.
+    #[inline]
+    fn value(&self) -> Option<f64> {
+        if self.digits > MAX_DIGITS || self.fraction >= POW10.len() {
+            return None;
+        }
+        let v = if self.m <= EXACT {
+            // m ≤ 2⁵³ converts exactly.
+            #[allow(clippy::cast_precision_loss)]
+            let m = self.m as f64;
+            m / POW10[self.fraction]
+        } else {
+            quotient(self.m, self.fraction)
+        };
+        Some(if self.negative { -v } else { v })
+    }
+}
+
+/// `m / 10ᵏ` correctly rounded (to nearest, ties to even), for `2⁵³ < m < 2⁶⁴` and
+/// `k ≤ 22`, in integer arithmetic.
+///
+/// With `10ᵏ = 5ᵏ·2ᵏ`: `q = ⌊m·2⁶⁴ / 5ᵏ⌋` is the value times `2⁶⁴⁺ᵏ`, with at least 66
+/// bits (`m > 2⁵³`, `5ᵏ < 2⁵²`). Its top 54 bits, and whether anything below them or the
+/// remainder is non-zero, give the nearest 53-bit mantissa exactly; the power of two that
+/// scales it is exact too (the value is a normal double, between 2⁻²¹ and 2⁶⁴).
+#[inline]
+fn quotient(m: u64, k: usize) -> f64 {
+    let five = u128::from(POW5[k]);
+    let n = u128::from(m) << 64;
+    let (q, rem) = (n / five, n % five);
+    let bits = 128 - q.leading_zeros();
+    let shift = bits - 54;
+    // The top 54 bits: 53 of the mantissa and the one that says "half or more".
+    let top = u64::try_from(q >> shift).unwrap_or(u64::MAX);
+    let below = q & ((1u128 << shift) - 1) != 0 || rem != 0;
+    let mut mantissa = top >> 1;
+    if top & 1 == 1 && (below || mantissa & 1 == 1) {
+        mantissa += 1;
+    }
+    // value = mantissa · 2^(shift + 1 − 64 − k); both factors are exact doubles.
+    let exponent = i64::from(shift) + 1 - 64 - i64::try_from(k).unwrap_or(0);
+    let scale = f64::from_bits(u64::try_from(1023 + exponent).unwrap_or(0) << 52);
     #[allow(clippy::cast_precision_loss)]
-    let v = m as f64 / POW10[k];
-    Some(if negative { -v } else { v })
+    let mantissa = mantissa as f64;
+    mantissa * scale
+}
+
+/// Powers of five up to 5²² (all below 2⁵²).
+const POW5: [u64; 23] = {
+    let mut p = [1u64; 23];
+    let mut i = 1;
+    while i < 23 {
+        p[i] = p[i - 1] * 5;
+        i += 1;
+    }
+    p
+};
+
+/// `[+-]digits[.digits]` from the start of `b`, up to the first byte that does not
+/// continue it. `None` when no such number starts `b` (a point needs digits on both sides).
+#[inline]
+fn scan(b: &[u8]) -> Option<Scanned> {
+    let (negative, mut i) = match b.first()? {
+        b'-' => (true, 1),
+        b'+' => (false, 1),
+        _ => (false, 0),
+    };
+    let mut m = 0u64;
+    let mut digits = 0usize;
+    let whole = read_digits(b, &mut i, &mut m, &mut digits);
+    if whole == 0 {
+        return None;
+    }
+    let mut fraction = 0;
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        fraction = read_digits(b, &mut i, &mut m, &mut digits);
+        if fraction == 0 {
+            return None;
+        }
+    }
+    Some(Scanned {
+        negative,
+        m,
+        digits,
+        fraction,
+        len: i,
+    })
+}
+
+/// Reads the digits of `b` from `*i` on into `m` (while `*digits` stays within
+/// [`MAX_DIGITS`]; the rest are only counted), eight at a time where it can. Returns how
+/// many it read.
+#[inline]
+fn read_digits(b: &[u8], i: &mut usize, m: &mut u64, digits: &mut usize) -> usize {
+    let start = *i;
+    while let Some(eight) = b.get(*i..*i + 8).and_then(eight_digits) {
+        if *digits + 8 <= MAX_DIGITS {
+            *m = *m * 100_000_000 + eight;
+        }
+        *digits += 8;
+        *i += 8;
+    }
+    while let Some(&c) = b.get(*i) {
+        if !c.is_ascii_digit() {
+            break;
+        }
+        if *digits < MAX_DIGITS {
+            *m = *m * 10 + u64::from(c - b'0');
+        }
+        *digits += 1;
+        *i += 1;
+    }
+    // Digits past MAX_DIGITS leave `m` short of them: `value` then declines.
+    *i - start
+}
+
+/// The value of eight ASCII digits, `None` if any byte is not a digit.
+#[inline]
+fn eight_digits(b: &[u8]) -> Option<u64> {
+    let word = u64::from_le_bytes(b.try_into().ok()?);
+    // Every byte in 0x30..=0x39: its high nibble is 3, and adding 6 keeps it 3.
+    let high = (word & 0xF0F0_F0F0_F0F0_F0F0)
+        | ((word.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) >> 4);
+    if high != 0x3333_3333_3333_3333 {
+        return None;
+    }
+    // Pairs, then fours, then all eight (the first digit is the lowest byte).
+    let mut v = word - 0x3030_3030_3030_3030;
+    v = v * 10 + (v >> 8);
+    let mask = 0x0000_00FF_0000_00FF;
+    let v = (v & mask)
+        .wrapping_mul(100 + (1_000_000 << 32))
+        .wrapping_add(((v >> 16) & mask).wrapping_mul(1 + (10_000 << 32)))
+        >> 32;
+    Some(v)
 }

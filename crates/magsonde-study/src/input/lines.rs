@@ -320,8 +320,27 @@ impl<'r> Rows<'r> {
         &mut self,
         each: &mut dyn FnMut(u64, &Fields<'_>) -> Result<(), InputError>,
     ) -> Result<(), InputError> {
+        self.for_each_row(&mut |line, row| match row {
+            Row::Text(_) => Ok(false),
+            Row::Fields(f) => each(line, f).map(|()| true),
+        })
+    }
+
+    /// Calls `each` with every row's line: first with its [`Row::Text`] where the line has
+    /// no `"`, and, unless `each` returns `true` for that (it read the row itself), with its
+    /// [`Row::Fields`], until the file ends or `each` fails.
+    ///
+    /// # Errors
+    /// A row with another number of fields, unreadable text, or `each`'s error.
+    pub(crate) fn for_each_row(
+        &mut self,
+        each: &mut dyn FnMut(u64, Row<'_, '_>) -> Result<bool, InputError>,
+    ) -> Result<(), InputError> {
         let (delimiter, width) = (self.delimiter, self.width);
         while let Some((line, text, quote_free)) = self.lines.next_line()? {
+            if quote_free && each(line, Row::Text(text))? {
+                continue;
+            }
             self.spans.clear();
             let text = if split_spans(text, delimiter, quote_free, &mut self.spans) {
                 text
@@ -345,12 +364,91 @@ impl<'r> Rows<'r> {
             }
             each(
                 line,
-                &Fields {
+                Row::Fields(&Fields {
                     text,
                     spans: &self.spans,
-                },
+                }),
             )?;
         }
         Ok(())
+    }
+}
+
+/// A row handed to [`Rows::for_each_row`].
+pub(crate) enum Row<'a, 'b> {
+    /// The line's text (without `"`), for [`FastRow::read`].
+    Text(&'a str),
+    /// The line's fields.
+    Fields(&'b Fields<'a>),
+}
+
+/// What [`FastRow::read`] expects of one column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Cell {
+    /// Anything: the cell is not used.
+    Skip,
+    /// The same text as the cell `prev[i]` the caller holds (a record's id, angle or rate).
+    Same(usize),
+    /// A plain decimal ([`super::decimal::plain`]), written to `out[i]`.
+    Number(usize),
+}
+
+/// A row read in one pass over its bytes, for the rows that are all a logger writes: every
+/// number cell a plain decimal, every repeated cell the same text as on the row before, no
+/// white space around a cell, no `"`. Such a row reads as the general path reads it (split
+/// at the delimiter, trimmed, parsed); any other row is left to the general path, which
+/// also says what is wrong with it.
+pub(crate) struct FastRow {
+    cells: Vec<Cell>,
+    delimiter: u8,
+}
+
+impl FastRow {
+    /// A plan of one [`Cell`] per column of the header, split at `delimiter`.
+    pub(crate) fn new(cells: Vec<Cell>, delimiter: u8) -> Self {
+        FastRow { cells, delimiter }
+    }
+
+    /// Reads `text` into `out` as the plan says; `false` (with `out` in any state) when the
+    /// row is not one the plan reads: then the caller reads it the general way.
+    #[inline]
+    pub(crate) fn read(&self, text: &str, prev: &[&str], out: &mut [f64]) -> bool {
+        let (bytes, d) = (text.as_bytes(), self.delimiter);
+        let mut at = 0usize;
+        let last = self.cells.len().saturating_sub(1);
+        for (k, cell) in self.cells.iter().enumerate() {
+            let rest = &text[at..];
+            let len = match *cell {
+                Cell::Skip => memchr::memchr(d, rest.as_bytes()).unwrap_or(rest.len()),
+                Cell::Same(i) => {
+                    let p = prev[i].as_bytes();
+                    // Short cells: compared in line rather than by a call.
+                    let head = rest.as_bytes().get(..p.len());
+                    if !head.is_some_and(|h| h.iter().zip(p).all(|(x, y)| x == y)) {
+                        return false;
+                    }
+                    p.len()
+                }
+                Cell::Number(i) => match super::decimal::plain(rest, d) {
+                    Some((v, len)) => {
+                        out[i] = v;
+                        len
+                    }
+                    None => return false,
+                },
+            };
+            at += len;
+            // Each cell but the last ends at a delimiter, and the last at the line's end.
+            let ends = if k == last {
+                at == bytes.len()
+            } else {
+                bytes.get(at) == Some(&d)
+            };
+            if !ends {
+                return false;
+            }
+            at += 1;
+        }
+        true
     }
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
 
-use super::lines::{Lines, Rows, split_quoted};
+use super::lines::{Cell, FastRow, Fields, Lines, Row, Rows, split_quoted};
 use super::{
     AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SeriesRecord, SeriesRow,
     TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
@@ -309,29 +309,131 @@ fn read_series(
         y: must("output")?,
         roll: roll_column(file, h)?,
     };
-    let mut seen: HashSet<String> = HashSet::new();
-    let mut current: Option<SeriesRecord> = None;
-    let mut id_cell: Repeated<(String, Option<u64>)> = Repeated::default();
-    let (mut angle_cell, mut spin_cell) = (Repeated::default(), Repeated::default());
-    let mut count = 0usize;
+    let mut s = SeriesState {
+        fast: series_plan(&c, h),
+        c,
+        path,
+        file,
+        time_scale: h.time_scale,
+        seen: HashSet::new(),
+        current: None,
+        id_cell: Repeated::default(),
+        angle_cell: Repeated::default(),
+        spin_cell: Repeated::default(),
+        count: 0,
+    };
     let finish = |r: &mut SeriesRecord, sink: &mut dyn FnMut(&SeriesRecord)| {
         if rad {
             r.angle_deg = r.angle_deg.to_degrees();
         }
         sink(r);
     };
-    rows.for_each(&mut |line, f| {
+    rows.for_each_row(&mut |line, row| match row {
+        Row::Text(text) => Ok(s.fast_row(line, text)),
+        Row::Fields(f) => s
+            .row(line, f, &mut |done| finish(done, sink))
+            .map(|()| true),
+    })?;
+    if let Some(mut done) = s.current {
+        finish(&mut done, sink);
+    }
+    Ok(s.count)
+}
+
+/// The [`FastRow`] plan of a time series: the record, angle and rate cells repeat the row
+/// before (`prev` = [id, angle, rate]); time, output and roll are numbers (`out` = [t, y,
+/// roll]).
+fn series_plan(c: &SeriesColumns, h: &Header) -> FastRow {
+    let mut cells = vec![Cell::Skip; h.names.len()];
+    cells[c.record] = Cell::Same(0);
+    cells[c.angle] = Cell::Same(1);
+    if let Some(i) = c.spin {
+        cells[i] = Cell::Same(2);
+    }
+    cells[c.t] = Cell::Number(0);
+    cells[c.y] = Cell::Number(1);
+    if let Some((i, _, _)) = c.roll {
+        cells[i] = Cell::Number(2);
+    }
+    FastRow::new(cells, h.delimiter)
+}
+
+/// The state of [`read_series`] between rows.
+struct SeriesState<'a> {
+    c: SeriesColumns,
+    fast: FastRow,
+    path: &'a Path,
+    file: &'a str,
+    time_scale: f64,
+    seen: HashSet<String>,
+    current: Option<SeriesRecord>,
+    id_cell: Repeated<(String, Option<u64>)>,
+    angle_cell: Repeated<f64>,
+    spin_cell: Repeated<f64>,
+    count: usize,
+}
+
+impl SeriesState<'_> {
+    /// Reads a row that continues the current record with the same id, angle and rate
+    /// texts as the row before, and plain numbers ([`FastRow`]); `false` for any other row.
+    /// Such a row passes every check of [`SeriesState::row`] (the row before did, with the
+    /// same cells), so its sample is pushed as that would push it.
+    #[inline]
+    fn fast_row(&mut self, line: u64, text: &str) -> bool {
+        let Some(r) = self.current.as_mut() else {
+            return false;
+        };
+        if self.id_cell.value.is_none()
+            || self.angle_cell.value.is_none()
+            || (self.c.spin.is_some() && self.spin_cell.value.is_none())
+        {
+            return false;
+        }
+        let prev = [
+            self.id_cell.text.as_str(),
+            self.angle_cell.text.as_str(),
+            self.spin_cell.text.as_str(),
+        ];
+        let mut v = [0.0; 3];
+        if !self.fast.read(text, &prev, &mut v) {
+            return false;
+        }
+        r.t_s.push(v[0] * self.time_scale);
+        r.output.push(v[1]);
+        r.lines.push(line);
+        if let (Some((_, _, k)), Some(roll)) = (self.c.roll, r.roll_rad.as_mut()) {
+            roll.push(v[2] * k);
+        }
+        true
+    }
+
+    /// Reads a row's fields: a sample of the current record, or the first of the next
+    /// (the record that ended goes to `done`).
+    fn row(
+        &mut self,
+        line: u64,
+        f: &Fields<'_>,
+        done: &mut dyn FnMut(&mut SeriesRecord),
+    ) -> Result<(), InputError> {
+        let (c, file) = (&self.c, self.file);
         // The same id text as the row before: the same record.
-        let same_cell = id_cell.value.is_some() && same(&id_cell.text, &f[c.record]);
-        let (id, rec_no) = id_cell.get_ref(&f[c.record], |s| record_id(file, line, s, c.record))?;
+        let same_cell = self.id_cell.value.is_some() && same(&self.id_cell.text, &f[c.record]);
+        let (id, rec_no) = self
+            .id_cell
+            .get_ref(&f[c.record], |s| record_id(file, line, s, c.record))?;
         let rec_no = *rec_no;
         let row = SeriesRow {
-            angle: angle_cell.get(&f[c.angle], |s| number(file, line, s, "angle_deg", c.angle))?,
+            angle: self
+                .angle_cell
+                .get(&f[c.angle], |s| number(file, line, s, "angle_deg", c.angle))?,
             spin: match c.spin {
-                Some(i) => Some(spin_cell.get(&f[i], |s| number(file, line, s, "spin_hz", i))?),
+                Some(i) => Some(
+                    self.spin_cell
+                        .get(&f[i], |s| number(file, line, s, "spin_hz", i))?,
+                ),
                 None => None,
             },
-            t: number(file, line, &f[c.t], "t_s", c.t)? * h.time_scale,
+            t: number(file, line, &f[c.t], "t_s", c.t)? * self.time_scale,
             y: number(file, line, &f[c.y], "output", c.y)?,
             roll: match c.roll {
                 Some((i, name, k)) => Some(number(file, line, &f[i], name, i)? * k),
@@ -341,31 +443,27 @@ fn read_series(
             number: rec_no,
         };
         let shown = || rec_no.map_or_else(|| format!("`{id}`"), |n| n.to_string());
-        if !same_cell && current.as_ref().is_none_or(|r| r.id != *id) {
-            if seen.contains(id) {
+        if !same_cell && self.current.as_ref().is_none_or(|r| r.id != *id) {
+            if self.seen.contains(id) {
                 return Err(super::continues_after_another(file, line, &shown()));
             }
-            seen.insert(id.clone());
+            self.seen.insert(id.clone());
             // The record that ended is handed on, and its buffers hold the next one.
-            let next = match current.take() {
-                Some(mut done) => {
-                    finish(&mut done, sink);
-                    reuse(done, (id, &row), line, count)
+            let next = match self.current.take() {
+                Some(mut ended) => {
+                    done(&mut ended);
+                    reuse(ended, (id, &row), line, self.count)
                 }
-                None => new_record(path, (id, &row), line, count, c.roll.is_some()),
+                None => new_record(self.path, (id, &row), line, self.count, c.roll.is_some()),
             };
-            current = Some(next);
-            count += 1;
+            self.current = Some(next);
+            self.count += 1;
         }
-        let Some(r) = current.as_mut() else {
+        let Some(r) = self.current.as_mut() else {
             bail!("{file}:{line}: no record");
         };
         push_sample(file, line, &shown, r, &row)
-    })?;
-    if let Some(mut done) = current {
-        finish(&mut done, sink);
     }
-    Ok(count)
 }
 
 /// The buffers of record `r`, emptied, for record `id` starting with `row` at `line` (the
@@ -553,19 +651,40 @@ pub fn read_record_file(
         roll_rad: roll.map(|_| Vec::new()),
         file: path.clone(),
     };
+    let mut cells = vec![Cell::Skip; h.names.len()];
+    cells[tc] = Cell::Number(0);
+    cells[yc] = Cell::Number(1);
+    if let Some((i, _, _)) = roll {
+        cells[i] = Cell::Number(2);
+    }
+    let fast = FastRow::new(cells, h.delimiter);
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
-    rows.for_each(&mut |line, f| {
+    rows.for_each_row(&mut |line, row| {
+        let mut v = [0.0; 3];
+        match row {
+            Row::Text(text) => {
+                if !fast.read(text, &[], &mut v) {
+                    return Ok(false);
+                }
+            }
+            Row::Fields(f) => {
+                v[0] = number(&file, line, &f[tc], "t_s", tc)?;
+                v[1] = number(&file, line, &f[yc], "output", yc)?;
+                if let Some((i, name, _)) = roll {
+                    v[2] = number(&file, line, &f[i], name, i)?;
+                }
+            }
+        }
         if r.lines.is_empty() {
             r.first_line = line;
         }
-        r.t_s
-            .push(number(&file, line, &f[tc], "t_s", tc)? * h.time_scale);
-        r.output.push(number(&file, line, &f[yc], "output", yc)?);
+        r.t_s.push(v[0] * h.time_scale);
+        r.output.push(v[1]);
         r.lines.push(line);
-        if let (Some((i, name, k)), Some(v)) = (roll, r.roll_rad.as_mut()) {
-            v.push(number(&file, line, &f[i], name, i)? * k);
+        if let (Some((_, _, k)), Some(rr)) = (roll, r.roll_rad.as_mut()) {
+            rr.push(v[2] * k);
         }
-        Ok(())
+        Ok(true)
     })?;
     if r.lines.is_empty() {
         bail!("{file}: the header has no data rows below it");

@@ -152,3 +152,91 @@ proptest! {
         }
     }
 }
+
+/// The decimal of `m` with `k` digits after the point (padded with zeros in front).
+fn with_point(m: u64, k: usize) -> String {
+    let digits = format!("{m:0>width$}", width = k + 1);
+    let (whole, fraction) = digits.split_at(digits.len() - k);
+    if k == 0 {
+        whole.to_owned()
+    } else {
+        format!("{whole}.{fraction}")
+    }
+}
+
+/// A cell of a time series row: mostly what a logger writes, sometimes not.
+fn series_cell(plain: &'static [&'static str]) -> impl Strategy<Value = String> {
+    prop_oneof![
+        8 => proptest::sample::select(plain).prop_map(str::to_owned),
+        2 => (any::<u64>(), 0usize..23).prop_map(|(m, k)| with_point(m, k)),
+        1 => proptest::sample::select(&["1e-3", "", "nan", "inf", "x", "-0", ".5", "5.", "+2"][..])
+            .prop_map(str::to_owned),
+    ]
+}
+
+/// A record of a time series: its id, angle and rate cells (which its rows repeat, now and
+/// then in another spelling or wrongly) and its rows' time, output and roll cells.
+fn block() -> impl Strategy<Value = Vec<[String; 6]>> {
+    let repeated = (
+        series_cell(&["0", "1", "2", "r"]),
+        series_cell(&["30", "30.0", "60"]),
+        series_cell(&["2", "2.0", "5"]),
+    );
+    let sample = (
+        series_cell(&[
+            "0.001",
+            "0.0020000000000000001",
+            "12",
+            "0.30000000000000004",
+        ]),
+        series_cell(&["98", "99.5", "-3"]),
+        series_cell(&["285.16949702575306", "1.5", "359.99"]),
+        // Now and then a row that spells the record's cells otherwise.
+        proptest::option::weighted(0.1, (0usize..3, series_cell(&["1", "30", "2"]))),
+    );
+    (repeated, proptest::collection::vec(sample, 1..15)).prop_map(|((id, angle, spin), rows)| {
+        rows.into_iter()
+            .map(|(t, y, roll, other)| {
+                let mut r = [id.clone(), angle.clone(), t, y, spin.clone(), roll];
+                if let Some((i, cell)) = other {
+                    r[[0, 1, 4][i]] = cell;
+                }
+                r
+            })
+            .collect()
+    })
+}
+
+/// A time series of up to four records.
+fn series_text() -> impl Strategy<Value = String> {
+    proptest::collection::vec(block(), 1..5).prop_map(|blocks| {
+        let mut t = String::from("record,angle_deg,t_s,output,spin_hz,roll_deg\n");
+        for row in blocks.concat() {
+            t.push_str(&row.join(","));
+            t.push('\n');
+        }
+        t
+    })
+}
+
+proptest! {
+    #[test]
+    fn a_decimal_of_up_to_19_digits_is_the_standard_library_s(m in (1u64 << 53)..10_000_000_000_000_000_000, k in 0usize..23) {
+        let c = with_point(m, k);
+        let ours = input::parse_number(&c).map(f64::to_bits);
+        prop_assert_eq!(ours, c.parse::<f64>().map(f64::to_bits), "{}", c);
+    }
+
+    /// Rows read in one pass over their bytes (plain cells) read as the same rows with
+    /// every cell padded with spaces, which only the general path reads: the same records,
+    /// or the same error.
+    #[test]
+    fn a_row_read_in_one_pass_reads_as_its_trimmed_fields(text in series_text()) {
+        let padded: String = text
+            .lines()
+            .map(|l| format!(" {} \n", l.replace(',', " , ")))
+            .collect();
+        let cfg = ReadConfig::default();
+        prop_assert_eq!(streamed(&text, vec![1 << 16], &cfg), streamed(&padded, vec![1 << 16], &cfg));
+    }
+}
