@@ -9,10 +9,10 @@
 //! divided in 128-bit integers and rounded to nearest, ties to even, which is again the
 //! correctly rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text)
 //! goes to `str::parse` itself, so the accepted syntax and every value are the standard
-//! library's. Digits are read eight at a time where eight follow one another (the SWAR
-//! conversion of Lemire's fast_float). Hand-written because a crate's parser has its own
-//! syntax (what it accepts and rejects), which would change what a data file may hold, and
-//! because [`plain`] reads a number in place in a line, where it ends at a delimiter.
+//! library's. Digits are read a 64-bit word of eight bytes at a time (SWAR, as in Lemire's
+//! fast_float). Hand-written because a crate's parser has its own syntax (what it accepts
+//! and rejects), which would change what a data file may hold, and because [`plain`] reads
+//! a number in place in a line, where it ends at a delimiter.
 //!
 //! # References
 //! - W. D. Clinger (1990), "How to read floating point numbers accurately", *PLDI '90*,
@@ -48,7 +48,7 @@ pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
 /// `s` or at the byte `delimiter`: its value (what [`parse`] gives the cell, and finite)
 /// and its length. `None` for anything else (white space, exponents, text, an empty cell),
 /// which the caller reads the general way.
-#[inline]
+#[inline(always)]
 pub(crate) fn plain(s: &str, delimiter: u8) -> Option<(f64, usize)> {
     let b = s.as_bytes();
     let scanned = scan(b)?;
@@ -81,7 +81,7 @@ struct Scanned {
 impl Scanned {
     /// `m / 10ᵏ` correctly rounded where its digits fit a `u64` and `k ≤ 22` (module
     /// docs); `None` where `str::parse` is needed.
-    #[inline]
+    #[inline(always)]
     fn value(&self) -> Option<f64> {
         if self.digits > MAX_DIGITS || self.fraction >= POW10.len() {
             return None;
@@ -140,7 +140,7 @@ const POW5: [u64; 23] = {
 
 /// `[+-]digits[.digits]` from the start of `b`, up to the first byte that does not
 /// continue it. `None` when no such number starts `b` (a point needs digits on both sides).
-#[inline]
+#[inline(always)]
 fn scan(b: &[u8]) -> Option<Scanned> {
     let (negative, mut i) = match b.first()? {
         b'-' => (true, 1),
@@ -171,17 +171,25 @@ fn scan(b: &[u8]) -> Option<Scanned> {
 }
 
 /// Reads the digits of `b` from `*i` on into `m` (while `*digits` stays within
-/// [`MAX_DIGITS`]; the rest are only counted), eight at a time where it can. Returns how
-/// many it read.
-#[inline]
+/// [`MAX_DIGITS`]; the rest are only counted), a 64-bit word of eight bytes at a time
+/// where eight bytes are left. Returns how many it read.
+#[inline(always)]
 fn read_digits(b: &[u8], i: &mut usize, m: &mut u64, digits: &mut usize) -> usize {
     let start = *i;
-    while let Some(eight) = b.get(*i..*i + 8).and_then(eight_digits) {
-        if *digits + 8 <= MAX_DIGITS {
-            *m = *m * 100_000_000 + eight;
+    while let Some(word) = b.get(*i..*i + 8).and_then(|w| w.try_into().ok()) {
+        let word = u64::from_le_bytes(word);
+        let n = digit_run(word);
+        if n == 0 {
+            return *i - start;
         }
-        *digits += 8;
-        *i += 8;
+        if *digits + n <= MAX_DIGITS {
+            *m = *m * POW10_INT[n] + leading_digits(word, n);
+        }
+        *digits += n;
+        *i += n;
+        if n < 8 {
+            return *i - start;
+        }
     }
     while let Some(&c) = b.get(*i) {
         if !c.is_ascii_digit() {
@@ -197,23 +205,44 @@ fn read_digits(b: &[u8], i: &mut usize, m: &mut u64, digits: &mut usize) -> usiz
     *i - start
 }
 
-/// The value of eight ASCII digits, `None` if any byte is not a digit.
-#[inline]
-fn eight_digits(b: &[u8]) -> Option<u64> {
-    let word = u64::from_le_bytes(b.try_into().ok()?);
-    // Every byte in 0x30..=0x39: its high nibble is 3, and adding 6 keeps it 3.
-    let high = (word & 0xF0F0_F0F0_F0F0_F0F0)
-        | ((word.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) >> 4);
-    if high != 0x3333_3333_3333_3333 {
-        return None;
-    }
+/// Powers of ten up to 10⁸ as integers.
+const POW10_INT: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// How many of the eight bytes of `word` (the first is its lowest byte) are ASCII digits
+/// before the first that is not.
+#[inline(always)]
+fn digit_run(word: u64) -> usize {
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    // A digit byte becomes 0..=9; every other byte a value ≥ 10, whose high bit is set
+    // in `v | ((v & 0x7F) + 0x76)` (no sum carries into the next byte).
+    let v = word ^ 0x3030_3030_3030_3030;
+    let not_digit = (v | ((v & LOW7) + 0x7676_7676_7676_7676)) & HIGH;
+    (not_digit.trailing_zeros() / 8) as usize
+}
+
+/// The value of the first `n` (1 to 8) bytes of `word`, which are ASCII digits.
+#[inline(always)]
+fn leading_digits(word: u64, n: usize) -> u64 {
+    // The digits' values, moved to the top bytes; the bytes below them become leading
+    // zeros. A byte after the digits may borrow in the subtraction, but only from bytes
+    // above it, which the shift drops.
+    let v = word.wrapping_sub(0x3030_3030_3030_3030) << (8 * (8 - n));
     // Pairs, then fours, then all eight (the first digit is the lowest byte).
-    let mut v = word - 0x3030_3030_3030_3030;
-    v = v * 10 + (v >> 8);
+    let v = v * 10 + (v >> 8);
     let mask = 0x0000_00FF_0000_00FF;
-    let v = (v & mask)
+    (v & mask)
         .wrapping_mul(100 + (1_000_000 << 32))
         .wrapping_add(((v >> 16) & mask).wrapping_mul(1 + (10_000 << 32)))
-        >> 32;
-    Some(v)
+        >> 32
 }
