@@ -44,13 +44,12 @@ pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
     }
 }
 
-/// The plain decimal `[+-]digits[.digits]` at the start of `s`, which ends at the end of
-/// `s` or at the byte `delimiter`: its value (what [`parse`] gives the cell, and finite)
+/// The plain decimal `[+-]digits[.digits]` at the start of `b`, which ends at the end of
+/// `b` or at the byte `delimiter`: its value (what [`parse`] gives the cell, and finite)
 /// and its length. `None` for anything else (white space, exponents, text, an empty cell),
 /// which the caller reads the general way.
 #[inline(always)]
-pub(crate) fn plain(s: &str, delimiter: u8) -> Option<(f64, usize)> {
-    let b = s.as_bytes();
+pub(crate) fn plain(b: &[u8], delimiter: u8) -> Option<(f64, usize)> {
     let scanned = scan(b)?;
     let len = scanned.len;
     if len < b.len() && b[len] != delimiter {
@@ -59,8 +58,8 @@ pub(crate) fn plain(s: &str, delimiter: u8) -> Option<(f64, usize)> {
     let value = match scanned.value() {
         Some(v) => v,
         // More digits than the fast path takes: the standard library's value of this
-        // plain decimal.
-        None => s.get(..len)?.parse::<f64>().ok()?,
+        // plain decimal (ASCII, so UTF-8).
+        None => std::str::from_utf8(&b[..len]).ok()?.parse::<f64>().ok()?,
     };
     value.is_finite().then_some((value, len))
 }

@@ -413,17 +413,16 @@ impl FastRow {
     /// row is not one the plan reads: then the caller reads it the general way.
     #[inline]
     pub(crate) fn read(&self, text: &str, prev: &[&str], out: &mut [f64]) -> bool {
-        let (bytes, d) = (text.as_bytes(), self.delimiter);
-        let mut at = 0usize;
+        let d = self.delimiter;
+        let mut rest = text.as_bytes();
         let last = self.cells.len().saturating_sub(1);
         for (k, cell) in self.cells.iter().enumerate() {
-            let rest = &text[at..];
             let len = match *cell {
-                Cell::Skip => memchr::memchr(d, rest.as_bytes()).unwrap_or(rest.len()),
+                Cell::Skip => memchr::memchr(d, rest).unwrap_or(rest.len()),
                 Cell::Same(i) => {
                     let p = prev[i].as_bytes();
                     // Short cells: compared in line rather than by a call.
-                    let head = rest.as_bytes().get(..p.len());
+                    let head = rest.get(..p.len());
                     if !head.is_some_and(|h| h.iter().zip(p).all(|(x, y)| x == y)) {
                         return false;
                     }
@@ -437,18 +436,14 @@ impl FastRow {
                     None => return false,
                 },
             };
-            at += len;
             // Each cell but the last ends at a delimiter, and the last at the line's end.
-            let ends = if k == last {
-                at == bytes.len()
-            } else {
-                bytes.get(at) == Some(&d)
-            };
-            if !ends {
-                return false;
+            match rest.get(len) {
+                None if k == last => return true,
+                Some(&c) if c == d && k != last => rest = &rest[len + 1..],
+                _ => return false,
             }
-            at += 1;
         }
-        true
+        // No columns: the general path says what is wrong.
+        false
     }
 }
