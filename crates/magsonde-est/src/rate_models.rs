@@ -267,8 +267,45 @@ pub struct LatencyUse {
     pub mode: LatencyMode,
     /// The fixed value (seconds), `None` when estimated.
     pub seconds: Option<f64>,
-    /// One sentence: the rule and the numbers it was applied to.
-    pub reason: String,
+    /// The case of the latency rule that applied, with its numbers
+    /// (`magsonde_report::verdict` words it).
+    pub reason: LatencyReason,
+}
+
+/// Which case of the latency rule (module docs) applied, with the numbers its sentence
+/// quotes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "case", rename_all = "snake_case")]
+pub enum LatencyReason {
+    /// [`Latency::Fixed`]: τ as given.
+    Given {
+        /// τ in seconds.
+        seconds: f64,
+    },
+    /// [`Latency::Free`]: τ a free parameter, as asked.
+    AsAsked {
+        /// Distinct rates with phases.
+        phase_rates: usize,
+    },
+    /// [`Latency::Auto`] without phase lags: τ does not enter the ratios.
+    NoPhases,
+    /// [`Latency::Auto`] with phases at enough rates: τ fitted.
+    Identifiable {
+        /// Distinct rates with phases.
+        phase_rates: usize,
+        /// The rates needed ([`MIN_PHASE_RATES_FOR_LATENCY`], one fewer with a known
+        /// encoder offset).
+        need: usize,
+        /// Whether the encoder offset was given.
+        known_offset: bool,
+    },
+    /// [`Latency::Auto`] with phases at too few rates: τ assumed 0.
+    TooFewPhaseRates {
+        /// Distinct rates with phases.
+        phase_rates: usize,
+        /// The rates needed.
+        need: usize,
+    },
 }
 
 /// Options of [`analyze`].
@@ -676,16 +713,164 @@ pub struct Verdict {
     /// The model it rests on (`None` when undecided; for misfit the best model, which
     /// does not fit).
     pub model: Option<ModelName>,
-    /// One sentence with the numbers.
-    pub reason: String,
+    /// The case of the verdict rule that applied, with the numbers its sentence quotes
+    /// (`magsonde_report::verdict` words it).
+    pub reason: VerdictReason,
     /// Which data decided (`None` when undecided; for misfit the part that fails).
     pub evidence: Option<Evidence>,
     /// Whether the statistics were divided by a reduced χ².
     pub rescaled: bool,
     /// The test behind it.
     pub lrt: Option<BoundaryLrt>,
+}
+
+impl Verdict {
     /// What does not fit (misfit only).
-    pub misfit: Option<Misfit>,
+    #[must_use]
+    pub fn misfit(&self) -> Option<&Misfit> {
+        match &self.reason {
+            VerdictReason::Misfit(m) => Some(m),
+            _ => None,
+        }
+    }
+}
+
+/// Which case of the verdict rule (module docs) applied, with the numbers its sentence
+/// quotes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "case", rename_all = "snake_case")]
+pub enum VerdictReason {
+    /// Data at one spin rate: a roll-off and a mount error read the same there.
+    OneRate,
+    /// `constant` or `first_order_scaled` could not be fitted.
+    TooFewObservations,
+    /// The best model does not fit.
+    Misfit(Box<Misfit>),
+    /// The constant is rejected against `first_order_scaled`.
+    Rolloff {
+        /// The boundary test.
+        lrt: BoundaryLrt,
+        /// The roll-off model reported and how the rule chose it.
+        choice: RolloffChoice,
+        /// The chosen model's cutoff.
+        cutoff: Option<Param>,
+        /// Whether phases were fitted.
+        has_phase: bool,
+    },
+    /// The constant is rejected, but every roll-off model has a parameter at a bound.
+    NoEligibleRolloff {
+        /// The boundary test.
+        lrt: BoundaryLrt,
+    },
+    /// The constant fits, and a first-order roll-off alone fits worse by
+    /// `Δχ² = delta_chi2 > q2`.
+    ConstantBeatsRolloff {
+        /// The boundary test.
+        lrt: BoundaryLrt,
+        /// `(χ²_first_order − χ²_constant)/s²`.
+        delta_chi2: f64,
+        /// The χ²₁ quantile `z²` at the confidence level.
+        q2: f64,
+        /// The constant's R.
+        ratio: Option<f64>,
+        /// The constant's implied mount angle (degrees).
+        mount_deg: Option<f64>,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<Param>,
+    },
+    /// The constant fits and its R is consistent with 1.
+    RatioIsOne {
+        /// The boundary test.
+        lrt: BoundaryLrt,
+        /// The constant's R.
+        ratio: f64,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<Param>,
+    },
+    /// No roll-off is detected, but none is excluded.
+    NotResolved {
+        /// The boundary test.
+        lrt: BoundaryLrt,
+        /// Whether the constant fits (no significant lack of fit).
+        constant_fits: bool,
+        /// `first_order_scaled`'s cutoff.
+        cutoff: Option<Param>,
+    },
+    /// A caller withheld the verdict (the recorded-data workflow, for a level change or
+    /// clipped records): `because` is its warning's message.
+    Withheld {
+        /// Why, as the caller's warning says it.
+        because: String,
+    },
+}
+
+/// The roll-off model a `rolloff` verdict reports, and how the rule chose it
+/// (Burnham & Anderson §2.6).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RolloffChoice {
+    /// The chosen model.
+    pub model: ModelName,
+    /// Its number of free parameters.
+    pub k: usize,
+    /// The least-AICc eligible roll-off model.
+    pub least: ModelName,
+    /// Eligible roll-off models within ΔAICc ≤ 2 of the least.
+    pub within: usize,
+    /// Roll-off models left out because a parameter is at a bound.
+    pub excluded: Vec<ModelName>,
+}
+
+/// Which parts of the data fail alone the misfit test (`P(χ²_n > χ²_part) < misfit_p`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailingParts {
+    /// The ratios alone.
+    Gain,
+    /// The phase lags alone.
+    Phase,
+    /// Each of the two.
+    Each,
+    /// Neither alone; together they do.
+    Together,
+}
+
+impl FailingParts {
+    /// The evidence of a misfit verdict: the part that fails, else `both`.
+    #[must_use]
+    pub fn evidence(self) -> Evidence {
+        match self {
+            FailingParts::Gain => Evidence::Gain,
+            FailingParts::Phase => Evidence::Phase,
+            FailingParts::Each | FailingParts::Together => Evidence::Both,
+        }
+    }
+}
+
+/// What to try when no model fits, one item each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MisfitHint {
+    /// A read-out delay (ADC group delay, buffering): fit τ (when it was not fitted).
+    ReadoutDelay,
+    /// A second-order sensor (when the best model is not `second_order`).
+    SecondOrder,
+    /// The roll reference: its sign and its encoder offset (when the lags fail).
+    RollReference,
+    /// The time unit, which scales every spin rate.
+    TimeUnit,
+}
+
+/// Why a model was not fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(tag = "case", rename_all = "snake_case")]
+pub enum SkipReason {
+    /// More free parameters than observations.
+    TooFewObservations {
+        /// Free parameters.
+        k: usize,
+        /// Observations.
+        n: usize,
+    },
 }
 
 /// A standardized residual of the best model: `(observed − fitted)/se`.
@@ -718,8 +903,10 @@ pub struct Misfit {
     pub n_phase: usize,
     /// The largest standardized residuals (at most three, largest first).
     pub worst: Vec<Residual>,
+    /// Which parts fail alone.
+    pub failing: FailingParts,
     /// What to try, one item each.
-    pub hints: Vec<String>,
+    pub hints: Vec<MisfitHint>,
 }
 
 /// One candidate next rate.
@@ -754,7 +941,7 @@ pub struct RateAnalysis {
     /// The fitted models (those with at least as many observations as parameters).
     pub models: Vec<ModelFit>,
     /// Models not fitted and why.
-    pub skipped: Vec<(ModelName, String)>,
+    pub skipped: Vec<(ModelName, SkipReason)>,
     /// The verdict (rescaled by the reduced χ² when the lack of fit is significant).
     pub verdict: Verdict,
     /// The verdict without rescaling, when `verdict` is rescaled.
@@ -1623,7 +1810,7 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
             used(
                 LatencyMode::Fixed,
                 Some(seconds),
-                format!("the given τ = {seconds} s"),
+                LatencyReason::Given { seconds },
             ),
         ),
         Latency::Free => (
@@ -1631,31 +1818,23 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
             used(
                 LatencyMode::Estimated,
                 None,
-                format!("a free parameter, as asked (phases at {phase_rates} rates)"),
+                LatencyReason::AsAsked { phase_rates },
             ),
         ),
         Latency::Auto if phase_rates == 0 => (
             zero,
-            used(
-                LatencyMode::AssumedZero,
-                Some(0.0),
-                "no phase lags (no roll reference): τ does not enter the ratios".into(),
-            ),
+            used(LatencyMode::AssumedZero, Some(0.0), LatencyReason::NoPhases),
         ),
         Latency::Auto if phase_rates >= need => (
             Latency::Free,
             used(
                 LatencyMode::Estimated,
                 None,
-                format!(
-                    "phases at {phase_rates} rates (τ is fitted by default from phases at \
-                     ≥ {need} rates{})",
-                    if known_offset {
-                        " with a known encoder offset"
-                    } else {
-                        ""
-                    }
-                ),
+                LatencyReason::Identifiable {
+                    phase_rates,
+                    need,
+                    known_offset,
+                },
             ),
         ),
         Latency::Auto => (
@@ -1663,11 +1842,7 @@ fn resolve_latency(cfg: &RateModelConfig, phase_rates: usize) -> (Latency, Laten
             used(
                 LatencyMode::AssumedZero,
                 Some(0.0),
-                format!(
-                    "phases at {phase_rates} rate(s), fewer than the {need} needed to fit τ \
-                     beside the encoder offset and the cutoff; a read-out delay \
-                     would read as roll-off phase"
-                ),
+                LatencyReason::TooFewPhaseRates { phase_rates, need },
             ),
         ),
     }
@@ -1776,7 +1951,7 @@ fn label(gain: bool, phase: bool) -> Evidence {
 
 /// The roll-off model the verdict reports, and how the rule chose it.
 #[derive(Debug, Clone)]
-struct RolloffChoice<'a> {
+struct RolloffPick<'a> {
     /// The chosen model.
     best: &'a ModelFit,
     /// The least-AICc eligible roll-off model.
@@ -1790,7 +1965,7 @@ struct RolloffChoice<'a> {
 /// The roll-off model to report: of the roll-off models without a parameter at a bound,
 /// those within ΔAICc ≤ 2 of the least AICc, and of these the one with the fewest
 /// parameters (then the least AICc); Burnham & Anderson §2.6.
-fn best_rolloff(a: &RateAnalysis) -> Option<RolloffChoice<'_>> {
+fn best_rolloff(a: &RateAnalysis) -> Option<RolloffPick<'_>> {
     let roll = || {
         a.models
             .iter()
@@ -1800,7 +1975,7 @@ fn best_rolloff(a: &RateAnalysis) -> Option<RolloffChoice<'_>> {
     let min = least.criterion();
     let near = || roll().filter(|m| m.criterion() <= min + 2.0);
     let best = near().min_by(|x, y| x.k.cmp(&y.k).then(x.criterion().total_cmp(&y.criterion())))?;
-    Some(RolloffChoice {
+    Some(RolloffPick {
         best,
         least: least.name,
         within: near().count(),
@@ -1813,34 +1988,17 @@ fn best_rolloff(a: &RateAnalysis) -> Option<RolloffChoice<'_>> {
     })
 }
 
-/// The rule that chose the roll-off model, as applied.
-fn choice_text(c: &RolloffChoice) -> String {
-    let name = c.best.name.as_str();
-    let mut s = if c.within == 1 {
-        format!("{name}, the least AICc and the only roll-off model within ΔAICc ≤ 2")
-    } else if c.best.name == c.least {
-        format!(
-            "{name}, the least AICc and the fewest parameters (k = {}) of the {} roll-off \
-             models within ΔAICc ≤ 2",
-            c.best.k, c.within
-        )
-    } else {
-        format!(
-            "{name}, the fewest parameters (k = {}) of the {} roll-off models within \
-             ΔAICc ≤ 2 of the least ({})",
-            c.best.k,
-            c.within,
-            c.least.as_str()
-        )
-    };
-    if !c.excluded.is_empty() {
-        let names: Vec<&str> = c.excluded.iter().map(|m| m.as_str()).collect();
-        s.push_str(&format!(
-            " ({} left out: a parameter at its bound)",
-            names.join(", ")
-        ));
+impl RolloffPick<'_> {
+    /// The choice as a typed value.
+    fn choice(&self) -> RolloffChoice {
+        RolloffChoice {
+            model: self.best.name,
+            k: self.best.k,
+            least: self.least,
+            within: self.within,
+            excluded: self.excluded.clone(),
+        }
     }
-    s
 }
 
 /// The best model of the misfit check and of the χ² rescaling: the least AICc of the
@@ -1852,19 +2010,8 @@ fn best_model(a: &RateAnalysis) -> Option<&ModelFit> {
         .min_by(|x, y| x.criterion().total_cmp(&y.criterion()))
 }
 
-fn fmt_fc(p: Option<&Param>) -> String {
-    match p {
-        Some(p) => match (p.estimate, p.ci) {
-            (_, [Some(lo), None]) => format!("fc > {lo:.4} Hz"),
-            (Some(e), [Some(lo), Some(hi)]) => format!("fc = {e:.4} Hz [{lo:.4}, {hi:.4}]"),
-            _ => "fc unresolved".into(),
-        },
-        None => "fc unresolved".into(),
-    }
-}
-
 /// What the verdict rule of the module docs found, with the numbers its
-/// sentence quotes ([`decision`] computes it, [`verdict`] words it).
+/// reason quotes ([`decision`] computes it, [`verdict`] types it).
 enum Decision<'a> {
     /// Data at one spin rate.
     OneRate,
@@ -1876,7 +2023,7 @@ enum Decision<'a> {
     Rolloff {
         lrt: BoundaryLrt,
         /// The roll-off model to report ([`best_rolloff`]).
-        choice: RolloffChoice<'a>,
+        choice: RolloffPick<'a>,
         evidence: Evidence,
         /// Whether phases were fitted.
         has_phase: bool,
@@ -2040,20 +2187,19 @@ fn decision<'a>(a: &'a RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) 
 
 /// The verdict rule of the module docs at scale `s2`.
 fn decide(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig, s2: f64) -> Verdict {
-    verdict(&decision(a, obs, cfg, s2), s2 != 1.0)
+    verdict(decision(a, obs, cfg, s2), s2 != 1.0)
 }
 
-/// The [`Verdict`] of a decision: its explanation, model, evidence and test,
-/// with the sentence of [`verdict_reason`].
-fn verdict(d: &Decision, rescaled: bool) -> Verdict {
-    let (explanation, model, evidence, lrt) = match d {
+/// The [`Verdict`] of a decision: its explanation, model, evidence, test and reason.
+fn verdict(d: Decision, rescaled: bool) -> Verdict {
+    let (explanation, model, evidence, lrt) = match &d {
         Decision::OneRate | Decision::TooFewObservations => {
             (Explanation::Undecided, None, None, None)
         }
         Decision::Misfit(m) => (
             Explanation::Misfit,
             Some(m.model),
-            Some(misfit_part(m)),
+            Some(m.failing.evidence()),
             None,
         ),
         Decision::Rolloff {
@@ -2085,90 +2231,59 @@ fn verdict(d: &Decision, rescaled: bool) -> Verdict {
         evidence,
         rescaled,
         lrt,
-        misfit: match d {
-            Decision::Misfit(m) => Some((**m).clone()),
-            _ => None,
-        },
     }
 }
 
-/// The one sentence with the numbers that says why.
-fn verdict_reason(d: &Decision) -> String {
-    match *d {
-        Decision::Misfit(ref m) => misfit_reason(m),
-        Decision::NoEligibleRolloff { lrt } => format!(
-            "the constant is rejected against first_order_scaled (Λ = {:.3}, p {}), but every \
-             roll-off model has a parameter at the bound of its range, so none is reported",
-            lrt.statistic,
-            crate::format::p_relation(lrt.p_value)
-        ),
-        Decision::OneRate => "data at one spin rate: a roll-off and a mount error (or Eq 5) \
-                              multiply the amplitude slope by one constant and read the same \
-                              there; record at least two more spin rates"
-            .into(),
-        Decision::TooFewObservations => {
-            "too few observations to fit both constant and first_order_scaled".into()
-        }
+/// The reason of a decision, with the numbers its sentence quotes.
+fn verdict_reason(d: Decision) -> VerdictReason {
+    match d {
+        Decision::Misfit(m) => VerdictReason::Misfit(m),
+        Decision::NoEligibleRolloff { lrt } => VerdictReason::NoEligibleRolloff { lrt },
+        Decision::OneRate => VerdictReason::OneRate,
+        Decision::TooFewObservations => VerdictReason::TooFewObservations,
         Decision::Rolloff {
             lrt,
-            ref choice,
+            choice,
             has_phase,
             ..
-        } => format!(
-            "the ratio{} changes with spin rate: the constant is rejected against \
-             first_order_scaled (Λ = {:.3}, p {}, ½χ²₀ + ½χ²₁); roll-off model {}; {}",
-            if has_phase { " or the phase" } else { "" },
-            lrt.statistic,
-            crate::format::p_relation(lrt.p_value),
-            choice_text(choice),
-            fmt_fc(choice.best.params.get(ParamName::CutoffHz))
-        ),
+        } => VerdictReason::Rolloff {
+            lrt,
+            cutoff: choice.best.params.get(ParamName::CutoffHz).copied(),
+            choice: choice.choice(),
+            has_phase,
+        },
         Decision::ConstantBeatsRolloff {
             lrt,
-            delta_chi2: d,
+            delta_chi2,
             q2,
             ratio,
             mount_deg,
             cutoff,
             ..
-        } => {
-            let num = |v: Option<f64>, d: usize| v.map_or("n/a".to_owned(), |v| format!("{v:.d$}"));
-            let mount = num(mount_deg, 3);
-            let rv = num(ratio, 4);
-            let fc_bound = fmt_fc(cutoff);
-            format!(
-                "the ratio does not change with spin rate (constant vs first_order_scaled: \
-                 Λ = {:.3}, p {}) and a roll-off alone fits worse than a constant \
-                 (Δχ² = {d:.2} > {q2:.2}); R = {rv}, implied mount angle {mount}°; {fc_bound}",
-                lrt.statistic,
-                crate::format::p_relation(lrt.p_value),
-            )
-        }
+        } => VerdictReason::ConstantBeatsRolloff {
+            lrt,
+            delta_chi2,
+            q2,
+            ratio,
+            mount_deg,
+            cutoff: cutoff.copied(),
+        },
         Decision::RatioIsOne {
-            ratio: rv, cutoff, ..
-        } => {
-            let fc_bound = fmt_fc(cutoff);
-            format!(
-                "R = {rv:.4} is consistent with 1 at every rate: neither a roll-off nor a \
-                     mount error is resolved; {fc_bound} (95 %)"
-            )
-        }
+            lrt, ratio, cutoff, ..
+        } => VerdictReason::RatioIsOne {
+            lrt,
+            ratio,
+            cutoff: cutoff.copied(),
+        },
         Decision::NotResolved {
             lrt,
             constant_fits,
             cutoff,
-        } => format!(
-            "no roll-off is detected (Λ = {:.3}, p {}), but a roll-off alone cannot be \
-             excluded either{}; {}",
-            lrt.statistic,
-            crate::format::p_relation(lrt.p_value),
-            if constant_fits {
-                ""
-            } else {
-                ", and the constant does not fit"
-            },
-            fmt_fc(cutoff)
-        ),
+        } => VerdictReason::NotResolved {
+            lrt,
+            constant_fits,
+            cutoff: cutoff.copied(),
+        },
     }
 }
 
@@ -2216,80 +2331,40 @@ fn misfit(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<Misfit> 
         chi2_phase: best.chi2_phase,
         n_phase: obs.pf.len(),
         worst,
+        failing: FailingParts::Together,
         hints: Vec::new(),
     };
+    m.failing = failing_parts(&m);
     m.hints = misfit_hints(&m, obs);
     Some(m)
 }
 
-/// Which part fails: a part whose χ² alone is beyond the threshold for its number of
-/// observations (`P(χ²_n > χ²_part) < misfit_p`); both, or neither alone, is `both`.
-fn misfit_part(m: &Misfit) -> Evidence {
-    let (gain, phase) = parts_failing(m);
-    label(gain, phase)
-}
-
-/// Whether the ratios and the lags each fail alone: `P(χ²_n > χ²_part) < misfit_p`.
-fn parts_failing(m: &Misfit) -> (bool, bool) {
+/// Which parts fail alone: a part fails when `P(χ²_n > χ²_part) < misfit_p` for its
+/// number of observations.
+fn failing_parts(m: &Misfit) -> FailingParts {
     let fails = |chi2: f64, n: usize| n > 0 && chi2_sf(chi2, n) < m.threshold;
-    (fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase))
+    match (fails(m.chi2_gain, m.n_gain), fails(m.chi2_phase, m.n_phase)) {
+        (true, false) => FailingParts::Gain,
+        (false, true) => FailingParts::Phase,
+        (true, true) => FailingParts::Each,
+        (false, false) => FailingParts::Together,
+    }
 }
 
 /// What to try when the best model does not fit.
-fn misfit_hints(m: &Misfit, obs: &Obs) -> Vec<String> {
-    let part = misfit_part(m);
+fn misfit_hints(m: &Misfit, obs: &Obs) -> Vec<MisfitHint> {
     let mut h = Vec::new();
     if !obs.pf.is_empty() && obs.latency != Latency::Free {
-        h.push("a read-out delay (ADC group delay, buffering): --latency free".to_owned());
+        h.push(MisfitHint::ReadoutDelay);
     }
     if m.model != ModelName::SecondOrder {
-        h.push("a second-order sensor (see the second_order fit)".to_owned());
+        h.push(MisfitHint::SecondOrder);
     }
-    if part != Evidence::Gain && !obs.pf.is_empty() {
-        h.push(
-            "the roll reference: its sign and its encoder offset (--roll-offset-deg)".to_owned(),
-        );
+    if m.failing.evidence() != Evidence::Gain && !obs.pf.is_empty() {
+        h.push(MisfitHint::RollReference);
     }
-    h.push("the time unit, which scales every spin rate (--time-unit)".to_owned());
+    h.push(MisfitHint::TimeUnit);
     h
-}
-
-/// The misfit sentence: the model, its p, the failing part, the worst residuals and the
-/// hints.
-fn misfit_reason(m: &Misfit) -> String {
-    let part = match parts_failing(m) {
-        (true, false) => "the ratios fail",
-        (false, true) => "the phase lags fail",
-        (true, true) => "the ratios and the phase lags each fail",
-        (false, false) => "neither part fails alone, together they do",
-    };
-    let worst: Vec<String> = m
-        .worst
-        .iter()
-        .map(|r| format!("{} at {:.4} Hz: {:+.1}", r.part, r.spin_hz, r.z))
-        .collect();
-    // `+ 0.0` prints a zero χ² as 0.0, not −0.0.
-    let mut parts = format!(
-        "χ²_gain = {:.1} over {} ratios",
-        m.chi2_gain + 0.0,
-        m.n_gain
-    );
-    if m.n_phase > 0 {
-        parts.push_str(&format!(
-            ", χ²_phase = {:.1} over {} lags",
-            m.chi2_phase + 0.0,
-            m.n_phase
-        ));
-    }
-    format!(
-        "no model fits: the best, {} (least AICc), has lack-of-fit p {} < {}; {part} \
-         ({parts}); largest standardized residuals: {}; try {}",
-        m.model.as_str(),
-        crate::format::p_relation(m.p_lack_of_fit),
-        m.threshold,
-        worst.join(", "),
-        m.hints.join("; ")
-    )
 }
 
 fn next_rate(a: &RateAnalysis, obs: &Obs, cfg: &RateModelConfig) -> Option<NextRate> {
@@ -2368,10 +2443,7 @@ pub fn analyze(
     ] {
         let (n, k) = (obs.n_obs(&sp), obs.k(&sp));
         if k > n || (sp.shape != Shape::Flat && n_rates < 1) {
-            skipped.push((
-                sp.name,
-                format!("{k} free parameters but only {n} observations"),
-            ));
+            skipped.push((sp.name, SkipReason::TooFewObservations { k, n }));
             continue;
         }
         let raw = fit_raw(&obs, &sp);
@@ -2385,11 +2457,10 @@ pub fn analyze(
         verdict: Verdict {
             explanation: Explanation::Undecided,
             model: None,
-            reason: String::new(),
+            reason: VerdictReason::OneRate,
             evidence: None,
             rescaled: false,
             lrt: None,
-            misfit: None,
         },
         verdict_without_rescaling: None,
         rescaled_verdict: None,
@@ -2406,7 +2477,7 @@ pub fn analyze(
     };
     let rescaled = (s2 > 1.0).then(|| decide(&a, &obs, cfg, s2));
     if let Some(m) = misfit(&a, &obs, cfg) {
-        a.verdict = verdict(&Decision::Misfit(Box::new(m)), false);
+        a.verdict = verdict(Decision::Misfit(Box::new(m)), false);
         a.rescaled_verdict = rescaled;
     } else if let Some(r) = rescaled {
         a.verdict = r;

@@ -15,6 +15,10 @@
 //! - [`recorded`] and [`recorded_figures`]: the per-rate and frequency section, and the
 //!   figures, of a recorded multi-rate experiment.
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
+//! - [`verdict`]: the sentences of the frequency analysis (the verdict's reason, the
+//!   latency's, a misfit's hints), the one place that words est's typed reasons.
+//! - [`json`]: the `magsonde calibrate --json` documents, the typed results with every
+//!   reason as its sentence.
 //!
 //! The crate does no file I/O and prints nothing: the caller writes what it
 //! returns.
@@ -60,10 +64,12 @@ mod error;
 pub mod figures;
 pub mod format;
 pub mod html;
+pub mod json;
 pub mod recorded;
 pub mod recorded_figures;
 pub mod run;
 pub mod study;
 pub mod summary;
+pub mod verdict;
 
 pub use error::{ReportError, Result};

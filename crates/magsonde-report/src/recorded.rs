@@ -25,6 +25,7 @@ use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::doc::{Block, Document, Table};
 use crate::format::{num, opt_num, p_relation, p_value, short};
+use crate::verdict;
 
 /// The scale factors' unit in table headers.
 const SF_UNIT: &str = "out/field";
@@ -170,7 +171,7 @@ fn latency_line(f: &RateAnalysis) -> String {
     format!(
         "latency τ {}: {}{}",
         f.latency.mode.as_str().replace('_', " "),
-        f.latency.reason,
+        verdict::latency_reason(&f.latency.reason),
         verdict_latency(f)
     )
 }
@@ -180,7 +181,7 @@ fn latency_line(f: &RateAnalysis) -> String {
 fn verdict_box(f: &RateAnalysis, warnings: &[String]) -> Block {
     let mut lines = vec![answer(f)];
     lines.extend(key_number(f));
-    lines.push(f.verdict.reason.clone());
+    lines.push(verdict::reason(&f.verdict.reason));
     lines.push(latency_line(f));
     let other = [
         ("Without rescaling", &f.verdict_without_rescaling),
@@ -191,7 +192,11 @@ fn verdict_box(f: &RateAnalysis, warnings: &[String]) -> Block {
     ];
     for (title, v) in other {
         if let Some(v) = v {
-            lines.push(format!("{} — {}", verdict_title(title, v), v.reason));
+            lines.push(format!(
+                "{} — {}",
+                verdict_title(title, v),
+                verdict::reason(&v.reason)
+            ));
         }
     }
     lines.extend(next_rate(f));
@@ -283,7 +288,7 @@ fn model_table(f: &RateAnalysis) -> Table {
     for (m, why) in &f.skipped {
         rows.push(vec![
             m.as_str().to_owned(),
-            format!("not fitted: {why}"),
+            format!("not fitted: {}", verdict::skip_reason(why)),
             String::new(),
             String::new(),
             String::new(),
@@ -387,7 +392,7 @@ fn test_line(f: &RateAnalysis) -> Option<Block> {
 /// The frequency note of a time series at one spin rate: the verdict (`undecided`) and
 /// the rate to record next.
 pub fn one_rate_section(f: &RateAnalysis) -> String {
-    let mut lines = vec![f.verdict.reason.clone()];
+    let mut lines = vec![verdict::reason(&f.verdict.reason)];
     lines.extend(next_rate(f));
     let doc = Document(vec![Block::Callout {
         title: verdict_title("Verdict", &f.verdict),
@@ -516,7 +521,7 @@ mod tests {
         assert_eq!(
             a.verdict.explanation,
             Explanation::Misfit,
-            "{}",
+            "{:?}",
             a.verdict.reason
         );
         assert_eq!(key_number(&a), None);
@@ -544,7 +549,7 @@ mod tests {
             assert_eq!(
                 a.verdict.explanation,
                 Explanation::Constant,
-                "{}",
+                "{:?}",
                 a.verdict.reason
             );
             answer(&a)

@@ -335,7 +335,7 @@ fn write_cal_table(s: &mut String, case: &CalCase) {
             "| H0: R = 1 | t = {} on {} df, p {} |",
             f(r.t_stat, 3),
             f(r.ratio.df, 1),
-            magsonde_est::format::p_relation(r.p_value)
+            crate::format::p_relation(r.p_value)
         );
     }
     if let Some(j) = &cal.joint_mount {

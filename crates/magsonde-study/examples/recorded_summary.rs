@@ -80,7 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let f = a.frequency.as_ref().ok_or("no frequency analysis")?;
         if table {
             eprintln!(
-                "  verdict: {:?}: {}",
+                "  verdict: {:?}: {:?}",
                 f.verdict.explanation, f.verdict.reason
             );
             if let Some(n) = &f.next_rate {

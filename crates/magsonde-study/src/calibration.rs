@@ -21,8 +21,7 @@ use serde::Serialize;
 use crate::input::InputError;
 use crate::record::{ReadData, ReadRecord, spin_checks};
 use crate::recorded::{
-    AdcRails, RecordedAnalysis, Warning, adc_rails_warning, clipped_records, input_warnings,
-    orthogonal_slope_warning,
+    AdcRails, Warning, adc_rails_warning, clipped_records, input_warnings, orthogonal_slope_warning,
 };
 
 macro_rules! err {
@@ -333,112 +332,6 @@ pub fn calibrate_one_rate(
         calibration: cal,
         frequency,
     })
-}
-
-/// The input part of `magsonde calibrate --json` for one data set.
-#[derive(Debug, Serialize)]
-pub struct InputJson<'a> {
-    /// The file.
-    pub file: String,
-    /// The data set's name.
-    pub name: &'a str,
-    /// `time_series` or `reduced_table`.
-    pub kind: &'static str,
-    /// Time series: the level reduction.
-    pub level_reduction: Option<Reduction>,
-    /// Time series: the amplitude reduction.
-    pub amplitude_reduction: Option<Reduction>,
-}
-
-/// The whole `magsonde calibrate --json` output of one data set (schema in
-/// docs/estimation.md).
-#[derive(Debug, Serialize)]
-pub struct CalibrateJson<'a> {
-    /// Always `magsonde`.
-    pub program: &'static str,
-    /// Program version.
-    pub version: &'a str,
-    /// The input.
-    pub input: InputJson<'a>,
-    /// Per-record reductions (time-series input only).
-    pub reductions: Option<&'a [ReducedRecord]>,
-    /// The calibration records.
-    pub records: &'a [CalRecord],
-    /// The calibration.
-    pub calibration: &'a Calibration,
-    /// Time series at one spin rate: the frequency analysis (verdict `undecided`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub frequency: Option<&'a RateAnalysis>,
-    /// Figure files written with --plots.
-    pub figures: Vec<String>,
-    /// The sanity checks' warnings.
-    pub warnings: &'a [Warning],
-}
-
-impl<'a> CalibrateJson<'a> {
-    /// The document of `data` calibrated as `result`, read from `file`.
-    pub fn new(
-        version: &'a str,
-        file: String,
-        name: &'a str,
-        data: &'a PreparedData,
-        result: &'a OneRateCalibration,
-        figures: Vec<String>,
-    ) -> Self {
-        CalibrateJson {
-            program: "magsonde",
-            version,
-            input: InputJson {
-                file,
-                name,
-                kind: if data.reductions.is_some() {
-                    "time_series"
-                } else {
-                    "reduced_table"
-                },
-                level_reduction: data.methods.map(|m| m.0),
-                amplitude_reduction: data.methods.map(|m| m.1),
-            },
-            reductions: data.reductions.as_deref(),
-            records: &data.records,
-            calibration: &result.calibration,
-            frequency: result.frequency.as_ref(),
-            figures,
-            warnings: &data.warnings,
-        }
-    }
-}
-
-/// The input part of the `--json` output of a multi-rate recording.
-#[derive(Debug, Serialize)]
-pub struct RecordedInputJson<'a> {
-    /// The file(s) or run sheet.
-    pub file: &'a str,
-    /// Always `time_series`.
-    pub kind: &'static str,
-    /// The level reduction.
-    pub level_reduction: Reduction,
-    /// The amplitude reduction.
-    pub amplitude_reduction: Reduction,
-    /// Relative tolerance of one rate.
-    pub rate_tolerance: f64,
-}
-
-/// The `--json` output of a multi-rate recording (docs/estimation.md,
-/// "Recorded multi-rate experiments").
-#[derive(Debug, Serialize)]
-pub struct RecordedJson<'a> {
-    /// Always `magsonde`.
-    pub program: &'static str,
-    /// Program version.
-    pub version: &'a str,
-    /// The input.
-    pub input: RecordedInputJson<'a>,
-    /// The analysis.
-    #[serde(flatten)]
-    pub analysis: &'a RecordedAnalysis,
-    /// Figure files written with --plots.
-    pub figures: Vec<String>,
 }
 
 #[cfg(test)]

@@ -586,11 +586,12 @@ fn withhold(f: &mut RateAnalysis, why: &str) -> rate_models::Verdict {
     let mut undecided = f.verdict.clone();
     undecided.explanation = rate_models::Explanation::Undecided;
     undecided.model = None;
-    undecided.reason = format!("verdict withheld: {why}");
+    undecided.reason = rate_models::VerdictReason::Withheld {
+        because: why.to_owned(),
+    };
     undecided.evidence = None;
     undecided.rescaled = false;
     undecided.lrt = None;
-    undecided.misfit = None;
     f.verdict_without_rescaling = None;
     f.rescaled_verdict = None;
     std::mem::replace(&mut f.verdict, undecided)

@@ -24,11 +24,11 @@ use magsonde_report::calibration::{
 use magsonde_report::doc::{Block, Document};
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::html::HtmlReport;
+use magsonde_report::json::{CalibrateJson, RecordedAnalysisJson, RecordedInputJson, RecordedJson};
 use magsonde_report::recorded_figures::{RecordedFigureConfig, recorded_figures};
 use magsonde_report::run::report_document;
 use magsonde_study::calibration::{
-    CalibrateJson, CalibrateRequest, Failure, PreparedData, RecordedInputJson, RecordedJson,
-    Workflow, calibrate_one_rate, prepare_one_rate,
+    CalibrateRequest, Failure, PreparedData, Workflow, calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data};
 use magsonde_study::record::{ReadData, ReadRecord, ReadSpec};
@@ -424,7 +424,7 @@ fn recorded(
             amplitude_reduction: cfg.amplitude,
             rate_tolerance: job.request.rate_tolerance,
         },
-        analysis: &analysis,
+        analysis: RecordedAnalysisJson::new(&analysis),
         figures: figures.iter().map(|p| p.display().to_string()).collect(),
     };
     let name = job.name.clone().unwrap_or_else(|| label.to_owned());

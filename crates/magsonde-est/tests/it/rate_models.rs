@@ -230,14 +230,16 @@ fn flat_ratios_give_a_one_sided_bound_not_an_error() {
     assert_eq!(
         a.verdict.explanation,
         Explanation::Constant,
-        "{}",
+        "{:?}",
         a.verdict.reason
     );
-    assert!(
-        a.verdict.reason.contains("fc > 220.07"),
-        "{}",
-        a.verdict.reason
-    );
+    let cutoff = match &a.verdict.reason {
+        VerdictReason::ConstantBeatsRolloff { cutoff, .. }
+        | VerdictReason::RatioIsOne { cutoff, .. } => *cutoff,
+        other => panic!("{other:?}"),
+    };
+    let bound = cutoff.unwrap();
+    assert!(bound.ci[1].is_none() && rel(bound.ci[0].unwrap(), 220.0789115263318) < 1e-7);
     // The mount angle implied by R = 0.850 at θ₂ = 75°.
     let k = a.model(ModelName::Constant).unwrap();
     let r = est(k, ParamName::Ratio);
@@ -278,7 +280,7 @@ fn one_rate_is_undecided_and_names_a_next_rate() {
     let pts = [RatePoint::gain(10.0, 0.85, 0.01)];
     let a = analyze(&pts, &cfg()).unwrap();
     assert_eq!(a.verdict.explanation, Explanation::Undecided);
-    assert!(a.verdict.reason.contains("one spin rate"));
+    assert_eq!(a.verdict.reason, VerdictReason::OneRate);
     let n = a.next_rate.unwrap();
     assert_eq!(n.models, [ModelName::Constant, ModelName::FirstOrder]);
     // A roll-off that explains 0.85 at 10 Hz differs most from the constant far above.
@@ -305,7 +307,7 @@ fn mount_error_is_constant_with_the_mount_inside_its_interval() {
     assert_eq!(
         a.verdict.explanation,
         Explanation::Constant,
-        "{}",
+        "{:?}",
         a.verdict.reason
     );
     assert_eq!(a.verdict.evidence, Some(Evidence::Both));

@@ -9,8 +9,8 @@
 use std::f64::consts::TAU;
 
 use magsonde_est::rate_models::{
-    Bound, Evidence, Explanation, Latency, LatencyMode, ModelName, ParamName, RateAnalysis,
-    RateModelConfig, RatePoint, analyze,
+    Bound, Evidence, Explanation, Latency, LatencyMode, LatencyReason, MisfitHint, ModelName,
+    ParamName, RateAnalysis, RateModelConfig, RatePoint, VerdictReason, analyze,
 };
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -269,7 +269,7 @@ fn the_verdict_rule_gives_each_rows_answer() {
         let want = (row.explanation, row.model, row.evidence, row.latency_mode);
         if got != want {
             failures.push(format!(
-                "{}: got {got:?}, want {want:?}\n  {}",
+                "{}: got {got:?}, want {want:?}\n  {:?}",
                 row.name, v.reason
             ));
         }
@@ -279,13 +279,14 @@ fn the_verdict_rule_gives_each_rows_answer() {
         }
         // A misfit says what fails and what to try, and keeps the rescaled verdict.
         if v.explanation == Explanation::Misfit {
-            let m = v.misfit.as_ref().unwrap();
+            let m = v.misfit().unwrap();
             assert!(m.p_lack_of_fit < 1e-3 && !m.worst.is_empty(), "{m:?}");
-            assert!(v.reason.contains("--time-unit"), "{}", v.reason);
+            assert!(m.hints.contains(&MisfitHint::TimeUnit), "{m:?}");
+            assert_eq!(v.evidence, Some(m.failing.evidence()), "{m:?}");
             let r = a.rescaled_verdict.as_ref().unwrap();
             assert!(r.rescaled, "{}", row.name);
         } else {
-            assert!(v.misfit.is_none() && a.rescaled_verdict.is_none());
+            assert!(v.misfit().is_none() && a.rescaled_verdict.is_none());
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -306,17 +307,21 @@ fn a_first_order_sensor_with_a_delay_reads_first_order_by_default() {
     let [tlo, thi] = tau.ci;
     assert!(tlo.unwrap() < 0.002 && 0.002 < thi.unwrap(), "τ {tau:?}");
     assert!(
-        a.latency.reason.contains("phases at 4 rates"),
+        matches!(
+            a.latency.reason,
+            LatencyReason::Identifiable {
+                phase_rates: 4,
+                need: 3,
+                known_offset: false
+            }
+        ),
         "{:?}",
         a.latency
     );
     // Fixed at 0, at eight rates, the data do not fit and the reason points at the delay.
     let fixed = run(&rows[6]);
-    let m = fixed.verdict.misfit.as_ref().unwrap();
-    assert!(
-        m.hints.iter().any(|h| h.contains("--latency free")),
-        "{m:?}"
-    );
+    let m = fixed.verdict.misfit().unwrap();
+    assert!(m.hints.contains(&MisfitHint::ReadoutDelay), "{m:?}");
     assert_eq!(m.worst.len(), 3, "{m:?}");
     assert!(
         m.worst.windows(2).all(|w| w[0].z.abs() >= w[1].z.abs()),
@@ -356,10 +361,9 @@ fn a_parameter_at_its_bound_is_marked_and_left_out() {
 fn the_reason_states_the_model_choice_rule_it_applied() {
     let rows = rows();
     let a = run(&rows[4]);
-    let r = &a.verdict.reason;
-    assert!(!r.contains("fewest parameters)"), "{r}");
-    assert!(
-        r.contains("roll-off model first_order, the least AICc"),
-        "{r}"
-    );
+    let VerdictReason::Rolloff { choice, .. } = &a.verdict.reason else {
+        panic!("{:?}", a.verdict.reason);
+    };
+    assert_eq!(choice.model, ModelName::FirstOrder, "{choice:?}");
+    assert_eq!(choice.least, ModelName::FirstOrder, "{choice:?}");
 }

@@ -208,7 +208,7 @@ fn check(case: Case, truths: &[(ParamName, f64)]) {
         let a = analyze(&case, 7000 + seed);
         if std::env::var_os("COVERAGE_DEBUG").is_some() {
             eprintln!(
-                "{} {seed}: {:?} {:?}: {}",
+                "{} {seed}: {:?} {:?}: {:?}",
                 case.name, a.verdict.explanation, a.verdict.model, a.verdict.reason
             );
         }

@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::SensorGeometry;
-use magsonde_est::rate_models::{Evidence, Explanation, ModelName, ParamName};
+use magsonde_est::rate_models::{Evidence, Explanation, ModelName, ParamName, VerdictReason};
 use magsonde_study::input::{self, Data, ReadConfig, SeriesRecord};
 use magsonde_study::recorded::*;
 
@@ -51,7 +51,7 @@ fn rolloff_recording_gives_rolloff_with_the_true_cutoff_inside() {
     assert_eq!(
         f.verdict.explanation,
         Explanation::Rolloff,
-        "{}",
+        "{:?}",
         f.verdict.reason
     );
     assert_eq!(f.verdict.model, Some(ModelName::FirstOrder));
@@ -85,7 +85,7 @@ fn mount_error_recording_gives_constant_with_the_true_mount_inside() {
     assert_eq!(
         f.verdict.explanation,
         Explanation::Constant,
-        "{}",
+        "{:?}",
         f.verdict.reason
     );
     let m = f
@@ -155,7 +155,7 @@ fn one_rate_is_undecided_with_a_note_and_a_next_rate() {
     assert_eq!(a.rates.len(), 1);
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
-    assert!(f.verdict.reason.contains("one spin rate"));
+    assert_eq!(f.verdict.reason, VerdictReason::OneRate);
     assert!(f.next_rate.is_some());
     assert!(
         a.warnings
@@ -230,7 +230,8 @@ fn json_follows_the_contract() {
     assert!(models[1]["params"]["phase_offset_deg"].is_object());
     assert_eq!(v["frequency"]["verdict"]["explanation"], "rolloff");
     assert_eq!(v["frequency"]["verdict"]["model"], "first_order");
-    assert!(v["frequency"]["verdict"]["reason"].is_string());
+    // The typed reason (the contract's sentence is magsonde_report::json's).
+    assert_eq!(v["frequency"]["verdict"]["reason"]["case"], "rolloff");
     let text = serde_json::to_string(&a).unwrap();
     assert!(!text.contains("NaN"));
 }
@@ -472,9 +473,9 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert!(
-        f.verdict
-            .reason
-            .starts_with("verdict withheld: bias changes")
+        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message),
+        "{:?}",
+        f.verdict.reason
     );
     let withheld = a.withheld_verdict.as_ref().unwrap();
     assert_eq!(withheld.explanation, Explanation::Rolloff);
