@@ -9,3 +9,4 @@
 mod certificate;
 mod html_safety;
 mod summary_table;
+mod verdict;
