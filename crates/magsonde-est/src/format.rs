@@ -1,7 +1,7 @@
 //! The one p-value rule of every output: report's tables and sentences
 //! (`magsonde_report::format` re-exports it, and words est's typed verdicts with it), and
-//! the text that is still written below report: est's outlier-removal reasons
-//! (`outliers::Removal::reason`) and study's warnings. Four decimals from 10⁻⁴ up, two
+//! the text still written below report: est's outlier reasons (`outliers::Removal::reason`,
+//! `outliers::Downweight::reason`) and study's warnings. Four decimals from 10⁻⁴ up, two
 //! significant digits below, `< 1e-300` for a tail that underflows to 0, `—` when the
 //! p-value is undefined.
 
