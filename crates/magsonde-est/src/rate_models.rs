@@ -119,6 +119,12 @@
 //!    `r` is consistent with 1 (`|r − 1| ≤ z·se(r)`) → `constant`;
 //! 5. otherwise `undecided`, with the predicted [`NextRate`].
 //!
+//! Each [`Verdict`] carries the case that applied as a [`VerdictReason`] with the numbers
+//! that case rests on (the test, the model choice, the cutoff, the [`Misfit`] with its
+//! [`FailingParts`] and [`MisfitHint`]s); the latency's [`LatencyReason`] and a skipped
+//! model's [`SkipReason`] likewise. This module writes no sentence:
+//! `magsonde_report::verdict` words them.
+//!
 //! The evidence is `gain`, `phase` or `both`: for `rolloff`, which of the separate gain-only
 //! and phase-only tests reject the constant at α (`both` also when only the joint test does);
 //! for `constant`, which parts of `χ²_first_order − χ²_constant` exceed the threshold.
