@@ -404,8 +404,13 @@ pub(crate) struct FastRow {
 }
 
 impl FastRow {
-    /// A plan of one [`Cell`] per column of the header, split at `delimiter`.
-    pub(crate) fn new(cells: Vec<Cell>, delimiter: u8) -> Self {
+    /// A plan for rows of `width` columns split at `delimiter`: the columns given are read
+    /// as their [`Cell`]s say, the others skipped.
+    pub(crate) fn new(width: usize, delimiter: u8, used: &[(usize, Cell)]) -> Self {
+        let mut cells = vec![Cell::Skip; width];
+        for &(i, cell) in used {
+            cells[i] = cell;
+        }
         FastRow { cells, delimiter }
     }
 

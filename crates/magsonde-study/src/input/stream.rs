@@ -344,18 +344,15 @@ fn read_series(
 /// before (`prev` = [id, angle, rate]); time, output and roll are numbers (`out` = [t, y,
 /// roll]).
 fn series_plan(c: &SeriesColumns, h: &Header) -> FastRow {
-    let mut cells = vec![Cell::Skip; h.names.len()];
-    cells[c.record] = Cell::Same(0);
-    cells[c.angle] = Cell::Same(1);
-    if let Some(i) = c.spin {
-        cells[i] = Cell::Same(2);
-    }
-    cells[c.t] = Cell::Number(0);
-    cells[c.y] = Cell::Number(1);
-    if let Some((i, _, _)) = c.roll {
-        cells[i] = Cell::Number(2);
-    }
-    FastRow::new(cells, h.delimiter)
+    let mut used = vec![
+        (c.record, Cell::Same(0)),
+        (c.angle, Cell::Same(1)),
+        (c.t, Cell::Number(0)),
+        (c.y, Cell::Number(1)),
+    ];
+    used.extend(c.spin.map(|i| (i, Cell::Same(2))));
+    used.extend(c.roll.map(|(i, _, _)| (i, Cell::Number(2))));
+    FastRow::new(h.names.len(), h.delimiter, &used)
 }
 
 /// The state of [`read_series`] between rows.
@@ -651,14 +648,26 @@ pub fn read_record_file(
         roll_rad: roll.map(|_| Vec::new()),
         file: path.clone(),
     };
-    let mut cells = vec![Cell::Skip; h.names.len()];
-    cells[tc] = Cell::Number(0);
-    cells[yc] = Cell::Number(1);
-    if let Some((i, _, _)) = roll {
-        cells[i] = Cell::Number(2);
-    }
-    let fast = FastRow::new(cells, h.delimiter);
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
+    read_samples(&file, &h, &mut rows, (tc, yc, roll), &mut r)?;
+    if r.lines.is_empty() {
+        bail!("{file}: the header has no data rows below it");
+    }
+    Ok(r)
+}
+
+/// The samples of a record file's rows (time, output and roll reference columns) appended
+/// to `r`.
+fn read_samples(
+    file: &str,
+    h: &Header,
+    rows: &mut Rows<'_>,
+    (tc, yc, roll): (usize, usize, Option<(usize, &'static str, f64)>),
+    r: &mut SeriesRecord,
+) -> Result<(), InputError> {
+    let mut used = vec![(tc, Cell::Number(0)), (yc, Cell::Number(1))];
+    used.extend(roll.map(|(i, _, _)| (i, Cell::Number(2))));
+    let fast = FastRow::new(h.names.len(), h.delimiter, &used);
     rows.for_each_row(&mut |line, row| {
         let mut v = [0.0; 3];
         match row {
@@ -668,10 +677,10 @@ pub fn read_record_file(
                 }
             }
             Row::Fields(f) => {
-                v[0] = number(&file, line, &f[tc], "t_s", tc)?;
-                v[1] = number(&file, line, &f[yc], "output", yc)?;
+                v[0] = number(file, line, &f[tc], "t_s", tc)?;
+                v[1] = number(file, line, &f[yc], "output", yc)?;
                 if let Some((i, name, _)) = roll {
-                    v[2] = number(&file, line, &f[i], name, i)?;
+                    v[2] = number(file, line, &f[i], name, i)?;
                 }
             }
         }
@@ -685,11 +694,7 @@ pub fn read_record_file(
             rr.push(v[2] * k);
         }
         Ok(true)
-    })?;
-    if r.lines.is_empty() {
-        bail!("{file}: the header has no data rows below it");
-    }
-    Ok(r)
+    })
 }
 
 /// The header of a time series read on its own, for reading the file in parts

@@ -240,3 +240,43 @@ proptest! {
         prop_assert_eq!(streamed(&text, vec![1 << 16], &cfg), streamed(&padded, vec![1 << 16], &cfg));
     }
 }
+
+/// A run sheet's record file: `t_s,output,roll_deg` rows, mostly plain.
+fn record_file_text() -> impl Strategy<Value = String> {
+    let row = (
+        series_cell(&["0.001", "0.0020000000000000001", "12"]),
+        series_cell(&["98", "99.5", "-3"]),
+        series_cell(&["285.16949702575306", "1.5"]),
+    );
+    proptest::collection::vec(row, 1..30).prop_map(|rows| {
+        let mut t = String::from("t_s,output,roll_deg\n");
+        for (a, b, c) in rows {
+            t.push_str(&format!("{a},{b},{c}\n"));
+        }
+        t
+    })
+}
+
+fn record_file(text: &str) -> Result<SeriesRecord, String> {
+    let row = input::ManifestRow {
+        line: 2,
+        name: "r.csv".into(),
+        path: "r.csv".into(),
+        angle_deg: 30.0,
+        spin_hz: 2.0,
+    };
+    input::read_record_file(&mut text.as_bytes(), &ReadConfig::default(), &row, 0)
+        .map_err(|e| e.message)
+}
+
+proptest! {
+    /// A run sheet's record file reads alike on both paths, as a time series does.
+    #[test]
+    fn a_record_file_row_read_in_one_pass_reads_as_its_trimmed_fields(text in record_file_text()) {
+        let padded: String = text
+            .lines()
+            .map(|l| format!(" {} \n", l.replace(',', " , ")))
+            .collect();
+        prop_assert_eq!(record_file(&text), record_file(&padded));
+    }
+}
