@@ -1,6 +1,23 @@
-//! Error type of the binary, mapping errors to exit codes.
+//! Error type of the binary, mapping errors to exit codes; the libraries'
+//! options spelled as this command's flags.
 
 use std::fmt;
+
+use magsonde_study::options::{Opt, Spell};
+
+/// The options as the commands' flags: `--spin-hz`, `--spin-hz 0` (clap's
+/// long name of the field that holds the option).
+pub struct Flags;
+
+impl Spell for Flags {
+    fn option(&self, o: Opt) -> String {
+        format!("--{}", o.name().replace('_', "-"))
+    }
+
+    fn setting(&self, o: Opt, value: &str) -> String {
+        format!("{} {value}", self.option(o))
+    }
+}
 
 /// An error of the command line tool.
 ///
@@ -45,11 +62,13 @@ impl fmt::Display for CliError {
     }
 }
 
+/// A workflow's error, its options spelled as flags.
 impl From<magsonde_workflow::Error> for CliError {
     fn from(e: magsonde_workflow::Error) -> Self {
+        let message = anyhow::Error::msg(e.spelled(&Flags));
         match e.kind() {
-            magsonde_workflow::ErrorKind::Input => CliError::Input(anyhow::Error::new(e)),
-            magsonde_workflow::ErrorKind::Runtime => CliError::Runtime(anyhow::Error::new(e)),
+            magsonde_workflow::ErrorKind::Input => CliError::Input(message),
+            magsonde_workflow::ErrorKind::Runtime => CliError::Runtime(message),
         }
     }
 }

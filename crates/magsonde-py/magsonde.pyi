@@ -45,7 +45,8 @@ _Scenario = Union[_Path, Mapping[str, Any]]
 _Data = Union[_Path, Sequence[_Path], Mapping[str, Any], Any, "Recording"]
 
 class InputError(ValueError):
-    """Bad input: a file, column, option or value. The message is the CLI's.
+    """Bad input: a file, column, option or value. The message is the CLI's,
+    with options named as keyword arguments (``field=0`` for ``--field 0``).
 
     Example::
 

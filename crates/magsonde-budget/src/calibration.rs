@@ -444,9 +444,7 @@ impl CalibrationModel {
 fn covered(cal: &Calibration) -> Result<(f64, &CalLine, &JointMountFit), BudgetError> {
     let cfg_err = |m: &str| BudgetError::InvalidConfig(m.to_owned());
     let SensorGeometry::Inclined { mount_deg } = cal.config.geometry else {
-        return Err(cfg_err(
-            "an uncertainty budget needs the inclined sensor's calibration (--sensor inclined)",
-        ));
+        return Err(BudgetError::NotInclined);
     };
     let (Some(avg), Some(joint), Some(_)) = (&cal.average_line, &cal.joint_mount, &cal.sf_average)
     else {

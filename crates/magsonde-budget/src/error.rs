@@ -16,6 +16,9 @@ pub enum BudgetError {
     /// A configuration value is out of range.
     #[error("{0}")]
     InvalidConfig(String),
+    /// The calibration is not of the inclined sensor (the one the model covers).
+    #[error("an uncertainty budget needs the inclined sensor's calibration")]
+    NotInclined,
     /// The model could not be evaluated at the estimates, or gave a
     /// non-finite value or sensitivity.
     #[error("the model cannot be evaluated: {0}")]

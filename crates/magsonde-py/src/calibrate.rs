@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_est::outliers::OutlierPolicy;
-use magsonde_plot::Format;
 use magsonde_study::calibration::{CalibrateRequest, Reductions, Sensor, parse_latency};
 use magsonde_study::columns::{Column, from_columns};
 use magsonde_study::input::{self as table, AngleUnit, ColumnMap, Data, Delimiter, TimeUnit};
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_study::recorded::{ClippedAmplitudes, LevelChange, Pooling};
 use magsonde_workflow::calibrate::{CalibrateJob, CalibrateOutcome, PlotsConfig};
 use magsonde_workflow::certificate::BudgetJob;
@@ -14,7 +14,7 @@ use magsonde_workflow::{Error, Store};
 use pyo3::prelude::*;
 
 use crate::convert::{Held, is_table, table_columns};
-use crate::error::{input, to_py};
+use crate::error::{bad_option, figure_format, input, to_py};
 use crate::figure::Figure;
 use crate::monitor::PyMonitor;
 use crate::recording::{Record, Recording};
@@ -128,19 +128,19 @@ pub struct ReadOptions {
     pub angle_unit: Option<String>,
 }
 
-fn policy(flag: &str, text: &str) -> PyResult<OutlierPolicy> {
-    text.parse()
-        .map_err(|e| input(format!("{flag} {text}: {e}")))
+fn policy(option: Opt, text: &str) -> PyResult<OutlierPolicy> {
+    text.parse::<OutlierPolicy>()
+        .map_err(|e| bad_option(&OptionError::refused(option, text, e.to_string())))
 }
 
-/// `flag TEXT: message` for an option's text that does not parse.
-fn parsed<T: std::str::FromStr>(flag: &str, text: Option<&str>) -> PyResult<Option<T>>
+/// `keyword=TEXT: message` for an option's text that does not parse.
+fn parsed<T: std::str::FromStr>(option: Opt, text: Option<&str>) -> PyResult<Option<T>>
 where
     T::Err: std::fmt::Display,
 {
     text.map(|t| {
         t.parse::<T>()
-            .map_err(|e| input(format!("{flag} {t}: {e}")))
+            .map_err(|e| bad_option(&OptionError::refused(option, t, e.to_string())))
     })
     .transpose()
 }
@@ -151,20 +151,22 @@ fn request(o: &Options, r: &ReadOptions) -> PyResult<CalibrateRequest> {
         "inclined" => Sensor::Inclined,
         "orthogonal" => Sensor::Orthogonal,
         s => {
-            return Err(input(format!(
-                "--sensor {s}: expected `inclined` or `orthogonal`"
+            return Err(bad_option(&OptionError::invalid(
+                Opt::Sensor,
+                s,
+                "`inclined` or `orthogonal`",
             )));
         }
     };
-    let opt = |flag: &str, v: &Option<String>| v.as_deref().map(|t| policy(flag, t)).transpose();
+    let opt = |o: Opt, v: &Option<String>| v.as_deref().map(|t| policy(o, t)).transpose();
     Ok(CalibrateRequest {
         sensor,
         mount_deg: o.mount_deg,
         field: o.field,
-        outliers: policy("--outliers", &o.outliers)?,
-        outliers_average: opt("--outliers-average", &o.outliers_average)?,
-        outliers_amplitude: opt("--outliers-amplitude", &o.outliers_amplitude)?,
-        reduce: parsed::<Reductions>("--reduce", o.reduce.as_deref())?,
+        outliers: policy(Opt::Outliers, &o.outliers)?,
+        outliers_average: opt(Opt::OutliersAverage, &o.outliers_average)?,
+        outliers_amplitude: opt(Opt::OutliersAmplitude, &o.outliers_amplitude)?,
+        reduce: parsed::<Reductions>(Opt::Reduce, o.reduce.as_deref())?,
         spin_hz: o.spin_hz,
         conf_level: o.conf_level,
         rate_tolerance: o.rate_tolerance,
@@ -176,10 +178,10 @@ fn request(o: &Options, r: &ReadOptions) -> PyResult<CalibrateRequest> {
         roll_offset_deg: o.roll_offset_deg,
         latency: parse_latency(&o.latency).map_err(input)?,
         max_iter: o.max_iter,
-        delimiter: parsed::<Delimiter>("--delimiter", r.delimiter.as_deref())?,
-        columns: parsed::<ColumnMap>("--columns", r.columns.as_deref())?,
-        time_unit: parsed::<TimeUnit>("--time-unit", r.time_unit.as_deref())?,
-        angle_unit: parsed::<AngleUnit>("--angle-unit", r.angle_unit.as_deref())?,
+        delimiter: parsed::<Delimiter>(Opt::Delimiter, r.delimiter.as_deref())?,
+        columns: parsed::<ColumnMap>(Opt::Columns, r.columns.as_deref())?,
+        time_unit: parsed::<TimeUnit>(Opt::TimeUnit, r.time_unit.as_deref())?,
+        angle_unit: parsed::<AngleUnit>(Opt::AngleUnit, r.angle_unit.as_deref())?,
         level_change: if o.accept_level_change {
             LevelChange::Accept
         } else {
@@ -222,9 +224,10 @@ fn classify<'py>(
 ) -> PyResult<Input<'py>> {
     let label = name.unwrap_or("data").to_owned();
     match (data, manifest) {
-        (Some(_), Some(m)) => Err(input(format!(
-            "--manifest {}: give either a run sheet or data, not both",
-            m.display()
+        (Some(_), Some(m)) => Err(bad_option(&OptionError::refused(
+            Opt::Manifest,
+            m.display(),
+            "give either a run sheet or data, not both",
         ))),
         (None, Some(m)) => Ok(Input::Manifest(m)),
         (None, None) => Err(input(
@@ -248,14 +251,6 @@ fn classify<'py>(
                 d.get_type().name()?
             )))
         }
-    }
-}
-
-fn plots(format: &str) -> PyResult<Format> {
-    match format {
-        "png" => Ok(Format::Png),
-        "svg" => Ok(Format::Svg),
-        f => Err(input(format!("--format {f}: expected png or svg"))),
     }
 }
 
@@ -361,7 +356,7 @@ pub fn calibrate(
             .then(|| -> PyResult<PlotsConfig> {
                 Ok(PlotsConfig {
                     dir: fig_dir.clone(),
-                    format: self::plots(format)?,
+                    format: figure_format(format)?,
                 })
             })
             .transpose()?,
@@ -467,9 +462,10 @@ pub fn read_recording(
         }
         (None, Some(_)) => Vec::new(),
         (Some(_), Some(m)) => {
-            return Err(input(format!(
-                "--manifest {}: give either a run sheet or data files, not both",
-                m.display()
+            return Err(bad_option(&OptionError::refused(
+                Opt::Manifest,
+                m.display(),
+                "give either a run sheet or data files, not both",
             )));
         }
         (None, None) => return Err(input("expected data files or manifest=RUNS.csv")),

@@ -1,12 +1,12 @@
 //! `design`: the experiment design, as `magsonde design`.
 
-use magsonde_plot::Format;
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_study::design::{DesignRequest, ScenarioInput, SensorKind, VerifyMode};
 use magsonde_workflow::design::{DesignJob, design as run_design};
 use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
-use crate::error::{input, to_py};
+use crate::error::{bad_option, figure_format, to_py};
 use crate::results::{Doc, doc_methods, keys_html};
 use crate::store::Files;
 
@@ -85,15 +85,23 @@ pub fn design(
             None => None,
             Some("record") => Some(VerifyMode::Record),
             Some("engine") => Some(VerifyMode::Engine),
-            Some(v) => return Err(input(format!("--verify {v}: expected record or engine"))),
+            Some(v) => {
+                return Err(bad_option(&OptionError::invalid(
+                    Opt::Verify,
+                    v,
+                    "record or engine",
+                )));
+            }
         },
         pilot_records,
         sensor: match sensor {
             "inclined" => SensorKind::Inclined,
             "orthogonal" => SensorKind::Orthogonal,
             s => {
-                return Err(input(format!(
-                    "--sensor {s}: expected inclined or orthogonal"
+                return Err(bad_option(&OptionError::invalid(
+                    Opt::Sensor,
+                    s,
+                    "inclined or orthogonal",
                 )));
             }
         },
@@ -119,11 +127,7 @@ pub fn design(
     let job = DesignJob {
         request,
         out: figures.then(|| std::path::PathBuf::from("design")),
-        format: match format {
-            "png" => Format::Png,
-            "svg" => Format::Svg,
-            f => return Err(input(format!("--format {f}: expected png or svg"))),
-        },
+        format: figure_format(format)?,
     };
     let files = Files::default();
     let outcome = py

@@ -3,12 +3,12 @@
 use std::path::Path;
 
 use magsonde_mc::budget::check_run;
-use magsonde_plot::Format;
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_workflow::run::{RunSettings, Workers, run_scenario};
 use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
-use crate::error::{chain, input, to_py};
+use crate::error::{bad_option, chain, check_threads, figure_format, input, to_py};
 use crate::monitor::PyMonitor;
 use crate::results::{Doc, doc_methods, esc, html_table};
 use crate::store::Files;
@@ -97,11 +97,13 @@ pub fn run(
 ) -> PyResult<Summary> {
     let (file, mut sc) = crate::scenario::scenario(py, scenario)?;
     if trials == Some(0) {
-        return Err(input("--trials 0: expected a number of trials >= 1"));
+        return Err(bad_option(&OptionError::invalid(
+            Opt::Trials,
+            0,
+            "a number of trials >= 1",
+        )));
     }
-    if threads == Some(0) {
-        return Err(input("--threads 0: expected a number of threads >= 1"));
-    }
+    check_threads(threads)?;
     sc.override_monte_carlo(trials, seed)
         .map_err(|e| input(chain(&e)))?;
     let points = sc.points().map_err(|e| input(chain(&e)))?;
@@ -113,11 +115,7 @@ pub fn run(
     for w in &sc.warnings {
         magsonde_workflow::Monitor::warning(&monitor, &format!("{file}: {w}"));
     }
-    let format = match format {
-        "png" => Format::Png,
-        "svg" => Format::Svg,
-        f => return Err(input(format!("--format {f}: expected png or svg"))),
-    };
+    let format = figure_format(format)?;
     let settings = RunSettings {
         workers: Workers::Threads(threads),
         progress: true,

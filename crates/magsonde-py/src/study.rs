@@ -2,13 +2,13 @@
 
 use std::path::{Path, PathBuf};
 
-use magsonde_plot::Format;
 use magsonde_study::discrepancy::TrialPolicy;
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_workflow::study::{StudyConfig, run as run_study};
 use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
-use crate::error::{input, to_py};
+use crate::error::{bad_option, check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
 use crate::results::{Doc, doc_methods, keys_html};
 use crate::store::Files;
@@ -53,16 +53,14 @@ pub fn study(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Study> {
     if trials == Some(0) {
-        return Err(input("--trials 0: expected at least 1 trial"));
+        return Err(bad_option(&OptionError::invalid(
+            Opt::Trials,
+            0,
+            "at least 1 trial",
+        )));
     }
-    if threads == Some(0) {
-        return Err(input("--threads 0: expected a number of threads >= 1"));
-    }
-    let format = match format {
-        "png" => Format::Png,
-        "svg" => Format::Svg,
-        f => return Err(input(format!("--format {f}: expected png or svg"))),
-    };
+    check_threads(threads)?;
+    let format = figure_format(format)?;
     let cfg = StudyConfig {
         trials: match (trials, full) {
             (Some(t), _) => TrialPolicy::Fixed(t),

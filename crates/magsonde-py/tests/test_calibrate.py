@@ -166,23 +166,30 @@ def test_run_sheet_equals_the_cli(cli):
 
 
 @pytest.mark.parametrize(
-    "kwargs, cli_args",
+    "kwargs, cli_args, spellings",
     [
-        (dict(mount_deg=90.0), ["--mount-deg", "90"]),
-        (dict(field=-1.0), ["--field=-1"]),
-        (dict(conf_level=1.5), ["--conf-level", "1.5"]),
-        (dict(reduce="bogus"), None),
-        (dict(latency="soon"), None),
+        (dict(mount_deg=90.0), ["--mount-deg", "90"],
+         [("mount_deg=90", "--mount-deg 90"), ("sensor=orthogonal", "--sensor orthogonal")]),
+        (dict(field=-1.0), ["--field=-1"], [("field=-1", "--field -1")]),
+        (dict(conf_level=1.5), ["--conf-level", "1.5"], [("conf_level=1.5", "--conf-level 1.5")]),
+        (dict(reduce="bogus"), None, None),
+        (dict(latency="soon"), None, None),
     ],
 )
-def test_bad_options_raise_the_cli_message(cli, kwargs, cli_args):
+def test_bad_options_raise_the_cli_message_with_keywords(cli, kwargs, cli_args, spellings):
     with pytest.raises(magsonde.InputError) as e:
         magsonde.calibrate(TABLE2, sensor="inclined", **kwargs)
     assert isinstance(e.value, ValueError)
     if cli_args is not None:
         p = cli("calibrate", TABLE2, "--sensor", "inclined", *cli_args, check=False)
         assert p.returncode == 2
-        assert p.stderr.strip() == f"error: {e.value}"
+        # The same message, each option named as the keyword argument given.
+        message = str(e.value)
+        for keyword, flag in spellings:
+            assert keyword in message, message
+            message = message.replace(keyword, flag)
+        assert "--" not in str(e.value)
+        assert p.stderr.strip() == f"error: {message}"
 
 
 def test_missing_file_message_equals_the_cli(cli):
@@ -195,14 +202,14 @@ def test_missing_file_message_equals_the_cli(cli):
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(sensor="diagonal"), "--sensor diagonal"),
-        (dict(sensor="inclined", reduce="mean,mean"), "--reduce mean,mean"),
-        (dict(sensor="inclined", delimiter="|"), "--delimiter |"),
-        (dict(sensor="inclined", columns="nonsense"), "--columns nonsense"),
-        (dict(sensor="inclined", time_unit="h"), "--time-unit h"),
-        (dict(sensor="inclined", angle_unit="grad"), "--angle-unit grad"),
-        (dict(sensor="inclined", outliers="sometimes"), "--outliers sometimes"),
-        (dict(sensor="inclined", plots=True, format="gif"), "--format gif"),
+        (dict(sensor="diagonal"), "sensor=diagonal"),
+        (dict(sensor="inclined", reduce="mean,mean"), "reduce=mean,mean"),
+        (dict(sensor="inclined", delimiter="|"), "delimiter=|"),
+        (dict(sensor="inclined", columns="nonsense"), "columns=nonsense"),
+        (dict(sensor="inclined", time_unit="h"), "time_unit=h"),
+        (dict(sensor="inclined", angle_unit="grad"), "angle_unit=grad"),
+        (dict(sensor="inclined", outliers="sometimes"), "outliers=sometimes"),
+        (dict(sensor="inclined", plots=True, format="gif"), "format=gif"),
         (dict(sensor="inclined", manifest=LAB), "not both"),
     ],
 )

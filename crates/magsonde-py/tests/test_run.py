@@ -42,7 +42,7 @@ def test_scenario_as_toml_text_and_dict():
 
 
 def test_run_errors():
-    with pytest.raises(magsonde.InputError, match="--trials 0"):
+    with pytest.raises(magsonde.InputError, match="trials=0"):
         magsonde.run(BENCH, trials=0)
     with pytest.raises(magsonde.InputError, match="cannot read no/such.toml"):
         magsonde.run("no/such.toml")
@@ -50,7 +50,7 @@ def test_run_errors():
         magsonde.run("name = 'x'\n[sensor]\nbias = 'high'\n")
     with pytest.raises(magsonde.InputError, match="expected a path"):
         magsonde.run(12)
-    with pytest.raises(magsonde.InputError, match="--format"):
+    with pytest.raises(magsonde.InputError, match="format=gif"):
         magsonde.run(BENCH, trials=10, format="gif")
 
 
@@ -174,9 +174,9 @@ def test_design_equals_the_cli(cli):
     assert d.to_json() == out
     assert d.records == 12
     assert "<table" in d._repr_html_()
-    with pytest.raises(magsonde.InputError, match="--sensor"):
+    with pytest.raises(magsonde.InputError, match="sensor=sideways"):
         magsonde.design(sensor="sideways")
-    with pytest.raises(magsonde.InputError, match="--verify"):
+    with pytest.raises(magsonde.InputError, match="verify=maybe"):
         magsonde.design(verify="maybe")
 
 
@@ -191,7 +191,7 @@ def test_study_equals_the_cli(cli, tmp_path):
     assert sorted(f.name for f in s.figures) == on_disk
     assert s.to_dict() == json.loads(s.to_json())
     assert "<table" in s._repr_html_()
-    with pytest.raises(magsonde.InputError, match="--trials"):
+    with pytest.raises(magsonde.InputError, match="trials=0"):
         magsonde.study(trials=0)
-    with pytest.raises(magsonde.InputError, match="--format"):
+    with pytest.raises(magsonde.InputError, match="format=gif"):
         magsonde.study(format="gif")

@@ -12,6 +12,8 @@
 //! - [`discrepancy`]: the ARL-MR-524 discrepancy study (`magsonde study`):
 //!   the report reproduced, inverse fits, the hypothesis scenarios and the
 //!   frequency experiment, as data.
+//! - [`options`]: the options as typed names ([`options::Opt`]) and the errors that
+//!   name them, spelled by the caller: the CLI as flags, the Python package as keywords.
 //! - [`record`]: a time-series record checked and reduced as it is read, without its
 //!   samples.
 //! - [`recorded`]: a recorded multi-rate experiment calibrated rate by rate, with the
@@ -41,5 +43,6 @@ pub mod columns;
 pub mod design;
 pub mod discrepancy;
 pub mod input;
+pub mod options;
 pub mod record;
 pub mod recorded;

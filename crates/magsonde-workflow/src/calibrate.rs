@@ -31,6 +31,7 @@ use magsonde_study::calibration::{
     Workflow, calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data};
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_study::record::{ReadData, ReadRecord, ReadSpec};
 use magsonde_study::recorded::{
     ClippedAmplitudes, RecordedError, WarningCode, analyze_read, leave_out_clipped,
@@ -143,9 +144,10 @@ pub fn calibrate(
     let pool = thread_pool(job.threads)?;
     if let Some(m) = &job.manifest {
         if !job.data.is_empty() {
-            return Err(Error::input(format!(
-                "--manifest {}: give either a run sheet or data files, not both",
-                m.display()
+            return Err(Error::input(OptionError::refused(
+                Opt::Manifest,
+                m.display(),
+                "give either a run sheet or data files, not both",
             )));
         }
         let (files, records) = reading.manifest(m, &pool)?;
@@ -154,7 +156,11 @@ pub fn calibrate(
         return recorded(&Reader { store, files }, monitor, job, records, &label);
     }
     if job.data.is_empty() {
-        return Err(Error::input("expected a data file or --manifest RUNS.csv"));
+        return Err(Error::input(OptionError::Missing {
+            what: "a data file",
+            option: Opt::Manifest,
+            form: "RUNS.csv",
+        }));
     }
     let several = job.data.len() > 1;
     let series_only = |p: &Path, d: &ReadData| match d {
@@ -379,10 +385,13 @@ fn recorded(
     label: &str,
 ) -> Result<CalibrateOutcome> {
     if let Some(b) = &job.budget {
-        return Err(Error::input(format!(
-            "--budget {}: an uncertainty budget is evaluated for a one-rate calibration; \
-             {label} is a multi-rate recording (give one rate's file)",
-            b.file.display()
+        return Err(Error::input(OptionError::refused(
+            Opt::Budget,
+            b.file.display(),
+            format!(
+                "an uncertainty budget is evaluated for a one-rate calibration; \
+                 {label} is a multi-rate recording (give one rate's file)"
+            ),
         )));
     }
     let cfg = job.request.recorded_config();

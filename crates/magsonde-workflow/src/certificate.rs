@@ -16,11 +16,12 @@ use magsonde_report::certificate::{CertificateInput, CertificateJson, document, 
 use magsonde_report::figures::{CalFigureConfig, calibration_figures};
 use magsonde_report::html::HtmlReport;
 use magsonde_report::run::report_document;
+use magsonde_study::options::{Opt, OptionError};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rand_xoshiro::rand_core::SeedableRng;
 
 use crate::VERSION;
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::figures::{Album, link};
 use crate::monitor::Monitor;
 use crate::store::{Store, write_text};
@@ -50,13 +51,24 @@ pub(crate) struct Subject<'a> {
 
 /// A budget failure: bad input unless the model failed at a draw.
 fn budget_error(path: &Path, e: BudgetError) -> Error {
-    let what = format!(
-        "--budget {}: cannot evaluate the uncertainty budget",
-        path.display()
+    let what = OptionError::refused(
+        Opt::Budget,
+        path.display(),
+        "cannot evaluate the uncertainty budget",
     );
     match e {
-        BudgetError::Model(_) | BudgetError::Draws { .. } => Error::runtime_from(what, e),
-        _ => Error::input_from(what, e),
+        BudgetError::Model(_) | BudgetError::Draws { .. } => {
+            Error::option_from(ErrorKind::Runtime, what, e)
+        }
+        BudgetError::NotInclined => {
+            let asks = OptionError::Asks {
+                what: e.to_string(),
+                option: Opt::Sensor,
+                value: "inclined",
+            };
+            Error::option_from(ErrorKind::Input, what, asks)
+        }
+        _ => Error::option_from(ErrorKind::Input, what, e),
     }
 }
 

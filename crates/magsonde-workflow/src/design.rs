@@ -46,6 +46,7 @@ pub struct DesignOutcome {
 /// option); runtime errors for a failed computation, drawing or storage.
 pub fn design(store: &dyn Store, job: &DesignJob) -> Result<DesignOutcome> {
     let report = design::compute(&job.request).map_err(|e| match e {
+        DesignError::Option(o) => Error::input(o),
         DesignError::Input(m) => Error::input(m),
         DesignError::Runtime(m) => Error::runtime(m),
     })?;

@@ -1,8 +1,13 @@
 //! The error of a workflow: bad input or a runtime failure, with the cause's
-//! message chain.
+//! message chain. An option named in the chain is an
+//! [`OptionError`](magsonde_study::options::OptionError), spelled by the
+//! caller ([`Error::spelled`]: the CLI as flags, the Python package as
+//! keywords).
 
 use std::error::Error as StdError;
 use std::fmt;
+
+use magsonde_study::options::{Names, OptionError, Spell};
 
 /// A boxed error with its source chain.
 type Inner = Box<dyn StdError + Send + Sync + 'static>;
@@ -49,7 +54,7 @@ impl Error {
     /// A runtime failure: `what` ("cannot create out/x") caused by `source`.
     pub fn runtime_from(what: impl Into<String>, source: impl Into<Inner>) -> Self {
         Self::runtime(Context {
-            what: what.into(),
+            what: Head::Text(what.into()),
             source: source.into(),
         })
     }
@@ -57,9 +62,20 @@ impl Error {
     /// Bad input: `what` caused by `source`.
     pub fn input_from(what: impl Into<String>, source: impl Into<Inner>) -> Self {
         Self::input(Context {
-            what: what.into(),
+            what: Head::Text(what.into()),
             source: source.into(),
         })
+    }
+
+    /// A `kind` error about an option, `what`, caused by `source`.
+    pub fn option_from(kind: ErrorKind, what: OptionError, source: impl Into<Inner>) -> Self {
+        Self {
+            kind,
+            inner: Box::new(Context {
+                what: Head::Option(what),
+                source: source.into(),
+            }),
+        }
     }
 
     /// Bad input about `path`: "`path`: `what`".
@@ -70,6 +86,31 @@ impl Error {
     /// Input or runtime.
     pub fn kind(&self) -> ErrorKind {
         self.kind
+    }
+
+    /// The message with its causes on one line, joined by `: ` (as
+    /// `anyhow`'s `{:#}` prints the chain), every option spelled by `s`.
+    /// `Display` and the chain spell options by [`Names`].
+    #[must_use]
+    pub fn spelled(&self, s: &dyn Spell) -> String {
+        let mut text = String::new();
+        let mut link: Option<&(dyn StdError + 'static)> = Some(self.inner.as_ref());
+        let mut first = true;
+        while let Some(e) = link {
+            if !first {
+                text.push_str(": ");
+            }
+            first = false;
+            if let Some(o) = e.downcast_ref::<OptionError>() {
+                text.push_str(&o.spelled(s));
+            } else if let Some(c) = e.downcast_ref::<Context>() {
+                text.push_str(&c.what.spelled(s));
+            } else {
+                text.push_str(&e.to_string());
+            }
+            link = e.source();
+        }
+        text
     }
 }
 
@@ -85,16 +126,32 @@ impl StdError for Error {
     }
 }
 
+/// The head of a [`Context`]: a message, or one about an option.
+#[derive(Debug)]
+enum Head {
+    Text(String),
+    Option(OptionError),
+}
+
+impl Head {
+    fn spelled(&self, s: &dyn Spell) -> String {
+        match self {
+            Head::Text(t) => t.clone(),
+            Head::Option(o) => o.spelled(s),
+        }
+    }
+}
+
 /// A message with the error that caused it, printed as a chain.
 #[derive(Debug)]
 struct Context {
-    what: String,
+    what: Head,
     source: Inner,
 }
 
 impl fmt::Display for Context {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.what)
+        f.write_str(&self.what.spelled(&Names))
     }
 }
 

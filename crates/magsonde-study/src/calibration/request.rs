@@ -1,6 +1,7 @@
 //! [`CalibrateRequest`]: the options of `magsonde calibrate` as typed values,
 //! their validation, the configurations they make and the choice of
-//! workflow. Error messages name the options as the command spells them.
+//! workflow. Errors name the options as [`Opt`]s ([`OptionError`]); the
+//! caller spells them (the CLI as flags).
 
 use magsonde_est::calib::{CalibError, CalibrationConfig, SensorGeometry};
 use magsonde_est::ols::{FitConfig, OlsError};
@@ -9,6 +10,7 @@ use magsonde_est::rate_models::Latency;
 
 use super::Reductions;
 use crate::input::{AngleUnit, ColumnMap, Delimiter, ReadConfig, TimeUnit};
+use crate::options::{Instead, Opt, OptionError};
 use crate::record::ReadData;
 use crate::recorded::{
     ClippedAmplitudes, LevelChange, Pooling, RecordedConfig, RecordedError, group_by_rate,
@@ -69,13 +71,9 @@ pub struct CalibrateRequest {
     pub clipped_amplitudes: ClippedAmplitudes,
 }
 
-/// What is wrong with a [`CalibrateRequest`] or its data.
-#[derive(Debug, thiserror::Error)]
-pub enum RequestError {
-    /// An option out of range (the message names it).
-    #[error("{0}")]
-    Option(String),
-}
+/// What is wrong with a [`CalibrateRequest`] or its data: an option out of
+/// range, or one that contradicts the data.
+pub type RequestError = OptionError;
 
 /// Which workflow a data set takes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,10 +82,6 @@ pub enum Workflow {
     OneRate,
     /// Records at several spin rates: a recorded multi-rate experiment.
     Recorded,
-}
-
-fn bad(m: String) -> RequestError {
-    RequestError::Option(m)
 }
 
 /// The `--latency` option: `auto` (the default: fitted when the phases can identify it,
@@ -115,53 +109,65 @@ impl CalibrateRequest {
     /// # Errors
     /// The first option out of range, named with its expected form.
     pub fn validate(&self) -> Result<(), RequestError> {
+        let bad = |option, value: f64, expected| Err(OptionError::invalid(option, value, expected));
         if !(self.field.is_finite() && self.field > 0.0) {
-            return Err(bad(format!(
-                "--field {}: expected the field magnitude |M| as a finite number > 0",
-                self.field
-            )));
+            return bad(
+                Opt::Field,
+                self.field,
+                "the field magnitude |M| as a finite number > 0",
+            );
         }
         if !(self.conf_level > 0.0 && self.conf_level < 1.0) {
-            return Err(bad(format!(
-                "--conf-level {}: expected a confidence level strictly between 0 and 1, such as 0.95",
-                self.conf_level
-            )));
+            return bad(
+                Opt::ConfLevel,
+                self.conf_level,
+                "a confidence level strictly between 0 and 1, such as 0.95",
+            );
         }
         if self.sensor == Sensor::Inclined {
             let m = self.mount_deg;
             let r = m.to_radians();
             if !m.is_finite() || r.sin().abs() < 1e-9 || r.cos().abs() < 1e-9 {
-                return Err(bad(format!(
-                    "--mount-deg {m}: expected a finite mount angle θ2 with non-zero sine and cosine \
-                     (not 0°, 90° or 180°); use --sensor orthogonal for θ2 = 90°"
-                )));
+                return Err(OptionError::Invalid {
+                    option: Opt::MountDeg,
+                    value: m.to_string(),
+                    expected: "a finite mount angle θ2 with non-zero sine and cosine \
+                               (not 0°, 90° or 180°)",
+                    instead: Some(Instead {
+                        option: Opt::Sensor,
+                        value: "orthogonal",
+                        when: "θ2 = 90°",
+                    }),
+                });
             }
         }
         if let Some(f) = self.spin_hz
             && !(f.is_finite() && f > 0.0)
         {
-            return Err(bad(format!(
-                "--spin-hz {f}: expected the spin frequency as a finite number > 0 (Hz)"
-            )));
+            return bad(
+                Opt::SpinHz,
+                f,
+                "the spin frequency as a finite number > 0 (Hz)",
+            );
         }
         if !(self.rate_tolerance.is_finite() && (0.0..0.5).contains(&self.rate_tolerance)) {
-            return Err(bad(format!(
-                "--rate-tolerance {}: expected a relative tolerance in [0, 0.5), such as 0.01",
-                self.rate_tolerance
-            )));
+            return bad(
+                Opt::RateTolerance,
+                self.rate_tolerance,
+                "a relative tolerance in [0, 0.5), such as 0.01",
+            );
         }
         if self.max_iter < 2 {
-            return Err(bad(format!(
-                "--max-iter {}: expected an iteration limit of at least 2 (the OLS start counts as one)",
-                self.max_iter
-            )));
+            return Err(OptionError::invalid(
+                Opt::MaxIter,
+                self.max_iter,
+                "an iteration limit of at least 2 (the OLS start counts as one)",
+            ));
         }
         if let Some(o) = self.roll_offset_deg
             && !o.is_finite()
         {
-            return Err(bad(format!(
-                "--roll-offset-deg {o}: expected a finite angle in degrees"
-            )));
+            return bad(Opt::RollOffsetDeg, o, "a finite angle in degrees");
         }
         Ok(())
     }
@@ -261,12 +267,14 @@ impl CalibrateRequest {
         };
         if let (Some(given), Some(r)) = (self.spin_hz, series.iter().find(|r| r.spin_hz.is_some()))
         {
-            return Err(bad(format!(
-                "{file}:{}: --spin-hz {given} is given but the file has a spin_hz column ({} Hz); \
-                 drop --spin-hz, or the column, to say which is right",
-                r.first_line,
-                r.spin_hz.unwrap_or(given)
-            )));
+            return Err(OptionError::GivenTwice {
+                file: file.to_owned(),
+                line: r.first_line,
+                option: Opt::SpinHz,
+                given: given.to_string(),
+                column: "spin_hz",
+                column_value: format!("{} Hz", r.spin_hz.unwrap_or(given)),
+            });
         }
         let spins: Vec<f64> = series.iter().filter_map(|r| r.spin_hz).collect();
         Ok(

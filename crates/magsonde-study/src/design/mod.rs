@@ -29,6 +29,8 @@ use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 
+use crate::options::{Opt, OptionError};
+
 pub mod check;
 mod engine;
 
@@ -38,7 +40,10 @@ pub use engine::{EngineCheck, EngineSe, PlanEngineCheck, RateNoise, RecordNoise,
 /// scenario, is out of range) or a computation that failed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DesignError {
-    /// The request cannot be right; the message names the option.
+    /// An option out of range.
+    #[error(transparent)]
+    Option(#[from] OptionError),
+    /// The request (or its scenario) cannot be right.
     #[error("{0}")]
     Input(String),
     /// A valid request whose computation failed.
@@ -297,53 +302,59 @@ fn inp(e: impl std::fmt::Display) -> DesignError {
 }
 
 fn check_args(args: &DesignRequest) -> DesignResult<()> {
-    for (what, v) in [
-        ("--scale-factor", args.scale_factor),
-        ("--bias", args.bias),
-        ("--curvature", args.curvature),
-        ("--spin-hz", args.spin_hz.unwrap_or(10.0)),
+    let is = |option, value: &dyn std::fmt::Display, then| {
+        Err(OptionError::is(option, value, then).into())
+    };
+    for (option, v) in [
+        (Opt::ScaleFactor, args.scale_factor),
+        (Opt::Bias, args.bias),
+        (Opt::Curvature, args.curvature),
+        (Opt::SpinHz, args.spin_hz.unwrap_or(10.0)),
     ] {
         if !v.is_finite() {
-            return Err(inp(format!("{what} is {v}; expected a finite number")));
+            return is(option, &v, "expected a finite number");
         }
     }
     if args.scale_factor == 0.0 {
-        return Err(inp("--scale-factor is 0; expected a non-zero scale factor"));
+        return is(Opt::ScaleFactor, &0, "expected a non-zero scale factor");
     }
     if !(args.sf_ratio.is_finite() && args.sf_ratio > 0.0) {
-        return Err(inp(format!(
-            "--sf-ratio is {}; expected > 0",
-            args.sf_ratio
-        )));
+        return is(Opt::SfRatio, &args.sf_ratio, "expected > 0");
     }
     if let Some(f) = args.spin_hz.filter(|f| *f <= 0.0) {
-        return Err(inp(format!("--spin-hz is {f}; expected > 0")));
+        return is(Opt::SpinHz, &f, "expected > 0");
     }
     if let Some(n) = args.records {
         if n < 3 {
-            return Err(inp(format!(
-                "--records is {n}; a calibration needs at least 3"
-            )));
+            return is(Opt::Records, &n, "a calibration needs at least 3");
         }
         if n > 10_000 {
-            return Err(inp(format!(
-                "--records is {n}; at most 10000 are supported"
-            )));
+            return is(Opt::Records, &n, "at most 10000 are supported");
         }
     }
     if args.verify_trials.is_some_and(|t| t > 1_000_000) {
-        return Err(inp("--verify-trials is above 1000000"));
+        return Err(OptionError::Above {
+            option: Opt::VerifyTrials,
+            limit: 1_000_000,
+        }
+        .into());
     }
     if args.pilot_records < 10 || args.pilot_records > 1_000_000 {
-        return Err(inp(format!(
-            "--pilot-records is {}; expected 10 to 1000000",
-            args.pilot_records
-        )));
+        return is(
+            Opt::PilotRecords,
+            &args.pilot_records,
+            "expected 10 to 1000000",
+        );
     }
     if args.verify == Some(VerifyMode::Engine) && args.scenario.is_none() {
-        return Err(inp(
-            "--verify engine needs --scenario FILE (the time-series model to simulate)",
-        ));
+        return Err(OptionError::Needs {
+            option: Opt::Verify,
+            value: "engine",
+            needs: Opt::Scenario,
+            form: "FILE",
+            why: "the time-series model to simulate",
+        }
+        .into());
     }
     Ok(())
 }
@@ -369,10 +380,12 @@ fn problem(args: &DesignRequest) -> DesignResult<Problem> {
             amplitude_sigma: Some(m.noise.sigma_amplitude),
         };
         if args.records.is_none() && m.records < 3 {
-            return Err(inp(format!(
-                "the scenario has {} records; give --records (at least 3)",
-                m.records
-            )));
+            return Err(OptionError::Give {
+                what: format!("the scenario has {} records", m.records),
+                option: Opt::Records,
+                form: "at least 3",
+            }
+            .into());
         }
         return Ok(Problem {
             cfg,
@@ -408,7 +421,7 @@ fn problem(args: &DesignRequest) -> DesignResult<Problem> {
 /// Compute the report.
 ///
 /// # Errors
-/// [`DesignError::Input`] for a request out of range; [`DesignError::Runtime`]
+/// [`DesignError::Option`] or [`DesignError::Input`] for a request out of range; [`DesignError::Runtime`]
 /// for a computation that failed.
 pub fn compute(args: &DesignRequest) -> DesignResult<DesignReport> {
     check_args(args)?;
@@ -905,7 +918,7 @@ fn plan_cutoff(args: &DesignRequest, mount_deg: f64, spin_hz: f64) -> DesignResu
     Ok(match (args.cutoff_hz, args.mount_error_deg) {
         (Some(fc), _) => {
             if !(fc.is_finite() && fc > 0.0) {
-                return Err(inp(format!("--cutoff-hz is {fc}; expected > 0")));
+                return Err(OptionError::is(Opt::CutoffHz, fc, "expected > 0").into());
             }
             fc
         }

@@ -11,6 +11,7 @@ mod default_path_coverage;
 mod design_scenario;
 mod hypothesis_ids;
 mod lab_input;
+mod options;
 mod parser_props;
 mod recorded;
 mod simulated_coverage;

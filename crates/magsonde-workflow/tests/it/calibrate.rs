@@ -365,3 +365,58 @@ fn a_file_read_in_parts_names_the_first_error_in_file_order() {
     assert!(one.contains("all.csv:6:"), "{one}");
     assert_eq!(in_parts(&bad, 2).unwrap_err(), one);
 }
+
+/// The options as the CLI spells them, written here from the CLI's rule.
+struct Flags;
+
+impl magsonde_study::options::Spell for Flags {
+    fn option(&self, o: magsonde_study::options::Opt) -> String {
+        format!("--{}", o.name().replace('_', "-"))
+    }
+
+    fn setting(&self, o: magsonde_study::options::Opt, value: &str) -> String {
+        format!("{} {value}", self.option(o))
+    }
+}
+
+#[test]
+fn an_option_out_of_range_is_spelled_by_the_caller() {
+    use magsonde_study::options::Names;
+    let store = MemoryStore::new();
+    store.insert("ds2.csv", DS2);
+    let mut j = job("ds2.csv", None);
+    j.request.field = 0.0;
+    let err = calibrate(&store, &Silent, &j).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    let tail = ": expected the field magnitude |M| as a finite number > 0";
+    assert_eq!(err.spelled(&Flags), format!("--field 0{tail}"));
+    assert_eq!(err.spelled(&Names), format!("field=0{tail}"));
+    assert_eq!(err.to_string(), err.spelled(&Names));
+}
+
+#[test]
+fn a_budget_of_the_orthogonal_sensor_names_both_options_in_the_chain() {
+    use magsonde_study::options::Names;
+    use magsonde_workflow::certificate::BudgetJob;
+    let store = MemoryStore::new();
+    store.insert("ds2.csv", DS2);
+    store.insert("b.toml", BUDGET);
+    let mut j = job("ds2.csv", None);
+    j.request.sensor = Sensor::Orthogonal;
+    j.budget = Some(BudgetJob {
+        file: PathBuf::from("b.toml"),
+        certificate: None,
+    });
+    let err = calibrate(&store, &Silent, &j).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    let mid = ": cannot evaluate the uncertainty budget: \
+               an uncertainty budget needs the inclined sensor's calibration";
+    assert_eq!(
+        err.spelled(&Flags),
+        format!("--budget b.toml{mid} (--sensor inclined)")
+    );
+    assert_eq!(
+        err.spelled(&Names),
+        format!("budget=b.toml{mid} (sensor=inclined)")
+    );
+}

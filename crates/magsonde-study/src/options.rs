@@ -1,0 +1,391 @@
+//! The options of the workflows as typed names ([`Opt`]), and the errors
+//! that name them ([`OptionError`]).
+//!
+//! A library names an option by its [`Opt`], never by a spelling: the edge
+//! that took the option spells it through its [`Spell`]. The `magsonde`
+//! binary spells `Opt::SpinHz` as its flag, `--spin-hz 0`; the Python
+//! package as its keyword argument, `spin_hz=0` ([`Names`], the request's
+//! field name, which is also what an [`OptionError`]'s `Display` uses).
+//!
+//! ```
+//! use magsonde_study::options::{Names, Opt, OptionError, Spell};
+//!
+//! struct Flags;
+//! impl Spell for Flags {
+//!     fn option(&self, o: Opt) -> String {
+//!         format!("--{}", o.name().replace('_', "-"))
+//!     }
+//!     fn setting(&self, o: Opt, value: &str) -> String {
+//!         format!("{} {value}", self.option(o))
+//!     }
+//! }
+//!
+//! let e = OptionError::invalid(Opt::SpinHz, -1.0, "a spin frequency > 0");
+//! assert_eq!(e.spelled(&Flags), "--spin-hz -1: expected a spin frequency > 0");
+//! assert_eq!(e.spelled(&Names), "spin_hz=-1: expected a spin frequency > 0");
+//! assert_eq!(e.to_string(), e.spelled(&Names));
+//! ```
+
+use std::fmt;
+
+/// An option of a workflow, by the name of its request field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Opt {
+    /// Field magnitude |M|.
+    Field,
+    /// Confidence level of every interval.
+    ConfLevel,
+    /// Nominal mount angle θ2.
+    MountDeg,
+    /// Spin frequency (Hz).
+    SpinHz,
+    /// Relative tolerance of one spin rate.
+    RateTolerance,
+    /// Iteration limit of robust IRLS.
+    MaxIter,
+    /// Encoder offset of the roll reference (degrees).
+    RollOffsetDeg,
+    /// Sensor geometry.
+    Sensor,
+    /// Outlier policy of both lines.
+    Outliers,
+    /// Outlier policy of the average line.
+    OutliersAverage,
+    /// Outlier policy of the amplitude line.
+    OutliersAmplitude,
+    /// Reductions of a time series.
+    Reduce,
+    /// Field delimiter of the data files.
+    Delimiter,
+    /// Column renames.
+    Columns,
+    /// Unit of the time column.
+    TimeUnit,
+    /// Unit of the angle column.
+    AngleUnit,
+    /// Run sheet of a recorded experiment.
+    Manifest,
+    /// Uncertainty budget file.
+    Budget,
+    /// Figure format.
+    Format,
+    /// Monte Carlo trials.
+    Trials,
+    /// Worker threads.
+    Threads,
+    /// One shard of a run.
+    Shard,
+    /// True axial scale factor of a design.
+    ScaleFactor,
+    /// True bias of a design.
+    Bias,
+    /// Curvature to detect in a design.
+    Curvature,
+    /// Ratio Sf₂/Sf₁ of a design.
+    SfRatio,
+    /// Records per calibration of a design.
+    Records,
+    /// Monte Carlo trials of a design's checks.
+    VerifyTrials,
+    /// Pilot records per angle of a design's scenario.
+    PilotRecords,
+    /// A design's Monte Carlo check.
+    Verify,
+    /// A scenario file.
+    Scenario,
+    /// Cutoff of the roll-off hypothesis (Hz).
+    CutoffHz,
+    /// Size of the benchmark's recording (MB).
+    Mb,
+    /// Rounds of a benchmark.
+    Repeat,
+}
+
+impl Opt {
+    /// The option's name: the field of the request that holds it, in
+    /// snake_case (`spin_hz`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Field => "field",
+            Self::ConfLevel => "conf_level",
+            Self::MountDeg => "mount_deg",
+            Self::SpinHz => "spin_hz",
+            Self::RateTolerance => "rate_tolerance",
+            Self::MaxIter => "max_iter",
+            Self::RollOffsetDeg => "roll_offset_deg",
+            Self::Sensor => "sensor",
+            Self::Outliers => "outliers",
+            Self::OutliersAverage => "outliers_average",
+            Self::OutliersAmplitude => "outliers_amplitude",
+            Self::Reduce => "reduce",
+            Self::Delimiter => "delimiter",
+            Self::Columns => "columns",
+            Self::TimeUnit => "time_unit",
+            Self::AngleUnit => "angle_unit",
+            Self::Manifest => "manifest",
+            Self::Budget => "budget",
+            Self::Format => "format",
+            Self::Trials => "trials",
+            Self::Threads => "threads",
+            Self::Shard => "shard",
+            Self::ScaleFactor => "scale_factor",
+            Self::Bias => "bias",
+            Self::Curvature => "curvature",
+            Self::SfRatio => "sf_ratio",
+            Self::Records => "records",
+            Self::VerifyTrials => "verify_trials",
+            Self::PilotRecords => "pilot_records",
+            Self::Verify => "verify",
+            Self::Scenario => "scenario",
+            Self::CutoffHz => "cutoff_hz",
+            Self::Mb => "mb",
+            Self::Repeat => "repeat",
+        }
+    }
+}
+
+/// How an edge spells its options in a message.
+pub trait Spell {
+    /// The option alone (`--spin-hz`, `spin_hz`).
+    fn option(&self, o: Opt) -> String;
+    /// The option with a value (`--spin-hz 0`, `spin_hz=0`).
+    fn setting(&self, o: Opt, value: &str) -> String;
+}
+
+/// The options by their names ([`Opt::name`]), with a value as `name=value`:
+/// the fields of the Rust requests and the Python package's keyword
+/// arguments.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Names;
+
+impl Spell for Names {
+    fn option(&self, o: Opt) -> String {
+        o.name().to_owned()
+    }
+
+    fn setting(&self, o: Opt, value: &str) -> String {
+        format!("{}={value}", o.name())
+    }
+}
+
+/// Another option and value that does what was asked
+/// ("; use --sensor orthogonal for θ2 = 90°").
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Instead {
+    /// The other option.
+    pub option: Opt,
+    /// Its value.
+    pub value: &'static str,
+    /// What it is for.
+    pub when: &'static str,
+}
+
+/// An option the request cannot take, or that does not fit the data: the
+/// option, the value as given and the expected form, as data. The messages
+/// spell the options with a [`Spell`] ([`OptionError::spelled`]);
+/// `Display` spells them by [`Names`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}", self.spelled(&Names))]
+pub enum OptionError {
+    /// `--field 0: expected …[; use … for …]`: a value out of the option's range.
+    Invalid {
+        /// The option.
+        option: Opt,
+        /// Its value as given.
+        value: String,
+        /// The expected form.
+        expected: &'static str,
+        /// Another option that does what was meant.
+        instead: Option<Instead>,
+    },
+    /// `--records is 2; a calibration needs at least 3`.
+    Is {
+        /// The option.
+        option: Opt,
+        /// Its value as given.
+        value: String,
+        /// What the value should be.
+        then: &'static str,
+    },
+    /// `--verify-trials is above 1000000`.
+    Above {
+        /// The option.
+        option: Opt,
+        /// The largest value allowed.
+        limit: u64,
+    },
+    /// `--manifest runs.csv: give either a run sheet or data files, not both`:
+    /// an option refused with its value for a reason of the request or the data.
+    Refused {
+        /// The option.
+        option: Opt,
+        /// Its value as given.
+        value: String,
+        /// Why.
+        why: String,
+    },
+    /// `--verify engine needs --scenario FILE (the time-series model to simulate)`.
+    Needs {
+        /// The option.
+        option: Opt,
+        /// Its value.
+        value: &'static str,
+        /// The option it needs.
+        needs: Opt,
+        /// The form of that option's value.
+        form: &'static str,
+        /// What it is for.
+        why: &'static str,
+    },
+    /// `expected a data file or --manifest RUNS.csv`.
+    Missing {
+        /// What is missing.
+        what: &'static str,
+        /// The option that gives it instead.
+        option: Opt,
+        /// The form of that option's value.
+        form: &'static str,
+    },
+    /// `the scenario has 2 records; give --records (at least 3)`.
+    Give {
+        /// What the data lack.
+        what: String,
+        /// The option that fixes it.
+        option: Opt,
+        /// Its expected form.
+        form: &'static str,
+    },
+    /// `… calibration (--sensor inclined)`: a fact and the setting it asks for.
+    Asks {
+        /// The fact.
+        what: String,
+        /// The option.
+        option: Opt,
+        /// Its value.
+        value: &'static str,
+    },
+    /// `FILE:LINE: --spin-hz 10 is given but the file has a spin_hz column
+    /// (9.5 Hz); drop --spin-hz, or the column, to say which is right`.
+    GivenTwice {
+        /// The data file.
+        file: String,
+        /// The line of the column's first value.
+        line: u64,
+        /// The option.
+        option: Opt,
+        /// Its value as given.
+        given: String,
+        /// The column that says the same.
+        column: &'static str,
+        /// The column's value with its unit.
+        column_value: String,
+    },
+}
+
+impl OptionError {
+    /// [`OptionError::Invalid`] without another option to suggest.
+    pub fn invalid(option: Opt, value: impl fmt::Display, expected: &'static str) -> Self {
+        Self::Invalid {
+            option,
+            value: value.to_string(),
+            expected,
+            instead: None,
+        }
+    }
+
+    /// [`OptionError::Is`].
+    pub fn is(option: Opt, value: impl fmt::Display, then: &'static str) -> Self {
+        Self::Is {
+            option,
+            value: value.to_string(),
+            then,
+        }
+    }
+
+    /// [`OptionError::Refused`].
+    pub fn refused(option: Opt, value: impl fmt::Display, why: impl Into<String>) -> Self {
+        Self::Refused {
+            option,
+            value: value.to_string(),
+            why: why.into(),
+        }
+    }
+
+    /// The option the error is about.
+    #[must_use]
+    pub fn option(&self) -> Opt {
+        match self {
+            Self::Invalid { option, .. }
+            | Self::Is { option, .. }
+            | Self::Above { option, .. }
+            | Self::Refused { option, .. }
+            | Self::Needs { option, .. }
+            | Self::Missing { option, .. }
+            | Self::Give { option, .. }
+            | Self::Asks { option, .. }
+            | Self::GivenTwice { option, .. } => *option,
+        }
+    }
+
+    /// The message, with the options spelled by `s`.
+    #[must_use]
+    pub fn spelled(&self, s: &dyn Spell) -> String {
+        match self {
+            Self::Invalid {
+                option,
+                value,
+                expected,
+                instead,
+            } => {
+                let mut m = format!("{}: expected {expected}", s.setting(*option, value));
+                if let Some(i) = instead {
+                    m += &format!("; use {} for {}", s.setting(i.option, i.value), i.when);
+                }
+                m
+            }
+            Self::Is {
+                option,
+                value,
+                then,
+            } => format!("{} is {value}; {then}", s.option(*option)),
+            Self::Above { option, limit } => format!("{} is above {limit}", s.option(*option)),
+            Self::Refused { option, value, why } => format!("{}: {why}", s.setting(*option, value)),
+            Self::Needs {
+                option,
+                value,
+                needs,
+                form,
+                why,
+            } => format!(
+                "{} needs {} ({why})",
+                s.setting(*option, value),
+                s.setting(*needs, form)
+            ),
+            Self::Missing { what, option, form } => {
+                format!("expected {what} or {}", s.setting(*option, form))
+            }
+            Self::Give { what, option, form } => {
+                format!("{what}; give {} ({form})", s.option(*option))
+            }
+            Self::Asks {
+                what,
+                option,
+                value,
+            } => format!("{what} ({})", s.setting(*option, value)),
+            Self::GivenTwice {
+                file,
+                line,
+                option,
+                given,
+                column,
+                column_value,
+            } => format!(
+                "{file}:{line}: {} is given but the file has a {column} column ({column_value}); \
+                 drop {}, or the column, to say which is right",
+                s.setting(*option, given),
+                s.option(*option)
+            ),
+        }
+    }
+}
