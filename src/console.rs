@@ -1,14 +1,28 @@
 //! The terminal side of a workflow: its [`Monitor`] prints warnings and
 //! notes to stderr, the study's timed steps unless `--quiet`, and a run's
-//! progress bar with ETA only when stderr is a terminal.
+//! progress bar with ETA only when stderr is a terminal; [`print_json_or`]
+//! prints a command's result on stdout.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::sync::OnceLock;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use magsonde_mc::engine::Progress;
 use magsonde_workflow::Monitor;
+
+use crate::error::{CliError, CliResult};
+
+/// Print `value` on stdout as pretty JSON and a newline with `json`, else `text`.
+pub fn print_json_or(json: bool, value: &impl serde::Serialize, text: &str) -> CliResult {
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer_pretty(&mut out, value).map_err(CliError::runtime)?;
+        writeln!(out).map_err(CliError::runtime)
+    } else {
+        write!(out, "{text}").map_err(CliError::runtime)
+    }
+}
 
 /// What the console shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -16,16 +16,6 @@ use magsonde_workflow::{Error, Result};
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Disk;
 
-/// Create `dir` (and parents) if needed.
-pub fn ensure_dir(dir: &Path) -> Result {
-    fs::create_dir_all(dir).map_err(|e| {
-        Error::runtime_from(
-            format!("cannot create output directory {}", dir.display()),
-            e,
-        )
-    })
-}
-
 /// The temporary path used while writing `path`.
 fn temp_path(path: &Path) -> PathBuf {
     let name = path
@@ -69,14 +59,6 @@ fn write_then_rename(
     })
 }
 
-/// Read a whole text file, as bad input if it cannot be read. Text that is
-/// not UTF-8 is reported with the line and column of the first bad byte.
-pub fn read_text(path: &Path) -> Result<String> {
-    let bytes = fs::read(path)
-        .map_err(|e| Error::input_from(format!("cannot read {}", path.display()), e))?;
-    magsonde_workflow::store::utf8_text(path, bytes)
-}
-
 /// A file appended to while a run goes.
 struct FileStream(io::BufWriter<fs::File>);
 
@@ -98,8 +80,14 @@ impl Stream for FileStream {
 }
 
 impl Store for Disk {
+    /// Creates `dir` (and parents) if needed.
     fn ensure_dir(&self, dir: &Path) -> Result {
-        ensure_dir(dir)
+        fs::create_dir_all(dir).map_err(|e| {
+            Error::runtime_from(
+                format!("cannot create output directory {}", dir.display()),
+                e,
+            )
+        })
     }
 
     fn write_atomic(
@@ -110,8 +98,12 @@ impl Store for Disk {
         write_atomic(path, fill)
     }
 
+    /// A whole text file, as bad input if it cannot be read. Text that is
+    /// not UTF-8 is reported with the line and column of the first bad byte.
     fn read_text(&self, path: &Path) -> Result<String> {
-        read_text(path)
+        let bytes = fs::read(path)
+            .map_err(|e| Error::input_from(format!("cannot read {}", path.display()), e))?;
+        magsonde_workflow::store::utf8_text(path, bytes)
     }
 
     fn is_file(&self, path: &Path) -> bool {

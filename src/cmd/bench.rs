@@ -1,7 +1,9 @@
 //! `magsonde bench [--trials N] [--loop-trials N] [--repeat R] [--threads T] [--json]`:
 //! time the reference workload "report-mc" on this machine, in one process.
 //!
-//! The workload is `scenarios/bench/report-mc.toml` (embedded). Measured, each
+//! The workload is `scenarios/bench/report-mc.toml`, embedded and timed by
+//! `magsonde_workflow::bench::report_mc` with this binary's `/proc` probe
+//! ([`Proc`]). Measured, each
 //! as the best of `--repeat` rounds (the rounds interleave the items, so a
 //! burst of load on a shared machine hits them alike):
 //!
@@ -29,15 +31,11 @@
 //! `magsonde bench recorded …` is the recorded-data benchmark instead
 //! ([`super::bench_recorded`]): `calibrate` on a lab-size recording.
 
-use anyhow::Context;
-use magsonde_mc::bench::measure::{BenchPlan, measure};
-use magsonde_mc::bench::results::BenchReport;
-use magsonde_mc::scenario::Scenario;
+use magsonde_mc::bench::measure::BenchPlan;
+use magsonde_workflow::bench::{Probe, report_mc};
 
-use crate::error::{CliError, CliResult};
-
-/// The embedded reference workload.
-pub const REPORT_MC: &str = include_str!("../../scenarios/bench/report-mc.toml");
+use crate::console::print_json_or;
+use crate::error::CliResult;
 
 /// Arguments of `magsonde bench`.
 #[derive(Debug, clap::Args)]
@@ -72,7 +70,7 @@ pub enum BenchMode {
 }
 
 /// A field of a `/proc` file (`key` empty: the whole file, trimmed).
-pub(crate) fn proc_field(file: &str, key: &str) -> Option<String> {
+fn proc_field(file: &str, key: &str) -> Option<String> {
     let text = std::fs::read_to_string(file).ok()?;
     if key.is_empty() {
         return Some(text.trim().to_owned());
@@ -82,70 +80,46 @@ pub(crate) fn proc_field(file: &str, key: &str) -> Option<String> {
         .map(|v| v.trim().to_owned())
 }
 
-/// The peak resident memory (VmHWM) of process `pid` in bytes (Linux).
-pub(crate) fn vm_hwm(pid: u32) -> Option<u64> {
-    let v = proc_field(&format!("/proc/{pid}/status"), "VmHWM:")?;
-    let kb: u64 = v.trim_end_matches("kB").trim().parse().ok()?;
-    Some(kb * 1024)
-}
+/// The benchmarks' probe: Linux's `/proc` (no figures elsewhere).
+pub struct Proc;
 
-fn peak_rss_mib() -> Option<f64> {
-    vm_hwm(std::process::id()).map(|b| b as f64 / f64::from(1u32 << 20))
-}
-
-/// CPU time of the whole process so far, in seconds: the sum over its
-/// threads of the first field of `/proc/self/task/*/schedstat` (ns on CPU).
-/// Unlike the wall clock it does not count time spent waiting for a core,
-/// so on a loaded machine it still measures the work (Linux only).
-fn process_cpu_s() -> Option<f64> {
-    let mut total = 0u64;
-    for entry in std::fs::read_dir("/proc/self/task").ok()? {
-        let path = entry.ok()?.path().join("schedstat");
-        let text = std::fs::read_to_string(path).ok()?;
-        total += text.split_whitespace().next()?.parse::<u64>().ok()?;
+impl Probe for Proc {
+    /// VmHWM of `/proc/<pid>/status`.
+    fn peak_rss_bytes(&self, pid: u32) -> Option<u64> {
+        let v = proc_field(&format!("/proc/{pid}/status"), "VmHWM:")?;
+        let kb: u64 = v.trim_end_matches("kB").trim().parse().ok()?;
+        Some(kb * 1024)
     }
-    Some(total as f64 * 1e-9)
+
+    /// `/proc/loadavg`.
+    fn load_average(&self) -> Option<String> {
+        proc_field("/proc/loadavg", "")
+    }
+
+    /// The sum over the process's threads of the first field of
+    /// `/proc/self/task/*/schedstat` (ns on CPU).
+    fn cpu_s(&self) -> Option<f64> {
+        let mut total = 0u64;
+        for entry in std::fs::read_dir("/proc/self/task").ok()? {
+            let path = entry.ok()?.path().join("schedstat");
+            let text = std::fs::read_to_string(path).ok()?;
+            total += text.split_whitespace().next()?.parse::<u64>().ok()?;
+        }
+        Some(total as f64 * 1e-9)
+    }
 }
 
-/// Wall and CPU time of one timed item.
+/// Run `magsonde bench`.
 pub fn run(args: &BenchArgs) -> CliResult {
     if let Some(BenchMode::Recorded(r)) = &args.mode {
         return super::bench_recorded::run(r);
     }
-    if args.trials == 0 || args.loop_trials == 0 || args.repeat == 0 {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--trials, --loop-trials and --repeat must be at least 1"
-        )));
-    }
-    if args.threads == Some(0) {
-        return Err(CliError::input(anyhow::anyhow!(
-            "--threads 0: expected a number of threads >= 1"
-        )));
-    }
-    let mut sc = Scenario::parse("scenarios/bench/report-mc.toml", REPORT_MC)
-        .context("the embedded report-mc scenario")
-        .map_err(CliError::runtime)?;
-    sc.override_monte_carlo(Some(args.trials), None)
-        .map_err(CliError::runtime)?;
     let plan = BenchPlan {
         trials: args.trials,
         loop_trials: args.loop_trials,
         repeat: args.repeat,
         threads: args.threads,
     };
-    let load_before = proc_field("/proc/loadavg", "");
-    let mut times = measure(&sc, &plan, &process_cpu_s).map_err(CliError::runtime)?;
-    times.load_average_before = load_before;
-    times.load_average_after = proc_field("/proc/loadavg", "");
-    times.peak_rss_mib = peak_rss_mib();
-    let report = BenchReport::new(times);
-    if args.json {
-        let text = serde_json::to_string_pretty(&report)
-            .context("cannot serialize the report")
-            .map_err(CliError::runtime)?;
-        println!("{text}");
-    } else {
-        print!("{}", magsonde_report::bench::text(&report));
-    }
-    Ok(())
+    let report = report_mc(&Proc, &plan)?;
+    print_json_or(args.json, &report, &magsonde_report::bench::text(&report))
 }

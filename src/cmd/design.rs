@@ -6,15 +6,15 @@
 //! with `--out DIR` the files `design.json`, `design_se.<ext>` and
 //! `frequency_power.<ext>`.
 
-use std::io::Write;
 use std::path::PathBuf;
 
-use magsonde_mc::scenario::Scenario;
 use magsonde_study::design::{DesignRequest, ScenarioInput, SensorKind, VerifyMode};
 use magsonde_workflow::design::{DesignJob, design};
+use magsonde_workflow::run::read_scenario;
 
-use crate::error::{CliError, CliResult};
-use crate::io::{self, Disk};
+use crate::console::print_json_or;
+use crate::error::CliResult;
+use crate::io::Disk;
 use crate::plots::FigureFormat;
 
 /// How the predictions are checked by Monte Carlo.
@@ -125,9 +125,7 @@ impl DesignArgs {
     fn request(&self) -> CliResult<DesignRequest> {
         let scenario = match &self.scenario {
             Some(path) => {
-                let label = path.display().to_string();
-                let text = io::read_text(path)?;
-                let scenario = Scenario::parse(&label, &text).map_err(CliError::input)?;
+                let (label, scenario) = read_scenario(&Disk, path)?;
                 Some(ScenarioInput { label, scenario })
             }
             None => None,
@@ -173,12 +171,5 @@ pub fn run(args: &DesignArgs) -> CliResult {
         format: args.format.into(),
     };
     let outcome = design(&Disk, &job)?;
-    let mut out = std::io::stdout().lock();
-    if args.json {
-        serde_json::to_writer_pretty(&mut out, &outcome.report).map_err(CliError::runtime)?;
-        writeln!(out).map_err(CliError::runtime)?;
-    } else {
-        write!(out, "{}", outcome.text).map_err(CliError::runtime)?;
-    }
-    Ok(())
+    print_json_or(args.json, &outcome.report, &outcome.text)
 }

@@ -4,22 +4,24 @@
 //! the checkpoints and the shards).
 //!
 //! The scenario is read, validated and checked against the work limits
-//! (`magsonde_mc::budget`, unless `--force`) before anything is written. A
+//! (`magsonde_mc::budget`, unless `--force`) before anything is written
+//! ([`magsonde_workflow::run::prepare`]). A
 //! short table goes to stdout; a progress bar with ETA to stderr when it is
 //! a terminal (off with `--quiet`).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use magsonde_mc::budget::check_run;
 use magsonde_mc::engine::{self, RunResult, Shard};
 use magsonde_mc::scenario::Scenario;
-use magsonde_workflow::Monitor;
-use magsonde_workflow::run::{self as workflow, ResumeSettings, RunSettings, Workers};
+use magsonde_workflow::run::{
+    self as workflow, ResumeSettings, RunOverrides, RunSettings, Workers,
+};
+use magsonde_workflow::{Error, Store};
 
 use crate::console::{Console, ConsoleConfig};
 use crate::error::{CliError, CliResult};
-use crate::io::{self, Disk};
+use crate::io::Disk;
 use crate::plots::FigureFormat;
 
 /// Arguments of `magsonde run`.
@@ -104,30 +106,15 @@ pub fn run(args: &RunArgs) -> CliResult {
         )));
     };
     let file = scenario.display().to_string();
-    let text = io::read_text(scenario)?;
-    if args.trials == Some(0) {
-        return Err(CliError::input(anyhow!(
-            "--trials 0: expected a number of trials >= 1"
-        )));
-    }
-    let mut sc = Scenario::parse(&file, &text).map_err(CliError::input)?;
-    sc.override_monte_carlo(args.trials, args.seed)
-        .map_err(CliError::input)?;
-    if args.shard.is_some() && sc.monte_carlo.adaptive.is_some() {
-        return Err(CliError::input(anyhow!(
-            "{file}: --shard: an adaptive run (`[monte_carlo.adaptive]`) cannot be sharded, its blocks must run in order to decide when to stop; expected a fixed `monte_carlo.trials`"
-        )));
-    }
-    // Validate the sweep points and the size of the work before anything is
-    // written.
-    let points = sc.points().map_err(CliError::input)?;
-    if !args.force {
-        check_run(&file, &points).map_err(CliError::input)?;
-    }
-    drop(points);
-    for w in &sc.warnings {
-        console.warning(&format!("{file}: {w}"));
-    }
+    let text = Disk.read_text(scenario)?;
+    let overrides = RunOverrides {
+        trials: args.trials,
+        seed: args.seed,
+        sharded: args.shard.is_some(),
+        force: args.force,
+    };
+    let parse = || Scenario::parse(&file, &text).map_err(Error::input);
+    let sc = workflow::prepare(&console, &file, parse, &overrides)?;
     let out = args
         .out
         .clone()
@@ -144,10 +131,7 @@ pub fn run(args: &RunArgs) -> CliResult {
             "shard {shard}: {} chunks, {} trials over {} sweep points",
             done.chunks, done.trials, done.points
         );
-        println!(
-            "wrote {}",
-            out.join(magsonde_mc::files::shard::SHARD_FILE).display()
-        );
+        println!("wrote {}", done.file.display());
         return Ok(());
     }
     let outcome = workflow::run_scenario(&Disk, &console, &sc, &out, &settings)?;

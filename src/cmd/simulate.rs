@@ -5,13 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_mc::budget::check_simulate;
-use magsonde_mc::scenario::Scenario;
 use magsonde_workflow::calibrate::PlotsConfig;
+use magsonde_workflow::run::read_scenario;
 use magsonde_workflow::simulate::{SimulateJob, simulate};
 
 use crate::console::{Console, ConsoleConfig};
 use crate::error::{CliError, CliResult};
-use crate::io::{self, Disk};
+use crate::io::Disk;
 use crate::plots::FigureFormat;
 
 /// Arguments of `magsonde simulate`.
@@ -45,9 +45,7 @@ pub struct SimulateArgs {
 
 /// Run `magsonde simulate`.
 pub fn run(args: &SimulateArgs) -> CliResult {
-    let text = io::read_text(&args.scenario)?;
-    let file = args.scenario.display().to_string();
-    let scenario = Scenario::parse(&file, &text).map_err(CliError::input)?;
+    let (file, scenario) = read_scenario(&Disk, &args.scenario)?;
     if !args.force {
         check_simulate(&file, &scenario).map_err(CliError::input)?;
     }

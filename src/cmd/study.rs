@@ -9,12 +9,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::anyhow;
 use magsonde_study::discrepancy::TrialPolicy;
 use magsonde_workflow::study::{self, StudyConfig};
 
 use crate::console::{Console, ConsoleConfig};
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 use crate::io::Disk;
 use crate::plots::FigureFormat;
 
@@ -62,11 +61,6 @@ pub fn run(args: &StudyArgs) -> CliResult {
     let console = Console::new(ConsoleConfig {
         chatty: !args.quiet,
     });
-    if args.trials == Some(0) {
-        return Err(CliError::input(anyhow!(
-            "--trials 0: expected at least 1 trial"
-        )));
-    }
     let trials = match (args.trials, args.full) {
         (Some(t), _) => TrialPolicy::Fixed(t),
         (None, true) => TrialPolicy::Full,

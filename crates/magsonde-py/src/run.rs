@@ -2,13 +2,11 @@
 
 use std::path::Path;
 
-use magsonde_mc::budget::check_run;
-use magsonde_study::options::{Opt, OptionError};
-use magsonde_workflow::run::{RunSettings, Workers, run_scenario};
+use magsonde_workflow::run::{RunOverrides, RunSettings, Workers, prepare, run_scenario};
 use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
-use crate::error::{bad_option, chain, check_threads, figure_format, input, to_py};
+use crate::error::{check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
 use crate::results::{Doc, doc_methods, esc, html_table};
 use crate::store::Files;
@@ -95,26 +93,16 @@ pub fn run(
     force: bool,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Summary> {
-    let (file, mut sc) = crate::scenario::scenario(py, scenario)?;
-    if trials == Some(0) {
-        return Err(bad_option(&OptionError::invalid(
-            Opt::Trials,
-            0,
-            "a number of trials >= 1",
-        )));
-    }
+    let (file, sc) = crate::scenario::scenario(py, scenario)?;
     check_threads(threads)?;
-    sc.override_monte_carlo(trials, seed)
-        .map_err(|e| input(chain(&e)))?;
-    let points = sc.points().map_err(|e| input(chain(&e)))?;
-    if !force {
-        check_run(&file, &points).map_err(|e| input(chain(&e)))?;
-    }
-    drop(points);
     let monitor = PyMonitor::new(progress);
-    for w in &sc.warnings {
-        magsonde_workflow::Monitor::warning(&monitor, &format!("{file}: {w}"));
-    }
+    let overrides = RunOverrides {
+        trials,
+        seed,
+        sharded: false,
+        force,
+    };
+    let sc = prepare(&monitor, &file, || Ok(sc), &overrides).map_err(|e| to_py(&e))?;
     let format = figure_format(format)?;
     let settings = RunSettings {
         workers: Workers::Threads(threads),

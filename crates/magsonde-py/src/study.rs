@@ -3,12 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_study::discrepancy::TrialPolicy;
-use magsonde_study::options::{Opt, OptionError};
 use magsonde_workflow::study::{StudyConfig, run as run_study};
 use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
-use crate::error::{bad_option, check_threads, figure_format, to_py};
+use crate::error::{check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
 use crate::results::{Doc, doc_methods, keys_html};
 use crate::store::Files;
@@ -52,13 +51,6 @@ pub fn study(
     format: &str,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Study> {
-    if trials == Some(0) {
-        return Err(bad_option(&OptionError::invalid(
-            Opt::Trials,
-            0,
-            "at least 1 trial",
-        )));
-    }
     check_threads(threads)?;
     let format = figure_format(format)?;
     let cfg = StudyConfig {

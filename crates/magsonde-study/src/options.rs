@@ -99,6 +99,8 @@ pub enum Opt {
     Mb,
     /// Rounds of a benchmark.
     Repeat,
+    /// Trials of a benchmark's hand loop.
+    LoopTrials,
 }
 
 impl Opt {
@@ -141,6 +143,7 @@ impl Opt {
             Self::CutoffHz => "cutoff_hz",
             Self::Mb => "mb",
             Self::Repeat => "repeat",
+            Self::LoopTrials => "loop_trials",
         }
     }
 }
@@ -208,6 +211,13 @@ pub enum OptionError {
         /// What the value should be.
         then: &'static str,
     },
+    /// `--trials, --loop-trials and --repeat must be at least 1`.
+    AtLeast {
+        /// The options, first to last (at least one).
+        options: &'static [Opt],
+        /// The smallest value allowed.
+        min: u64,
+    },
     /// `--verify-trials is above 1000000`.
     Above {
         /// The option.
@@ -255,6 +265,16 @@ pub enum OptionError {
         option: Opt,
         /// Its expected form.
         form: &'static str,
+    },
+    /// `FILE: --shard: an adaptive run … cannot be sharded …`: an option the
+    /// file's content cannot take.
+    Unfit {
+        /// The file.
+        file: String,
+        /// The option.
+        option: Opt,
+        /// Why, and the expected form.
+        why: &'static str,
     },
     /// `… calibration (--sensor inclined)`: a fact and the setting it asks for.
     Asks {
@@ -312,22 +332,6 @@ impl OptionError {
         }
     }
 
-    /// The option the error is about.
-    #[must_use]
-    pub fn option(&self) -> Opt {
-        match self {
-            Self::Invalid { option, .. }
-            | Self::Is { option, .. }
-            | Self::Above { option, .. }
-            | Self::Refused { option, .. }
-            | Self::Needs { option, .. }
-            | Self::Missing { option, .. }
-            | Self::Give { option, .. }
-            | Self::Asks { option, .. }
-            | Self::GivenTwice { option, .. } => *option,
-        }
-    }
-
     /// The message, with the options spelled by `s`.
     #[must_use]
     pub fn spelled(&self, s: &dyn Spell) -> String {
@@ -350,6 +354,16 @@ impl OptionError {
                 then,
             } => format!("{} is {value}; {then}", s.option(*option)),
             Self::Above { option, limit } => format!("{} is above {limit}", s.option(*option)),
+            Self::AtLeast { options, min } => {
+                let names: Vec<String> = options.iter().map(|o| s.option(*o)).collect();
+                let list = match names.split_last() {
+                    Some((last, rest)) if !rest.is_empty() => {
+                        format!("{} and {last}", rest.join(", "))
+                    }
+                    _ => names.concat(),
+                };
+                format!("{list} must be at least {min}")
+            }
             Self::Refused { option, value, why } => format!("{}: {why}", s.setting(*option, value)),
             Self::Needs {
                 option,
@@ -368,6 +382,7 @@ impl OptionError {
             Self::Give { what, option, form } => {
                 format!("{what}; give {} ({form})", s.option(*option))
             }
+            Self::Unfit { file, option, why } => format!("{file}: {}: {why}", s.option(*option)),
             Self::Asks {
                 what,
                 option,

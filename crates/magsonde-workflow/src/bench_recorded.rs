@@ -1,7 +1,8 @@
 //! The recorded-data benchmark (issue 25, `magsonde bench recorded`): a
 //! reproducible lab-size multi-rate recording, written in the two layouts
 //! `magsonde calibrate` reads, and the timing of `calibrate` on it
-//! ([`measure`]).
+//! ([`measure`], each case run as a child process by [`child`]; [`run`]
+//! does both).
 //!
 //! The recording is the frequency experiment of
 //! `scenarios/recorded/rolloff.toml` at lab size: the embedded scenario
@@ -31,6 +32,7 @@
 //! by record (each data file atomically, `recording.csv` as one atomic
 //! write around them), so memory stays at one row.
 
+pub mod child;
 pub mod measure;
 
 use std::fmt::Write as _;
@@ -40,9 +42,11 @@ use std::path::{Path, PathBuf};
 use magsonde_mc::files::simulate::record_key;
 use magsonde_mc::scenario::{Scenario, parse_raw};
 use magsonde_sim::sim::{Sample, Simulator};
+use magsonde_study::options::{Opt, OptionError};
 use serde::{Deserialize, Serialize};
 
 use crate::VERSION;
+use crate::bench::{Probe, own_peak_rss_mib};
 use crate::error::{Error, Result};
 use crate::monitor::Monitor;
 use crate::store::{Store, write_text};
@@ -140,6 +144,60 @@ struct Plan {
     records: Vec<Planned>,
     seed: u64,
     sample_rate_hz: f64,
+}
+
+/// A run of the recorded-data benchmark.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedBenchJob {
+    /// The recording's folder.
+    pub dir: PathBuf,
+    /// The recording.
+    pub recording: RecordingConfig,
+    /// Write the recording again even if `dir` holds it.
+    pub rewrite: bool,
+    /// Rounds; each wall time is the best round.
+    pub repeat: u32,
+    /// The executable under test, run as a child for each case.
+    pub exe: PathBuf,
+}
+
+/// The benchmark of `job`: the recording written (or reused,
+/// [`ensure_recording`]), each case timed as a child process
+/// ([`child::ChildProcess`], [`measure::measure`]), with the load average
+/// before and after and this process's peak memory, all read by `probe`.
+///
+/// # Errors
+/// Bad input for 0 rounds (before anything is written); as
+/// [`write_recording`] and [`measure::measure`].
+pub fn run(
+    store: &dyn Store,
+    monitor: &dyn Monitor,
+    probe: &dyn Probe,
+    job: &RecordedBenchJob,
+) -> Result<measure::RecordedBenchReport> {
+    if job.repeat == 0 {
+        return Err(Error::input(OptionError::invalid(
+            Opt::Repeat,
+            0,
+            "at least 1 round",
+        )));
+    }
+    let (files, freshness) = if job.rewrite {
+        let files = write_recording(store, monitor, &job.dir, &job.recording)?;
+        (files, Freshness::Written)
+    } else {
+        ensure_recording(store, monitor, &job.dir, &job.recording)?
+    };
+    let load_before = probe.load_average();
+    let child = child::ChildProcess {
+        exe: job.exe.clone(),
+        probe,
+    };
+    let mut report = measure::measure(&child, &job.dir, (&files, freshness), job.repeat)?;
+    report.load_average_before = load_before;
+    report.load_average_after = probe.load_average();
+    report.own_peak_rss_mib = own_peak_rss_mib(probe);
+    Ok(report)
 }
 
 /// The recording of `cfg` in `dir`: the files as they are when the stamp

@@ -9,8 +9,12 @@
 //! - [`study`]: the discrepancy study's report, figures and runs;
 //! - [`calibrate`]: data files to a calibration, its report, JSON and figures, the files
 //!   read as streams on several threads by [`read`];
+//! - [`bench`]: the reference workload report-mc timed in this process, and the
+//!   [`bench::Probe`] through which the benchmarks read the operating system's
+//!   figures of a process (CPU time, peak memory, load);
 //! - [`bench_recorded`]: the recorded-data benchmark's recording and the
-//!   timing of `magsonde calibrate` on it;
+//!   timing of `magsonde calibrate` on it, run as a child process
+//!   ([`bench_recorded::child`]);
 //! - [`store`]: the [`Store`] the workflows read and write through (the
 //!   binary's is the file system; [`MemoryStore`] keeps files in memory);
 //! - [`monitor`]: the [`Monitor`] that hears progress and warnings;
@@ -18,7 +22,9 @@
 //!   report.html from memory.
 //!
 //! The crate opens no file and prints nothing: every byte goes through the
-//! caller's [`Store`] and every message through its [`Monitor`].
+//! caller's [`Store`] and every message through its [`Monitor`]. The one
+//! process it starts is the benchmark's child ([`bench_recorded::child`]),
+//! whose memory the caller's [`bench::Probe`] reads.
 //!
 //! # Example: a small run, in memory
 //!
@@ -65,6 +71,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod bench_recorded;
 pub mod calibrate;
 pub mod certificate;

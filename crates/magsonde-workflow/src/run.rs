@@ -1,5 +1,6 @@
 //! `magsonde run`: the Monte Carlo run of a scenario into a directory, its
-//! resumption from a checkpoint, and its shards.
+//! resumption from a checkpoint, and its shards; [`prepare`] makes a
+//! scenario ready to run (overrides, sweep points and work checked).
 //!
 //! Outputs, in the run directory, all written atomically through the
 //! [`Store`]:
@@ -38,6 +39,8 @@
 //! and, with `per_trial_output`, `shard-trials.csv`; [`crate::merge`] folds
 //! the shards into the single run's outputs.
 
+mod prepare;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -65,6 +68,8 @@ use crate::error::{Error, Result};
 use crate::figures::{Album, link};
 use crate::monitor::Monitor;
 use crate::store::{Store, Stream, remove_if_present, write_text};
+
+pub use prepare::{RunOverrides, prepare, read_scenario};
 
 /// How a run runs and which figures it draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -482,7 +487,7 @@ pub fn read_shard(store: &dyn Store, dir: &Path) -> Result<ShardFile> {
 }
 
 /// What a shard run produced.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ShardOutcome {
     /// Chunks run.
     pub chunks: usize,
@@ -490,6 +495,8 @@ pub struct ShardOutcome {
     pub trials: u64,
     /// Sweep points.
     pub points: usize,
+    /// The shard file written (`out/shard.json`).
+    pub file: PathBuf,
 }
 
 /// Run shard `shard` of a validated scenario into `out`: shard.json and,
@@ -552,5 +559,6 @@ pub fn run_shard(
         chunks,
         trials,
         points: result.points.len(),
+        file: out.join(SHARD_FILE),
     })
 }

@@ -34,6 +34,7 @@ use magsonde_report::study::{
 use magsonde_study::discrepancy::{
     self, Hypothesis, HypothesisRun, LagPoint, Reproduction, TrialPolicy,
 };
+use magsonde_study::options::{Opt, OptionError};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -77,8 +78,16 @@ pub struct StudyOutcome {
 ///
 /// # Errors
 /// Runtime errors for a computation, drawing or storage failure; bad input
-/// for a hypothesis scenario its validation rejects.
+/// for a fixed count of 0 trials and for a hypothesis scenario its
+/// validation rejects.
 pub fn run(store: &dyn Store, monitor: &dyn Monitor, cfg: &StudyConfig) -> Result<StudyOutcome> {
+    if cfg.trials == TrialPolicy::Fixed(0) {
+        return Err(Error::input(OptionError::invalid(
+            Opt::Trials,
+            0,
+            "at least 1 trial",
+        )));
+    }
     let out = &cfg.out;
     store.ensure_dir(out)?;
     let mut album = Album::new();

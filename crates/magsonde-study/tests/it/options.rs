@@ -52,6 +52,22 @@ fn every_form_is_spelled_by_the_caller() {
             "verify_trials is above 7",
         ),
         (
+            OptionError::AtLeast {
+                options: &[Opt::Trials, Opt::LoopTrials, Opt::Repeat],
+                min: 1,
+            },
+            "--trials, --loop-trials and --repeat must be at least 1",
+            "trials, loop_trials and repeat must be at least 1",
+        ),
+        (
+            OptionError::AtLeast {
+                options: &[Opt::Repeat],
+                min: 1,
+            },
+            "--repeat must be at least 1",
+            "repeat must be at least 1",
+        ),
+        (
             OptionError::refused(Opt::Manifest, "r.csv", "not both"),
             "--manifest r.csv: not both",
             "manifest=r.csv: not both",
@@ -84,6 +100,15 @@ fn every_form_is_spelled_by_the_caller() {
             },
             "2 records; give --records (at least 3)",
             "2 records; give records (at least 3)",
+        ),
+        (
+            OptionError::Unfit {
+                file: "a.toml".into(),
+                option: Opt::Shard,
+                why: "adaptive",
+            },
+            "a.toml: --shard: adaptive",
+            "a.toml: shard: adaptive",
         ),
         (
             OptionError::Asks {

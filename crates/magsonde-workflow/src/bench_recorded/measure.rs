@@ -21,6 +21,7 @@
 use std::ffi::OsString;
 use std::path::Path;
 
+use magsonde_study::options::{Opt, OptionError};
 use serde::Serialize;
 
 use super::{Freshness, RecordingFiles};
@@ -229,7 +230,11 @@ pub fn measure(
     repeat: u32,
 ) -> Result<RecordedBenchReport> {
     if repeat == 0 {
-        return Err(Error::input("--repeat 0: expected at least 1 round"));
+        return Err(Error::input(OptionError::invalid(
+            Opt::Repeat,
+            0,
+            "at least 1 round",
+        )));
     }
     let threads_flag = runner.calibrate_help()?.contains("--threads");
     let cases = cases(dir, files, threads_flag);
