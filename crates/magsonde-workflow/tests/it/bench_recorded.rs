@@ -333,3 +333,75 @@ fn a_binary_without_threads_runs_the_default_and_says_so() {
     let e = measure(&runner, Path::new("d"), (&files, Freshness::Written), 0).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Input);
 }
+
+/// A probe with fixed figures.
+struct Fixed;
+
+impl magsonde_workflow::bench::Probe for Fixed {
+    fn peak_rss_bytes(&self, _pid: u32) -> Option<u64> {
+        Some(42)
+    }
+
+    fn load_average(&self) -> Option<String> {
+        Some("0.5".into())
+    }
+
+    fn cpu_s(&self) -> Option<f64> {
+        None
+    }
+}
+
+#[test]
+fn the_child_runner_hands_back_the_child_s_output_and_the_probe_s_peak() {
+    use magsonde_workflow::bench_recorded::child::ChildProcess;
+    let sh = ChildProcess {
+        exe: "/bin/sh".into(),
+        probe: &Fixed,
+    };
+    let args: Vec<OsString> = ["-c", "echo out; echo err >&2; sleep 0.05"]
+        .iter()
+        .map(OsString::from)
+        .collect();
+    let run = sh.run(&args).unwrap();
+    assert_eq!(run.stdout, "out\n");
+    assert_eq!(run.peak_rss_bytes, Some(42));
+    assert!(run.wall_s > 0.0);
+    let fails: Vec<OsString> = ["-c", "echo broken >&2; exit 3"]
+        .iter()
+        .map(OsString::from)
+        .collect();
+    let e = sh.run(&fails).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Runtime);
+    assert!(
+        e.to_string().contains("failed") && e.to_string().ends_with("broken"),
+        "{e}"
+    );
+}
+
+#[test]
+fn report_mc_refuses_zero_counts_before_any_work() {
+    use magsonde_mc::bench::measure::BenchPlan;
+    use magsonde_study::options::Names;
+    let plan = BenchPlan {
+        trials: 1,
+        loop_trials: 0,
+        repeat: 1,
+        threads: None,
+    };
+    let e = magsonde_workflow::bench::report_mc(&Fixed, &plan).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input);
+    assert_eq!(
+        e.spelled(&Names),
+        "trials, loop_trials and repeat must be at least 1"
+    );
+    let threads = BenchPlan {
+        loop_trials: 1,
+        threads: Some(0),
+        ..plan
+    };
+    let e = magsonde_workflow::bench::report_mc(&Fixed, &threads).unwrap_err();
+    assert_eq!(
+        e.spelled(&Names),
+        "threads=0: expected a number of threads >= 1"
+    );
+}

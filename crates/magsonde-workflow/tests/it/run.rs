@@ -170,3 +170,52 @@ fn a_missing_shard_is_bad_input() {
     let err = merge(&store, &cfg).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::Input);
 }
+
+/// An adaptive scenario (which cannot be sharded).
+const ADAPTIVE: &str = include_str!("../../../../scenarios/coverage.toml");
+
+#[test]
+fn prepare_checks_the_overrides_before_parsing_and_the_scenario_after() {
+    use magsonde_mc::scenario::Scenario;
+    use magsonde_study::options::Names;
+    use magsonde_workflow::run::{RunOverrides, prepare};
+    let parse_never = || -> magsonde_workflow::Result<Scenario> { panic!("parsed") };
+    let zero = RunOverrides {
+        trials: Some(0),
+        ..RunOverrides::default()
+    };
+    let e = prepare(&Silent, "wf.toml", parse_never, &zero).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input);
+    assert_eq!(
+        e.spelled(&Names),
+        "trials=0: expected a number of trials >= 1"
+    );
+    let o = RunOverrides {
+        trials: Some(600),
+        seed: Some(9),
+        ..RunOverrides::default()
+    };
+    let sc = prepare(&Silent, "wf.toml", || Ok(scenario()), &o).unwrap();
+    assert_eq!(sc.monte_carlo.seed, 9);
+}
+
+#[test]
+fn an_adaptive_run_cannot_be_sharded() {
+    use magsonde_mc::scenario::Scenario;
+    use magsonde_study::options::Names;
+    use magsonde_workflow::run::{RunOverrides, prepare};
+    let parse = || Ok(Scenario::parse("a.toml", ADAPTIVE).unwrap());
+    let sharded = RunOverrides {
+        sharded: true,
+        ..RunOverrides::default()
+    };
+    let e = prepare(&Silent, "a.toml", parse, &sharded).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input);
+    assert!(
+        e.spelled(&Names)
+            .starts_with("a.toml: shard: an adaptive run"),
+        "{e}"
+    );
+    let parse = || Ok(Scenario::parse("a.toml", ADAPTIVE).unwrap());
+    assert!(prepare(&Silent, "a.toml", parse, &RunOverrides::default()).is_ok());
+}
