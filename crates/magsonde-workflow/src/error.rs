@@ -1,6 +1,6 @@
 //! The error of a workflow: bad input or a runtime failure, with the cause's
 //! message chain. An option named in the chain is an
-//! [`OptionError`](magsonde_study::options::OptionError), spelled by the
+//! [`OptionError`], spelled by the
 //! caller ([`Error::spelled`]: the CLI as flags, the Python package as
 //! keywords).
 

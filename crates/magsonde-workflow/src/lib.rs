@@ -9,7 +9,7 @@
 //! - [`study`]: the discrepancy study's report, figures and runs;
 //! - [`calibrate`]: data files to a calibration, its report, JSON and figures, the files
 //!   read as streams on several threads by [`read`];
-//! - [`bench`]: the reference workload report-mc timed in this process, and the
+//! - [`bench`](mod@bench): the reference workload report-mc timed in this process, and the
 //!   [`bench::Probe`] through which the benchmarks read the operating system's
 //!   figures of a process (CPU time, peak memory, load);
 //! - [`bench_recorded`]: the recorded-data benchmark's recording and the
