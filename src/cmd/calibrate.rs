@@ -93,8 +93,8 @@ pub struct CalibrateArgs {
     /// Print one JSON object instead of the readable report.
     #[arg(long)]
     pub json: bool,
-    /// Threads reading the files of a run sheet or of several files [default: all
-    /// cores]. Results do not depend on it.
+    /// Threads reading a run sheet's files, several files, or a large file in parts
+    /// [default: all cores]. Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
     /// Write the figures of each fitted line (line of best fit with bands,
