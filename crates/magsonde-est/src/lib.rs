@@ -7,7 +7,12 @@
 //!   and confidence/prediction bands.
 //! - [`outliers`]: auditable outlier policies (none, manual removal, iterative Bonferroni
 //!   removal, Huber and Tukey-bisquare robust regression by IRLS), each recording what was
-//!   removed or downweighted, why, and the fit before and after.
+//!   removed or downweighted, why (typed reasons with their numbers), and the fit before and
+//!   after.
+//!
+//! est writes no prose: verdicts, outlier reasons and the other results carry typed reasons
+//! with their numbers, and `magsonde-report` words them (with the one p-value rule,
+//! `magsonde_report::format::p_value`).
 //! - [`reduce`]: record reductions.
 //! - [`inverse`]: which parameter value of each candidate explanation reproduces an observed
 //!   scale-factor ratio, and how plausible it is.
@@ -48,7 +53,6 @@
 
 pub mod calib;
 pub mod design;
-pub mod format;
 pub mod freq;
 pub mod inverse;
 pub mod ols;

@@ -2,7 +2,9 @@
 //!
 //! Every policy returns a [`PolicyOutcome`]: the OLS fit of all observations (`before`), the
 //! fit after the policy (`after`), what was removed ([`Removal`]) or downweighted
-//! ([`Downweight`]) and why (statistic, threshold), and one weight per original observation.
+//! ([`Downweight`]) and why (the typed [`RemovalReason`] and [`DownweightReason`] with the
+//! rule's numbers; `magsonde_report::outliers` words them, est writes no prose), and one
+//! weight per original observation.
 //! Observations are numbered from 1 in input order, as ARL-MR-524 counts them; numbers always
 //! refer to the original input, also after earlier removals.
 //!
@@ -627,8 +629,8 @@ impl AfterFit {
 pub struct Removal {
     /// 1-based number in the original input.
     pub obs: usize,
-    /// Human-readable justification.
-    pub reason: String,
+    /// Why, with the numbers of the rule (`magsonde_report::outliers` words it).
+    pub reason: RemovalReason,
     /// Externally studentized residual of the observation in the fit it was removed from
     /// (`None` if undefined there).
     pub statistic: Option<f64>,
@@ -645,8 +647,57 @@ pub struct Downweight {
     pub weight: f64,
     /// Final scaled residual `eᵢ/s`.
     pub scaled_resid: f64,
-    /// Human-readable justification (norm, threshold).
-    pub reason: String,
+    /// Which rule gave the weight, with its tuning constant (`magsonde_report::outliers`
+    /// words it with [`Downweight::weight`] and [`Downweight::scaled_resid`]).
+    pub reason: DownweightReason,
+}
+
+/// Why an observation was removed: the rule and the numbers it was applied to.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "rule", rename_all = "snake_case")]
+pub enum RemovalReason {
+    /// Listed by the user ([`OutlierPolicy::Manual`]).
+    Manual {
+        /// The observation (1-based).
+        obs: usize,
+        /// Number of observations.
+        nobs: usize,
+    },
+    /// The iterative Bonferroni outlier test ([`OutlierPolicy::Bonferroni`]) removed it.
+    Bonferroni {
+        /// The test's step (from 1, [`BonferroniStep::step`]).
+        step: usize,
+        /// `|t|`, the largest externally studentized residual of the fit tested.
+        abs_t: f64,
+        /// Observations in the fit tested.
+        nobs: usize,
+        /// Its Bonferroni-adjusted p-value (below `alpha`).
+        p_adjusted: f64,
+        /// The level α.
+        alpha: f64,
+    },
+}
+
+/// Why a robust policy gave an observation a weight below 1: the norm and its tuning
+/// constant `c`, the weight and `|z|` being [`Downweight`]'s own.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "rule", rename_all = "snake_case")]
+pub enum DownweightReason {
+    /// Huber's weight `c/|z|` (`|z| > c`).
+    Huber {
+        /// Tuning constant.
+        c: f64,
+    },
+    /// Tukey's bisquare weight `(1 − (z/c)²)²` (`0 < |z| ≤ c`).
+    Tukey {
+        /// Tuning constant.
+        c: f64,
+    },
+    /// Rejected by Tukey's bisquare: weight 0 (`|z| > c`).
+    TukeyRejected {
+        /// Tuning constant.
+        c: f64,
+    },
 }
 
 /// One test of the iterative Bonferroni policy.
@@ -829,7 +880,7 @@ fn apply_manual(m: &Model, obs: &[usize], out: &mut PolicyOutcome) -> Result<(),
     for &o in obs {
         out.removed.push(Removal {
             obs: o,
-            reason: format!("removed manually (observation {o} of {n})"),
+            reason: RemovalReason::Manual { obs: o, nobs: n },
             statistic: inf.resid_studentized_external[o - 1],
             p_adjusted: inf.outlier_bonf_p[o - 1],
         });
@@ -898,13 +949,13 @@ fn apply_bonferroni(m: &Model, alpha: f64, out: &mut PolicyOutcome) -> Result<()
         }
         out.removed.push(Removal {
             obs,
-            reason: format!(
-                "Bonferroni outlier test, step {}: |t| = {:.4} is the largest externally \
-                 studentized residual of {nobs} observations; adjusted p {} < α = {alpha}",
-                out.steps.len(),
-                t.abs(),
-                crate::format::p_relation(p_adj)
-            ),
+            reason: RemovalReason::Bonferroni {
+                step: out.steps.len(),
+                abs_t: t.abs(),
+                nobs,
+                p_adjusted: p_adj,
+                alpha,
+            },
             statistic: Some(t),
             p_adjusted: Some(p_adj),
         });
@@ -950,7 +1001,7 @@ fn apply_robust(
                 obs: i + 1,
                 weight: w,
                 scaled_resid: z,
-                reason: downweight_reason(norm, w, z),
+                reason: downweight_reason(norm, w),
             });
         }
     }
@@ -959,21 +1010,12 @@ fn apply_robust(
     Ok(())
 }
 
-/// Why an observation has robust weight `w` < 1 at scaled residual `z`.
-fn downweight_reason(norm: RobustNorm, w: f64, z: f64) -> String {
+/// Which rule gave an observation robust weight `w` < 1.
+fn downweight_reason(norm: RobustNorm, w: f64) -> DownweightReason {
     match norm {
-        RobustNorm::Huber { c } => format!(
-            "Huber weight c/|z| = {w:.4} (|z| = {:.4} > c = {c}, z = residual / MAD scale)",
-            z.abs()
-        ),
-        RobustNorm::Tukey { c } if w == 0.0 => format!(
-            "rejected by Tukey bisquare: |z| = {:.4} > c = {c} (z = residual / MAD scale)",
-            z.abs()
-        ),
-        RobustNorm::Tukey { c } => format!(
-            "Tukey bisquare weight (1 - (z/c)^2)^2 = {w:.4} (|z| = {:.4}, c = {c})",
-            z.abs()
-        ),
+        RobustNorm::Huber { c } => DownweightReason::Huber { c },
+        RobustNorm::Tukey { c } if w == 0.0 => DownweightReason::TukeyRejected { c },
+        RobustNorm::Tukey { c } => DownweightReason::Tukey { c },
     }
 }
 
@@ -1296,17 +1338,6 @@ fn robust_from_ols(
         converged: it.converged,
         deviance_history: it.history,
     })
-}
-
-impl fmt::Display for StopReason {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            StopReason::NoneSignificant => {
-                "the most extreme remaining observation is not significant"
-            }
-            StopReason::TooFewObservations => "fewer than p + 2 observations remain",
-        })
-    }
 }
 
 impl fmt::Display for RobustNorm {

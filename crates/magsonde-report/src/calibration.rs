@@ -8,6 +8,7 @@ use magsonde_est::outliers::{AfterFit, PolicyOutcome};
 use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
 
 use crate::format::{capitalize, cell, opt_cell, p_relation, p_value};
+use crate::outliers::{downweight_reason, removal_reason, stop_reason};
 
 const RULE: &str = "==============================================================================";
 const THIN: &str = "------------------------------------------------------------------------------";
@@ -117,7 +118,12 @@ fn render_mean_bias(s: &mut String, cal: &Calibration) {
     if let Some(b) = &cal.bias_fit {
         let _ = writeln!(s, "outlier policy: {}", b.policy_label);
         for r in &b.removed {
-            let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
+            let _ = writeln!(
+                s,
+                "removed observation {}: {}",
+                r.obs,
+                removal_reason(&r.reason)
+            );
         }
         render_downweighted(s, b);
     }
@@ -234,10 +240,15 @@ fn render_line(s: &mut String, role: &str, line: &CalLine) {
         let _ = writeln!(s, "Fit with all observations:");
         render_linear_table(s, &out.before, line.x_name);
         for r in &out.removed {
-            let _ = writeln!(s, "removed observation {}: {}", r.obs, r.reason);
+            let _ = writeln!(
+                s,
+                "removed observation {}: {}",
+                r.obs,
+                removal_reason(&r.reason)
+            );
         }
         if let Some(stop) = &out.stop {
-            let _ = writeln!(s, "stopped: {stop}");
+            let _ = writeln!(s, "stopped: {}", stop_reason(*stop));
         }
         let _ = writeln!(s, "{THIN}\nFinal fit:");
     }
@@ -277,7 +288,9 @@ fn render_downweighted(s: &mut String, out: &PolicyOutcome) {
         let _ = writeln!(
             s,
             "downweighted observation {}: weight {:.3} ({})",
-            d.obs, d.weight, d.reason
+            d.obs,
+            d.weight,
+            downweight_reason(d)
         );
     }
 }

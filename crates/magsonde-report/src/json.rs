@@ -1,21 +1,32 @@
 //! The `magsonde calibrate --json` documents (the contract of docs/estimation.md): the
 //! typed results of `magsonde_study` and `magsonde_est`, serialized with every reason as
-//! the sentence [`crate::verdict`] writes for it. The frequency analysis
-//! ([`Frequency`]), its verdicts ([`VerdictJson`]) and a recorded analysis
-//! ([`RecordedAnalysisJson`]) are views of the typed values: the same keys in the same
-//! order as their types, a reason's sentence in place of the typed reason.
+//! the sentence [`crate::verdict`], [`crate::outliers`] or [`crate::warning`] writes for
+//! it. The frequency analysis ([`Frequency`]), its verdicts ([`VerdictJson`]), a
+//! calibration ([`CalibrationJson`], its outlier audits [`PolicyOutcomeJson`]), a warning
+//! ([`WarningJson`]) and a recorded analysis ([`RecordedAnalysisJson`]) are views of the
+//! typed values: the same keys in the same order as their types, a reason's sentence in
+//! place of the typed reason.
 
-use magsonde_est::calib::{CalRecord, Calibration};
+use magsonde_est::calib::{
+    CalLine, CalRecord, Calibration, CalibrationConfig, CommonScaleFit, Estimate, JointMountFit,
+    RatioTest,
+};
+use magsonde_est::ols::LinearFit;
+use magsonde_est::outliers::{
+    AfterFit, BonferroniStep, Downweight, OutlierPolicy, PolicyOutcome, Removal, StopReason,
+};
 use magsonde_est::rate_models::{
     BoundaryLrt, Evidence, Explanation, LatencyMode, LatencyUse, Misfit, ModelFit, ModelName,
     NextRate, RateAnalysis, Residual, Verdict,
 };
 use magsonde_est::reduce::Reduction;
 use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
-use magsonde_study::recorded::{RateCalibration, RecordedAnalysis, Warning};
+use magsonde_study::recorded::{
+    ClippedRecords, RateCalibration, RateRow, RecordedAnalysis, Warning, WarningCode,
+};
 use serde::Serialize;
 
-use crate::verdict;
+use crate::{outliers, verdict, warning};
 
 /// A verdict as the JSON contract has it: `{explanation, model, reason, evidence,
 /// rescaled, lrt, misfit}`, the reason a sentence.
@@ -166,13 +177,13 @@ impl<'a> Frequency<'a> {
 #[derive(Debug, Serialize)]
 pub struct RecordedAnalysisJson<'a> {
     /// Per rate, ascending.
-    pub rates: &'a [RateCalibration],
+    pub rates: Vec<RateCalibrationJson<'a>>,
     /// The frequency analysis.
     pub frequency: Option<Frequency<'a>>,
     /// The pooled calibration.
-    pub pooled: Option<&'a Calibration>,
+    pub pooled: Option<CalibrationJson<'a>>,
     /// Warnings and notes.
-    pub warnings: &'a [Warning],
+    pub warnings: Vec<WarningJson>,
     /// The verdict the frequency analysis gave, when it was withheld.
     pub withheld_verdict: Option<VerdictJson<'a>>,
 }
@@ -182,10 +193,10 @@ impl<'a> RecordedAnalysisJson<'a> {
     #[must_use]
     pub fn new(a: &'a RecordedAnalysis) -> Self {
         RecordedAnalysisJson {
-            rates: &a.rates,
+            rates: a.rates.iter().map(RateCalibrationJson::new).collect(),
             frequency: a.frequency.as_ref().map(Frequency::new),
-            pooled: a.pooled.as_ref(),
-            warnings: &a.warnings,
+            pooled: a.pooled.as_ref().map(CalibrationJson::new),
+            warnings: WarningJson::all(&a.warnings),
             withheld_verdict: a.withheld_verdict.as_ref().map(VerdictJson::new),
         }
     }
@@ -221,14 +232,14 @@ pub struct CalibrateJson<'a> {
     /// The calibration records.
     pub records: &'a [CalRecord],
     /// The calibration.
-    pub calibration: &'a Calibration,
+    pub calibration: CalibrationJson<'a>,
     /// Time series at one spin rate: the frequency analysis (verdict `undecided`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency: Option<Frequency<'a>>,
     /// Figure files written with --plots.
     pub figures: Vec<String>,
     /// The sanity checks' warnings.
-    pub warnings: &'a [Warning],
+    pub warnings: Vec<WarningJson>,
 }
 
 impl<'a> CalibrateJson<'a> {
@@ -258,10 +269,10 @@ impl<'a> CalibrateJson<'a> {
             },
             reductions: data.reductions.as_deref(),
             records: &data.records,
-            calibration: &result.calibration,
+            calibration: CalibrationJson::new(&result.calibration),
             frequency: result.frequency.as_ref().map(Frequency::new),
             figures,
-            warnings: &data.warnings,
+            warnings: WarningJson::all(&data.warnings),
         }
     }
 }
@@ -296,4 +307,234 @@ pub struct RecordedJson<'a> {
     pub analysis: RecordedAnalysisJson<'a>,
     /// Figure files written with --plots.
     pub figures: Vec<String>,
+}
+
+/// A warning as the JSON contract has it: `{code, message}`, the message the sentence of
+/// [`warning::message`].
+#[derive(Debug, Serialize)]
+pub struct WarningJson {
+    /// What kind.
+    pub code: WarningCode,
+    /// The sentence.
+    pub message: String,
+}
+
+impl WarningJson {
+    /// The views of `ws`, in order.
+    #[must_use]
+    pub fn all(ws: &[Warning]) -> Vec<Self> {
+        ws.iter()
+            .map(|w| WarningJson {
+                code: w.code,
+                message: warning::message(w),
+            })
+            .collect()
+    }
+}
+
+/// A removed observation as the JSON contract has it, the reason the sentence of
+/// [`outliers::removal_reason`].
+#[derive(Debug, Serialize)]
+pub struct RemovalJson {
+    /// 1-based number in the original input.
+    pub obs: usize,
+    /// Why, in words.
+    pub reason: String,
+    /// Its externally studentized residual in the fit it was removed from.
+    pub statistic: Option<f64>,
+    /// Its Bonferroni-adjusted p-value there.
+    pub p_adjusted: Option<f64>,
+}
+
+/// A downweighted observation as the JSON contract has it, the reason the sentence of
+/// [`outliers::downweight_reason`].
+#[derive(Debug, Serialize)]
+pub struct DownweightJson {
+    /// 1-based number in the original input.
+    pub obs: usize,
+    /// Final IRLS weight.
+    pub weight: f64,
+    /// Final scaled residual.
+    pub scaled_resid: f64,
+    /// Why, in words.
+    pub reason: String,
+}
+
+/// An outlier policy's audit as the JSON contract has it (the keys of [`PolicyOutcome`]),
+/// every reason a sentence.
+#[derive(Debug, Serialize)]
+pub struct PolicyOutcomeJson<'a> {
+    /// The policy applied.
+    pub policy: &'a OutlierPolicy,
+    /// Its CLI form.
+    pub policy_label: &'a str,
+    /// OLS fit of all observations.
+    pub before: &'a LinearFit,
+    /// Fit after the policy.
+    pub after: &'a AfterFit,
+    /// Observations in `after`.
+    pub kept: &'a [usize],
+    /// Removed observations.
+    pub removed: Vec<RemovalJson>,
+    /// Downweighted observations.
+    pub downweighted: Vec<DownweightJson>,
+    /// One weight per observation.
+    pub weights: &'a [f64],
+    /// The Bonferroni tests.
+    pub steps: &'a [BonferroniStep],
+    /// Why the Bonferroni iteration stopped.
+    pub stop: Option<StopReason>,
+}
+
+impl<'a> PolicyOutcomeJson<'a> {
+    /// The view of `o`.
+    #[must_use]
+    pub fn new(o: &'a PolicyOutcome) -> Self {
+        let removal = |r: &Removal| RemovalJson {
+            obs: r.obs,
+            reason: outliers::removal_reason(&r.reason),
+            statistic: r.statistic,
+            p_adjusted: r.p_adjusted,
+        };
+        let downweight = |d: &Downweight| DownweightJson {
+            obs: d.obs,
+            weight: d.weight,
+            scaled_resid: d.scaled_resid,
+            reason: outliers::downweight_reason(d),
+        };
+        PolicyOutcomeJson {
+            policy: &o.policy,
+            policy_label: &o.policy_label,
+            before: &o.before,
+            after: &o.after,
+            kept: &o.kept,
+            removed: o.removed.iter().map(removal).collect(),
+            downweighted: o.downweighted.iter().map(downweight).collect(),
+            weights: &o.weights,
+            steps: &o.steps,
+            stop: o.stop,
+        }
+    }
+}
+
+/// A calibration line as the JSON contract has it (the keys of [`CalLine`]).
+#[derive(Debug, Serialize)]
+pub struct CalLineJson<'a> {
+    /// `average` or `amplitude`.
+    pub role: &'static str,
+    /// Name of the regressor.
+    pub x_name: &'static str,
+    /// Regressor values.
+    pub x: &'a [f64],
+    /// Response values.
+    pub y: &'a [f64],
+    /// The outlier audit.
+    pub outcome: PolicyOutcomeJson<'a>,
+    /// Final intercept.
+    pub intercept: &'a Estimate,
+    /// Final slope.
+    pub slope: &'a Estimate,
+    /// Final residual variance.
+    pub scale: f64,
+    /// 0-based indices of the records used.
+    pub kept: &'a [usize],
+}
+
+impl<'a> CalLineJson<'a> {
+    /// The view of `l`.
+    #[must_use]
+    pub fn new(l: &'a CalLine) -> Self {
+        CalLineJson {
+            role: l.role,
+            x_name: l.x_name,
+            x: &l.x,
+            y: &l.y,
+            outcome: PolicyOutcomeJson::new(&l.outcome),
+            intercept: &l.intercept,
+            slope: &l.slope,
+            scale: l.scale,
+            kept: &l.kept,
+        }
+    }
+}
+
+/// A calibration as the JSON contract has it (the keys of [`Calibration`]), its outlier
+/// audits with their reasons as sentences.
+#[derive(Debug, Serialize)]
+pub struct CalibrationJson<'a> {
+    /// The configuration used.
+    pub config: &'a CalibrationConfig,
+    /// Bias b.
+    pub bias: &'a Estimate,
+    /// The average line.
+    pub average_line: Option<CalLineJson<'a>>,
+    /// The amplitude line.
+    pub amplitude_line: CalLineJson<'a>,
+    /// The intercept-only fit of the averages.
+    pub bias_fit: Option<PolicyOutcomeJson<'a>>,
+    /// Sf_avg.
+    pub sf_average: Option<&'a Estimate>,
+    /// Sf_amp.
+    pub sf_amplitude: &'a Estimate,
+    /// The ratio test.
+    pub ratio: Option<&'a RatioTest>,
+    /// The Eq 4 joint fit.
+    pub common_scale: Option<&'a CommonScaleFit>,
+    /// The joint (b, Sf, θ₂) fit.
+    pub joint_mount: Option<&'a JointMountFit>,
+}
+
+impl<'a> CalibrationJson<'a> {
+    /// The view of `c`.
+    #[must_use]
+    pub fn new(c: &'a Calibration) -> Self {
+        CalibrationJson {
+            config: &c.config,
+            bias: &c.bias,
+            average_line: c.average_line.as_ref().map(CalLineJson::new),
+            amplitude_line: CalLineJson::new(&c.amplitude_line),
+            bias_fit: c.bias_fit.as_ref().map(PolicyOutcomeJson::new),
+            sf_average: c.sf_average.as_ref(),
+            sf_amplitude: &c.sf_amplitude,
+            ratio: c.ratio.as_ref(),
+            common_scale: c.common_scale.as_ref(),
+            joint_mount: c.joint_mount.as_ref(),
+        }
+    }
+}
+
+/// One rate of a recorded analysis as the JSON contract has it (the keys of
+/// [`RateCalibration`]).
+#[derive(Debug, Serialize)]
+pub struct RateCalibrationJson<'a> {
+    /// Rate (Hz).
+    pub spin_hz: f64,
+    /// The table row.
+    pub row: &'a RateRow,
+    /// Records left out of the amplitude line for samples at the ADC rails.
+    pub clipped_left_out: &'a ClippedRecords,
+    /// Records with samples at the rails kept in the amplitude line.
+    pub clipped_kept: &'a ClippedRecords,
+    /// Per-record reductions.
+    pub reductions: &'a [magsonde_study::recorded::ReducedRecord],
+    /// The records calibrated.
+    pub records: &'a [CalRecord],
+    /// The calibration.
+    pub calibration: CalibrationJson<'a>,
+}
+
+impl<'a> RateCalibrationJson<'a> {
+    /// The view of `r`.
+    #[must_use]
+    pub fn new(r: &'a RateCalibration) -> Self {
+        RateCalibrationJson {
+            spin_hz: r.spin_hz,
+            row: &r.row,
+            clipped_left_out: &r.clipped_left_out,
+            clipped_kept: &r.clipped_kept,
+            reductions: &r.reductions,
+            records: &r.records,
+            calibration: CalibrationJson::new(&r.calibration),
+        }
+    }
 }

@@ -17,6 +17,10 @@
 //! - [`study`]: the discrepancy study's `report.md` and phase-lag figure.
 //! - [`verdict`]: the sentences of the frequency analysis (the verdict's reason, the
 //!   latency's, a misfit's hints), the one place that words est's typed reasons.
+//! - [`outliers`]: the sentences of the outlier audit (why an observation was removed or
+//!   downweighted, why the Bonferroni test stopped), the one place that words those reasons.
+//! - [`warning`]: the sentences of the calibration's warnings whose numbers study keeps
+//!   typed.
 //! - [`json`]: the `magsonde calibrate --json` documents, the typed results with every
 //!   reason as its sentence.
 //!
@@ -65,11 +69,13 @@ pub mod figures;
 pub mod format;
 pub mod html;
 pub mod json;
+pub mod outliers;
 pub mod recorded;
 pub mod recorded_figures;
 pub mod run;
 pub mod study;
 pub mod summary;
 pub mod verdict;
+pub mod warning;
 
 pub use error::{ReportError, Result};

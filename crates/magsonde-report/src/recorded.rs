@@ -403,7 +403,7 @@ pub fn one_rate_section(f: &RateAnalysis) -> String {
 
 /// The report of a recorded multi-rate experiment (module docs), for the data set `name`.
 pub fn document(name: &str, a: &RecordedAnalysis) -> Document {
-    let warnings: Vec<String> = a.warnings.iter().map(|w| w.message.clone()).collect();
+    let warnings: Vec<String> = a.warnings.iter().map(crate::warning::message).collect();
     let mut blocks = vec![Block::Heading(
         2,
         format!("{name}: calibration per spin rate"),

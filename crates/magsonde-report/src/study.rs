@@ -40,6 +40,7 @@ use crate::format::{
     capitalize, estimate as est, fieller, line_eq, num as f, opt_num as fo, p_value as pv,
     short as fmt_num, std_err as se,
 };
+use crate::json::CalibrationJson;
 
 /// A hypothesis run with the links of its outputs, relative to the report.
 #[derive(Debug, Clone, Copy)]
@@ -87,7 +88,7 @@ pub struct StudyDocument<'a> {
 ///
 /// # Errors
 /// A value that cannot be serialized.
-pub fn results_json(doc: &StudyDocument<'_>) -> crate::Result<String> {
+pub fn results_json<'a>(doc: &StudyDocument<'a>) -> crate::Result<String> {
     #[derive(serde::Serialize)]
     struct Run<'a> {
         hypothesis: &'static str,
@@ -95,12 +96,28 @@ pub fn results_json(doc: &StudyDocument<'_>) -> crate::Result<String> {
         trials: u64,
         rows: Vec<&'a SummaryRow>,
     }
+    /// A [`CalCase`] with its calibration's reasons as sentences.
+    #[derive(serde::Serialize)]
+    struct Case<'a> {
+        label: &'a str,
+        choice: &'a str,
+        cal: CalibrationJson<'a>,
+    }
+    let cases = |cs: &'a [CalCase]| -> Vec<Case<'a>> {
+        cs.iter()
+            .map(|c| Case {
+                label: &c.label,
+                choice: &c.choice,
+                cal: CalibrationJson::new(&c.cal),
+            })
+            .collect()
+    };
     #[derive(serde::Serialize)]
     struct Json<'a> {
         program: &'static str,
         version: &'static str,
-        report: &'a [CalCase],
-        bonferroni: &'a [CalCase],
+        report: Vec<Case<'a>>,
+        bonferroni: Vec<Case<'a>>,
         inverse: &'a [InverseCase],
         hypotheses: Vec<Run<'a>>,
         phase_lag: Option<&'a [LagPoint]>,
@@ -108,8 +125,8 @@ pub fn results_json(doc: &StudyDocument<'_>) -> crate::Result<String> {
     let json = Json {
         program: "magsonde",
         version: env!("CARGO_PKG_VERSION"),
-        report: &doc.reproduction.report,
-        bonferroni: &doc.reproduction.bonferroni,
+        report: cases(&doc.reproduction.report),
+        bonferroni: cases(&doc.reproduction.bonferroni),
         inverse: doc.inverse,
         hypotheses: doc
             .runs

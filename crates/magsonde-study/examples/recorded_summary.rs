@@ -74,7 +74,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
             for w in &a.warnings {
-                eprintln!("  warning: {}", w.message);
+                // magsonde-report words the typed warnings; this example shows their kind.
+                match w.message.worded() {
+                    Some(m) => eprintln!("  warning: {m}"),
+                    None => eprintln!("  warning: {:?}", w.code),
+                }
             }
         }
         let f = a.frequency.as_ref().ok_or("no frequency analysis")?;

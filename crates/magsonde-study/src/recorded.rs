@@ -319,8 +319,39 @@ pub enum WarningCode {
 pub struct Warning {
     /// What kind.
     pub code: WarningCode,
-    /// The message.
-    pub message: String,
+    /// The message: worded here, or typed with its numbers for `magsonde_report::warning`
+    /// to word.
+    pub message: WarningText,
+}
+
+/// A [`Warning`]'s message. A warning that states a p-value is typed with its numbers and
+/// worded by `magsonde_report::warning` (the one p-value rule); the others are still
+/// worded here.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WarningText {
+    /// A sentence worded by study.
+    Worded(String),
+    /// An orthogonal sensor's averages depend on cos θm ([`orthogonal_slope_warning`]).
+    OrthogonalSlope {
+        /// What the warning is about (a rate or a file); the sentence starts with it.
+        subject: String,
+        /// The slope of the averages against cos θm.
+        slope: f64,
+        /// Its two-sided p-value (below the level the check used).
+        p_value: f64,
+    },
+}
+
+impl WarningText {
+    /// The sentence of a [`WarningText::Worded`] message, `None` for a typed one.
+    #[must_use]
+    pub fn worded(&self) -> Option<&str> {
+        match self {
+            Self::Worded(s) => Some(s),
+            Self::OrthogonalSlope { .. } => None,
+        }
+    }
 }
 
 /// A value with its standard error and expanded uncertainty U = 2·se (k = 2).
@@ -460,7 +491,7 @@ fn level_change_between(sets: &[LevelSet], between: &str) -> Option<Warning> {
     let (z, name, i, j, a, b) = worst.filter(|w| w.0 > LEVEL_CHANGE_SE)?;
     Some(Warning {
         code: WarningCode::LevelChange,
-        message: format!(
+        message: WarningText::Worded(format!(
             "{name} changes between {between}: {} ± {} for {} but {} ± {} for {}, {} standard \
              errors apart (more than {LEVEL_CHANGE_SE}); a roll-off or a mount error changes \
              neither: are these two sensors, or did the sensor drift? The verdict is \
@@ -473,7 +504,7 @@ fn level_change_between(sets: &[LevelSet], between: &str) -> Option<Warning> {
             input::rounded(b.std_error),
             sets[j].label,
             input::rounded(z)
-        ),
+        )),
     })
 }
 
@@ -557,12 +588,12 @@ fn clipped_kept_warning(rates: &[RateCalibration], mode: ClippedAmplitudes) -> O
         .collect();
     (!kept.is_empty()).then(|| Warning {
         code: WarningCode::AdcRails,
-        message: format!(
+        message: WarningText::Worded(format!(
             "records with samples at the ADC rails could not be left out of the amplitude \
              line, too few records would remain ({}); the verdict is withheld: record them \
              with more headroom, or give --keep-clipped to use them as they are",
             kept.join("; ")
-        ),
+        )),
     })
 }
 
@@ -711,14 +742,14 @@ fn rails_warning(records: &[ReadRecord], counts: &[[usize; 2]], rail: Rails) -> 
     let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| v.to_string());
     Some(Warning {
         code: WarningCode::AdcRails,
-        message: format!(
+        message: WarningText::Worded(format!(
             "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
              both the average and the amplitude",
             show(lo),
             show(hi),
             clipped.len(),
             by_file(&clipped)
-        ),
+        )),
     })
 }
 
@@ -784,10 +815,10 @@ pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warni
     if let Some(amax) = input::radians_suspected(angles) {
         warnings.push(Warning {
             code: WarningCode::AnglesLookLikeRadians,
-            message: format!(
+            message: WarningText::Worded(format!(
                 "every angle_deg lies within ±2π (largest |angle| {amax}): are the angles in \
                  radians? magsonde reads degrees"
-            ),
+            )),
         });
     }
     if let SensorGeometry::Inclined { mount_deg } = geometry
@@ -795,11 +826,11 @@ pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warni
     {
         warnings.push(Warning {
             code: WarningCode::MountLooksLikeRadians,
-            message: format!(
+            message: WarningText::Worded(format!(
                 "the mount angle is {mount_deg}°, below 2°: is it in radians \
                      ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
                 mount_deg.to_degrees()
-            ),
+            )),
         });
     }
     warnings
@@ -823,12 +854,11 @@ pub fn orthogonal_slope_warning(
     let p = fit.pvalues[1];
     (p.is_finite() && p < alpha).then(|| Warning {
         code: WarningCode::OrthogonalSlope,
-        message: format!(
-            "{prefix}: the averages depend on cos θm (slope {:.4}, p {}), which an \
-             orthogonal sensor's do not: is the sensor inclined (--sensor inclined --mount-deg …)?",
-            fit.params[1],
-            magsonde_est::format::p_relation(p)
-        ),
+        message: WarningText::OrthogonalSlope {
+            subject: prefix.to_owned(),
+            slope: fit.params[1],
+            p_value: p,
+        },
     })
 }
 
@@ -945,7 +975,10 @@ pub fn analyze_read(
     }
     let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
     warnings.extend(rails_warning(records, &counts, rail).map(|mut w| {
-        w.message.push_str(match cfg.clipped_amplitudes {
+        let WarningText::Worded(m) = &mut w.message else {
+            return w;
+        };
+        m.push_str(match cfg.clipped_amplitudes {
             ClippedAmplitudes::LeaveOut => {
                 "; they are left out of the amplitude line (and so of R and the verdict) where \
                  3 records remain, as the per-rate table says: --keep-clipped keeps them"
@@ -976,7 +1009,7 @@ pub fn analyze_read(
         if cfg.level_change == LevelChange::Withhold
             && let Some(f) = frequency.as_mut()
         {
-            withheld_verdict = Some(withhold(f, &w.message));
+            withheld_verdict = Some(withhold(f, w.message.worded().unwrap_or_default()));
         }
         warnings.push(w);
     }
@@ -984,7 +1017,7 @@ pub fn analyze_read(
         if let Some(f) = frequency.as_mut()
             && withheld_verdict.is_none()
         {
-            withheld_verdict = Some(withhold(f, &w.message));
+            withheld_verdict = Some(withhold(f, w.message.worded().unwrap_or_default()));
         }
         warnings.push(w);
     }
@@ -1186,13 +1219,13 @@ fn rate_row(spin_hz: f64, n: usize, cal: &Calibration, phase: Option<(f64, f64)>
 fn robust_warning(spin_hz: f64, lines: &[&str], maxiter: usize) -> Warning {
     Warning {
         code: WarningCode::RobustNotConverged,
-        message: format!(
+        message: WarningText::Worded(format!(
             "rate {spin_hz:.4} Hz: robust IRLS of the {} line(s) did not converge in {} \
              iterations; the estimates are its last iterate (converged: false): raise \
              the iteration limit (--max-iter) or use another outlier policy",
             lines.join(", "),
             maxiter
-        ),
+        )),
     }
 }
 
@@ -1200,10 +1233,10 @@ fn robust_warning(spin_hz: f64, lines: &[&str], maxiter: usize) -> Warning {
 fn no_phase_warning(spin_hz: f64) -> Warning {
     Warning {
         code: WarningCode::NoPhase,
-        message: format!(
+        message: WarningText::Worded(format!(
             "rate {spin_hz:.4} Hz: no record has a significant amplitude and a roll \
              reference, so this rate has no phase lag"
-        ),
+        )),
     }
 }
 
@@ -1214,12 +1247,12 @@ fn one_rate_warning(rates: &[RateCalibration]) -> Option<Warning> {
     let j = only.calibration.joint_mount.as_ref()?;
     Some(Warning {
         code: WarningCode::OneRateJointFit,
-        message: format!(
+        message: WarningText::Worded(format!(
             "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
                  roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
                  to tell them apart",
             j.mount_deg.value, j.mount_deg.std_error
-        ),
+        )),
     })
 }
 
@@ -1308,11 +1341,11 @@ fn rate_points(
 fn rate_left_out_warning(row: &RateRow) -> Warning {
     Warning {
         code: WarningCode::RateLeftOut,
-        message: format!(
+        message: WarningText::Worded(format!(
             "rate {:.4} Hz: the ratio has no standard error ({} records); left \
              out of the frequency analysis",
             row.spin_hz, row.n
-        ),
+        )),
     }
 }
 

@@ -284,10 +284,11 @@ fn one_rate(
         .iter()
         .filter(|w| !answered(&read_cfg, w.code))
     {
-        if w.message.starts_with(&file) {
-            monitor.warning(&w.message);
+        let message = magsonde_report::warning::message(w);
+        if message.starts_with(&file) {
+            monitor.warning(&message);
         } else {
-            monitor.warning(&format!("{file}: {}", w.message));
+            monitor.warning(&format!("{file}: {message}"));
         }
     }
     let cfg = clipped_left_out(monitor, &file, &prepared, &cfg, req.clipped_amplitudes);
@@ -398,7 +399,7 @@ fn recorded(
         .iter()
         .filter(|w| !answered(&read_cfg, w.code))
     {
-        monitor.warning(&w.message);
+        monitor.warning(&magsonde_report::warning::message(w));
     }
     let mut album = Album::new();
     let figures = match &job.plots {

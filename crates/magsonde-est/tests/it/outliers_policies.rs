@@ -4,8 +4,8 @@ use crate::common::data::{TABLE1, TABLE2, columns};
 use crate::common::tol::{REF_RTOL, REPORT_HALF_ULP, assert_vec};
 use magsonde_est::ols::{FitConfig, OlsError, fit_line, fit_ols, line_design};
 use magsonde_est::outliers::{
-    MAD_NORMALIZER, OutlierError, OutlierPolicy, RobustConfig, RobustNorm, StopReason,
-    apply_policy_line, fit_robust, mad_about_zero,
+    MAD_NORMALIZER, OutlierError, OutlierPolicy, RemovalReason, RobustConfig, RobustNorm,
+    StopReason, apply_policy_line, fit_robust, mad_about_zero,
 };
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{ContinuousCDF, Normal};
@@ -74,7 +74,10 @@ fn manual_removals_reproduce_the_report() {
     );
     assert_eq!(out.removed.len(), 2);
     assert_eq!(out.removed[0].obs, 3);
-    assert!(out.removed[0].reason.contains("manually"));
+    assert_eq!(
+        out.removed[0].reason,
+        RemovalReason::Manual { obs: 3, nobs: 12 }
+    );
     // the audit carries the statistic of the removed point in the fit before removal
     assert_eq!(
         out.removed[1].statistic,
@@ -111,7 +114,19 @@ fn bonferroni_on_report_data() {
     let removed: Vec<usize> = out.removed.iter().map(|r| r.obs).collect();
     assert_eq!(removed, [4, 3]);
     assert_eq!(out.stop, Some(StopReason::NoneSignificant));
-    assert!(out.removed[0].reason.contains("adjusted p"));
+    // the reason carries the numbers of the test that removed the observation
+    let first = &out.steps[0];
+    assert_eq!(
+        out.removed[0].reason,
+        RemovalReason::Bonferroni {
+            step: 1,
+            abs_t: first.student_resid.abs(),
+            nobs: 12,
+            p_adjusted: first.p_adjusted,
+            alpha: 0.05,
+        }
+    );
+    assert!(first.p_adjusted < 0.05 && first.obs == 4);
     let a = out.after.linear().unwrap();
     assert!((a.params[1] - 9.76).abs() <= REPORT_HALF_ULP);
     assert_eq!(out.steps.len(), 3);

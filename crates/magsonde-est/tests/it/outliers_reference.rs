@@ -9,7 +9,8 @@ use crate::common::refdata::outliers_cases::{BONF_CASES, RLM_CASES};
 use crate::common::tol::{REF_RTOL, ROBUST_RTOL, assert_scalar, assert_vec, max_rel_err};
 use magsonde_est::ols::FitConfig;
 use magsonde_est::outliers::{
-    AfterFit, OutlierPolicy, RobustConfig, RobustNorm, StopReason, apply_policy, fit_robust,
+    AfterFit, DownweightReason, OutlierPolicy, RobustConfig, RobustNorm, StopReason, apply_policy,
+    fit_robust,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -149,7 +150,12 @@ fn robust_policies_record_downweighting() {
         assert_eq!(got, expected, "{}", c.name);
         for d in &out.downweighted {
             assert_eq!(d.weight, rf.weights[d.obs - 1]);
-            assert!(d.reason.contains(&format!("c = {}", c.c)), "{}", d.reason);
+            let want = match norm_of(c) {
+                RobustNorm::Huber { c } => DownweightReason::Huber { c },
+                RobustNorm::Tukey { c } if d.weight == 0.0 => DownweightReason::TukeyRejected { c },
+                RobustNorm::Tukey { c } => DownweightReason::Tukey { c },
+            };
+            assert_eq!(d.reason, want, "{}", c.name);
         }
         // before is the OLS fit of everything
         assert_eq!(out.before.nobs, c.nobs);

@@ -160,7 +160,8 @@ fn one_rate_is_undecided_with_a_note_and_a_next_rate() {
     assert!(
         a.warnings
             .iter()
-            .any(|w| w.code == WarningCode::OneRateJointFit && w.message.contains("roll-off"))
+            .any(|w| w.code == WarningCode::OneRateJointFit
+                && w.message.worded().unwrap().contains("roll-off"))
     );
 }
 
@@ -277,7 +278,11 @@ fn angles_in_radians_and_a_mount_in_radians_are_warned_about() {
         .iter()
         .find(|w| w.code == WarningCode::MountLooksLikeRadians)
         .unwrap();
-    assert!(w.message.contains("75.00°"), "{}", w.message);
+    assert!(
+        w.message.worded().unwrap().contains("75.00°"),
+        "{}",
+        w.message.worded().unwrap()
+    );
 }
 
 #[test]
@@ -296,11 +301,11 @@ fn samples_at_the_adc_rails_are_counted_per_record() {
         .find(|w| w.code == WarningCode::AdcRails)
         .unwrap();
     assert!(
-        w.message.contains(&format!(
+        w.message.worded().unwrap().contains(&format!(
             "rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)"
         )),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     // Record 3 leaves its rate's amplitude line (the table names it); kept, it moves R.
     let rate = a
@@ -426,14 +431,17 @@ fn two_sensors_at_the_same_rate_withhold_the_verdict() {
         .expect("a level-change warning");
     assert!(
         w.message
+            .worded()
+            .unwrap()
             .starts_with("bias changes between files at one rate"),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     assert!(
-        w.message.contains("rec_rolloff.csv at") && w.message.contains("second.csv at"),
+        w.message.worded().unwrap().contains("rec_rolloff.csv at")
+            && w.message.worded().unwrap().contains("second.csv at"),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     assert_eq!(
         two.frequency.unwrap().verdict.explanation,
@@ -464,16 +472,30 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         .find(|w| w.code == WarningCode::LevelChange)
         .expect("a level-change warning");
     assert!(
-        w.message.starts_with("bias changes between rates"),
-        "{}",
         w.message
+            .worded()
+            .unwrap()
+            .starts_with("bias changes between rates"),
+        "{}",
+        w.message.worded().unwrap()
     );
-    assert!(w.message.contains("rec_rolloff.csv"), "{}", w.message);
-    assert!(w.message.contains("--accept-level-change"), "{}", w.message);
+    assert!(
+        w.message.worded().unwrap().contains("rec_rolloff.csv"),
+        "{}",
+        w.message.worded().unwrap()
+    );
+    assert!(
+        w.message
+            .worded()
+            .unwrap()
+            .contains("--accept-level-change"),
+        "{}",
+        w.message.worded().unwrap()
+    );
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert!(
-        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message),
+        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message.worded().unwrap()),
         "{:?}",
         f.verdict.reason
     );
