@@ -8,5 +8,6 @@
 
 mod certificate;
 mod html_safety;
+mod outliers;
 mod summary_table;
 mod verdict;

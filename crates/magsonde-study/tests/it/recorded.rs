@@ -551,3 +551,61 @@ fn records_of_two_files_with_the_same_ids_stay_distinct() {
         assert_eq!(files.len(), 2, "{files:?}");
     }
 }
+
+/// The orthogonal-sensor check keeps its numbers typed: the slope is the closed-form
+/// least-squares slope Sxy/Sxx of the averages against cos θm, its p is below the level,
+/// and the subject is the one given; averages that do not depend on cos θm give none.
+#[test]
+fn the_orthogonal_slope_warning_carries_the_least_squares_slope() {
+    use magsonde_est::calib::CalRecord;
+    use magsonde_est::ols::FitConfig;
+    let angles = [
+        0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0, 210.0, 240.0, 300.0,
+    ];
+    let wiggle = [0.3, -0.2, 0.1, -0.4, 0.2, 0.0, -0.1, 0.3, -0.3, 0.1];
+    let records = |slope: f64| -> Vec<CalRecord> {
+        angles
+            .iter()
+            .zip(wiggle)
+            .map(|(&a, w): (&f64, f64)| CalRecord {
+                angle_deg: a,
+                average: 100.0 + slope * a.to_radians().cos() + w,
+                amplitude: 1.0,
+            })
+            .collect()
+    };
+    let recs = records(5.0);
+    let x: Vec<f64> = recs
+        .iter()
+        .map(|r| r.angle_deg.to_radians().cos())
+        .collect();
+    let n = x.len() as f64;
+    let (mx, my) = (
+        x.iter().sum::<f64>() / n,
+        recs.iter().map(|r| r.average).sum::<f64>() / n,
+    );
+    let sxy: f64 = x
+        .iter()
+        .zip(&recs)
+        .map(|(x, r)| (x - mx) * (r.average - my))
+        .sum();
+    let sxx: f64 = x.iter().map(|x| (x - mx).powi(2)).sum();
+    let w = orthogonal_slope_warning(&recs, &FitConfig::default(), 0.05, "lab.csv").unwrap();
+    assert_eq!(w.code, WarningCode::OrthogonalSlope);
+    let WarningText::OrthogonalSlope {
+        subject,
+        slope,
+        p_value,
+    } = &w.message
+    else {
+        panic!("{w:?}")
+    };
+    assert_eq!(subject, "lab.csv");
+    assert!(
+        (slope - sxy / sxx).abs() < 1e-9 * (sxy / sxx).abs(),
+        "{slope}"
+    );
+    assert!(*p_value < 0.05 && *p_value >= 0.0, "{p_value}");
+    assert!(w.message.worded().is_none());
+    assert!(orthogonal_slope_warning(&records(0.0), &FitConfig::default(), 0.05, "x").is_none());
+}
