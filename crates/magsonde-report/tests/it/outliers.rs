@@ -89,13 +89,13 @@ fn a_typed_warning_reads_as_its_sentence_and_a_worded_one_as_written() {
         code: WarningCode::OrthogonalSlope,
         message: WarningText::OrthogonalSlope {
             subject: "lab.csv".into(),
-            slope: -3.141_59,
+            slope: -2.718_38,
             p_value: 0.0,
         },
     };
     assert_eq!(
         message(&typed),
-        "lab.csv: the averages depend on cos θm (slope -3.1416, p < 1e-300), which an \
+        "lab.csv: the averages depend on cos θm (slope -2.7184, p < 1e-300), which an \
          orthogonal sensor's do not: is the sensor inclined (--sensor inclined --mount-deg …)?"
     );
     let worded = Warning {
