@@ -1,6 +1,7 @@
 //! The sentences of the calibration's warnings ([`magsonde_study::recorded::Warning`]):
-//! a warning that study keeps typed with its numbers is worded here, with the one
-//! p-value rule of [`crate::format`]; the others keep the sentence study wrote. The
+//! a warning that study keeps typed with its numbers is worded here, with [`num`] (a slope
+//! and a rate to 4 decimals, θ₂ to 3, degrees from radians to 2) and the one p-value rule
+//! of [`crate::format`]; the others keep the sentence study wrote. The
 //! terminal, the text report and the `calibrate --json` document ([`crate::json`]) all
 //! take a warning's sentence from [`message`].
 
@@ -36,6 +37,46 @@ pub fn message(w: &Warning) -> String {
              sensor's do not: is the sensor inclined (--sensor inclined --mount-deg …)?",
             num(*slope, 4),
             p_relation(*p_value)
+        ),
+        WarningText::AnglesLookLikeRadians { largest } => format!(
+            "every angle_deg lies within ±2π (largest |angle| {largest}): are the angles in \
+             radians? magsonde reads degrees"
+        ),
+        WarningText::MountLooksLikeRadians { mount_deg } => format!(
+            "the mount angle is {mount_deg}°, below 2°: is it in radians ({mount_deg} rad = \
+             {}°)? magsonde reads degrees",
+            num(mount_deg.to_degrees(), 2)
+        ),
+        WarningText::OneRateJointFit {
+            mount_deg,
+            std_error,
+        } => format!(
+            "the joint (b, Sf, θ2) fit gives θ2 = {}° ± {}°, but at one spin rate a roll-off \
+             (or Eq 5) reads the same as a mount error: record other spin rates to tell them \
+             apart",
+            num(*mount_deg, 3),
+            num(*std_error, 3)
+        ),
+        WarningText::RobustNotConverged {
+            spin_hz,
+            lines,
+            max_iter,
+        } => format!(
+            "rate {} Hz: robust IRLS of the {} line(s) did not converge in {max_iter} \
+             iterations; the estimates are its last iterate (converged: false): raise the \
+             iteration limit (--max-iter) or use another outlier policy",
+            num(*spin_hz, 4),
+            lines.join(", ")
+        ),
+        WarningText::NoPhase { spin_hz } => format!(
+            "rate {} Hz: no record has a significant amplitude and a roll reference, so this \
+             rate has no phase lag",
+            num(*spin_hz, 4)
+        ),
+        WarningText::RateLeftOut { spin_hz, n } => format!(
+            "rate {} Hz: the ratio has no standard error ({n} records); left out of the \
+             frequency analysis",
+            num(*spin_hz, 4)
         ),
     }
 }

@@ -324,9 +324,10 @@ pub struct Warning {
     pub message: WarningText,
 }
 
-/// A [`Warning`]'s message. A warning that states a p-value is typed with its numbers and
-/// worded by `magsonde_report::warning` (the one p-value rule); the others are still
-/// worded here.
+/// A [`Warning`]'s message. A warning built from numbers is typed with them and worded
+/// by `magsonde_report::warning` (with report's number formats and its one p-value rule);
+/// the warnings that list records and files (ADC rails, a level change, clipped records
+/// kept) are still worded here.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum WarningText {
@@ -341,6 +342,45 @@ pub enum WarningText {
         /// Its two-sided p-value (below the level the check used).
         p_value: f64,
     },
+    /// Every angle lies within ±2π ([`input_warnings`]).
+    AnglesLookLikeRadians {
+        /// The largest |angle| (degrees as read).
+        largest: f64,
+    },
+    /// The mount angle is below 2° ([`input_warnings`]).
+    MountLooksLikeRadians {
+        /// The mount angle given (degrees as read).
+        mount_deg: f64,
+    },
+    /// At one spin rate, the joint (b, Sf, θ₂) fit cannot tell a mount error from a
+    /// roll-off.
+    OneRateJointFit {
+        /// θ₂ (degrees) of the joint fit.
+        mount_deg: f64,
+        /// Its standard error (degrees).
+        std_error: f64,
+    },
+    /// A rate's robust IRLS stopped at its iteration limit.
+    RobustNotConverged {
+        /// The rate (Hz).
+        spin_hz: f64,
+        /// The lines that did not converge (`average`, `amplitude`, `bias`).
+        lines: Vec<&'static str>,
+        /// The iteration limit.
+        max_iter: usize,
+    },
+    /// A rate with a roll reference but no phase lag.
+    NoPhase {
+        /// The rate (Hz).
+        spin_hz: f64,
+    },
+    /// A rate left out of the frequency analysis: its ratio has no standard error.
+    RateLeftOut {
+        /// The rate (Hz).
+        spin_hz: f64,
+        /// Its number of records.
+        n: usize,
+    },
 }
 
 impl WarningText {
@@ -349,7 +389,7 @@ impl WarningText {
     pub fn worded(&self) -> Option<&str> {
         match self {
             Self::Worded(s) => Some(s),
-            Self::OrthogonalSlope { .. } => None,
+            _ => None,
         }
     }
 }
@@ -815,10 +855,7 @@ pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warni
     if let Some(amax) = input::radians_suspected(angles) {
         warnings.push(Warning {
             code: WarningCode::AnglesLookLikeRadians,
-            message: WarningText::Worded(format!(
-                "every angle_deg lies within ±2π (largest |angle| {amax}): are the angles in \
-                 radians? magsonde reads degrees"
-            )),
+            message: WarningText::AnglesLookLikeRadians { largest: amax },
         });
     }
     if let SensorGeometry::Inclined { mount_deg } = geometry
@@ -826,11 +863,7 @@ pub fn input_warnings(angles_deg: &[f64], geometry: SensorGeometry) -> Vec<Warni
     {
         warnings.push(Warning {
             code: WarningCode::MountLooksLikeRadians,
-            message: WarningText::Worded(format!(
-                "the mount angle is {mount_deg}°, below 2°: is it in radians \
-                     ({mount_deg} rad = {:.2}°)? magsonde reads degrees",
-                mount_deg.to_degrees()
-            )),
+            message: WarningText::MountLooksLikeRadians { mount_deg },
         });
     }
     warnings
@@ -1168,7 +1201,7 @@ fn calibrate_rate(
     if !unconverged.is_empty() {
         warnings.push(robust_warning(
             spin_hz,
-            &unconverged,
+            unconverged,
             cfg.robust.config.maxiter,
         ));
     }
@@ -1216,16 +1249,14 @@ fn rate_row(spin_hz: f64, n: usize, cal: &Calibration, phase: Option<(f64, f64)>
 }
 
 /// The warning for a rate whose robust IRLS fit of the `lines` did not converge.
-fn robust_warning(spin_hz: f64, lines: &[&str], maxiter: usize) -> Warning {
+fn robust_warning(spin_hz: f64, lines: Vec<&'static str>, max_iter: usize) -> Warning {
     Warning {
         code: WarningCode::RobustNotConverged,
-        message: WarningText::Worded(format!(
-            "rate {spin_hz:.4} Hz: robust IRLS of the {} line(s) did not converge in {} \
-             iterations; the estimates are its last iterate (converged: false): raise \
-             the iteration limit (--max-iter) or use another outlier policy",
-            lines.join(", "),
-            maxiter
-        )),
+        message: WarningText::RobustNotConverged {
+            spin_hz,
+            lines,
+            max_iter,
+        },
     }
 }
 
@@ -1233,10 +1264,7 @@ fn robust_warning(spin_hz: f64, lines: &[&str], maxiter: usize) -> Warning {
 fn no_phase_warning(spin_hz: f64) -> Warning {
     Warning {
         code: WarningCode::NoPhase,
-        message: WarningText::Worded(format!(
-            "rate {spin_hz:.4} Hz: no record has a significant amplitude and a roll \
-             reference, so this rate has no phase lag"
-        )),
+        message: WarningText::NoPhase { spin_hz },
     }
 }
 
@@ -1247,12 +1275,10 @@ fn one_rate_warning(rates: &[RateCalibration]) -> Option<Warning> {
     let j = only.calibration.joint_mount.as_ref()?;
     Some(Warning {
         code: WarningCode::OneRateJointFit,
-        message: WarningText::Worded(format!(
-            "the joint (b, Sf, θ2) fit gives θ2 = {:.3}° ± {:.3}°, but at one spin rate a \
-                 roll-off (or Eq 5) reads the same as a mount error: record other spin rates \
-                 to tell them apart",
-            j.mount_deg.value, j.mount_deg.std_error
-        )),
+        message: WarningText::OneRateJointFit {
+            mount_deg: j.mount_deg.value,
+            std_error: j.mount_deg.std_error,
+        },
     })
 }
 
@@ -1341,11 +1367,10 @@ fn rate_points(
 fn rate_left_out_warning(row: &RateRow) -> Warning {
     Warning {
         code: WarningCode::RateLeftOut,
-        message: WarningText::Worded(format!(
-            "rate {:.4} Hz: the ratio has no standard error ({} records); left \
-             out of the frequency analysis",
-            row.spin_hz, row.n
-        )),
+        message: WarningText::RateLeftOut {
+            spin_hz: row.spin_hz,
+            n: row.n,
+        },
     }
 }
 

@@ -204,3 +204,56 @@ fn the_json_view_of_a_calibration_is_the_typed_result_with_sentences() {
         OutlierPolicy::Tukey { .. }
     ));
 }
+
+/// The warnings study keeps typed, each as the sentence `magsonde calibrate` prints.
+#[test]
+fn each_typed_warning_reads_as_its_sentence() {
+    let rows = [
+        (
+            WarningText::AnglesLookLikeRadians { largest: 3.1 },
+            "every angle_deg lies within ±2π (largest |angle| 3.1): are the angles in \
+             radians? magsonde reads degrees",
+        ),
+        (
+            WarningText::MountLooksLikeRadians { mount_deg: 1.309 },
+            "the mount angle is 1.309°, below 2°: is it in radians (1.309 rad = 75.00°)? \
+             magsonde reads degrees",
+        ),
+        (
+            WarningText::OneRateJointFit {
+                mount_deg: 72.123_45,
+                std_error: 0.5,
+            },
+            "the joint (b, Sf, θ2) fit gives θ2 = 72.123° ± 0.500°, but at one spin rate a \
+             roll-off (or Eq 5) reads the same as a mount error: record other spin rates to \
+             tell them apart",
+        ),
+        (
+            WarningText::RobustNotConverged {
+                spin_hz: 5.0,
+                lines: vec!["average", "amplitude"],
+                max_iter: 3,
+            },
+            "rate 5.0000 Hz: robust IRLS of the average, amplitude line(s) did not converge \
+             in 3 iterations; the estimates are its last iterate (converged: false): raise \
+             the iteration limit (--max-iter) or use another outlier policy",
+        ),
+        (
+            WarningText::NoPhase { spin_hz: 12.5 },
+            "rate 12.5000 Hz: no record has a significant amplitude and a roll reference, so \
+             this rate has no phase lag",
+        ),
+        (
+            WarningText::RateLeftOut { spin_hz: 2.0, n: 2 },
+            "rate 2.0000 Hz: the ratio has no standard error (2 records); left out of the \
+             frequency analysis",
+        ),
+    ];
+    for (text, want) in rows {
+        let w = Warning {
+            code: WarningCode::NoPhase,
+            message: text,
+        };
+        assert_eq!(message(&w), want, "{w:?}");
+    }
+}

@@ -157,11 +157,21 @@ fn one_rate_is_undecided_with_a_note_and_a_next_rate() {
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert_eq!(f.verdict.reason, VerdictReason::OneRate);
     assert!(f.next_rate.is_some());
+    let joint = a.rates[0]
+        .calibration
+        .joint_mount
+        .as_ref()
+        .unwrap()
+        .mount_deg;
     assert!(
         a.warnings
             .iter()
             .any(|w| w.code == WarningCode::OneRateJointFit
-                && w.message.worded().unwrap().contains("roll-off"))
+                && w.message
+                    == WarningText::OneRateJointFit {
+                        mount_deg: joint.value,
+                        std_error: joint.std_error,
+                    })
     );
 }
 
@@ -278,10 +288,10 @@ fn angles_in_radians_and_a_mount_in_radians_are_warned_about() {
         .iter()
         .find(|w| w.code == WarningCode::MountLooksLikeRadians)
         .unwrap();
-    assert!(
-        w.message.worded().unwrap().contains("75.00°"),
-        "{}",
-        w.message.worded().unwrap()
+    // the mount as given; report words it with its value in degrees (75.00°)
+    assert_eq!(
+        w.message,
+        WarningText::MountLooksLikeRadians { mount_deg: 1.309 }
     );
 }
 
