@@ -157,10 +157,21 @@ fn one_rate_is_undecided_with_a_note_and_a_next_rate() {
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert_eq!(f.verdict.reason, VerdictReason::OneRate);
     assert!(f.next_rate.is_some());
+    let joint = a.rates[0]
+        .calibration
+        .joint_mount
+        .as_ref()
+        .unwrap()
+        .mount_deg;
     assert!(
         a.warnings
             .iter()
-            .any(|w| w.code == WarningCode::OneRateJointFit && w.message.contains("roll-off"))
+            .any(|w| w.code == WarningCode::OneRateJointFit
+                && w.message
+                    == WarningText::OneRateJointFit {
+                        mount_deg: joint.value,
+                        std_error: joint.std_error,
+                    })
     );
 }
 
@@ -277,7 +288,11 @@ fn angles_in_radians_and_a_mount_in_radians_are_warned_about() {
         .iter()
         .find(|w| w.code == WarningCode::MountLooksLikeRadians)
         .unwrap();
-    assert!(w.message.contains("75.00°"), "{}", w.message);
+    // the mount as given; report words it with its value in degrees (75.00°)
+    assert_eq!(
+        w.message,
+        WarningText::MountLooksLikeRadians { mount_deg: 1.309 }
+    );
 }
 
 #[test]
@@ -296,11 +311,11 @@ fn samples_at_the_adc_rails_are_counted_per_record() {
         .find(|w| w.code == WarningCode::AdcRails)
         .unwrap();
     assert!(
-        w.message.contains(&format!(
+        w.message.worded().unwrap().contains(&format!(
             "rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)"
         )),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     // Record 3 leaves its rate's amplitude line (the table names it); kept, it moves R.
     let rate = a
@@ -426,14 +441,17 @@ fn two_sensors_at_the_same_rate_withhold_the_verdict() {
         .expect("a level-change warning");
     assert!(
         w.message
+            .worded()
+            .unwrap()
             .starts_with("bias changes between files at one rate"),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     assert!(
-        w.message.contains("rec_rolloff.csv at") && w.message.contains("second.csv at"),
+        w.message.worded().unwrap().contains("rec_rolloff.csv at")
+            && w.message.worded().unwrap().contains("second.csv at"),
         "{}",
-        w.message
+        w.message.worded().unwrap()
     );
     assert_eq!(
         two.frequency.unwrap().verdict.explanation,
@@ -464,16 +482,30 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         .find(|w| w.code == WarningCode::LevelChange)
         .expect("a level-change warning");
     assert!(
-        w.message.starts_with("bias changes between rates"),
-        "{}",
         w.message
+            .worded()
+            .unwrap()
+            .starts_with("bias changes between rates"),
+        "{}",
+        w.message.worded().unwrap()
     );
-    assert!(w.message.contains("rec_rolloff.csv"), "{}", w.message);
-    assert!(w.message.contains("--accept-level-change"), "{}", w.message);
+    assert!(
+        w.message.worded().unwrap().contains("rec_rolloff.csv"),
+        "{}",
+        w.message.worded().unwrap()
+    );
+    assert!(
+        w.message
+            .worded()
+            .unwrap()
+            .contains("--accept-level-change"),
+        "{}",
+        w.message.worded().unwrap()
+    );
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert!(
-        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message),
+        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message.worded().unwrap()),
         "{:?}",
         f.verdict.reason
     );
@@ -528,4 +560,62 @@ fn records_of_two_files_with_the_same_ids_stay_distinct() {
             r.reductions.iter().map(|x| x.file.as_str()).collect();
         assert_eq!(files.len(), 2, "{files:?}");
     }
+}
+
+/// The orthogonal-sensor check keeps its numbers typed: the slope is the closed-form
+/// least-squares slope Sxy/Sxx of the averages against cos θm, its p is below the level,
+/// and the subject is the one given; averages that do not depend on cos θm give none.
+#[test]
+fn the_orthogonal_slope_warning_carries_the_least_squares_slope() {
+    use magsonde_est::calib::CalRecord;
+    use magsonde_est::ols::FitConfig;
+    let angles = [
+        0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0, 210.0, 240.0, 300.0,
+    ];
+    let wiggle = [0.3, -0.2, 0.1, -0.4, 0.2, 0.0, -0.1, 0.3, -0.3, 0.1];
+    let records = |slope: f64| -> Vec<CalRecord> {
+        angles
+            .iter()
+            .zip(wiggle)
+            .map(|(&a, w): (&f64, f64)| CalRecord {
+                angle_deg: a,
+                average: 100.0 + slope * a.to_radians().cos() + w,
+                amplitude: 1.0,
+            })
+            .collect()
+    };
+    let recs = records(5.0);
+    let x: Vec<f64> = recs
+        .iter()
+        .map(|r| r.angle_deg.to_radians().cos())
+        .collect();
+    let n = x.len() as f64;
+    let (mx, my) = (
+        x.iter().sum::<f64>() / n,
+        recs.iter().map(|r| r.average).sum::<f64>() / n,
+    );
+    let sxy: f64 = x
+        .iter()
+        .zip(&recs)
+        .map(|(x, r)| (x - mx) * (r.average - my))
+        .sum();
+    let sxx: f64 = x.iter().map(|x| (x - mx).powi(2)).sum();
+    let w = orthogonal_slope_warning(&recs, &FitConfig::default(), 0.05, "lab.csv").unwrap();
+    assert_eq!(w.code, WarningCode::OrthogonalSlope);
+    let WarningText::OrthogonalSlope {
+        subject,
+        slope,
+        p_value,
+    } = &w.message
+    else {
+        panic!("{w:?}")
+    };
+    assert_eq!(subject, "lab.csv");
+    assert!(
+        (slope - sxy / sxx).abs() < 1e-9 * (sxy / sxx).abs(),
+        "{slope}"
+    );
+    assert!(*p_value < 0.05 && *p_value >= 0.0, "{p_value}");
+    assert!(w.message.worded().is_none());
+    assert!(orthogonal_slope_warning(&records(0.0), &FitConfig::default(), 0.05, "x").is_none());
 }
