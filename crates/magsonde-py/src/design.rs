@@ -1,7 +1,7 @@
 //! `design`: the experiment design, as `magsonde design`.
 
-use magsonde_study::options::{Opt, OptionError};
 use magsonde_study::design::{DesignRequest, ScenarioInput, SensorKind, VerifyMode};
+use magsonde_study::options::{Opt, OptionError};
 use magsonde_workflow::design::{DesignJob, design as run_design};
 use pyo3::prelude::*;
 
@@ -81,30 +81,9 @@ pub fn design(
     };
     let request = DesignRequest {
         scenario,
-        verify: match verify {
-            None => None,
-            Some("record") => Some(VerifyMode::Record),
-            Some("engine") => Some(VerifyMode::Engine),
-            Some(v) => {
-                return Err(bad_option(&OptionError::invalid(
-                    Opt::Verify,
-                    v,
-                    "record or engine",
-                )));
-            }
-        },
+        verify: verify.map(verify_mode).transpose()?,
         pilot_records,
-        sensor: match sensor {
-            "inclined" => SensorKind::Inclined,
-            "orthogonal" => SensorKind::Orthogonal,
-            s => {
-                return Err(bad_option(&OptionError::invalid(
-                    Opt::Sensor,
-                    s,
-                    "inclined or orthogonal",
-                )));
-            }
-        },
+        sensor: sensor_kind(sensor)?,
         mount_deg,
         field,
         records,
@@ -148,4 +127,30 @@ pub fn design(
         collect_figures(&files, &paths, &dir, &mut doc);
     }
     Ok(Design { doc })
+}
+
+/// `verify=` as its mode.
+fn verify_mode(v: &str) -> PyResult<VerifyMode> {
+    match v {
+        "record" => Ok(VerifyMode::Record),
+        "engine" => Ok(VerifyMode::Engine),
+        v => Err(bad_option(&OptionError::invalid(
+            Opt::Verify,
+            v,
+            "record or engine",
+        ))),
+    }
+}
+
+/// `sensor=` as its geometry.
+fn sensor_kind(s: &str) -> PyResult<SensorKind> {
+    match s {
+        "inclined" => Ok(SensorKind::Inclined),
+        "orthogonal" => Ok(SensorKind::Orthogonal),
+        s => Err(bad_option(&OptionError::invalid(
+            Opt::Sensor,
+            s,
+            "inclined or orthogonal",
+        ))),
+    }
 }

@@ -70,7 +70,11 @@ pub fn figure_format(format: &str) -> PyResult<Format> {
     match format {
         "png" => Ok(Format::Png),
         "svg" => Ok(Format::Svg),
-        f => Err(bad_option(&OptionError::invalid(Opt::Format, f, "png or svg"))),
+        f => Err(bad_option(&OptionError::invalid(
+            Opt::Format,
+            f,
+            "png or svg",
+        ))),
     }
 }
 
