@@ -225,11 +225,40 @@ fn t_quantile(level: f64, df: f64) -> Result<f64, CalibError> {
     ols::t_quantile_two_sided(level, df).map_err(|e| CalibError::Undefined(e.to_string()))
 }
 
+/// Which line of a calibration: the average output against cos θm (Eq 6), or the
+/// peak-to-peak/2 amplitude against |sin θm| (Eq 7). Serialized as `average` and
+/// `amplitude`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LineRole {
+    /// Average output against cos θm.
+    Average,
+    /// Amplitude against |sin θm|.
+    Amplitude,
+}
+
+impl LineRole {
+    /// The role's name: `average` or `amplitude`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            LineRole::Average => "average",
+            LineRole::Amplitude => "amplitude",
+        }
+    }
+}
+
+impl std::fmt::Display for LineRole {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One fitted calibration line and its audit.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CalLine {
-    /// `"average"` or `"amplitude"`.
-    pub role: &'static str,
+    /// Which line.
+    pub role: LineRole,
     /// Name of the regressor, e.g. `cos(theta_m)`.
     pub x_name: &'static str,
     /// Regressor values for every record (in input order).
@@ -414,10 +443,10 @@ impl Calibration {
         if let Some(l) = &self.average_line
             && unconverged(&l.outcome)
         {
-            out.push(l.role);
+            out.push(l.role.name());
         }
         if unconverged(&self.amplitude_line.outcome) {
-            out.push(self.amplitude_line.role);
+            out.push(self.amplitude_line.role.name());
         }
         if let Some(b) = &self.bias_fit
             && unconverged(b)
@@ -478,7 +507,7 @@ fn check_config(cfg: &CalibrationConfig) -> Result<(), CalibError> {
 
 /// Fit one line under an outlier policy and extract its final estimates.
 fn fit_cal_line(
-    role: &'static str,
+    role: LineRole,
     x_name: &'static str,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -486,8 +515,13 @@ fn fit_cal_line(
     cfg: &FitConfig,
     robust: &RobustOptions,
 ) -> Result<CalLine, CalibError> {
-    let outcome = outliers::apply_policy_line_with(&x, &y, policy, cfg, robust)
-        .map_err(|error| CalibError::Outliers { line: role, error })?;
+    let outcome =
+        outliers::apply_policy_line_with(&x, &y, policy, cfg, robust).map_err(|error| {
+            CalibError::Outliers {
+                line: role.name(),
+                error,
+            }
+        })?;
     let level = cfg.conf_level;
     // Linear fits (none, manual, Bonferroni) carry t intervals with the
     // residual degrees of freedom; robust fits carry statsmodels RLM's
@@ -605,7 +639,7 @@ fn calibrate_unchecked(
     let amplitude: Vec<f64> = records.iter().map(|r| r.amplitude).collect();
 
     let amplitude_line = fit_cal_line(
-        "amplitude",
+        LineRole::Amplitude,
         "|sin(theta_m)|",
         abs_sin,
         amplitude,
@@ -634,7 +668,7 @@ fn calibrate_unchecked(
         }
         SensorGeometry::Inclined { mount_deg } => {
             let average_line = fit_cal_line(
-                "average",
+                LineRole::Average,
                 "cos(theta_m)",
                 cos,
                 average,

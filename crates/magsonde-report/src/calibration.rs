@@ -74,11 +74,11 @@ pub fn text_report(
         render_reductions(&mut s, red);
     }
     if let Some(line) = &cal.average_line {
-        render_line(&mut s, "average", line);
+        render_line(&mut s, line);
     } else {
         render_mean_bias(&mut s, cal);
     }
-    render_line(&mut s, "amplitude", &cal.amplitude_line);
+    render_line(&mut s, &cal.amplitude_line);
     render_scale_factors(&mut s, cal);
     if let Some(r) = &cal.ratio {
         render_ratio(&mut s, r, cal.config.fit.conf_level);
@@ -227,7 +227,8 @@ fn render_estimate(s: &mut String, label: &str, e: &Estimate, note: &str) {
     );
 }
 
-fn render_line(s: &mut String, role: &str, line: &CalLine) {
+fn render_line(s: &mut String, line: &CalLine) {
+    let role = line.role.name();
     let out = &line.outcome;
     let _ = writeln!(
         s,

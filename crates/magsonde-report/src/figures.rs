@@ -47,9 +47,9 @@
 //!   U.S. Army Research Laboratory, 2002 (Figures 1–9).
 //! * D. A. Belsley, E. Kuh, R. E. Welsch, *Regression Diagnostics*, Wiley, 1980.
 
-use magsonde_est::calib::{CalLine, Calibration};
+use magsonde_est::calib::{CalLine, Calibration, LineRole};
 use magsonde_est::ols::LinearFit;
-use magsonde_est::outliers::{AfterFit, RobustFit};
+use magsonde_est::outliers::{AfterFit, OutlierPolicy, RobustFit};
 use magsonde_est::reduce::{self, ReductionConfig, Series};
 use magsonde_est::response::first_order_gain_at;
 use magsonde_mc::analysis::Quantity as McQuantity;
@@ -171,7 +171,7 @@ struct LineLabels {
 }
 
 fn labels(line: &CalLine, cfg: &CalFigureConfig) -> LineLabels {
-    if line.role == "average" {
+    if line.role == LineRole::Average {
         LineLabels {
             x: Quantity::dimensionless("cos θm"),
             y: Quantity::new(cfg.average_name.clone(), cfg.unit.clone()),
@@ -329,7 +329,7 @@ fn fit_plot(line: &CalLine, dataset: &str, lab: &LineLabels) -> Result<FitPlot> 
 fn initial_subtitle(line: &CalLine, dataset: &str, lab: &LineLabels) -> String {
     let n = line.outcome.before.nobs;
     let label = &line.outcome.policy_label;
-    if label == "none" {
+    if line.outcome.policy == OutlierPolicy::None {
         format!("{dataset}: {}, OLS fit of all {n} observations", lab.line)
     } else {
         format!(
@@ -382,7 +382,11 @@ fn influence_plot(line: &CalLine, subtitle: &str) -> InfluencePlot {
 fn line_figures(line: &CalLine, dataset: &str, cfg: &CalFigureConfig) -> Result<Vec<Rendered>> {
     let fc = FigureConfig::with_format(cfg.format);
     let lab = labels(line, cfg);
-    let stem = format!("{}-{}", sanitize_name(dataset), sanitize_name(line.role));
+    let stem = format!(
+        "{}-{}",
+        sanitize_name(dataset),
+        sanitize_name(line.role.name())
+    );
     let fit = fit_plot(line, dataset, &lab)?;
     let sub = initial_subtitle(line, dataset, &lab);
     let res = residual_plot(line, &sub, &lab);

@@ -445,7 +445,7 @@ impl<'a> CalLineJson<'a> {
     #[must_use]
     pub fn new(l: &'a CalLine) -> Self {
         CalLineJson {
-            role: l.role,
+            role: l.role.name(),
             x_name: l.x_name,
             x: &l.x,
             y: &l.y,

@@ -17,6 +17,7 @@
 //! The error bars of the sweep figures are ± U, which the series labels say
 //! (magsonde-plot's own note names them after its Monte Carlo use).
 
+use magsonde_est::calib::LineRole;
 use magsonde_est::rate_models::{
     Curve as ModelCurve, ModelFit, ModelName, ParamName, RateAnalysis,
 };
@@ -441,14 +442,14 @@ fn frequency_figures(
 /// Picks a line's (x, y) from a record.
 type Pick = fn(&magsonde_est::calib::CalRecord) -> (f64, f64);
 
-/// One series per spin rate of the `key` line ("average" or "amplitude"), labelled
+/// One series per spin rate of the `key` line, labelled
 /// with the rate, its record count and its scale factor; rates without records are
 /// left out.
-fn line_series(a: &RecordedAnalysis, key: &str, pick: Pick) -> Vec<SweepSeries> {
+fn line_series(a: &RecordedAnalysis, key: LineRole, pick: Pick) -> Vec<SweepSeries> {
     a.rates
         .iter()
         .map(|rc| {
-            let sf = if key == "average" {
+            let sf = if key == LineRole::Average {
                 rc.row.sf_avg.map(|e| e.value)
             } else {
                 Some(rc.row.sf_amp.value)
@@ -489,15 +490,15 @@ fn line_figures(
     fig: &FigureConfig,
 ) -> Result<Vec<Rendered>> {
     let mut out = Vec::new();
-    let lines: [(&str, &str, Quantity, Pick); 2] = [
+    let lines: [(LineRole, &str, Quantity, Pick); 2] = [
         (
-            "average",
+            LineRole::Average,
             "Average output",
             Quantity::dimensionless("cos θm"),
             |r| (r.angle_deg.to_radians().cos(), r.average),
         ),
         (
-            "amplitude",
+            LineRole::Amplitude,
             "Amplitude",
             Quantity::dimensionless("|sin θm|"),
             |r| (r.angle_deg.to_radians().sin().abs(), r.amplitude),
