@@ -44,17 +44,15 @@ pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
     }
 }
 
-/// The plain decimal `[+-]digits[.digits]` at the start of `b`, which ends at the end of
-/// `b` or at the byte `delimiter`: its value (what [`parse`] gives the cell, and finite)
-/// and its length. `None` for anything else (white space, exponents, text, an empty cell),
-/// which the caller reads the general way.
+/// The plain decimal `[+-]digits[.digits]` at the start of `b`, up to the first byte that
+/// does not continue it: its value (what [`parse`] gives those bytes, and finite) and its
+/// length. `None` where no plain decimal starts `b` (white space, exponents, text, an
+/// empty cell). The caller checks what follows it (a delimiter, a line end) and reads any
+/// other cell the general way.
 #[inline(always)]
-pub(crate) fn plain(b: &[u8], delimiter: u8) -> Option<(f64, usize)> {
+pub(crate) fn plain(b: &[u8]) -> Option<(f64, usize)> {
     let scanned = scan(b)?;
     let len = scanned.len;
-    if len < b.len() && b[len] != delimiter {
-        return None;
-    }
     let value = match scanned.value() {
         Some(v) => v,
         // More digits than the fast path takes: the standard library's value of this

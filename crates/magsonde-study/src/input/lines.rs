@@ -198,6 +198,34 @@ impl<'r> Lines<'r> {
         }
         Ok(Some((self.line, &self.text[from..to], self.quote_at >= to)))
     }
+
+    /// Offers `sink` the rows from the next line on, in one pass each
+    /// ([`RowSink::fast`]), until it declines one or the lines read so far are used up;
+    /// the line it declines is read next by [`Lines::next_line`]. Only rows below the
+    /// first line are offered (not a byte-order mark), after the first text, and never a
+    /// `"`: `sink` is handed the text up to the next one.
+    fn fast_lines<S: RowSink + ?Sized>(&mut self, sink: &mut S) {
+        if self.line == 0 || !self.any_text {
+            return;
+        }
+        let len = self.text.len();
+        while self.pos < len {
+            if self.quote_at <= self.pos {
+                self.quote_at = memchr::memchr(b'"', &self.text.as_bytes()[self.pos..])
+                    .map_or(len, |i| self.pos + i);
+            }
+            // Text that ends where the read text does ends at a line end: `refill` cuts
+            // after a `\n`, or at the end of the file.
+            let text = &self.text.as_bytes()[self.pos..self.quote_at];
+            match sink.fast(self.line + 1, text, self.quote_at == len) {
+                Some(taken) => {
+                    self.pos += taken;
+                    self.line += 1;
+                }
+                None => return,
+            }
+        }
+    }
 }
 
 /// Splits `text` at the ASCII byte `delimiter` into the spans of its trimmed fields
@@ -320,27 +348,31 @@ impl<'r> Rows<'r> {
         &mut self,
         each: &mut dyn FnMut(u64, &Fields<'_>) -> Result<(), InputError>,
     ) -> Result<(), InputError> {
-        self.for_each_row(&mut |line, row| match row {
-            Row::Text(_) => Ok(false),
-            Row::Fields(f) => each(line, f).map(|()| true),
-        })
+        /// Every row read from its fields.
+        struct Slow<'e>(&'e mut dyn FnMut(u64, &Fields<'_>) -> Result<(), InputError>);
+        impl RowSink for Slow<'_> {
+            fn fast(&mut self, _: u64, _: &[u8], _: bool) -> Option<usize> {
+                None
+            }
+            fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
+                (self.0)(line, f)
+            }
+        }
+        self.read(&mut Slow(each))
     }
 
-    /// Calls `each` with every row's line: first with its [`Row::Text`] where the line has
-    /// no `"`, and, unless `each` returns `true` for that (it read the row itself), with its
-    /// [`Row::Fields`], until the file ends or `each` fails.
+    /// Hands every row to `sink`: in one pass where [`RowSink::fast`] reads it, else
+    /// split into its fields for [`RowSink::fields`], until the file ends or `sink` fails.
     ///
     /// # Errors
-    /// A row with another number of fields, unreadable text, or `each`'s error.
-    pub(crate) fn for_each_row(
-        &mut self,
-        each: &mut dyn FnMut(u64, Row<'_, '_>) -> Result<bool, InputError>,
-    ) -> Result<(), InputError> {
+    /// A row with another number of fields, unreadable text, or `sink`'s error.
+    pub(crate) fn read<S: RowSink + ?Sized>(&mut self, sink: &mut S) -> Result<(), InputError> {
         let (delimiter, width) = (self.delimiter, self.width);
-        while let Some((line, text, quote_free)) = self.lines.next_line()? {
-            if quote_free && each(line, Row::Text(text))? {
-                continue;
-            }
+        loop {
+            self.lines.fast_lines(sink);
+            let Some((line, text, quote_free)) = self.lines.next_line()? else {
+                return Ok(());
+            };
             self.spans.clear();
             let text = if split_spans(text, delimiter, quote_free, &mut self.spans) {
                 text
@@ -362,24 +394,30 @@ impl<'r> Rows<'r> {
                     message: unequal(&self.file, line, self.spans.len(), width, delimiter),
                 });
             }
-            each(
+            sink.fields(
                 line,
-                Row::Fields(&Fields {
+                &Fields {
                     text,
                     spans: &self.spans,
-                }),
+                },
             )?;
         }
-        Ok(())
     }
 }
 
-/// A row handed to [`Rows::for_each_row`].
-pub(crate) enum Row<'a, 'b> {
-    /// The line's text (without `"`), for [`FastRow::read`].
-    Text(&'a str),
-    /// The line's fields.
-    Fields(&'b Fields<'a>),
+/// What reads the rows of [`Rows::read`].
+pub(crate) trait RowSink {
+    /// Reads the row of line `line` at the start of `text` in one pass (a [`FastRow`]),
+    /// returning the bytes it took with the line end; `None` leaves the row, untouched,
+    /// to [`RowSink::fields`]. `text` holds no `"`, and `ends` says whether its end is the
+    /// end of a line (of the file's last); it may hold the lines after the row too.
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize>;
+
+    /// Reads a row from its fields.
+    ///
+    /// # Errors
+    /// What is wrong with the row.
+    fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError>;
 }
 
 /// What [`FastRow::read`] expects of one column.
@@ -414,41 +452,60 @@ impl FastRow {
         FastRow { cells, delimiter }
     }
 
-    /// Reads `text` into `out` as the plan says; `false` (with `out` in any state) when the
-    /// row is not one the plan reads: then the caller reads it the general way.
+    /// Reads the row at the start of `text` into `out` as the plan says, and returns the
+    /// bytes it took with its line end (`\n` or `\r\n`; none where `ends` says the text
+    /// ends at the file's end). `None` (with `out` in any state) when the row is not one the
+    /// plan reads, or is a comment: then the caller reads it the general way.
     #[inline]
-    pub(crate) fn read(&self, text: &str, prev: &[&str], out: &mut [f64]) -> bool {
+    pub(crate) fn read(
+        &self,
+        text: &[u8],
+        ends: bool,
+        prev: &[&str],
+        out: &mut [f64],
+    ) -> Option<usize> {
         let d = self.delimiter;
-        let mut rest = text.as_bytes();
-        let last = self.cells.len().saturating_sub(1);
+        if text.first() == Some(&b'#') {
+            return None;
+        }
+        let mut at = 0;
+        let last = self.cells.len().checked_sub(1)?;
         for (k, cell) in self.cells.iter().enumerate() {
+            let rest = &text[at..];
             let len = match *cell {
-                Cell::Skip => memchr::memchr(d, rest).unwrap_or(rest.len()),
+                // A cell that is not used ends at the delimiter or the line end.
+                Cell::Skip => memchr::memchr2(d, b'\n', rest).unwrap_or(rest.len()),
                 Cell::Same(i) => {
                     let p = prev[i].as_bytes();
                     // Short cells: compared in line rather than by a call.
-                    let head = rest.get(..p.len());
-                    if !head.is_some_and(|h| h.iter().zip(p).all(|(x, y)| x == y)) {
-                        return false;
+                    let head = rest.get(..p.len())?;
+                    if !head.iter().zip(p).all(|(x, y)| x == y) {
+                        return None;
                     }
                     p.len()
                 }
-                Cell::Number(i) => match super::decimal::plain(rest, d) {
-                    Some((v, len)) => {
-                        out[i] = v;
-                        len
-                    }
-                    None => return false,
-                },
+                Cell::Number(i) => {
+                    let (v, len) = super::decimal::plain(rest)?;
+                    out[i] = v;
+                    len
+                }
             };
+            at += len;
             // Each cell but the last ends at a delimiter, and the last at the line's end.
-            match rest.get(len) {
-                None if k == last => return true,
-                Some(&c) if c == d && k != last => rest = &rest[len + 1..],
-                _ => return false,
+            if k != last {
+                if text.get(at) != Some(&d) {
+                    return None;
+                }
+                at += 1;
+                continue;
             }
+            return match (text.get(at), text.get(at + 1)) {
+                (Some(b'\n'), _) => Some(at + 1),
+                (Some(b'\r'), Some(b'\n')) => Some(at + 2),
+                (None, _) if ends => Some(at),
+                _ => None,
+            };
         }
-        // No columns: the general path says what is wrong.
-        false
+        None
     }
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
 
-use super::lines::{Cell, FastRow, Fields, Lines, Row, Rows, split_quoted};
+use super::lines::{Cell, FastRow, Fields, Lines, RowSink, Rows, split_quoted};
 use super::{
     AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SeriesRecord, SeriesRow,
     TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
@@ -322,22 +322,38 @@ fn read_series(
         spin_cell: Repeated::default(),
         count: 0,
     };
-    let finish = |r: &mut SeriesRecord, sink: &mut dyn FnMut(&SeriesRecord)| {
+    let mut finish = |r: &mut SeriesRecord| {
         if rad {
             r.angle_deg = r.angle_deg.to_degrees();
         }
         sink(r);
     };
-    rows.for_each_row(&mut |line, row| match row {
-        Row::Text(text) => Ok(s.fast_row(line, text)),
-        Row::Fields(f) => s
-            .row(line, f, &mut |done| finish(done, sink))
-            .map(|()| true),
+    rows.read(&mut SeriesSink {
+        s: &mut s,
+        done: &mut finish,
     })?;
     if let Some(mut done) = s.current {
-        finish(&mut done, sink);
+        finish(&mut done);
     }
     Ok(s.count)
+}
+
+/// The rows of a time series read into [`SeriesState`], each record that ends going to
+/// `done`.
+struct SeriesSink<'s, 'a> {
+    s: &'s mut SeriesState<'a>,
+    done: &'s mut dyn FnMut(&mut SeriesRecord),
+}
+
+impl RowSink for SeriesSink<'_, '_> {
+    #[inline]
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
+        self.s.fast_row(line, text, ends)
+    }
+
+    fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
+        self.s.row(line, f, self.done)
+    }
 }
 
 /// The [`FastRow`] plan of a time series: the record, angle and rate cells repeat the row
@@ -372,19 +388,18 @@ struct SeriesState<'a> {
 
 impl SeriesState<'_> {
     /// Reads a row that continues the current record with the same id, angle and rate
-    /// texts as the row before, and plain numbers ([`FastRow`]); `false` for any other row.
-    /// Such a row passes every check of [`SeriesState::row`] (the row before did, with the
-    /// same cells), so its sample is pushed as that would push it.
+    /// texts as the row before, and plain numbers ([`FastRow`]), and returns the bytes it
+    /// took; `None` for any other row. Such a row passes every check of
+    /// [`SeriesState::row`] (the row before did, with the same cells), so its sample is
+    /// pushed as that would push it.
     #[inline]
-    fn fast_row(&mut self, line: u64, text: &str) -> bool {
-        let Some(r) = self.current.as_mut() else {
-            return false;
-        };
+    fn fast_row(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
+        let r = self.current.as_mut()?;
         if self.id_cell.value.is_none()
             || self.angle_cell.value.is_none()
             || (self.c.spin.is_some() && self.spin_cell.value.is_none())
         {
-            return false;
+            return None;
         }
         let prev = [
             self.id_cell.text.as_str(),
@@ -392,16 +407,14 @@ impl SeriesState<'_> {
             self.spin_cell.text.as_str(),
         ];
         let mut v = [0.0; 3];
-        if !self.fast.read(text, &prev, &mut v) {
-            return false;
-        }
+        let taken = self.fast.read(text, ends, &prev, &mut v)?;
         r.t_s.push(v[0] * self.time_scale);
         r.output.push(v[1]);
         r.lines.push(line);
         if let (Some((_, _, k)), Some(roll)) = (self.c.roll, r.roll_rad.as_mut()) {
             roll.push(v[2] * k);
         }
-        true
+        Some(taken)
     }
 
     /// Reads a row's fields: a sample of the current record, or the first of the next
@@ -667,34 +680,62 @@ fn read_samples(
 ) -> Result<(), InputError> {
     let mut used = vec![(tc, Cell::Number(0)), (yc, Cell::Number(1))];
     used.extend(roll.map(|(i, _, _)| (i, Cell::Number(2))));
-    let fast = FastRow::new(h.names.len(), h.delimiter, &used);
-    rows.for_each_row(&mut |line, row| {
-        let mut v = [0.0; 3];
-        match row {
-            Row::Text(text) => {
-                if !fast.read(text, &[], &mut v) {
-                    return Ok(false);
-                }
-            }
-            Row::Fields(f) => {
-                v[0] = number(file, line, &f[tc], "t_s", tc)?;
-                v[1] = number(file, line, &f[yc], "output", yc)?;
-                if let Some((i, name, _)) = roll {
-                    v[2] = number(file, line, &f[i], name, i)?;
-                }
-            }
-        }
+    rows.read(&mut SampleSink {
+        file,
+        fast: FastRow::new(h.names.len(), h.delimiter, &used),
+        cols: (tc, yc, roll),
+        time_scale: h.time_scale,
+        r,
+    })
+}
+
+/// The rows of a record file read into its record.
+struct SampleSink<'a> {
+    file: &'a str,
+    fast: FastRow,
+    /// Time, output and roll columns.
+    cols: (usize, usize, Option<(usize, &'static str, f64)>),
+    time_scale: f64,
+    r: &'a mut SeriesRecord,
+}
+
+impl SampleSink<'_> {
+    /// Appends the sample of `line`: time, output and roll reference `v`.
+    #[inline]
+    fn push(&mut self, line: u64, v: [f64; 3]) {
+        let r = &mut *self.r;
         if r.lines.is_empty() {
             r.first_line = line;
         }
-        r.t_s.push(v[0] * h.time_scale);
+        r.t_s.push(v[0] * self.time_scale);
         r.output.push(v[1]);
         r.lines.push(line);
-        if let (Some((_, _, k)), Some(rr)) = (roll, r.roll_rad.as_mut()) {
+        if let (Some((_, _, k)), Some(rr)) = (self.cols.2, r.roll_rad.as_mut()) {
             rr.push(v[2] * k);
         }
-        Ok(true)
-    })
+    }
+}
+
+impl RowSink for SampleSink<'_> {
+    #[inline]
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
+        let mut v = [0.0; 3];
+        let taken = self.fast.read(text, ends, &[], &mut v)?;
+        self.push(line, v);
+        Some(taken)
+    }
+
+    fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
+        let (file, (tc, yc, roll)) = (self.file, self.cols);
+        let mut v = [0.0; 3];
+        v[0] = number(file, line, &f[tc], "t_s", tc)?;
+        v[1] = number(file, line, &f[yc], "output", yc)?;
+        if let Some((i, name, _)) = roll {
+            v[2] = number(file, line, &f[i], name, i)?;
+        }
+        self.push(line, v);
+        Ok(())
+    }
 }
 
 /// The header of a time series read on its own, for reading the file in parts

@@ -207,15 +207,88 @@ fn block() -> impl Strategy<Value = Vec<[String; 6]>> {
     })
 }
 
-/// A time series of up to four records.
-fn series_text() -> impl Strategy<Value = String> {
-    proptest::collection::vec(block(), 1..5).prop_map(|blocks| {
-        let mut t = String::from("record,angle_deg,t_s,output,spin_hz,roll_deg\n");
-        for row in blocks.concat() {
-            t.push_str(&row.join(","));
-            t.push('\n');
+/// A line between rows that only the general path reads, and whether it may be padded
+/// (its meaning is the same): a comment, blank lines, a quoted cell, or one of `rows`
+/// (rows a field too many or too few, or with a `"` or a `\r` after a number).
+fn other_line(rows: &'static [&'static str]) -> impl Strategy<Value = (String, bool)> {
+    let kept = proptest::sample::select(
+        &[
+            "# a note",
+            "",
+            "   ",
+            "#0,30,0.1,98,2,1.5",
+            "\"0\",30,0.5,98,2,1.5",
+        ][..],
+    )
+    .prop_map(|l| (l.to_owned(), false));
+    let padded = proptest::sample::select(rows).prop_map(|l| (l.to_owned(), true));
+    prop_oneof![kept, padded]
+}
+
+/// Rows of a time series that only the general path reads.
+const SERIES_OTHER: &[&str] = &[
+    "0,30,0.5,98,2,1.5,9",
+    "0,30,0.5,98,2",
+    "0,30,0.5,98,2,1.5\"",
+    "0,30,0.5,98,2,1.5\rx",
+];
+
+/// Rows of a record file that only the general path reads.
+const RECORD_OTHER: &[&str] = &[
+    "x,0.5,98,1.5,9",
+    "x,0.5,98",
+    "x,0.5,98,1.5\"",
+    "x,0.5,98,1.5\rx",
+];
+
+/// The lines of a text, as written and with every row's cells but the first's start
+/// padded with spaces (which only the general path reads; other lines as written), each ended by `\n` or `\r\n`,
+/// the last one now and then by the end of the file.
+fn both_ways(lines: Vec<(String, bool)>, crlf: &[bool], last_ended: bool) -> (String, String) {
+    let (mut plain, mut padded) = (String::new(), String::new());
+    let n = lines.len();
+    for (k, (line, row)) in lines.into_iter().enumerate() {
+        let end = if k + 1 == n && !last_ended {
+            ""
+        } else if crlf[k % crlf.len()] {
+            "\r\n"
+        } else {
+            "\n"
+        };
+        plain.push_str(&format!("{line}{end}"));
+        if row {
+            padded.push_str(&format!("{} {end}", line.replace(',', " , ")));
+        } else {
+            padded.push_str(&format!("{line}{end}"));
         }
-        t
+    }
+    (plain, padded)
+}
+
+/// A time series of up to four records, as written and padded ([`both_ways`]), with
+/// other lines between its rows now and then.
+fn series_text() -> impl Strategy<Value = (String, String)> {
+    let blocks = proptest::collection::vec(block(), 1..5);
+    let others = proptest::collection::vec(
+        proptest::option::weighted(0.05, other_line(SERIES_OTHER)),
+        1..40,
+    );
+    let ends = (
+        proptest::collection::vec(any::<bool>(), 1..4),
+        any::<bool>(),
+    );
+    (blocks, others, ends).prop_map(|(blocks, others, (crlf, last_ended))| {
+        let mut lines = vec![(
+            "record,angle_deg,t_s,output,spin_hz,roll_deg".to_owned(),
+            false,
+        )];
+        for (k, row) in blocks.concat().into_iter().enumerate() {
+            lines.push((row.join(","), true));
+            if let Some(other) = &others[k % others.len()] {
+                lines.push(other.clone());
+            }
+        }
+        both_ways(lines, &crlf, last_ended)
     })
 }
 
@@ -231,29 +304,37 @@ proptest! {
     /// every cell padded with spaces, which only the general path reads: the same records,
     /// or the same error.
     #[test]
-    fn a_row_read_in_one_pass_reads_as_its_trimmed_fields(text in series_text()) {
-        let padded: String = text
-            .lines()
-            .map(|l| format!(" {} \n", l.replace(',', " , ")))
-            .collect();
+    fn a_row_read_in_one_pass_reads_as_its_trimmed_fields(
+        (text, padded) in series_text(),
+        sizes in proptest::collection::vec(1usize..200, 1..4),
+    ) {
         let cfg = ReadConfig::default();
-        prop_assert_eq!(streamed(&text, vec![1 << 16], &cfg), streamed(&padded, vec![1 << 16], &cfg));
+        prop_assert_eq!(streamed(&text, sizes, &cfg), streamed(&padded, vec![1 << 16], &cfg));
     }
 }
 
-/// A run sheet's record file: `t_s,output,roll_deg` rows, mostly plain.
-fn record_file_text() -> impl Strategy<Value = String> {
+/// A run sheet's record file: `note,t_s,output,roll_deg` rows, mostly plain, as written and
+/// padded ([`both_ways`]); the `note` column is not read, and a row whose note starts with
+/// `#` is a comment.
+fn record_file_text() -> impl Strategy<Value = (String, String)> {
     let row = (
         series_cell(&["0.001", "0.0020000000000000001", "12"]),
         series_cell(&["98", "99.5", "-3"]),
         series_cell(&["285.16949702575306", "1.5"]),
+        proptest::sample::select(&["", "ok", "a b", "#", "# x"][..]),
+        proptest::option::weighted(0.05, other_line(RECORD_OTHER)),
     );
-    proptest::collection::vec(row, 1..30).prop_map(|rows| {
-        let mut t = String::from("t_s,output,roll_deg\n");
-        for (a, b, c) in rows {
-            t.push_str(&format!("{a},{b},{c}\n"));
+    let ends = (
+        proptest::collection::vec(any::<bool>(), 1..4),
+        any::<bool>(),
+    );
+    (proptest::collection::vec(row, 1..30), ends).prop_map(|(rows, (crlf, last_ended))| {
+        let mut lines = vec![("note,t_s,output,roll_deg".to_owned(), false)];
+        for (a, b, c, note, other) in rows {
+            lines.push((format!("{note},{a},{b},{c}"), true));
+            lines.extend(other);
         }
-        t
+        both_ways(lines, &crlf, last_ended)
     })
 }
 
@@ -272,11 +353,9 @@ fn record_file(text: &str) -> Result<SeriesRecord, String> {
 proptest! {
     /// A run sheet's record file reads alike on both paths, as a time series does.
     #[test]
-    fn a_record_file_row_read_in_one_pass_reads_as_its_trimmed_fields(text in record_file_text()) {
-        let padded: String = text
-            .lines()
-            .map(|l| format!(" {} \n", l.replace(',', " , ")))
-            .collect();
+    fn a_record_file_row_read_in_one_pass_reads_as_its_trimmed_fields(
+        (text, padded) in record_file_text(),
+    ) {
         prop_assert_eq!(record_file(&text), record_file(&padded));
     }
 }
