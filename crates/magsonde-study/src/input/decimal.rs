@@ -6,8 +6,9 @@
 //! division is the correctly rounded value of the decimal, which is what `str::parse`
 //! returns (it is correctly rounded too, and takes this same path first: Clinger's fast
 //! path). A larger `m` of at most 19 digits (the 17 digits of a double printed in full) is
-//! divided in 128-bit integers and rounded to nearest, ties to even, which is again the
-//! correctly rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text)
+//! divided in doubles and the result moved to the neighbour an exact 128-bit comparison
+//! with the midpoints picks (to nearest, ties to even), which is again the correctly
+//! rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text)
 //! goes to `str::parse` itself, so the accepted syntax and every value are the standard
 //! library's. Digits are read a 64-bit word of eight bytes at a time (SWAR, as in Lemire's
 //! fast_float). Hand-written because a crate's parser has its own syntax (what it accepts
@@ -96,32 +97,60 @@ impl Scanned {
 }
 
 /// `m / 10ᵏ` correctly rounded (to nearest, ties to even), for `2⁵³ < m < 2⁶⁴` and
-/// `k ≤ 22`, in integer arithmetic.
+/// `k ≤ 22`: the double division's value, moved to its neighbour while an exact
+/// comparison finds the decimal beyond the midpoint between them.
 ///
-/// With `10ᵏ = 5ᵏ·2ᵏ`: `q = ⌊m·2⁶⁴ / 5ᵏ⌋` is the value times `2⁶⁴⁺ᵏ`, with at least 66
-/// bits (`m > 2⁵³`, `5ᵏ < 2⁵²`). Its top 54 bits, and whether anything below them or the
-/// remainder is non-zero, give the nearest 53-bit mantissa exactly; the power of two that
-/// scales it is exact too (the value is a normal double, between 2⁻²¹ and 2⁶⁴).
+/// The division `c = fl(fl(m) / 10ᵏ)` has two roundings, so `c` is within two ulps of the
+/// decimal `x = m / 10ᵏ`. With `c = C·2ᵉ`, the midpoint above `c` is `(2C+1)·2ᵉ⁻¹` and the
+/// one below `(2C−1)·2ᵉ⁻¹` (`(4C−1)·2ᵉ⁻²` where `C = 2⁵²`, at a power of two). As
+/// `10ᵏ = 5ᵏ·2ᵏ`, `x` against `n·2ᶠ` is `m` against `n·5ᵏ·2ᶠ⁺ᵏ`: integers of at most 117
+/// bits, compared exactly in 128-bit arithmetic with one multiplication (no division).
+/// The value is a normal double, between 2⁻²¹ and 2⁶⁴.
 #[inline]
 fn quotient(m: u64, k: usize) -> f64 {
-    let five = u128::from(POW5[k]);
-    let n = u128::from(m) << 64;
-    let (q, rem) = (n / five, n % five);
-    let bits = 128 - q.leading_zeros();
-    let shift = bits - 54;
-    // The top 54 bits: 53 of the mantissa and the one that says "half or more".
-    let top = u64::try_from(q >> shift).unwrap_or(u64::MAX);
-    let below = q & ((1u128 << shift) - 1) != 0 || rem != 0;
-    let mut mantissa = top >> 1;
-    if top & 1 == 1 && (below || mantissa & 1 == 1) {
-        mantissa += 1;
-    }
-    // value = mantissa · 2^(shift + 1 − 64 − k); both factors are exact doubles.
-    let exponent = i64::from(shift) + 1 - 64 - i64::try_from(k).unwrap_or(0);
-    let scale = f64::from_bits(u64::try_from(1023 + exponent).unwrap_or(0) << 52);
     #[allow(clippy::cast_precision_loss)]
-    let mantissa = mantissa as f64;
-    mantissa * scale
+    let mut c = m as f64 / POW10[k];
+    loop {
+        let bits = c.to_bits();
+        let fraction = bits & ((1 << 52) - 1);
+        let mantissa = fraction | (1 << 52);
+        let e = i32::try_from(bits >> 52).unwrap_or(0) - 1075;
+        let odd = mantissa & 1 == 1;
+        match beside(m, k, 2 * mantissa + 1, e - 1) {
+            std::cmp::Ordering::Greater => {
+                c = f64::from_bits(bits + 1);
+                continue;
+            }
+            std::cmp::Ordering::Equal => return f64::from_bits(bits + u64::from(odd)),
+            std::cmp::Ordering::Less => {}
+        }
+        let below = if fraction == 0 {
+            beside(m, k, 4 * mantissa - 1, e - 2)
+        } else {
+            beside(m, k, 2 * mantissa - 1, e - 1)
+        };
+        return match below {
+            std::cmp::Ordering::Less => {
+                c = f64::from_bits(bits - 1);
+                continue;
+            }
+            std::cmp::Ordering::Equal => f64::from_bits(bits - u64::from(odd)),
+            std::cmp::Ordering::Greater => c,
+        };
+    }
+}
+
+/// `m / 10ᵏ` against `n·2ᶠ` (`n < 2⁵⁵`), exactly: `m` against `n·5ᵏ·2ᶠ⁺ᵏ`, whichever side
+/// the power of two is on ([`quotient`]).
+#[inline(always)]
+fn beside(m: u64, k: usize, n: u64, f: i32) -> std::cmp::Ordering {
+    let rhs = u128::from(n) * u128::from(POW5[k]);
+    let g = f + i32::try_from(k).unwrap_or(0);
+    if g >= 0 {
+        u128::from(m).cmp(&(rhs << g))
+    } else {
+        (u128::from(m) << -g).cmp(&rhs)
+    }
 }
 
 /// Powers of five up to 5²² (all below 2⁵²).

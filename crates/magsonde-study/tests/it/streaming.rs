@@ -359,3 +359,36 @@ proptest! {
         prop_assert_eq!(record_file(&text), record_file(&padded));
     }
 }
+
+/// Decimals exactly halfway between two doubles, `(2C+1)·2ˢ·5ᵏ / 10ᵏ` (ties, both ways to
+/// even; at a power of two too) and one unit beside them, with 17–19 digits: the standard
+/// library's value, bit for bit.
+#[test]
+fn a_decimal_halfway_between_two_doubles_is_the_standard_library_s() {
+    let mut checked = 0;
+    for k in 0..=4u32 {
+        for c in [
+            1u64 << 52,
+            (1 << 52) + 1,
+            (1 << 52) + 2,
+            (1 << 53) - 1,
+            6_004_799_503_160_661,
+        ] {
+            for s in 0..8 {
+                let Some(m) = (2 * c + 1)
+                    .checked_mul(5u64.pow(k))
+                    .and_then(|m| m.checked_mul(1 << s))
+                else {
+                    continue;
+                };
+                for m in [m - 1, m, m + 1] {
+                    let cell = with_point(m, k as usize);
+                    let ours = input::parse_number(&cell).map(f64::to_bits);
+                    assert_eq!(ours, cell.parse::<f64>().map(f64::to_bits), "{cell}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 200, "{checked}");
+}
