@@ -1,19 +1,20 @@
 //! Decimal numbers of a data file, parsed to `f64` exactly as `str::parse::<f64>` parses
 //! them, faster for the plain decimals a logger writes.
 //!
-//! A cell `[+-]digits[.digits]` whose digits, read as one integer, give `m ≤ 2⁵³` with
-//! `k ≤ 22` fraction digits is `m / 10ᵏ`: both are exact doubles, so the one IEEE
-//! division is the correctly rounded value of the decimal, which is what `str::parse`
-//! returns (it is correctly rounded too, and takes this same path first: Clinger's fast
-//! path). A larger `m` of at most 19 digits (the 17 digits of a double printed in full) is
-//! divided in doubles and the result moved to the neighbour an exact 128-bit comparison
-//! with the midpoints picks (to nearest, ties to even), which is again the correctly
-//! rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text)
-//! goes to `str::parse` itself, so the accepted syntax and every value are the standard
-//! library's. Digits are read a 64-bit word of eight bytes at a time (SWAR, as in Lemire's
-//! fast_float). Hand-written because a crate's parser has its own syntax (what it accepts
-//! and rejects), which would change what a data file may hold, and because [`plain`] reads
-//! a number in place in a line, where it ends at a delimiter.
+//! A cell `[+-]digits[.digits]` whose digits (but the zeros after `0.`), read as one
+//! integer, give `m ≤ 2⁵³` with `k ≤ 22` fraction digits is `m / 10ᵏ`: both are exact
+//! doubles, so the one IEEE division is the correctly rounded value of the decimal, which
+//! is what `str::parse` returns (it is correctly rounded too, and takes this same path
+//! first: Clinger's fast path). A larger `m` of at most 19 digits (the 17 digits of a
+//! double printed in full) is divided in doubles and the result moved to the neighbour an
+//! exact 128-bit comparison with the midpoints picks (to nearest, ties to even), which is
+//! again the correctly rounded value. Every other cell (exponents, more digits, `inf`,
+//! `nan`, text) goes to `str::parse` itself, so the accepted syntax and every value are
+//! the standard library's. Digits are read a 64-bit word of eight bytes at a time (SWAR,
+//! as in Lemire's fast_float). Hand-written because a crate's parser has its own syntax
+//! (what it accepts and rejects), which would change what a data file may hold, and
+//! because [`plain`] reads a number in place in a line, where the caller checks what
+//! ends it.
 //!
 //! # References
 //! - W. D. Clinger (1990), "How to read floating point numbers accurately", *PLDI '90*,
@@ -68,7 +69,7 @@ struct Scanned {
     negative: bool,
     /// The digits as one integer (meaningful when `digits ≤ MAX_DIGITS`).
     m: u64,
-    /// How many digits.
+    /// How many digits, leaving out the zeros after `0.`.
     digits: usize,
     /// How many of them follow the point.
     fraction: usize,
@@ -182,7 +183,17 @@ fn scan(b: &[u8]) -> Option<Scanned> {
     let mut fraction = 0;
     if b.get(i) == Some(&b'.') {
         i += 1;
-        fraction = read_digits(b, &mut i, &mut m, &mut digits);
+        let point = i;
+        if m == 0 {
+            // Zeros after `0.` are not significant: `0.00030000000000000003` has the
+            // 17 digits of `30000000000000003`, and 20 after the point.
+            digits = 0;
+            while b.get(i) == Some(&b'0') {
+                i += 1;
+            }
+        }
+        read_digits(b, &mut i, &mut m, &mut digits);
+        fraction = i - point;
         if fraction == 0 {
             return None;
         }
