@@ -77,12 +77,82 @@ pub struct SeriesRecord {
     /// File line of the record's first sample (for messages).
     pub first_line: u64,
     /// File line of every sample (for messages).
-    pub lines: Vec<u64>,
+    pub lines: SampleLines,
     /// Roll reference angle at each sample (radians), from a `roll_deg` or `roll_rad`
     /// column.
     pub roll_rad: Option<Vec<f64>>,
     /// The file the record came from (for messages).
     pub file: PathBuf,
+}
+
+/// The file line of each sample of a record, kept as runs of consecutive lines (a record's
+/// rows are consecutive but for comment and blank lines), so a sample costs no memory for
+/// its line.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SampleLines {
+    /// `(sample, line)` where a sample's line is not the one after its predecessor's.
+    breaks: Vec<(usize, u64)>,
+    /// How many samples.
+    len: usize,
+    /// The line a next sample on the following line would have.
+    next: u64,
+}
+
+impl SampleLines {
+    /// Appends the next sample's line.
+    #[inline]
+    pub fn push(&mut self, line: u64) {
+        if self.len == 0 || line != self.next {
+            self.breaks.push((self.len, line));
+        }
+        self.len += 1;
+        self.next = line + 1;
+    }
+
+    /// The line of sample `k`, if there is one.
+    #[must_use]
+    pub fn get(&self, k: usize) -> Option<u64> {
+        if k >= self.len {
+            return None;
+        }
+        // The last run that starts at or before `k`.
+        let run = self.breaks.partition_point(|&(s, _)| s <= k) - 1;
+        let (s, line) = self.breaks[run];
+        Some(line + (k - s) as u64)
+    }
+
+    /// How many samples.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no samples.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Removes every sample, keeping the memory.
+    pub fn clear(&mut self) {
+        self.breaks.clear();
+        self.len = 0;
+    }
+
+    /// The lines in sample order.
+    pub fn iter(&self) -> impl Iterator<Item = u64> + '_ {
+        (0..self.len).filter_map(|k| self.get(k))
+    }
+}
+
+impl FromIterator<u64> for SampleLines {
+    fn from_iter<I: IntoIterator<Item = u64>>(lines: I) -> Self {
+        let mut out = SampleLines::default();
+        for line in lines {
+            out.push(line);
+        }
+        out
+    }
 }
 
 /// What a CSV file holds.
@@ -533,7 +603,7 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
             r.first_line
         );
     }
-    let line = |k: usize| r.lines.get(k).copied().unwrap_or(r.first_line + k as u64);
+    let line = |k: usize| r.lines.get(k).unwrap_or(r.first_line + k as u64);
     let mut steps: Vec<f64> = r.t_s.windows(2).map(|w| w[1] - w[0]).collect();
     for (k, &step) in steps.iter().enumerate() {
         let (a, b) = (r.t_s[k], r.t_s[k + 1]);

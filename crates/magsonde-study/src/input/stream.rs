@@ -12,8 +12,8 @@ use magsonde_est::calib::CalRecord;
 
 use super::lines::{Cell, FastRow, Fields, Lines, RowSink, Rows, split_quoted};
 use super::{
-    AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SeriesRecord, SeriesRow,
-    TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
+    AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SampleLines, SeriesRecord,
+    SeriesRow, TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
 };
 
 macro_rules! err {
@@ -515,7 +515,7 @@ pub(crate) fn new_record(
         t_s: Vec::new(),
         output: Vec::new(),
         first_line: line,
-        lines: Vec::new(),
+        lines: SampleLines::default(),
         roll_rad: roll.then(Vec::new),
         file: path.to_path_buf(),
     }
@@ -657,7 +657,7 @@ pub fn read_record_file(
         t_s: Vec::new(),
         output: Vec::new(),
         first_line: 0,
-        lines: Vec::new(),
+        lines: SampleLines::default(),
         roll_rad: roll.map(|_| Vec::new()),
         file: path.clone(),
     };

@@ -30,7 +30,7 @@ fn comment_lines_are_skipped_and_lines_still_count() {
     let s = series(&text, &ReadConfig::default()).unwrap();
     assert_eq!(s[0].output.len(), 5);
     assert_eq!(s[0].first_line, 4);
-    assert_eq!(s[0].lines, vec![4, 5, 6, 7, 8]);
+    assert_eq!(s[0].lines.iter().collect::<Vec<_>>(), vec![4, 5, 6, 7, 8]);
 }
 
 #[test]
@@ -275,7 +275,7 @@ fn default_reading_keeps_the_existing_messages() {
 fn comment_lines_between_rows_still_count() {
     let text = "record,angle_deg,spin_hz,t_s,output\n0,0,5,0,1\n# pause\n0,0,5,0.01,2\n\n# resumed\n0,0,5,0.02,3\n";
     let s = series(text, &ReadConfig::default()).unwrap();
-    assert_eq!(s[0].lines, vec![2, 4, 7]);
+    assert_eq!(s[0].lines.iter().collect::<Vec<_>>(), vec![2, 4, 7]);
 }
 
 #[test]

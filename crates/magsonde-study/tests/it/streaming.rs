@@ -85,7 +85,7 @@ fn a_lab_file_read_in_pieces_reads_as_its_text() {
     assert_eq!(s[0].output.len(), 40);
     // The quoted cell, the line numbers past the comment and the blank line.
     assert!((s[0].output[3] - (100.0 + (2.1f64).sin() * 20.0)).abs() < 1e-3);
-    assert_eq!(s[0].lines[10] + 3, s[0].lines[11]);
+    assert_eq!(s[0].lines.get(10).map(|l| l + 3), s[0].lines.get(11));
     for sizes in [vec![1], vec![2, 7, 3], vec![4096], vec![1 << 20]] {
         assert_eq!(streamed(&text, sizes, &cfg).unwrap(), whole);
     }
@@ -391,4 +391,22 @@ fn a_decimal_halfway_between_two_doubles_is_the_standard_library_s() {
         }
     }
     assert!(checked > 200, "{checked}");
+}
+
+proptest! {
+    /// A record's sample lines, kept as runs, give back every line pushed, in order.
+    #[test]
+    fn sample_lines_give_back_every_line(gaps in proptest::collection::vec(0u64..3, 0..60)) {
+        let mut line = 2;
+        let pushed: Vec<u64> = gaps.iter().map(|g| { line += 1 + g; line }).collect();
+        let kept: input::SampleLines = pushed.iter().copied().collect();
+        prop_assert_eq!(kept.len(), pushed.len());
+        prop_assert_eq!(kept.iter().collect::<Vec<_>>(), pushed.clone());
+        prop_assert_eq!(kept.get(pushed.len()), None);
+        let mut again = kept.clone();
+        again.clear();
+        prop_assert!(again.is_empty());
+        pushed.iter().for_each(|&l| again.push(l));
+        prop_assert_eq!(again, kept);
+    }
 }
