@@ -22,26 +22,27 @@ pub const CHUNK: usize = 1 << 20;
 pub const MAX_LINE: usize = 64 << 20;
 
 /// Lines of a file, in order, with their 1-based numbers. The bytes are read into `raw`;
-/// its whole lines are checked to be UTF-8 once, a piece at a time, and kept in `text`, from
-/// which lines are handed out as they are.
+/// its whole lines, `raw[..text_end]`, are checked to be UTF-8 once, a piece at a time, and
+/// handed out from there as they are.
 pub(crate) struct Lines<'r> {
     /// The file's name in messages.
     pub(crate) file: String,
     src: &'r mut dyn Read,
     raw: Vec<u8>,
-    /// Bytes of `raw` read and not yet moved to `text` (a partial line).
+    /// Bytes of `raw` read: the checked lines, then the start of a line read ahead.
     raw_len: usize,
-    text: String,
-    /// The next line of `text` starts here.
+    /// `raw[..text_end]` is whole lines (all the rest, at the file's end), checked UTF-8.
+    text_end: usize,
+    /// The next line starts at `raw[pos]`.
     pos: usize,
     eof: bool,
     /// The number of the line last returned.
     line: u64,
     /// Whether any byte other than white space has been seen (an empty file is named so).
     pub(crate) any_text: bool,
-    /// `text` holds no `"` before this index (searched once per piece, not per line).
+    /// The text holds no `"` before this index (searched once per piece, not per line).
     quote_at: usize,
-    /// The file offset of `text[0]` (from where reading started).
+    /// The file offset of `raw[0]` (from where reading started).
     text_base: u64,
 }
 
@@ -53,7 +54,7 @@ impl<'r> Lines<'r> {
             src,
             raw: vec![0; CHUNK],
             raw_len: 0,
-            text: String::new(),
+            text_end: 0,
             pos: 0,
             eof: false,
             line: 0,
@@ -119,9 +120,15 @@ impl<'r> Lines<'r> {
         }
     }
 
-    /// Move the next whole lines of the file (all the rest at its end) into `text`, checked
-    /// to be UTF-8. Returns `false` when nothing is left.
+    /// Makes the next whole lines of the file (all the rest at its end) the text, checked
+    /// to be UTF-8, once the text before them is used up. Returns `false` when nothing is
+    /// left.
     fn refill(&mut self) -> Result<bool, InputError> {
+        // The line read ahead moves to the front; the rest is read after it.
+        self.raw.copy_within(self.text_end..self.raw_len, 0);
+        self.raw_len -= self.text_end;
+        self.text_base += self.text_end as u64;
+        (self.text_end, self.pos, self.quote_at) = (0, 0, 0);
         self.read_more()?;
         let cut = if self.eof {
             self.raw_len
@@ -129,7 +136,7 @@ impl<'r> Lines<'r> {
             memchr::memrchr(b'\n', &self.raw[..self.raw_len]).map_or(self.raw_len, |i| i + 1)
         };
         let piece = &self.raw[..cut];
-        let checked = std::str::from_utf8(piece).map_err(|e| {
+        std::str::from_utf8(piece).map_err(|e| {
             let at = e.valid_up_to();
             let before = &piece[..at];
             let lines = memchr::memchr_iter(b'\n', before).count() as u64;
@@ -143,24 +150,18 @@ impl<'r> Lines<'r> {
                 ),
             }
         })?;
-        self.text_base += self.text.len() as u64;
-        self.text.clear();
-        self.text.push_str(checked);
-        self.raw.copy_within(cut..self.raw_len, 0);
-        self.raw_len -= cut;
-        self.pos = 0;
-        self.quote_at = 0;
-        Ok(!self.text.is_empty())
+        self.text_end = cut;
+        Ok(cut > 0)
     }
 
-    /// The byte range in `text` of the next line that is neither empty nor a `#` comment,
+    /// The byte range in `raw` of the next line that is neither empty nor a `#` comment,
     /// without its line end (and, on line 1, without a byte-order mark).
     fn next_range(&mut self) -> Result<Option<(usize, usize)>, InputError> {
         loop {
-            if self.pos == self.text.len() && !self.refill()? {
+            if self.pos == self.text_end && !self.refill()? {
                 return Ok(None);
             }
-            let bytes = self.text.as_bytes();
+            let bytes = &self.raw[..self.text_end];
             let (mut from, mut to) = match memchr::memchr(b'\n', &bytes[self.pos..]) {
                 Some(i) => (self.pos, self.pos + i),
                 None => (self.pos, bytes.len()),
@@ -193,10 +194,14 @@ impl<'r> Lines<'r> {
             return Ok(None);
         };
         if self.quote_at < to {
-            self.quote_at = memchr::memchr(b'"', &self.text.as_bytes()[from..])
-                .map_or(self.text.len(), |i| from + i);
+            self.quote_at = memchr::memchr(b'"', &self.raw[from..self.text_end])
+                .map_or(self.text_end, |i| from + i);
         }
-        Ok(Some((self.line, &self.text[from..to], self.quote_at >= to)))
+        // Checked as UTF-8 with its piece, and cut at ASCII bytes or after the mark.
+        let text = std::str::from_utf8(&self.raw[from..to]).map_err(|e| InputError {
+            message: format!("{}:{}: {e}", self.file, self.line),
+        })?;
+        Ok(Some((self.line, text, self.quote_at >= to)))
     }
 
     /// Offers `sink` the rows from the next line on, in one pass each
@@ -208,15 +213,15 @@ impl<'r> Lines<'r> {
         if self.line == 0 || !self.any_text {
             return;
         }
-        let len = self.text.len();
+        let len = self.text_end;
         while self.pos < len {
             if self.quote_at <= self.pos {
-                self.quote_at = memchr::memchr(b'"', &self.text.as_bytes()[self.pos..])
-                    .map_or(len, |i| self.pos + i);
+                self.quote_at =
+                    memchr::memchr(b'"', &self.raw[self.pos..len]).map_or(len, |i| self.pos + i);
             }
-            // Text that ends where the read text does ends at a line end: `refill` cuts
-            // after a `\n`, or at the end of the file.
-            let text = &self.text.as_bytes()[self.pos..self.quote_at];
+            // Text that ends where the checked text does ends at a line end: `refill`
+            // cuts after a `\n`, or at the end of the file.
+            let text = &self.raw[self.pos..self.quote_at];
             match sink.fast(self.line + 1, text, self.quote_at == len) {
                 Some(taken) => {
                     self.pos += taken;
