@@ -228,14 +228,40 @@ impl OutlierPolicy {
     }
 }
 
+/// Which least-squares fit of a policy failed ([`OutlierError::Fit`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FitStage {
+    /// The fit of all observations.
+    All,
+    /// The refit without the observations a policy removed (1-based).
+    RefitWithout(Vec<usize>),
+    /// The iterative Bonferroni refit without the observations removed so far (1-based).
+    BonferroniRefitWithout(Vec<usize>),
+    /// The OLS fit that starts a robust fit.
+    RobustStart,
+}
+
+impl fmt::Display for FitStage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::All => f.write_str("fit of all observations"),
+            Self::RefitWithout(obs) => write!(f, "refit without observations {}", list(obs)),
+            Self::BonferroniRefitWithout(obs) => {
+                write!(f, "Bonferroni refit without observations {}", list(obs))
+            }
+            Self::RobustStart => f.write_str("OLS start of the robust fit"),
+        }
+    }
+}
+
 /// Why a policy could not be applied.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum OutlierError {
     /// A least-squares fit failed.
     #[error("{stage}: {source}")]
     Fit {
-        /// Which fit (e.g. "fit of all observations", "refit without observations 3, 4").
-        stage: String,
+        /// Which fit.
+        stage: FitStage,
         /// The underlying error.
         #[source]
         source: OlsError,
@@ -762,7 +788,7 @@ fn fit_stage(
     y: &DVector<f64>,
     names: &[&str],
     cfg: &FitConfig,
-    stage: impl FnOnce() -> String,
+    stage: impl FnOnce() -> FitStage,
 ) -> Result<LinearFit, OutlierError> {
     fit_ols(x, y, names, cfg).map_err(|source| OutlierError::Fit {
         stage: stage(),
@@ -812,7 +838,7 @@ pub fn apply_policy_with(
     robust: &RobustOptions,
 ) -> Result<PolicyOutcome, OutlierError> {
     policy.validate()?;
-    let before = fit_stage(x, y, names, cfg, || "fit of all observations".to_string())?;
+    let before = fit_stage(x, y, names, cfg, || FitStage::All)?;
     let n = before.nobs;
     let mut out = PolicyOutcome {
         policy: policy.clone(),
@@ -889,7 +915,7 @@ fn apply_manual(m: &Model, obs: &[usize], out: &mut PolicyOutcome) -> Result<(),
     let keep: Vec<usize> = (0..n).filter(|&i| !seen[i]).collect();
     let (xs, ys) = subset(m.x, m.y, &keep);
     let after = fit_stage(&xs, &ys, m.names, m.cfg, || {
-        format!("refit without observations {}", list(obs))
+        FitStage::RefitWithout(obs.to_vec())
     })?;
     out.kept = keep.iter().map(|i| i + 1).collect();
     out.after = AfterFit::Linear(after);
@@ -964,10 +990,7 @@ fn apply_bonferroni(m: &Model, alpha: f64, out: &mut PolicyOutcome) -> Result<()
         let (xs, ys) = subset(m.x, m.y, &keep);
         let removed_so_far: Vec<usize> = out.removed.iter().map(|r| r.obs).collect();
         current = fit_stage(&xs, &ys, m.names, m.cfg, || {
-            format!(
-                "Bonferroni refit without observations {}",
-                list(&removed_so_far)
-            )
+            FitStage::BonferroniRefitWithout(removed_so_far)
         })?;
     }
     out.kept = keep.iter().map(|i| i + 1).collect();
@@ -1045,7 +1068,7 @@ pub fn apply_policy_line_with(
 ) -> Result<PolicyOutcome, OutlierError> {
     if x.len() != y.len() {
         return Err(OutlierError::Fit {
-            stage: "fit of all observations".into(),
+            stage: FitStage::All,
             source: OlsError::DimensionMismatch {
                 what: "y",
                 expected: x.len(),
@@ -1076,9 +1099,7 @@ pub fn fit_robust(
     rcfg: &RobustConfig,
     cfg: &FitConfig,
 ) -> Result<RobustFit, OutlierError> {
-    let ols = fit_stage(x, y, names, cfg, || {
-        "OLS start of the robust fit".to_string()
-    })?;
+    let ols = fit_stage(x, y, names, cfg, || FitStage::RobustStart)?;
     robust_from_ols(x, y, &ols, norm, rcfg, OnMaxIter::Error, cfg)
 }
 

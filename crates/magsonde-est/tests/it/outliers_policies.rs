@@ -4,7 +4,7 @@ use crate::common::data::{TABLE1, TABLE2, columns};
 use crate::common::tol::{REF_RTOL, REPORT_HALF_ULP, assert_vec};
 use magsonde_est::ols::{FitConfig, OlsError, fit_line, fit_ols, line_design};
 use magsonde_est::outliers::{
-    MAD_NORMALIZER, OutlierError, OutlierPolicy, RemovalReason, RobustConfig, RobustNorm,
+    FitStage, MAD_NORMALIZER, OutlierError, OutlierPolicy, RemovalReason, RobustConfig, RobustNorm,
     StopReason, apply_policy_line, fit_robust, mad_about_zero,
 };
 use nalgebra::{DMatrix, DVector};
@@ -238,6 +238,13 @@ fn policy_errors() {
         e.to_string(),
         format!("refit without observations 4: {}", OlsError::PerfectFit)
     );
+    assert!(matches!(
+        e,
+        OutlierError::Fit {
+            stage: FitStage::RefitWithout(ref obs),
+            source: OlsError::PerfectFit,
+        } if obs == &[4]
+    ));
 }
 
 #[test]
