@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use magsonde_mc::engine::Progress;
+use magsonde_study::options::{Flags, Message};
 use magsonde_workflow::Monitor;
 
 use crate::error::{CliError, CliResult};
@@ -113,8 +114,8 @@ impl Monitor for Console {
         }
     }
 
-    fn warning(&self, text: &str) {
-        eprintln!("warning: {text}");
+    fn warning(&self, message: &Message) {
+        eprintln!("warning: {}", message.spelled(&Flags));
     }
 
     fn note(&self, text: &str) {

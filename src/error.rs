@@ -3,21 +3,7 @@
 
 use std::fmt;
 
-use magsonde_study::options::{Opt, Spell};
-
-/// The options as the commands' flags: `--spin-hz`, `--spin-hz 0` (clap's
-/// long name of the field that holds the option).
-pub struct Flags;
-
-impl Spell for Flags {
-    fn option(&self, o: Opt) -> String {
-        format!("--{}", o.name().replace('_', "-"))
-    }
-
-    fn setting(&self, o: Opt, value: &str) -> String {
-        format!("{} {value}", self.option(o))
-    }
-}
+use magsonde_study::options::Flags;
 
 /// An error of the command line tool.
 ///

@@ -7,6 +7,7 @@ use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use magsonde_mc::engine::Progress;
+use magsonde_study::options::{Message, Names};
 use magsonde_workflow::Monitor;
 use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
@@ -90,11 +91,11 @@ impl Monitor for PyMonitor {
         self.poll(Some(progress));
     }
 
-    fn warning(&self, text: &str) {
+    fn warning(&self, message: &Message) {
         self.warnings
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
-            .push(text.to_owned());
+            .push(message.spelled(&Names));
     }
 
     fn cancelled(&self) -> bool {

@@ -19,13 +19,14 @@ use magsonde_est::reduce::{RecordReduction, Reduction};
 use serde::Serialize;
 
 use crate::input::InputError;
+use crate::options::{Message, Opt};
 use crate::record::{ReadData, ReadRecord, spin_checks};
 use crate::recorded::{
     AdcRails, Warning, adc_rails_warning, clipped_records, input_warnings, orthogonal_slope_warning,
 };
 
 macro_rules! err {
-    ($($t:tt)*) => { InputError { message: format!($($t)*) } };
+    ($($t:tt)*) => { InputError { message: format!($($t)*).into() } };
 }
 
 macro_rules! bail {
@@ -173,9 +174,11 @@ pub fn reduce_series(
         let spin_hz = match (spin_hz, r.spin_hz) {
             (Some(s), _) | (None, Some(s)) => s,
             (None, None) => {
-                bail!(
-                    "{file}: the time series has no spin_hz column; give the spin frequency with --spin-hz HZ"
-                );
+                return Err(Message::from(format!(
+                    "{file}: the time series has no spin_hz column; give the spin frequency with "
+                ))
+                .setting(Opt::SpinHz, "HZ")
+                .into());
             }
         };
         if !(spin_hz.is_finite() && spin_hz > 0.0) {
@@ -210,7 +213,10 @@ pub fn reduce_series(
         };
         let reduction = match &c.reduced {
             Some(Ok(x)) => x.reduction.clone(),
-            Some(Err(e)) => bail!("{}: {}", at(fs, c.spin_hz), crate::recorded::with_hint(e)),
+            Some(Err(e)) => {
+                let at = format!("{}: ", at(fs, c.spin_hz));
+                return Err(crate::recorded::with_hint(e).after(at).into());
+            }
             None => bail!("{}: not reduced", at(fs, c.spin_hz)),
         };
         out.push(ReducedRecord {

@@ -40,7 +40,7 @@ use crate::input::{
 };
 
 macro_rules! bail {
-    ($($t:tt)*) => { return Err(InputError { message: format!($($t)*) }) };
+    ($($t:tt)*) => { return Err(InputError { message: format!($($t)*).into() }) };
 }
 
 /// One column's values.

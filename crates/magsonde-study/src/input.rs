@@ -26,6 +26,8 @@ use std::path::{Path, PathBuf};
 use magsonde_est::calib::CalRecord;
 use magsonde_est::reduce::{ReduceError, Series, rate};
 
+use crate::options::{Message, Opt, Spell};
+
 mod decimal;
 mod lines;
 mod stream;
@@ -38,16 +40,33 @@ pub use stream::{
 };
 
 /// A data file that cannot be read as calibration data. The message names the
-/// file, the line (and column where it helps) and the form that was expected.
+/// file, the line (and column where it helps), the form that was expected and
+/// the option that fixes it, as an [`Opt`] the edge spells
+/// ([`InputError::spelled`]: `--time-unit ms` in the CLI, `time_unit=ms` in
+/// Python); `Display` spells by [`Names`](crate::options::Names).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{message}")]
 pub struct InputError {
     /// The whole message, starting with `file:line:`.
-    pub message: String,
+    pub message: Message,
+}
+
+impl InputError {
+    /// The message, with its options spelled by `s`.
+    #[must_use]
+    pub fn spelled(&self, s: &dyn Spell) -> String {
+        self.message.spelled(s)
+    }
+}
+
+impl From<Message> for InputError {
+    fn from(message: Message) -> Self {
+        Self { message }
+    }
 }
 
 macro_rules! err {
-    ($($t:tt)*) => { InputError { message: format!($($t)*) } };
+    ($($t:tt)*) => { InputError { message: format!($($t)*).into() } };
 }
 
 macro_rules! bail {
@@ -175,12 +194,16 @@ pub fn check_angle_unit(
     if unit.is_none()
         && let Some(amax) = radians_suspected(angles_deg)
     {
-        bail!(
+        return Err(Message::from(format!(
             "{file}: every angle lies within ±2π (largest |angle| {}): the angles look like \
-             radians, but magsonde reads degrees; give --angle-unit rad to convert them, or \
-             --angle-unit deg if they are degrees",
+             radians, but magsonde reads degrees; give ",
             rounded(amax)
-        );
+        ))
+        .setting(Opt::AngleUnit, "rad")
+        .text(" to convert them, or ")
+        .setting(Opt::AngleUnit, "deg")
+        .text(" if they are degrees")
+        .into());
     }
     Ok(())
 }
@@ -568,17 +591,19 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
             } else {
                 "two samples closer than half a sample period"
             };
-            bail!(
+            return Err(Message::from(format!(
                 "{file}:{}: record {name}: t_s steps by {} s at sample {}, {} median steps \
                  of {} s: {what}; expected steps within {MIN_STEP_RATIO}–{MAX_STEP_RATIO} \
                  median steps (jitter is accepted): split the record at the gap, or check \
-                 the time column and --time-unit",
+                 the time column and ",
                 line(k + 1),
                 rounded(step),
                 k + 1,
                 rounded(ratio),
                 rounded(median)
-            );
+            ))
+            .option(Opt::TimeUnit)
+            .into());
         }
     }
     steps.retain(|s| (s - median).abs() > UNIFORM_TOLERANCE * median + 1e-12);
@@ -607,7 +632,7 @@ pub const SPIN_RATE_TOLERANCE: f64 = 0.05;
 /// Where a record's stated spin rate comes from, for messages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RateSource {
-    /// `--spin-hz`.
+    /// The option ([`Opt::SpinHz`]).
     Flag,
     /// The file's `spin_hz` column, or the run sheet's.
     Column,
@@ -656,8 +681,10 @@ pub fn check_rate(
         && (f - spin_hz).abs() > (SPIN_RATE_TOLERANCE * spin_hz).max(0.5 / length)
     {
         let stated = match source {
-            RateSource::Flag => format!("--spin-hz {spin_hz} is given"),
-            RateSource::Column => format!("spin_hz is {spin_hz} Hz"),
+            RateSource::Flag => Message::default()
+                .setting(Opt::SpinHz, spin_hz)
+                .text(" is given"),
+            RateSource::Column => Message::from(format!("spin_hz is {spin_hz} Hz")),
         };
         // Degrees read as radians (or the reverse) alias the unwrapping: test the rescaled
         // reference itself.
@@ -670,29 +697,35 @@ pub fn check_rate(
         });
         let fix = if roll_unit {
             Some(
-                "the roll reference turns at the stated rate once degrees and radians are \
-                 swapped: is the column `roll_deg` or `roll_rad`? rename it with --columns \
-                 (such as roll_deg=roll_rad)"
-                    .to_owned(),
+                Message::from(
+                    "the roll reference turns at the stated rate once degrees and radians are \
+                     swapped: is the column `roll_deg` or `roll_rad`? rename it with ",
+                )
+                .option(Opt::Columns)
+                .text(" (such as roll_deg=roll_rad)"),
             )
         } else {
             unit_hint(f / spin_hz)
         };
-        let fix = fix.unwrap_or(match source {
-            RateSource::Flag => {
-                "drop --spin-hz and give a spin_hz column, or a run sheet (--manifest) with \
-                 each record's rate"
-                    .to_owned()
-            }
-            RateSource::Column => "correct the record's spin_hz".to_owned(),
+        let fix = fix.unwrap_or_else(|| match source {
+            RateSource::Flag => Message::from("drop ")
+                .option(Opt::SpinHz)
+                .text(" and give a spin_hz column, or a run sheet (")
+                .option(Opt::Manifest)
+                .text(") with each record's rate"),
+            RateSource::Column => Message::from("correct the record's spin_hz"),
         });
-        bail!(
-            "{file}:{}: {stated} but record {name} of {file} spins at {} Hz (from {from}); \
-             expected a rate within {}% of the data's: {fix}",
-            r.first_line,
+        let found = format!(
+            " but record {name} of {file} spins at {} Hz (from {from}); expected a rate \
+             within {}% of the data's: ",
             rounded(f),
             SPIN_RATE_TOLERANCE * 100.0
         );
+        return Err(stated
+            .after(format!("{file}:{}: ", r.first_line))
+            .text(found)
+            .then(fix)
+            .into());
     }
     Ok(())
 }
@@ -708,52 +741,79 @@ pub fn check_length(r: &SeriesRecord, fs: f64, spin_hz: f64) -> Result<(), Input
     let length = r.output.len() as f64 / fs;
     let cycles = length * spin_hz;
     if cycles < 1.0 {
-        bail!(
+        return Err(Message::from(format!(
             "{file}:{}: record {name} holds {} s ({} samples at {} Hz), {} of a spin cycle at \
-             {} Hz; expected at least one whole cycle: record longer, or check --spin-hz and \
-             --time-unit",
+             {} Hz; expected at least one whole cycle: record longer, or check ",
             r.first_line,
             rounded(length),
             r.output.len(),
             rounded(fs),
             rounded(cycles),
             rounded(spin_hz)
-        );
+        ))
+        .then(spin_and_time_unit())
+        .into());
     }
     let per_cycle = fs / spin_hz;
     if per_cycle < MIN_SAMPLES_PER_CYCLE {
-        bail!(
+        return Err(Message::from(format!(
             "{file}:{}: record {name} has {} samples per spin cycle ({} Hz sampling, spin {} \
-             Hz); expected at least {MIN_SAMPLES_PER_CYCLE}: sample faster, or check --spin-hz \
-             and --time-unit",
+             Hz); expected at least {MIN_SAMPLES_PER_CYCLE}: sample faster, or check ",
             r.first_line,
             rounded(per_cycle),
             rounded(fs),
             rounded(spin_hz)
-        );
+        ))
+        .then(spin_and_time_unit())
+        .into());
     }
     Ok(())
 }
 
+/// The options to check when a record is too short or too coarse for its spin rate:
+/// `--spin-hz and --time-unit`.
+fn spin_and_time_unit() -> Message {
+    Message::default()
+        .option(Opt::SpinHz)
+        .text(" and ")
+        .option(Opt::TimeUnit)
+}
+
 /// The `--time-unit` a ratio of measured to stated rate near a power of 1000 points to.
-fn unit_hint(ratio: f64) -> Option<String> {
+fn unit_hint(ratio: f64) -> Option<Message> {
     let near = |target: f64| (ratio / target - 1.0).abs() < 0.1;
-    let hint = if near(1e-3) {
-        "the data spin 1000× slower than stated, as when a time column in ms is read as \
-         seconds: give --time-unit ms"
+    let (hint, unit, after) = if near(1e-3) {
+        (
+            "the data spin 1000× slower than stated, as when a time column in ms is read as \
+             seconds: give ",
+            "ms",
+            "",
+        )
     } else if near(1e-6) {
-        "the data spin 10⁶× slower than stated, as when a time column in µs is read as \
-         seconds: give --time-unit us"
+        (
+            "the data spin 10⁶× slower than stated, as when a time column in µs is read as \
+             seconds: give ",
+            "us",
+            "",
+        )
     } else if near(1e3) {
-        "the data spin 1000× faster than stated, as when a time column in seconds is read as \
-         ms: give --time-unit s (or the unit the column is in)"
+        (
+            "the data spin 1000× faster than stated, as when a time column in seconds is read \
+             as ms: give ",
+            "s",
+            " (or the unit the column is in)",
+        )
     } else if near(1e6) {
-        "the data spin 10⁶× faster than stated, as when a time column in seconds is read as \
-         µs: give --time-unit s"
+        (
+            "the data spin 10⁶× faster than stated, as when a time column in seconds is read \
+             as µs: give ",
+            "s",
+            "",
+        )
     } else {
         return None;
     };
-    Some(hint.to_owned())
+    Some(Message::from(hint).setting(Opt::TimeUnit, unit).text(after))
 }
 
 /// How messages name a record: its number, or its string id in backticks.

@@ -3,22 +3,16 @@
 //!
 //! A library names an option by its [`Opt`], never by a spelling: the edge
 //! that took the option spells it through its [`Spell`]. The `magsonde`
-//! binary spells `Opt::SpinHz` as its flag, `--spin-hz 0`; the Python
-//! package as its keyword argument, `spin_hz=0` ([`Names`], the request's
-//! field name, which is also what an [`OptionError`]'s `Display` uses).
+//! binary spells `Opt::SpinHz` as its flag, `--spin-hz 0` ([`Flags`]); the
+//! Python package as its keyword argument, `spin_hz=0` ([`Names`], which is
+//! also what `Display` uses). An error that names an option is an
+//! [`OptionError`], or carries its text as a [`Message`]: text and options,
+//! spelled at the edge ([`crate::input::InputError`], the recorded-data
+//! errors, warnings). The documents a workflow writes spell options by
+//! [`Flags`] whichever edge ran it.
 //!
 //! ```
-//! use magsonde_study::options::{Names, Opt, OptionError, Spell};
-//!
-//! struct Flags;
-//! impl Spell for Flags {
-//!     fn option(&self, o: Opt) -> String {
-//!         format!("--{}", o.name().replace('_', "-"))
-//!     }
-//!     fn setting(&self, o: Opt, value: &str) -> String {
-//!         format!("{} {value}", self.option(o))
-//!     }
-//! }
+//! use magsonde_study::options::{Flags, Names, Opt, OptionError};
 //!
 //! let e = OptionError::invalid(Opt::SpinHz, -1.0, "a spin frequency > 0");
 //! assert_eq!(e.spelled(&Flags), "--spin-hz -1: expected a spin frequency > 0");
@@ -28,8 +22,9 @@
 
 use std::fmt;
 
-/// An option of a workflow, by the name of its request field.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// An option of a workflow, by its name ([`Opt::name`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Opt {
     /// Field magnitude |M|.
     Field,
@@ -101,11 +96,18 @@ pub enum Opt {
     Repeat,
     /// Trials of a benchmark's hand loop.
     LoopTrials,
+    /// Keep the amplitudes of records with samples at the ADC rails (a switch).
+    KeepClipped,
+    /// Accept a level change between the files of a recording (a switch).
+    AcceptLevelChange,
+    /// The read-out delay of the frequency analysis.
+    Latency,
 }
 
 impl Opt {
-    /// The option's name: the field of the request that holds it, in
-    /// snake_case (`spin_hz`).
+    /// The option's name in snake_case (`spin_hz`): the Python keyword
+    /// argument, the CLI's flag with `_` for `-`, and for most options the
+    /// field of the request that holds it.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
@@ -144,6 +146,9 @@ impl Opt {
             Self::Mb => "mb",
             Self::Repeat => "repeat",
             Self::LoopTrials => "loop_trials",
+            Self::KeepClipped => "keep_clipped",
+            Self::AcceptLevelChange => "accept_level_change",
+            Self::Latency => "latency",
         }
     }
 }
@@ -154,6 +159,11 @@ pub trait Spell {
     fn option(&self, o: Opt) -> String;
     /// The option with a value (`--spin-hz 0`, `spin_hz=0`).
     fn setting(&self, o: Opt, value: &str) -> String;
+    /// A switch turned on (`--keep-clipped`, `keep_clipped=True`); by default
+    /// the option alone.
+    fn switch(&self, o: Opt) -> String {
+        self.option(o)
+    }
 }
 
 /// The options by their names ([`Opt::name`]), with a value as `name=value`:
@@ -169,6 +179,167 @@ impl Spell for Names {
 
     fn setting(&self, o: Opt, value: &str) -> String {
         format!("{}={value}", o.name())
+    }
+
+    fn switch(&self, o: Opt) -> String {
+        format!("{}=True", o.name())
+    }
+}
+
+/// The options as the `magsonde` command's flags: `--spin-hz`, `--spin-hz 0`,
+/// `--keep-clipped` (clap's long name of the field that holds the option).
+/// The CLI spells its messages so; and the documents a workflow writes
+/// (`calibrate --json`, the text report, report.html) spell the options they
+/// name so whichever edge ran the work, so that a document is the same from
+/// the CLI and from Python.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Flags;
+
+impl Spell for Flags {
+    fn option(&self, o: Opt) -> String {
+        format!("--{}", o.name().replace('_', "-"))
+    }
+
+    fn setting(&self, o: Opt, value: &str) -> String {
+        format!("{} {value}", self.option(o))
+    }
+}
+
+/// A piece of a [`Message`].
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Part {
+    /// Text as it is.
+    Text(String),
+    /// An option alone (`--spin-hz`).
+    Option(Opt),
+    /// An option with a value or the form of one (`--time-unit ms`, `--spin-hz HZ`).
+    Setting(Opt, String),
+    /// A switch turned on (`--keep-clipped`).
+    Switch(Opt),
+}
+
+/// A message that names options: text and [`Opt`]s, spelled by the edge
+/// that shows it ([`Message::spelled`]); `Display` spells by [`Names`].
+///
+/// ```
+/// use magsonde_study::options::{Message, Names, Opt};
+/// let m = Message::from("t.csv: check ")
+///     .option(Opt::SpinHz)
+///     .text(" and ")
+///     .setting(Opt::TimeUnit, "ms")
+///     .text(", or ")
+///     .switch(Opt::KeepClipped);
+/// assert_eq!(m.to_string(), "t.csv: check spin_hz and time_unit=ms, or keep_clipped=True");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize)]
+pub struct Message(Vec<Part>);
+
+impl Message {
+    /// The text `t` after the message.
+    #[must_use]
+    pub fn text(mut self, t: impl AsRef<str>) -> Self {
+        let t = t.as_ref();
+        match self.0.last_mut() {
+            Some(Part::Text(s)) => s.push_str(t),
+            _ if t.is_empty() => {}
+            _ => self.0.push(Part::Text(t.to_owned())),
+        }
+        self
+    }
+
+    /// Option `o` after the message.
+    #[must_use]
+    pub fn option(mut self, o: Opt) -> Self {
+        self.0.push(Part::Option(o));
+        self
+    }
+
+    /// Option `o` with `value` (or its form) after the message.
+    #[must_use]
+    pub fn setting(mut self, o: Opt, value: impl fmt::Display) -> Self {
+        self.0.push(Part::Setting(o, value.to_string()));
+        self
+    }
+
+    /// Switch `o`, turned on, after the message.
+    #[must_use]
+    pub fn switch(mut self, o: Opt) -> Self {
+        self.0.push(Part::Switch(o));
+        self
+    }
+
+    /// The message `m` after this one.
+    #[must_use]
+    pub fn then(mut self, m: Message) -> Self {
+        for p in m.0 {
+            self = match p {
+                Part::Text(t) => self.text(t),
+                p => {
+                    self.0.push(p);
+                    self
+                }
+            };
+        }
+        self
+    }
+
+    /// The text `p` before the message.
+    #[must_use]
+    pub fn after(self, p: impl AsRef<str>) -> Self {
+        Message::from(p.as_ref()).then(self)
+    }
+
+    /// The message without the leading text `p`, if it starts with it.
+    #[must_use]
+    pub fn strip_prefix(&self, p: &str) -> Option<Message> {
+        let Some(Part::Text(t)) = self.0.first() else {
+            return None;
+        };
+        let rest = t.strip_prefix(p)?;
+        let mut parts = self.0.clone();
+        parts[0] = Part::Text(rest.to_owned());
+        parts.retain(|p| !matches!(p, Part::Text(t) if t.is_empty()));
+        Some(Message(parts))
+    }
+
+    /// The pieces of the message.
+    #[must_use]
+    pub fn parts(&self) -> &[Part] {
+        &self.0
+    }
+
+    /// The message, with the options spelled by `s`.
+    #[must_use]
+    pub fn spelled(&self, s: &dyn Spell) -> String {
+        let mut out = String::new();
+        for p in &self.0 {
+            match p {
+                Part::Text(t) => out.push_str(t),
+                Part::Option(o) => out.push_str(&s.option(*o)),
+                Part::Setting(o, v) => out.push_str(&s.setting(*o, v)),
+                Part::Switch(o) => out.push_str(&s.switch(*o)),
+            }
+        }
+        out
+    }
+}
+
+impl From<String> for Message {
+    fn from(t: String) -> Self {
+        Message::default().text(t)
+    }
+}
+
+impl From<&str> for Message {
+    fn from(t: &str) -> Self {
+        Message::default().text(t)
+    }
+}
+
+impl fmt::Display for Message {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.spelled(&Names))
     }
 }
 

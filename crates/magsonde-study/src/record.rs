@@ -205,7 +205,8 @@ fn checks(r: &SeriesRecord, f: f64, spec: &ReadSpec) -> RecordChecks {
                 r.file.display(),
                 r.first_line,
                 input::record_name(r)
-            ),
+            )
+            .into(),
         })?;
         input::check_rate(r, &s, f, spec.rate_source())?;
         series = Some(s);

@@ -53,6 +53,7 @@ use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use crate::input::{self, InputError, SeriesRecord};
+use crate::options::{Flags, Message, Opt, Spell};
 use crate::record::{self, ReadRecord, ReadSpec};
 
 /// Whether a multi-rate recording is also calibrated as one pooled set.
@@ -245,9 +246,7 @@ pub enum RecordedError {
         line: u64,
     },
     /// A record has no spin rate.
-    #[error(
-        "{file}:{line}: record {record} has no spin rate; give the spin frequency (--spin-hz HZ) or a spin_hz column"
-    )]
+    #[error("{}", no_spin_rate(.file, .line, .record))]
     NoSpinRate {
         /// File.
         file: String,
@@ -264,8 +263,8 @@ pub enum RecordedError {
     Reduce {
         /// `file:line: record R (N samples at FS Hz, spin F Hz): cannot reduce with L,A`.
         at: String,
-        /// The reduction error.
-        error: String,
+        /// The reduction error, with the options to check ([`with_hint`]).
+        error: Message,
     },
     /// A rate cannot be calibrated.
     #[error("rate {spin_hz} Hz ({n} records): cannot calibrate: {error}")]
@@ -288,6 +287,29 @@ pub enum RecordedError {
     /// An invalid option.
     #[error("invalid option: {0}")]
     Config(String),
+}
+
+impl RecordedError {
+    /// The message, with its options spelled by `s`; `Display` spells by
+    /// [`Names`](crate::options::Names).
+    #[must_use]
+    pub fn spelled(&self, s: &dyn Spell) -> String {
+        match self {
+            Self::Input(e) => e.spelled(s),
+            Self::NoSpinRate { file, line, record } => no_spin_rate(file, line, record).spelled(s),
+            Self::Reduce { at, error } => format!("{at}: {}", error.spelled(s)),
+            e => e.to_string(),
+        }
+    }
+}
+
+/// The message of [`RecordedError::NoSpinRate`].
+fn no_spin_rate(file: &str, line: &u64, record: &str) -> Message {
+    Message::from(format!(
+        "{file}:{line}: record {record} has no spin rate; give the spin frequency ("
+    ))
+    .setting(Opt::SpinHz, "HZ")
+    .text(") or a spin_hz column")
 }
 
 /// The kind of a [`Warning`].
@@ -331,8 +353,8 @@ pub struct Warning {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum WarningText {
-    /// A sentence worded by study.
-    Worded(String),
+    /// A sentence worded by study, with the options it names.
+    Worded(Message),
     /// An orthogonal sensor's averages depend on cos θm ([`orthogonal_slope_warning`]).
     OrthogonalSlope {
         /// What the warning is about (a rate or a file); the sentence starts with it.
@@ -386,7 +408,7 @@ pub enum WarningText {
 impl WarningText {
     /// The sentence of a [`WarningText::Worded`] message, `None` for a typed one.
     #[must_use]
-    pub fn worded(&self) -> Option<&str> {
+    pub fn worded(&self) -> Option<&Message> {
         match self {
             Self::Worded(s) => Some(s),
             _ => None,
@@ -529,22 +551,22 @@ fn level_change_between(sets: &[LevelSet], between: &str) -> Option<Warning> {
         }
     }
     let (z, name, i, j, a, b) = worst.filter(|w| w.0 > LEVEL_CHANGE_SE)?;
+    let text = format!(
+        "{name} changes between {between}: {} ± {} for {} but {} ± {} for {}, {} standard \
+         errors apart (more than {LEVEL_CHANGE_SE}); a roll-off or a mount error changes \
+         neither: are these two sensors, or did the sensor drift? The verdict is \
+         withheld; if the files come from one sensor in one state, confirm with ",
+        input::rounded(a.value),
+        input::rounded(a.std_error),
+        sets[i].label,
+        input::rounded(b.value),
+        input::rounded(b.std_error),
+        sets[j].label,
+        input::rounded(z)
+    );
     Some(Warning {
         code: WarningCode::LevelChange,
-        message: WarningText::Worded(format!(
-            "{name} changes between {between}: {} ± {} for {} but {} ± {} for {}, {} standard \
-             errors apart (more than {LEVEL_CHANGE_SE}); a roll-off or a mount error changes \
-             neither: are these two sensors, or did the sensor drift? The verdict is \
-             withheld; if the files come from one sensor in one state, confirm with \
-             --accept-level-change",
-            input::rounded(a.value),
-            input::rounded(a.std_error),
-            sets[i].label,
-            input::rounded(b.value),
-            input::rounded(b.std_error),
-            sets[j].label,
-            input::rounded(z)
-        )),
+        message: WarningText::Worded(Message::from(text).switch(Opt::AcceptLevelChange)),
     })
 }
 
@@ -628,12 +650,16 @@ fn clipped_kept_warning(rates: &[RateCalibration], mode: ClippedAmplitudes) -> O
         .collect();
     (!kept.is_empty()).then(|| Warning {
         code: WarningCode::AdcRails,
-        message: WarningText::Worded(format!(
-            "records with samples at the ADC rails could not be left out of the amplitude \
-             line, too few records would remain ({}); the verdict is withheld: record them \
-             with more headroom, or give --keep-clipped to use them as they are",
-            kept.join("; ")
-        )),
+        message: WarningText::Worded(
+            Message::from(format!(
+                "records with samples at the ADC rails could not be left out of the amplitude \
+                 line, too few records would remain ({}); the verdict is withheld: record them \
+                 with more headroom, or give ",
+                kept.join("; ")
+            ))
+            .switch(Opt::KeepClipped)
+            .text(" to use them as they are"),
+        ),
     })
 }
 
@@ -649,16 +675,32 @@ fn record_list(reductions: &[ReducedRecord]) -> String {
     }
 }
 
-/// Replaces the analysis' verdict by `undecided` with the reason `why` and returns the
-/// verdict it had.
-fn withhold(f: &mut RateAnalysis, why: &str) -> rate_models::Verdict {
+/// What becomes of the records at the ADC rails, after the rails warning.
+fn clipped_fate(mode: ClippedAmplitudes) -> Message {
+    match mode {
+        ClippedAmplitudes::LeaveOut => Message::from(
+            "; they are left out of the amplitude line (and so of R and the verdict) where 3 \
+             records remain, as the per-rate table says: ",
+        )
+        .switch(Opt::KeepClipped)
+        .text(" keeps them"),
+        ClippedAmplitudes::Keep => Message::from("; they are kept (")
+            .switch(Opt::KeepClipped)
+            .text(")"),
+    }
+}
+
+/// Replaces the analysis' verdict by `undecided` with the reason `why` (a warning's
+/// sentence, spelled as the documents spell options: [`Flags`]) and returns the verdict
+/// it had.
+fn withhold(f: &mut RateAnalysis, why: Option<&Message>) -> rate_models::Verdict {
     // Built from the verdict it replaces (its fields are public), so that a field the
     // frequency analysis adds keeps a value.
     let mut undecided = f.verdict.clone();
     undecided.explanation = rate_models::Explanation::Undecided;
     undecided.model = None;
     undecided.reason = rate_models::VerdictReason::Withheld {
-        because: why.to_owned(),
+        because: why.map(|m| m.spelled(&Flags)).unwrap_or_default(),
     };
     undecided.evidence = None;
     undecided.rescaled = false;
@@ -782,14 +824,17 @@ fn rails_warning(records: &[ReadRecord], counts: &[[usize; 2]], rail: Rails) -> 
     let show = |v: Option<f64>| v.map_or("-".to_owned(), |v| v.to_string());
     Some(Warning {
         code: WarningCode::AdcRails,
-        message: WarningText::Worded(format!(
-            "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
-             both the average and the amplitude",
-            show(lo),
-            show(hi),
-            clipped.len(),
-            by_file(&clipped)
-        )),
+        message: WarningText::Worded(
+            format!(
+                "samples at the ADC rails ({} / {}) in {} record(s): {}; clipped records bias \
+                 both the average and the amplitude",
+                show(lo),
+                show(hi),
+                clipped.len(),
+                by_file(&clipped)
+            )
+            .into(),
+        ),
     })
 }
 
@@ -1008,16 +1053,9 @@ pub fn analyze_read(
     }
     let counts: Vec<[usize; 2]> = reduced.iter().map(|x| x.at_rails).collect();
     warnings.extend(rails_warning(records, &counts, rail).map(|mut w| {
-        let WarningText::Worded(m) = &mut w.message else {
-            return w;
-        };
-        m.push_str(match cfg.clipped_amplitudes {
-            ClippedAmplitudes::LeaveOut => {
-                "; they are left out of the amplitude line (and so of R and the verdict) where \
-                 3 records remain, as the per-rate table says: --keep-clipped keeps them"
-            }
-            ClippedAmplitudes::Keep => "; they are kept (--keep-clipped)",
-        });
+        if let WarningText::Worded(m) = &mut w.message {
+            *m = std::mem::take(m).then(clipped_fate(cfg.clipped_amplitudes));
+        }
         w
     }));
     // Per rate.
@@ -1042,7 +1080,7 @@ pub fn analyze_read(
         if cfg.level_change == LevelChange::Withhold
             && let Some(f) = frequency.as_mut()
         {
-            withheld_verdict = Some(withhold(f, w.message.worded().unwrap_or_default()));
+            withheld_verdict = Some(withhold(f, w.message.worded()));
         }
         warnings.push(w);
     }
@@ -1050,7 +1088,7 @@ pub fn analyze_read(
         if let Some(f) = frequency.as_mut()
             && withheld_verdict.is_none()
         {
-            withheld_verdict = Some(withhold(f, w.message.worded().unwrap_or_default()));
+            withheld_verdict = Some(withhold(f, w.message.worded()));
         }
         warnings.push(w);
     }
@@ -1115,10 +1153,10 @@ fn reduced_record(
     ) else {
         return Err(RecordedError::Reduce {
             at: format!("{file}:{}: record {}", r.first_line, r.name()),
-            error: "the record was not checked at a spin rate".to_owned(),
+            error: "the record was not checked at a spin rate".into(),
         });
     };
-    let fail = |error: String| RecordedError::Reduce {
+    let fail = |error: Message| RecordedError::Reduce {
         at: format!(
             "{file}:{}: record {} ({} samples at {} Hz, spin {} Hz): cannot reduce with {},{}",
             r.first_line,
@@ -1148,12 +1186,15 @@ fn reduced_record(
 
 /// A reduction error's message, with the options to check when it is about the spin or
 /// sample rate.
-pub fn with_hint(e: &ReduceError) -> String {
+pub fn with_hint(e: &ReduceError) -> Message {
     match e {
         ReduceError::InvalidFrequency { .. } | ReduceError::TooFewSamples { .. } => {
-            format!("{e}; check --spin-hz (or the spin_hz column) and --time-unit")
+            Message::from(format!("{e}; check "))
+                .option(Opt::SpinHz)
+                .text(" (or the spin_hz column) and ")
+                .option(Opt::TimeUnit)
         }
-        _ => e.to_string(),
+        _ => Message::from(e.to_string()),
     }
 }
 

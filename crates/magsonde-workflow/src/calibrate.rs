@@ -31,7 +31,7 @@ use magsonde_study::calibration::{
     CalibrateRequest, Failure, PreparedData, Workflow, calibrate_one_rate, prepare_one_rate,
 };
 use magsonde_study::input::{self as table, Data};
-use magsonde_study::options::{Opt, OptionError};
+use magsonde_study::options::{Message, Opt, OptionError};
 use magsonde_study::record::{ReadData, ReadRecord, ReadSpec};
 use magsonde_study::recorded::{
     ClippedAmplitudes, RecordedError, WarningCode, analyze_read, leave_out_clipped,
@@ -290,11 +290,11 @@ fn one_rate(
         .iter()
         .filter(|w| !answered(&read_cfg, w.code))
     {
-        let message = magsonde_report::warning::message(w);
-        if message.starts_with(&file) {
+        let message = magsonde_report::warning::worded(w);
+        if message.to_string().starts_with(&file) {
             monitor.warning(&message);
         } else {
-            monitor.warning(&format!("{file}: {message}"));
+            monitor.warning(&message.after(format!("{file}: ")));
         }
     }
     let cfg = clipped_left_out(monitor, &file, &prepared, &cfg, req.clipped_amplitudes);
@@ -305,7 +305,7 @@ fn one_rate(
         monitor.note(&w);
     }
     if let (Some(_), Some(j)) = (&result.frequency, &cal.joint_mount) {
-        monitor.warning(&one_rate_mount_warning(j));
+        monitor.warning(&one_rate_mount_warning(j).into());
     }
     let mut album = Album::new();
     let figures = match &job.plots {
@@ -359,19 +359,27 @@ fn clipped_left_out(
     let (cfg, left) = leave_out_clipped(&prepared.records, &prepared.clipped, cfg, clipped);
     if !left.is_empty() {
         let obs: Vec<String> = left.iter().map(|i| (i + 1).to_string()).collect();
-        monitor.warning(&format!(
+        let text = format!(
             "{file}: observation(s) {} have samples at the ADC rails and are left out of the \
-             amplitude line (manual:{} in the outlier audit); --keep-clipped keeps them",
+             amplitude line (manual:{} in the outlier audit); ",
             obs.join(", "),
             obs.join(",")
-        ));
+        );
+        monitor.warning(
+            &Message::from(text)
+                .switch(Opt::KeepClipped)
+                .text(" keeps them"),
+        );
     }
     if left.is_empty() && clipped == ClippedAmplitudes::LeaveOut && prepared.clipped.contains(&true)
     {
-        monitor.warning(&format!(
-            "{file}: the records with samples at the ADC rails stay in the amplitude line: too \
-             few records would remain without them; record them with more headroom"
-        ));
+        monitor.warning(
+            &format!(
+                "{file}: the records with samples at the ADC rails stay in the amplitude line: \
+                 too few records would remain without them; record them with more headroom"
+            )
+            .into(),
+        );
     }
     cfg
 }
@@ -408,7 +416,7 @@ fn recorded(
         .iter()
         .filter(|w| !answered(&read_cfg, w.code))
     {
-        monitor.warning(&magsonde_report::warning::message(w));
+        monitor.warning(&magsonde_report::warning::worded(w));
     }
     let mut album = Album::new();
     let figures = match &job.plots {

@@ -98,11 +98,14 @@ pub(crate) fn run(
     if let Some(dir) = &job.certificate {
         let gaps = missing(input.info);
         if !gaps.is_empty() {
-            monitor.warning(&format!(
-                "{budget_file}: the certificate lacks required items ({}); it names them and \
+            monitor.warning(
+                &format!(
+                    "{budget_file}: the certificate lacks required items ({}); it names them and \
                  fills in none",
-                gaps.join(", ")
-            ));
+                    gaps.join(", ")
+                )
+                .into(),
+            );
         }
         let hash = magsonde_mc::checkpoint::scenario_hash(&format!("{}\n{text}", subject.file));
         write_certificate(store, dir, (&input, subject.calibration), &doc, &hash)?;

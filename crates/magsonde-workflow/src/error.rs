@@ -1,13 +1,15 @@
 //! The error of a workflow: bad input or a runtime failure, with the cause's
-//! message chain. An option named in the chain is an
-//! [`OptionError`], spelled by the
-//! caller ([`Error::spelled`]: the CLI as flags, the Python package as
-//! keywords).
+//! message chain. An option named in the chain is typed (an [`OptionError`],
+//! or the [`Message`](magsonde_study::options::Message) of an [`InputError`]
+//! or a [`RecordedError`]), spelled by the caller ([`Error::spelled`]: the
+//! CLI as flags, the Python package as keywords).
 
 use std::error::Error as StdError;
 use std::fmt;
 
+use magsonde_study::input::InputError;
 use magsonde_study::options::{Names, OptionError, Spell};
+use magsonde_study::recorded::RecordedError;
 
 /// A boxed error with its source chain.
 type Inner = Box<dyn StdError + Send + Sync + 'static>;
@@ -103,6 +105,10 @@ impl Error {
             first = false;
             if let Some(o) = e.downcast_ref::<OptionError>() {
                 text.push_str(&o.spelled(s));
+            } else if let Some(i) = e.downcast_ref::<InputError>() {
+                text.push_str(&i.spelled(s));
+            } else if let Some(r) = e.downcast_ref::<RecordedError>() {
+                text.push_str(&r.spelled(s));
             } else if let Some(c) = e.downcast_ref::<Context>() {
                 text.push_str(&c.what.spelled(s));
             } else {

@@ -1,6 +1,7 @@
 //! What a workflow tells the person waiting for it while it works.
 
 use magsonde_mc::engine::Progress;
+use magsonde_study::options::Message;
 
 /// Receives a workflow's progress and messages. The CLI prints them to
 /// stderr (the progress bar only on a terminal); [`Silent`] drops them.
@@ -25,8 +26,10 @@ pub trait Monitor: Sync {
     /// A step of a long workflow begins ("inverse fits of data sets 2 and 4").
     fn step(&self, _what: &str) {}
 
-    /// A warning: something the user should know, which does not stop the work.
-    fn warning(&self, _text: &str) {}
+    /// A warning: something the user should know, which does not stop the work. The
+    /// options it names are typed: the monitor spells them as its edge does (flags in
+    /// the CLI, keyword arguments in Python).
+    fn warning(&self, _message: &Message) {}
 
     /// A note: what the workflow is doing ("resuming out/x: 500 of 1000 trials done").
     fn note(&self, _text: &str) {}

@@ -265,7 +265,8 @@ pub fn run_scenario(
             "{}: the checkpoint of an interrupted run is discarded, this run starts from scratch (`magsonde run --resume {}` would have continued it)",
             stale.display(),
             out.display()
-        ));
+        )
+        .into());
     }
     remove_if_present(store, &stale)?;
     remove_if_present(store, &out.join(TRIALS_PARTIAL))?;

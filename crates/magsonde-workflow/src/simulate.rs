@@ -64,7 +64,7 @@ pub struct SimulateJob {
 pub fn simulate(store: &dyn Store, monitor: &dyn Monitor, job: &SimulateJob) -> Result {
     let (scenario, file, out) = (&job.scenario, job.file.as_str(), &job.out);
     for w in &scenario.warnings {
-        monitor.warning(&format!("{file}: {w}"));
+        monitor.warning(&format!("{file}: {w}").into());
     }
     let seed = job.seed.unwrap_or(scenario.monte_carlo.seed);
     let sim = Simulator::new(scenario.sensor.clone(), scenario.experiment.record.clone()).map_err(

@@ -88,7 +88,8 @@ impl<'r> Lines<'r> {
                             self.file,
                             self.line + 1,
                             MAX_LINE >> 20
-                        ),
+                        )
+                        .into(),
                     });
                 }
                 self.raw.resize(2 * n, 0);
@@ -112,7 +113,8 @@ impl<'r> Lines<'r> {
                             "{}:{}: cannot read the file: {e}",
                             self.file,
                             self.line + 1
-                        ),
+                        )
+                        .into(),
                     });
                 }
             }
@@ -140,7 +142,8 @@ impl<'r> Lines<'r> {
                     self.file,
                     self.line + lines + 1,
                     piece[at]
-                ),
+                )
+                .into(),
             }
         })?;
         self.text_base += self.text.len() as u64;
@@ -346,7 +349,7 @@ impl<'r> Rows<'r> {
                 text
             } else {
                 let owned = split_quoted(text, delimiter).map_err(|e| InputError {
-                    message: format!("{}:{line}: {e}", self.file),
+                    message: format!("{}:{line}: {e}", self.file).into(),
                 })?;
                 self.quoted.clear();
                 self.spans.clear();
@@ -359,7 +362,7 @@ impl<'r> Rows<'r> {
             };
             if self.spans.len() != width {
                 return Err(InputError {
-                    message: unequal(&self.file, line, self.spans.len(), width, delimiter),
+                    message: unequal(&self.file, line, self.spans.len(), width, delimiter).into(),
                 });
             }
             each(

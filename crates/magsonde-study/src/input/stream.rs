@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::CalRecord;
 
+use crate::options::{Message, Opt};
+
 use super::lines::{Cell, FastRow, Fields, Lines, Row, Rows, split_quoted};
 use super::{
     AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SeriesRecord, SeriesRow,
@@ -17,7 +19,7 @@ use super::{
 };
 
 macro_rules! err {
-    ($($t:tt)*) => { InputError { message: format!($($t)*) } };
+    ($($t:tt)*) => { InputError { message: format!($($t)*).into() } };
 }
 
 macro_rules! bail {
@@ -80,7 +82,7 @@ fn read_header(
     let original = names.join(",");
     let time_scale = rename_columns(&file, line, &mut names, cfg)?;
     check(&names, &original).map_err(|e| match e.message.strip_prefix(&format!("{file}:1:")) {
-        Some(rest) if line != 1 => err!("{file}:{line}:{rest}"),
+        Some(rest) if line != 1 => rest.after(format!("{file}:{line}:")).into(),
         _ => e,
     })?;
     Ok(Header {
@@ -615,11 +617,14 @@ pub fn read_record_file(
     let check = |header: &[String], found: &str| -> Result<(), InputError> {
         for c in ["t_s", "output"] {
             if !header.iter().any(|h| h == c) {
-                bail!(
+                return Err(Message::from(format!(
                     "{file}:1: missing column `{c}`; expected a record file with columns `t_s,output` \
                      (or `t_ms`, `t_us`; optionally `roll_deg` or `roll_rad`) (found `{found}`): \
-                     rename your columns with --columns, such as output=adc"
-                );
+                     rename your columns with "
+                ))
+                .option(Opt::Columns)
+                .text(", such as output=adc")
+                .into());
             }
         }
         Ok(())

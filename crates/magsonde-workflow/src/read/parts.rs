@@ -144,7 +144,12 @@ impl Reading<'_> {
             Ok(f) => Box::new(f.take(end - start)),
             Err(e) => {
                 let message = format!("{}: cannot read the file: {e}", path.display());
-                return (records, Err(InputError { message }));
+                return (
+                    records,
+                    Err(InputError {
+                        message: message.into(),
+                    }),
+                );
             }
         };
         let mut tee = Tee {

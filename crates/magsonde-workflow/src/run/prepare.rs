@@ -73,7 +73,7 @@ pub fn prepare(
     }
     drop(points);
     for w in &sc.warnings {
-        monitor.warning(&format!("{file}: {w}"));
+        monitor.warning(&format!("{file}: {w}").into());
     }
     Ok(sc)
 }
