@@ -1014,11 +1014,13 @@ pub use crate::response::first_order_gain_at as first_order_gain;
 /// The fewest spin rates of a frequency plan ([`MIN_PLAN_RATES_REASON`]).
 pub const MIN_PLAN_RATES: usize = crate::rate_models::MIN_PHASE_RATES_FOR_LATENCY;
 
-/// Why a frequency plan has at least [`MIN_PLAN_RATES`] rates.
-pub const MIN_PLAN_RATES_REASON: &str = "the default frequency analysis (--latency auto) \
-    fits the read-out delay only from phases at >= 3 rates (the encoder offset and the delay \
-    take two, the third shows the roll-off's curvature), and leaves degrees of freedom for \
-    the lack-of-fit test behind the misfit verdict; with 2 rates the delay is assumed 0";
+/// Why a frequency plan has at least [`MIN_PLAN_RATES`] rates: what the default frequency
+/// analysis ([`Latency::Auto`](crate::rate_models::Latency::Auto)) does, the sentence's
+/// predicate (the caller names the analysis, as its users set it).
+pub const MIN_PLAN_RATES_REASON: &str = "fits the read-out delay only from phases at >= 3 \
+    rates (the encoder offset and the delay take two, the third shows the roll-off's \
+    curvature), and leaves degrees of freedom for the lack-of-fit test behind the misfit \
+    verdict; with 2 rates the delay is assumed 0";
 
 /// A frequency plan: spin rates and the repeats of the angle set at each.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -8,6 +8,7 @@ use magsonde_plot::{
 use magsonde_study::design::{
     ALPHA, DesignReport, DesignRow, EngineSe, McRate, McSe, PlanReport, RecordNoise, TARGET_POWER,
 };
+use magsonde_study::options::Flags;
 
 use crate::figures::Rendered;
 use crate::{ReportError, Result};
@@ -266,7 +267,10 @@ fn format_frequency_plan(f: &PlanReport) -> String {
         f.cutoff_hz, f.angle_set
     );
     let [lo, hi] = f.rate_range;
-    s.push_str(&format!("  at least {lo} rates: {}\n", f.min_rates_reason));
+    s.push_str(&format!(
+        "  at least {lo} rates: {}\n",
+        f.min_rates_reason.spelled(&Flags)
+    ));
     match &f.plan {
         None => s.push_str(&format!(
             "  no plan with {lo}-{hi} rates in the rate range and <= 20 repeats reaches the power\n"

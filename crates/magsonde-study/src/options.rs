@@ -23,8 +23,7 @@
 use std::fmt;
 
 /// An option of a workflow, by its name ([`Opt::name`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Opt {
     /// Field magnitude |M|.
     Field,
@@ -206,8 +205,7 @@ impl Spell for Flags {
 }
 
 /// A piece of a [`Message`].
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Part {
     /// Text as it is.
     Text(String),
@@ -220,7 +218,9 @@ pub enum Part {
 }
 
 /// A message that names options: text and [`Opt`]s, spelled by the edge
-/// that shows it ([`Message::spelled`]); `Display` spells by [`Names`].
+/// that shows it ([`Message::spelled`]); `Display` spells by [`Names`]. In a
+/// document (serialized) it is its sentence spelled by [`Flags`], as the
+/// documents spell options.
 ///
 /// ```
 /// use magsonde_study::options::{Message, Names, Opt};
@@ -232,7 +232,7 @@ pub enum Part {
 ///     .switch(Opt::KeepClipped);
 /// assert_eq!(m.to_string(), "t.csv: check spin_hz and time_unit=ms, or keep_clipped=True");
 /// ```
-#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Message(Vec<Part>);
 
 impl Message {
@@ -334,6 +334,12 @@ impl From<String> for Message {
 impl From<&str> for Message {
     fn from(t: &str) -> Self {
         Message::default().text(t)
+    }
+}
+
+impl serde::Serialize for Message {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.spelled(&Flags))
     }
 }
 

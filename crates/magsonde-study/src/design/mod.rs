@@ -29,7 +29,7 @@ use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 
-use crate::options::{Opt, OptionError};
+use crate::options::{Message, Opt, OptionError};
 
 pub mod check;
 mod engine;
@@ -265,8 +265,19 @@ pub struct PlanReport {
     pub engine: Option<PlanEngineCheck>,
     /// Fewest and most rates of the plans searched.
     pub rate_range: [usize; 2],
-    /// Why at least `rate_range[0]` rates ([`design::MIN_PLAN_RATES_REASON`]).
-    pub min_rates_reason: &'static str,
+    /// Why at least `rate_range[0]` rates ([`min_rates_reason`]).
+    pub min_rates_reason: Message,
+}
+
+/// Why a frequency plan has at least [`design::MIN_PLAN_RATES`] rates: "the default
+/// frequency analysis (`--latency auto`) fits the read-out delay only from phases at >= 3
+/// rates …" ([`design::MIN_PLAN_RATES_REASON`]).
+#[must_use]
+pub fn min_rates_reason() -> Message {
+    Message::from("the default frequency analysis (")
+        .setting(Opt::Latency, "auto")
+        .text(") ")
+        .text(design::MIN_PLAN_RATES_REASON)
 }
 
 /// Most rates of a frequency plan searched.
@@ -860,7 +871,7 @@ fn plan(
         rate_noise,
         engine,
         rate_range: [design::MIN_PLAN_RATES, MAX_PLAN_RATES],
-        min_rates_reason: design::MIN_PLAN_RATES_REASON,
+        min_rates_reason: min_rates_reason(),
     })
 }
 
