@@ -101,6 +101,8 @@ pub enum Opt {
     AcceptLevelChange,
     /// The read-out delay of the frequency analysis.
     Latency,
+    /// Sample rate of a benchmark's recording (Hz).
+    SampleRateHz,
 }
 
 impl Opt {
@@ -148,6 +150,7 @@ impl Opt {
             Self::KeepClipped => "keep_clipped",
             Self::AcceptLevelChange => "accept_level_change",
             Self::Latency => "latency",
+            Self::SampleRateHz => "sample_rate_hz",
         }
     }
 }

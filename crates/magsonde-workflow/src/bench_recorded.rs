@@ -42,7 +42,7 @@ use std::path::{Path, PathBuf};
 use magsonde_mc::files::simulate::record_key;
 use magsonde_mc::scenario::{Scenario, parse_raw};
 use magsonde_sim::sim::{Sample, Simulator};
-use magsonde_study::options::{Opt, OptionError};
+use magsonde_study::options::{Message, Opt, OptionError};
 use serde::{Deserialize, Serialize};
 
 use crate::VERSION;
@@ -400,10 +400,12 @@ fn plan(cfg: &RecordingConfig, samples: usize) -> Result<Plan> {
     for &f in &RATES_HZ {
         raw.experiment.spin_hz = f;
         let sc = Scenario::from_raw(SCENARIO_FILE, SCENARIO, raw.clone()).map_err(|e| {
-            Error::input_from(
-                format!("the benchmark recording at {f} Hz cannot be simulated (--sample-rate-hz)"),
-                e,
-            )
+            let what = Message::from(format!(
+                "the benchmark recording at {f} Hz cannot be simulated ("
+            ))
+            .option(Opt::SampleRateHz)
+            .text(")");
+            Error::input_message_from(what, e)
         })?;
         let sim = Simulator::new(sc.sensor.clone(), sc.experiment.record.clone())
             .map_err(|e| Error::input_from(format!("the recording at {f} Hz"), e))?;
@@ -439,8 +441,10 @@ fn plan(cfg: &RecordingConfig, samples: usize) -> Result<Plan> {
 /// As [`plan`]; a target of zero bytes is bad input.
 fn samples_for_target(cfg: &RecordingConfig) -> Result<usize> {
     if cfg.target_bytes == 0 {
-        return Err(Error::input(
-            "--mb: expected a size above 0 (megabytes of recording.csv)",
+        return Err(Error::input_message(
+            Message::default()
+                .option(Opt::Mb)
+                .text(": expected a size above 0 (megabytes of recording.csv)"),
         ));
     }
     let body = cfg

@@ -8,7 +8,7 @@ use std::error::Error as StdError;
 use std::fmt;
 
 use magsonde_study::input::InputError;
-use magsonde_study::options::{Names, OptionError, Spell};
+use magsonde_study::options::{Message, Names, OptionError, Spell};
 use magsonde_study::recorded::RecordedError;
 
 /// A boxed error with its source chain.
@@ -80,6 +80,19 @@ impl Error {
         }
     }
 
+    /// Bad input with a message that names options.
+    pub fn input_message(what: Message) -> Self {
+        Self::input(Named(what))
+    }
+
+    /// Bad input: `what`, a message that names options, caused by `source`.
+    pub fn input_message_from(what: Message, source: impl Into<Inner>) -> Self {
+        Self::input(Context {
+            what: Head::Message(what),
+            source: source.into(),
+        })
+    }
+
     /// Bad input about `path`: "`path`: `what`".
     pub fn bad_file(path: &std::path::Path, what: impl fmt::Display) -> Self {
         Self::input(format!("{}: {what}", path.display()))
@@ -111,6 +124,8 @@ impl Error {
                 text.push_str(&r.spelled(s));
             } else if let Some(c) = e.downcast_ref::<Context>() {
                 text.push_str(&c.what.spelled(s));
+            } else if let Some(Named(m)) = e.downcast_ref::<Named>() {
+                text.push_str(&m.spelled(s));
             } else {
                 text.push_str(&e.to_string());
             }
@@ -132,11 +147,13 @@ impl StdError for Error {
     }
 }
 
-/// The head of a [`Context`]: a message, or one about an option.
+/// The head of a [`Context`]: a message, one about an option, or one that names
+/// options.
 #[derive(Debug)]
 enum Head {
     Text(String),
     Option(OptionError),
+    Message(Message),
 }
 
 impl Head {
@@ -144,9 +161,22 @@ impl Head {
         match self {
             Head::Text(t) => t.clone(),
             Head::Option(o) => o.spelled(s),
+            Head::Message(m) => m.spelled(s),
         }
     }
 }
+
+/// A message that names options, as an error without a cause.
+#[derive(Debug)]
+struct Named(Message);
+
+impl fmt::Display for Named {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl StdError for Named {}
 
 /// A message with the error that caused it, printed as a chain.
 #[derive(Debug)]
