@@ -73,12 +73,11 @@ pub fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// A number as the tables show it.
-fn num(v: Option<&serde_json::Value>) -> String {
-    match v.and_then(serde_json::Value::as_f64) {
-        Some(x) => format!("{x:.6}"),
-        None => "".to_owned(),
-    }
+/// A number of the document as the notebook tables show it: report's number format
+/// ([`magsonde_report::format::num`]) to 6 decimals; empty where there is none.
+pub fn num(v: Option<&serde_json::Value>) -> String {
+    v.and_then(serde_json::Value::as_f64)
+        .map_or_else(String::new, |x| magsonde_report::format::num(x, 6))
 }
 
 /// An HTML table of `rows` (cells already escaped).

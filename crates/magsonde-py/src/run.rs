@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use crate::calibrate::collect_figures;
 use crate::error::{check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
-use crate::results::{Doc, doc_methods, esc, html_table};
+use crate::results::{Doc, doc_methods, esc, html_table, num};
 use crate::store::Files;
 
 /// A Monte Carlo run's summary: summary.json's document (`to_json()` is the
@@ -50,9 +50,7 @@ fn summary_html(v: &serde_json::Value) -> String {
                     let key = if *c == "point" { "sweep_point" } else { c };
                     r.get(key).map_or_else(String::new, |x| match x {
                         serde_json::Value::String(s) => esc(s),
-                        serde_json::Value::Number(n) => n
-                            .as_f64()
-                            .map_or_else(|| n.to_string(), |f| format!("{f:.6}")),
+                        serde_json::Value::Number(_) => num(Some(x)),
                         other => esc(&other.to_string()),
                     })
                 })
