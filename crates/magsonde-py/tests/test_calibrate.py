@@ -192,6 +192,30 @@ def test_bad_options_raise_the_cli_message_with_keywords(cli, kwargs, cli_args, 
         assert p.stderr.strip() == f"error: {message}"
 
 
+@pytest.mark.parametrize(
+    "kwargs, cli_args, spellings",
+    [
+        # A record file without `output`: the fix is the columns keyword.
+        (dict(), [], [("rename your columns with columns,", "rename your columns with --columns,")]),
+        # Times in ms read as seconds: the fix is time_unit=ms.
+        (dict(columns="output=adc,t_s=t_ms", time_unit="s"),
+         ["--columns", "output=adc,t_s=t_ms", "--time-unit", "s"],
+         [("give time_unit=ms", "give --time-unit ms")]),
+    ],
+)
+def test_data_errors_name_the_keyword_that_fixes_them(cli, kwargs, cli_args, spellings):
+    with pytest.raises(magsonde.InputError) as e:
+        magsonde.calibrate(manifest=LAB, sensor="inclined", **kwargs)
+    p = cli("calibrate", "--manifest", LAB, "--sensor", "inclined", *cli_args, check=False)
+    assert p.returncode == 2
+    message = str(e.value)
+    assert "--" not in message, message
+    for keyword, flag in spellings:
+        assert keyword in message, message
+        message = message.replace(keyword, flag)
+    assert p.stderr.strip() == f"error: {message}"
+
+
 def test_missing_file_message_equals_the_cli(cli):
     with pytest.raises(magsonde.InputError) as e:
         magsonde.calibrate("no/such.csv", sensor="inclined")
@@ -252,6 +276,19 @@ def test_warnings_are_python_warnings():
         magsonde.calibrate(RATES[2], sensor="inclined")
     assert any(issubclass(x.category, magsonde.MagsondeWarning) for x in w)
     assert issubclass(magsonde.MagsondeWarning, UserWarning)
+
+
+def test_warnings_name_keywords_and_the_document_names_flags(cli):
+    clipped = "tests/bad_inputs/rec_clipped.csv"
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        cal = magsonde.calibrate(clipped, sensor="inclined")
+    texts = [str(x.message) for x in w if issubclass(x.category, magsonde.MagsondeWarning)]
+    assert any("give keep_clipped=True to use them as they are" in t for t in texts), texts
+    assert not any("--" in t for t in texts), texts
+    # The document is the CLI's, byte for byte: its sentences name the flags.
+    assert cal.to_json() == cli("calibrate", clipped, "--sensor", "inclined", "--json").stdout
+    assert "give --keep-clipped to use them" in cal.to_json()
 
 
 def test_attribute_errors_name_the_keys():

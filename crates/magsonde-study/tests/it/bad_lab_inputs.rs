@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use magsonde_est::calib::SensorGeometry;
 use magsonde_study::input::{self, Data, ReadConfig};
+use magsonde_study::options::Flags;
 use magsonde_study::recorded::{RecordedConfig, analyze_recording};
 use proptest::prelude::*;
 
@@ -31,12 +32,12 @@ fn error_of(name: &str, cfg: &ReadConfig) -> String {
     };
     let recs = match recs {
         Ok(r) => r,
-        Err(e) => return e.message,
+        Err(e) => return e.spelled(&Flags),
     };
     let rc = RecordedConfig::new(SensorGeometry::Inclined { mount_deg: 75.0 });
     match analyze_recording(&recs, &rc) {
         Ok(_) => panic!("{name}: expected an error"),
-        Err(e) => e.to_string(),
+        Err(e) => e.spelled(&Flags),
     }
 }
 

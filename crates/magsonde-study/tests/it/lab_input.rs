@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use magsonde_study::input::*;
+use magsonde_study::options::Flags;
 
 fn series(text: &str, cfg: &ReadConfig) -> Result<Vec<SeriesRecord>, InputError> {
     match parse_with(Path::new("lab.csv"), text, cfg)? {
@@ -40,16 +41,20 @@ fn a_dropped_sample_is_reported_at_its_own_line() {
     let s = series(text, &ReadConfig::default()).unwrap();
     let e = sample_rate(Path::new("lab.csv"), &s[0]).unwrap_err();
     assert!(
-        e.message
+        e.spelled(&Flags)
             .starts_with("lab.csv:5: record 0: t_s steps by 0.0200 s at sample 3"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     // A duplicated sample, after a comment line.
     let text = "record,angle_deg,spin_hz,t_s,output\n0,0,5,0,1\n# pause\n0,0,5,0.01,2\n0,0,5,0.01,2\n0,0,5,0.02,3\n0,0,5,0.03,3\n";
     let s = series(text, &ReadConfig::default()).unwrap();
     let e = sample_rate(Path::new("lab.csv"), &s[0]).unwrap_err();
-    assert!(e.message.starts_with("lab.csv:5:"), "{}", e.message);
+    assert!(
+        e.spelled(&Flags).starts_with("lab.csv:5:"),
+        "{}",
+        e.spelled(&Flags)
+    );
 }
 
 #[test]
@@ -83,14 +88,19 @@ fn delimiters_are_detected_or_given() {
         ..ReadConfig::default()
     };
     let e = series(&semi, &cfg).unwrap_err();
-    assert!(e.message.contains("missing column"), "{}", e.message);
+    assert!(
+        e.spelled(&Flags).contains("missing column"),
+        "{}",
+        e.spelled(&Flags)
+    );
     // A ragged row names the delimiter.
     let ragged = "record;angle_deg;spin_hz;t_s;output\n0;0;5;0\n";
     let e = series(ragged, &ReadConfig::default()).unwrap_err();
     assert!(
-        e.message.contains("lab.csv:2:") && e.message.contains("semicolon-separated"),
+        e.spelled(&Flags).contains("lab.csv:2:")
+            && e.spelled(&Flags).contains("semicolon-separated"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
 }
 
@@ -118,9 +128,9 @@ fn columns_are_renamed_and_times_scaled() {
     // Errors: an unknown target, a missing source, a bad unit, an empty id.
     let e = "outptu=adc".parse::<ColumnMap>().unwrap_err();
     assert!(
-        e.message.contains("`outptu` is not a column"),
+        e.spelled(&Flags).contains("`outptu` is not a column"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let cfg = ReadConfig {
         columns: "output=volts".parse().unwrap(),
@@ -128,10 +138,10 @@ fn columns_are_renamed_and_times_scaled() {
     };
     let e = series("record,angle_deg,t_s,adc\n0,0,0,1\n", &cfg).unwrap_err();
     assert!(
-        e.message
+        e.spelled(&Flags)
             .starts_with("lab.csv:1: column mapping output=volts: the file has no column `volts`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     assert!("hours".parse::<TimeUnit>().is_err());
     let e = series(
@@ -140,9 +150,10 @@ fn columns_are_renamed_and_times_scaled() {
     )
     .unwrap_err();
     assert!(
-        e.message.contains("lab.csv:2:") && e.message.contains("record id is empty"),
+        e.spelled(&Flags).contains("lab.csv:2:")
+            && e.spelled(&Flags).contains("record id is empty"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
 }
 
@@ -155,9 +166,9 @@ fn roll_reference_is_read_in_radians() {
     let both = "record,angle_deg,t_s,output,roll_deg,roll_rad\n0,0,0,1,90,1\n";
     let e = series(both, &ReadConfig::default()).unwrap_err();
     assert!(
-        e.message.contains("both `roll_deg` and `roll_rad`"),
+        e.spelled(&Flags).contains("both `roll_deg` and `roll_rad`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
 }
 
@@ -198,36 +209,42 @@ fn run_sheets_read_one_file_per_record() {
     )
     .unwrap_err();
     assert!(
-        e.message
+        e.spelled(&Flags)
             .starts_with("lab/runs.csv:3: cannot read `lab/c.csv`: no such file"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let e = manifest("file,angle_deg\na.csv,30\n", &[("a.csv", a)]).unwrap_err();
     assert!(
-        e.message
+        e.spelled(&Flags)
             .starts_with("lab/runs.csv:1: missing column `spin_hz`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let e = manifest(
         "file,angle_deg,spin_hz\na.csv,30,5\na.csv,60,5\n",
         &[("a.csv", a)],
     )
     .unwrap_err();
-    assert!(e.message.contains("listed twice"), "{}", e.message);
+    assert!(
+        e.spelled(&Flags).contains("listed twice"),
+        "{}",
+        e.spelled(&Flags)
+    );
     let e = manifest("file,angle_deg,spin_hz\na.csv,x,5\n", &[("a.csv", a)]).unwrap_err();
     assert!(
-        e.message.starts_with("lab/runs.csv:2: column `angle_deg`"),
+        e.spelled(&Flags)
+            .starts_with("lab/runs.csv:2: column `angle_deg`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let bad = "t_ms;adc\n0;1\n10;oops\n";
     let e = manifest("file,angle_deg,spin_hz\na.csv,30,5\n", &[("a.csv", bad)]).unwrap_err();
     assert!(
-        e.message.starts_with("lab/a.csv:3: column `output`"),
+        e.spelled(&Flags)
+            .starts_with("lab/a.csv:3: column `output`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let e = manifest(
         "file,angle_deg,spin_hz\na.csv,30,5\n",
@@ -235,14 +252,15 @@ fn run_sheets_read_one_file_per_record() {
     )
     .unwrap_err();
     assert!(
-        e.message.contains("lab/a.csv:1: missing column `t_s`"),
+        e.spelled(&Flags)
+            .contains("lab/a.csv:1: missing column `t_s`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     assert!(
         manifest("", &[])
             .unwrap_err()
-            .message
+            .spelled(&Flags)
             .contains("manifest is empty")
     );
 }
@@ -256,17 +274,17 @@ fn default_reading_keeps_the_existing_messages() {
     )
     .unwrap_err();
     assert_eq!(
-        e.message,
+        e.spelled(&Flags),
         "t.csv:2: column `record`: expected a record number 0, 1, 2, …, got 0.5"
     );
     let e = parse(Path::new("t.csv"), "angle_deg,average\n0,1\n").unwrap_err();
     assert!(
-        e.message
+        e.spelled(&Flags)
             .starts_with("t.csv:1: missing column `amplitude`; expected a reduced table")
     );
     let e = parse(Path::new("t.csv"), "angle_deg,average,amplitude\n0,1\n").unwrap_err();
     assert_eq!(
-        e.message,
+        e.spelled(&Flags),
         "t.csv:2: this row has 2 fields but the header has 3; expected every row to have 3 comma-separated fields"
     );
 }
@@ -283,9 +301,9 @@ fn header_errors_name_the_header_line_below_comments() {
     let text = "# logger v2\n# operator: x\n\nrecord,angle_deg,spin_hz,t_s,volts\n0,0,5,0,1\n";
     let e = series(text, &ReadConfig::default()).unwrap_err();
     assert!(
-        e.message.contains(":4: missing column `output`"),
+        e.spelled(&Flags).contains(":4: missing column `output`"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
     let cfg = ReadConfig {
         columns: "output=adc".parse().unwrap(),
@@ -293,9 +311,9 @@ fn header_errors_name_the_header_line_below_comments() {
     };
     let e = series(text, &cfg).unwrap_err();
     assert!(
-        e.message.contains(":4: column mapping output=adc"),
+        e.spelled(&Flags).contains(":4: column mapping output=adc"),
         "{}",
-        e.message
+        e.spelled(&Flags)
     );
 }
 
@@ -338,19 +356,21 @@ fn a_stated_rate_is_checked_against_the_samples() {
     // Within 5 %: accepted; 2 vs 10 Hz and 10 vs 10.6 Hz: refused, naming both rates.
     assert!(check(10.0, 10.0).is_ok());
     assert!(check(10.0, 10.3).is_ok());
-    let e = check(2.0, 10.0).unwrap_err().message;
+    let e = check(2.0, 10.0).unwrap_err().spelled(&Flags);
     assert!(
         e.contains("spin_hz is 10 Hz but record 0 of lab.csv spins at 2.00 Hz"),
         "{e}"
     );
     assert!(e.contains("correct the record's spin_hz"), "{e}");
-    let e = check(10.0, 10.6).unwrap_err().message;
+    let e = check(10.0, 10.6).unwrap_err().spelled(&Flags);
     assert!(e.contains("spins at 10.0 Hz (from its samples)"), "{e}");
     // Shorter than a cycle, too few samples per cycle.
     let s = series(&one_record(10.0, 10.0, 200.0, 15), &ReadConfig::default()).unwrap();
-    let e = check_length(&s[0], 200.0, 10.0).unwrap_err().message;
+    let e = check_length(&s[0], 200.0, 10.0)
+        .unwrap_err()
+        .spelled(&Flags);
     assert!(e.contains("less") || e.contains("of a spin cycle"), "{e}");
     assert!(check_length(&s[0], 200.0, 20.0).is_ok());
-    let e = check_length(&s[0], 30.0, 10.0).unwrap_err().message;
+    let e = check_length(&s[0], 30.0, 10.0).unwrap_err().spelled(&Flags);
     assert!(e.contains("3.00 samples per spin cycle"), "{e}");
 }

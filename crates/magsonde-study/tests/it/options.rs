@@ -1,7 +1,9 @@
 //! The option errors spelled as flags and as keyword arguments: every form
 //! of message, and the checks of the calibration and design requests.
 
-use magsonde_study::options::{Instead, Names, Opt, OptionError, Spell};
+use magsonde_study::input::{self, AngleUnit};
+use magsonde_study::options::{Instead, Message, Names, Opt, OptionError, Spell};
+use magsonde_study::recorded::RecordedError;
 
 /// The CLI's rule, written again here: `--` and the name with dashes.
 struct Flags;
@@ -146,4 +148,82 @@ fn every_name_is_a_lowercase_identifier() {
         assert!(n.chars().all(|c| c.is_ascii_lowercase() || c == '_'), "{n}");
     }
     assert_eq!(Flags.option(Opt::RollOffsetDeg), "--roll-offset-deg");
+}
+
+#[test]
+fn the_library_flags_follow_the_cli_rule() {
+    use magsonde_study::options::Flags as LibraryFlags;
+    for o in [
+        Opt::SpinHz,
+        Opt::KeepClipped,
+        Opt::AcceptLevelChange,
+        Opt::Latency,
+        Opt::Mb,
+    ] {
+        assert_eq!(LibraryFlags.option(o), Flags.option(o));
+        assert_eq!(LibraryFlags.setting(o, "x"), Flags.setting(o, "x"));
+        assert_eq!(LibraryFlags.switch(o), Flags.option(o));
+    }
+    assert_eq!(Names.switch(Opt::KeepClipped), "keep_clipped=True");
+}
+
+#[test]
+fn a_message_spells_its_options_by_the_caller() {
+    let m = Message::from("a: give ")
+        .setting(Opt::TimeUnit, "ms")
+        .text(", check ")
+        .option(Opt::SpinHz)
+        .text(" or ")
+        .switch(Opt::AcceptLevelChange);
+    assert_eq!(
+        m.spelled(&Flags),
+        "a: give --time-unit ms, check --spin-hz or --accept-level-change"
+    );
+    assert_eq!(
+        m.to_string(),
+        "a: give time_unit=ms, check spin_hz or accept_level_change=True"
+    );
+    let moved = m.strip_prefix("a:").unwrap().after("b:4:");
+    assert_eq!(
+        moved.spelled(&Flags),
+        "b:4: give --time-unit ms, check --spin-hz or --accept-level-change"
+    );
+    assert!(m.strip_prefix("b:").is_none());
+    assert_eq!(
+        serde_json::to_string(&m).unwrap(),
+        "\"a: give --time-unit ms, check --spin-hz or --accept-level-change\""
+    );
+}
+
+#[test]
+fn a_data_error_names_the_option_that_fixes_it() {
+    let e = input::check_angle_unit("f.csv", &[0.0, 0.5, 1.0, 1.5], None).unwrap_err();
+    let tail = |rad: &str, deg: &str| {
+        format!(
+            "f.csv: every angle lies within ±2π (largest |angle| 1.50): the angles look like \
+             radians, but magsonde reads degrees; give {rad} to convert them, or {deg} if they \
+             are degrees"
+        )
+    };
+    assert_eq!(
+        e.spelled(&Flags),
+        tail("--angle-unit rad", "--angle-unit deg")
+    );
+    assert_eq!(e.spelled(&Names), tail("angle_unit=rad", "angle_unit=deg"));
+    assert_eq!(e.to_string(), e.spelled(&Names));
+    assert!(input::check_angle_unit("f.csv", &[0.0, 0.5, 1.0], Some(AngleUnit::Deg)).is_ok());
+    let e = RecordedError::NoSpinRate {
+        file: "r.csv".into(),
+        line: 2,
+        record: "0".into(),
+    };
+    let head = "r.csv:2: record 0 has no spin rate; give the spin frequency";
+    assert_eq!(
+        e.spelled(&Flags),
+        format!("{head} (--spin-hz HZ) or a spin_hz column")
+    );
+    assert_eq!(
+        e.to_string(),
+        format!("{head} (spin_hz=HZ) or a spin_hz column")
+    );
 }

@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use magsonde_study::input::{self, ColumnMap, Data, ReadConfig, SeriesRecord, TimeUnit};
+use magsonde_study::options::Flags;
 use proptest::prelude::*;
 
 /// Cells that look like numbers, including the ones that must be refused.
@@ -214,7 +215,7 @@ proptest! {
                     }
                 }
             }
-            Err(e) => prop_assert!(e.message.starts_with("lab.csv"), "{}", e.message),
+            Err(e) => prop_assert!(e.spelled(&Flags).starts_with("lab.csv"), "{}", e.spelled(&Flags)),
         }
     }
 
@@ -236,7 +237,7 @@ proptest! {
                     prop_assert!(r.spin_hz.is_some());
                 }
             }
-            Err(e) => prop_assert!(e.message.starts_with("lab/"), "{}", e.message),
+            Err(e) => prop_assert!(e.spelled(&Flags).starts_with("lab/"), "{}", e.spelled(&Flags)),
         }
     }
 

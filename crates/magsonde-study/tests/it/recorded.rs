@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use magsonde_est::calib::SensorGeometry;
 use magsonde_est::rate_models::{Evidence, Explanation, ModelName, ParamName, VerdictReason};
 use magsonde_study::input::{self, Data, ReadConfig, SeriesRecord};
+use magsonde_study::options::Flags;
 use magsonde_study::recorded::*;
 
 const ROLLOFF: &str = include_str!("../data/rec_rolloff.csv");
@@ -263,7 +264,8 @@ fn spin_hz_given_while_the_file_has_one_is_an_error() {
     let mut recs = series("rec_rolloff.csv", ROLLOFF);
     recs[5].spin_hz = None;
     let e = analyze_recording(&recs, &cfg()).unwrap_err();
-    assert!(e.to_string().contains("--spin-hz"), "{e}");
+    assert!(e.spelled(&Flags).contains("(--spin-hz HZ)"), "{e}");
+    assert!(e.to_string().contains("(spin_hz=HZ)"), "{e}");
 }
 
 #[test]
@@ -311,11 +313,15 @@ fn samples_at_the_adc_rails_are_counted_per_record() {
         .find(|w| w.code == WarningCode::AdcRails)
         .unwrap();
     assert!(
-        w.message.worded().unwrap().contains(&format!(
-            "rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)"
-        )),
+        w.message
+            .worded()
+            .unwrap()
+            .spelled(&Flags)
+            .contains(&format!(
+                "rec_rolloff.csv record(s) 3 (0 low, {n_clip} high)"
+            )),
         "{}",
-        w.message.worded().unwrap()
+        w.message.worded().unwrap().spelled(&Flags)
     );
     // Record 3 leaves its rate's amplitude line (the table names it); kept, it moves R.
     let rate = a
@@ -443,15 +449,24 @@ fn two_sensors_at_the_same_rate_withhold_the_verdict() {
         w.message
             .worded()
             .unwrap()
+            .spelled(&Flags)
             .starts_with("bias changes between files at one rate"),
         "{}",
-        w.message.worded().unwrap()
+        w.message.worded().unwrap().spelled(&Flags)
     );
     assert!(
-        w.message.worded().unwrap().contains("rec_rolloff.csv at")
-            && w.message.worded().unwrap().contains("second.csv at"),
+        w.message
+            .worded()
+            .unwrap()
+            .spelled(&Flags)
+            .contains("rec_rolloff.csv at")
+            && w.message
+                .worded()
+                .unwrap()
+                .spelled(&Flags)
+                .contains("second.csv at"),
         "{}",
-        w.message.worded().unwrap()
+        w.message.worded().unwrap().spelled(&Flags)
     );
     assert_eq!(
         two.frequency.unwrap().verdict.explanation,
@@ -485,27 +500,33 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         w.message
             .worded()
             .unwrap()
+            .spelled(&Flags)
             .starts_with("bias changes between rates"),
         "{}",
-        w.message.worded().unwrap()
-    );
-    assert!(
-        w.message.worded().unwrap().contains("rec_rolloff.csv"),
-        "{}",
-        w.message.worded().unwrap()
+        w.message.worded().unwrap().spelled(&Flags)
     );
     assert!(
         w.message
             .worded()
             .unwrap()
+            .spelled(&Flags)
+            .contains("rec_rolloff.csv"),
+        "{}",
+        w.message.worded().unwrap().spelled(&Flags)
+    );
+    assert!(
+        w.message
+            .worded()
+            .unwrap()
+            .spelled(&Flags)
             .contains("--accept-level-change"),
         "{}",
-        w.message.worded().unwrap()
+        w.message.worded().unwrap().spelled(&Flags)
     );
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert!(
-        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message.worded().unwrap()),
+        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message.worded().unwrap().spelled(&Flags)),
         "{:?}",
         f.verdict.reason
     );

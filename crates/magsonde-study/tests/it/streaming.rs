@@ -6,6 +6,7 @@ use std::io::Read;
 use std::path::Path;
 
 use magsonde_study::input::{self, Contents, Data, ReadConfig, SeriesRecord};
+use magsonde_study::options::Flags;
 use proptest::prelude::*;
 
 /// A source that hands out its bytes in pieces of the given sizes, in turn.
@@ -41,7 +42,7 @@ fn streamed(text: &str, sizes: Vec<usize>, cfg: &ReadConfig) -> Result<Data, Str
             assert_eq!(n, records.len());
             Ok(Data::Series(records))
         }
-        Err(e) => Err(e.message),
+        Err(e) => Err(e.spelled(&Flags)),
     }
 }
 
@@ -109,13 +110,13 @@ fn an_error_names_the_same_line_read_in_pieces() {
     let cfg = ReadConfig::default();
     let whole = input::parse_with(Path::new("f.csv"), &text, &cfg).unwrap_err();
     assert!(
-        whole.message.contains("`0.05x0` is not a number"),
+        whole.spelled(&Flags).contains("`0.05x0` is not a number"),
         "{}",
-        whole.message
+        whole.spelled(&Flags)
     );
     assert_eq!(
         streamed(&text, vec![3, 5], &cfg).unwrap_err(),
-        whole.message
+        whole.spelled(&Flags)
     );
 }
 
@@ -266,7 +267,7 @@ fn record_file(text: &str) -> Result<SeriesRecord, String> {
         spin_hz: 2.0,
     };
     input::read_record_file(&mut text.as_bytes(), &ReadConfig::default(), &row, 0)
-        .map_err(|e| e.message)
+        .map_err(|e| e.spelled(&Flags))
 }
 
 proptest! {

@@ -394,6 +394,36 @@ fn an_option_out_of_range_is_spelled_by_the_caller() {
     assert_eq!(err.to_string(), err.spelled(&Names));
 }
 
+/// A time series of 3 records of 4 samples at 10 Hz.
+const SHORT_SERIES: &str = "record,angle_deg,t_s,output\n\
+    0,0,0.0,1\n0,0,0.1,2\n0,0,0.2,1\n0,0,0.3,2\n\
+    1,30,0.0,1\n1,30,0.1,2\n1,30,0.2,1\n1,30,0.3,2\n\
+    2,60,0.0,1\n2,60,0.1,2\n2,60,0.2,1\n2,60,0.3,2\n";
+
+#[test]
+fn a_data_error_names_the_option_that_fixes_it_as_the_caller_spells_it() {
+    use magsonde_study::options::Names;
+    let store = MemoryStore::new();
+    store.insert("ts.csv", SHORT_SERIES);
+    let mut j = job("ts.csv", None);
+    j.request.outliers_average = None;
+    let err = calibrate(&store, &Silent, &j).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::Input);
+    let head = "ts.csv: the time series has no spin_hz column; give the spin frequency with ";
+    assert_eq!(err.spelled(&Flags), format!("{head}--spin-hz HZ"));
+    assert_eq!(err.spelled(&Names), format!("{head}spin_hz=HZ"));
+    j.request.spin_hz = Some(0.5);
+    let err = calibrate(&store, &Silent, &j).unwrap_err();
+    let head = "ts.csv:2: record 0 holds 0.400 s (4 samples at 10.0 Hz), 0.200 of a spin cycle \
+                at 0.500 Hz; expected at least one whole cycle: record longer, or check ";
+    assert_eq!(
+        err.spelled(&Flags),
+        format!("{head}--spin-hz and --time-unit")
+    );
+    assert_eq!(err.spelled(&Names), format!("{head}spin_hz and time_unit"));
+    assert_eq!(err.to_string(), err.spelled(&Names));
+}
+
 #[test]
 fn a_budget_of_the_orthogonal_sensor_names_both_options_in_the_chain() {
     use magsonde_study::options::Names;
