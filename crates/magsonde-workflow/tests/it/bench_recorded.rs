@@ -210,7 +210,9 @@ fn a_zero_target_is_bad_input() {
     };
     let e = write_recording(&store, &Silent, Path::new("b"), &cfg).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Input);
-    assert!(e.to_string().contains("--mb"), "{e}");
+    let m = e.spelled(&magsonde_study::options::Flags);
+    assert!(m.starts_with("--mb: expected a size above 0"), "{m}");
+    assert!(e.to_string().starts_with("mb: expected"), "{e}");
 }
 
 /// A runner with scripted wall times: the manifest twice as fast on two

@@ -75,13 +75,13 @@ fn bad_columns_are_bad_input_naming_the_row() {
         .collect();
     let err = from_columns("t", &cols, &ReadConfig::default()).unwrap_err();
     assert_eq!(
-        err.message,
+        err.to_string(),
         "t:3: column `average`: NaN is not a finite number"
     );
     let short = [("angle_deg".to_owned(), Column::Numbers(&[1.0, 2.0]))];
     let err = from_columns("t", &short, &ReadConfig::default()).unwrap_err();
     assert!(
-        err.message.starts_with("t:1: missing column `average`"),
+        err.to_string().starts_with("t:1: missing column `average`"),
         "{}",
         err.message
     );
