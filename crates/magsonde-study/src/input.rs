@@ -3,8 +3,10 @@
 //! `magsonde simulate` (`record, angle_deg, t_s, output`, optionally
 //! `spin_hz`).
 //!
-//! Every error names the file, the line (and column) and what was expected. A
-//! UTF-8 byte-order mark and CRLF line endings are accepted.
+//! Every error names the file, the line (and column) and what was expected, and the
+//! option that fixes it as an [`Opt`] ([`InputError`] holds a [`Message`]; the edge spells
+//! it: `--time-unit ms` in the CLI, `time_unit=ms` in Python). A UTF-8 byte-order mark and
+//! CRLF line endings are accepted.
 //!
 //! Lab files ([`parse_with`], [`ReadConfig`]): `#` comment lines are skipped; the delimiter
 //! (`,` `;` tab) is detected from the header line or given; a [`ColumnMap`] renames the

@@ -30,7 +30,9 @@
 //!    whose average line has a significant slope, and a note on the one-rate joint
 //!    (b, Sf, θ₂) fit. A `spin_hz` given while the records carry their own is an error.
 //!
-//! The module reads no file and prints nothing; warnings are data.
+//! The module reads no file and prints nothing; warnings are data. Its errors and warnings
+//! name the options that fix them as [`Opt`]s in a [`Message`] ([`RecordedError::spelled`]),
+//! spelled by the edge: `--spin-hz HZ` in the CLI, `spin_hz=HZ` in Python.
 //!
 //! # References
 //! - A. A. Thompson (2002), ARL-MR-524 §3–5.
@@ -349,7 +351,8 @@ pub struct Warning {
 /// A [`Warning`]'s message. A warning built from numbers is typed with them and worded
 /// by `magsonde_report::warning` (with report's number formats and its one p-value rule);
 /// the warnings that list records and files (ADC rails, a level change, clipped records
-/// kept) are still worded here.
+/// kept) are still worded here, as a [`Message`] whose options (`--keep-clipped`,
+/// `--accept-level-change`) are typed and spelled by the edge that shows them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum WarningText {
