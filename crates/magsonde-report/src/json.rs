@@ -84,7 +84,7 @@ pub struct MisfitJson<'a> {
     /// The largest standardized residuals.
     pub worst: &'a [Residual],
     /// What to try, one sentence each.
-    pub hints: Vec<&'static str>,
+    pub hints: Vec<String>,
 }
 
 impl<'a> MisfitJson<'a> {

@@ -21,6 +21,7 @@
 use magsonde_est::rate_models::{
     Explanation, ModelFit, ModelName, Param, ParamName, RateAnalysis, Verdict,
 };
+use magsonde_study::options::{Flags, Opt, Spell};
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::doc::{Block, Document, Table};
@@ -430,7 +431,7 @@ pub fn document(name: &str, a: &RecordedAnalysis) -> Document {
     if let Some(p) = &a.pooled {
         blocks.push(Block::Heading(
             2,
-            "Pooled over every rate (--pool)".to_owned(),
+            format!("Pooled over every rate ({})", Flags.switch(Opt::Pool)),
         ));
         let mut text = format!(
             "Sf_amp {}  Sf_avg {}  R {}",

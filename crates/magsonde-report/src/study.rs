@@ -34,6 +34,7 @@ use magsonde_study::discrepancy::{
     MOUNT_DEG, PHASE_LAG_TOL_RAD, QUICK_TRIALS, Reproduction, TrialPolicy, cutoff_fits,
     first_order_cutoff, signature,
 };
+use magsonde_study::options::{Flags, Opt, Spell};
 
 use crate::figures::Rendered;
 use crate::format::{
@@ -190,10 +191,18 @@ pub fn markdown(doc: &StudyDocument<'_>) -> String {
         md,
         "\n## 3. Hypothesis Monte Carlo\n\nEach scenario of `scenarios/discrepancy/` run through the Monte Carlo engine ({}), its sweep as the file says. The ratio is Sf_amp/|Sf_avg| per estimator; ± is the Monte Carlo standard error of the mean (sd/√n).",
         match doc.trials {
-            TrialPolicy::Fixed(t) => format!("{t} trials per sweep point (`--trials`)"),
-            TrialPolicy::Full => "the scenarios' own trial counts (`--full`)".to_owned(),
+            TrialPolicy::Fixed(t) => format!(
+                "{t} trials per sweep point (`{}`)",
+                Flags.option(Opt::Trials)
+            ),
+            TrialPolicy::Full => format!(
+                "the scenarios' own trial counts (`{}`)",
+                Flags.switch(Opt::Full)
+            ),
             TrialPolicy::Quick => format!(
-                "quick study: at most {QUICK_TRIALS} trials per sweep point; `--full` runs the scenarios' own counts"
+                "quick study: at most {QUICK_TRIALS} trials per sweep point; `{}` runs the \
+                 scenarios' own counts",
+                Flags.switch(Opt::Full)
             ),
         }
     );

@@ -13,6 +13,8 @@ use magsonde_est::rate_models::{
     VerdictReason,
 };
 
+use magsonde_study::options::{Flags, Message, Opt};
+
 use crate::format::{num, p_relation};
 
 /// The one sentence with the numbers that says why the verdict is what it is.
@@ -166,7 +168,7 @@ fn misfit(m: &Misfit) -> String {
             m.n_phase
         ));
     }
-    let hints: Vec<&str> = m.hints.iter().map(|h| hint(*h)).collect();
+    let hints: Vec<String> = m.hints.iter().map(|h| hint(*h)).collect();
     format!(
         "no model fits: the best, {} (least AICc), has lack-of-fit p {} < {}; {part} \
          ({parts}); largest standardized residuals: {}; try {}",
@@ -178,7 +180,8 @@ fn misfit(m: &Misfit) -> String {
     )
 }
 
-/// What to try, with the `magsonde calibrate` flag that tries it.
+/// What to try, with the `magsonde calibrate` option that tries it, spelled as the
+/// documents spell options ([`Flags`]).
 ///
 /// ```
 /// use magsonde_est::rate_models::MisfitHint;
@@ -186,15 +189,25 @@ fn misfit(m: &Misfit) -> String {
 /// assert_eq!(hint(MisfitHint::TimeUnit), "the time unit, which scales every spin rate (--time-unit)");
 /// ```
 #[must_use]
-pub fn hint(h: MisfitHint) -> &'static str {
-    match h {
-        MisfitHint::ReadoutDelay => "a read-out delay (ADC group delay, buffering): --latency free",
-        MisfitHint::SecondOrder => "a second-order sensor (see the second_order fit)",
-        MisfitHint::RollReference => {
-            "the roll reference: its sign and its encoder offset (--roll-offset-deg)"
+pub fn hint(h: MisfitHint) -> String {
+    let m = match h {
+        MisfitHint::ReadoutDelay => {
+            Message::from("a read-out delay (ADC group delay, buffering): ")
+                .setting(Opt::Latency, "free")
         }
-        MisfitHint::TimeUnit => "the time unit, which scales every spin rate (--time-unit)",
-    }
+        MisfitHint::SecondOrder => {
+            Message::from("a second-order sensor (see the second_order fit)")
+        }
+        MisfitHint::RollReference => {
+            Message::from("the roll reference: its sign and its encoder offset (")
+                .option(Opt::RollOffsetDeg)
+                .text(")")
+        }
+        MisfitHint::TimeUnit => Message::from("the time unit, which scales every spin rate (")
+            .option(Opt::TimeUnit)
+            .text(")"),
+    };
+    m.spelled(&Flags)
 }
 
 /// How the latency τ entered the analysis, and why: the rule and the numbers it was

@@ -103,6 +103,10 @@ pub enum Opt {
     Latency,
     /// Sample rate of a benchmark's recording (Hz).
     SampleRateHz,
+    /// Pool every rate into one calibration as well (a switch).
+    Pool,
+    /// The study's full trial counts (a switch).
+    Full,
 }
 
 impl Opt {
@@ -151,6 +155,8 @@ impl Opt {
             Self::AcceptLevelChange => "accept_level_change",
             Self::Latency => "latency",
             Self::SampleRateHz => "sample_rate_hz",
+            Self::Pool => "pool",
+            Self::Full => "full",
         }
     }
 }

@@ -369,7 +369,7 @@ fn the_json_view_is_the_typed_result_with_sentences() {
             Some(m) => {
                 let mut mj = serde_json::to_value(m).unwrap();
                 mj.as_object_mut().unwrap().remove("failing");
-                let hints: Vec<&str> = m.hints.iter().map(|h| hint(*h)).collect();
+                let hints: Vec<String> = m.hints.iter().map(|h| hint(*h)).collect();
                 mj["hints"] = json!(hints);
                 mj
             }
