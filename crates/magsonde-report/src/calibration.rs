@@ -6,6 +6,7 @@ use magsonde_est::calib::{CalLine, CalRecord, Calibration, Estimate, RatioTest, 
 use magsonde_est::ols::LinearFit;
 use magsonde_est::outliers::{AfterFit, PolicyOutcome};
 use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
+use magsonde_study::options::{Flags, Opt, Spell};
 
 use crate::format::{capitalize, cell, opt_cell, p_relation, p_value};
 use crate::outliers::{downweight_reason, removal_reason, stop_reason};
@@ -36,15 +37,17 @@ pub fn one_rate_report(
 }
 
 /// The warning for robust fits of `lines` that stopped at the iteration
-/// limit `max_iter` (`None` when there are none).
+/// limit `max_iter` (`None` when there are none), for the terminal: its option
+/// spelled by [`Flags`].
 #[must_use]
 pub fn robust_unconverged_warning(file: &str, lines: &[&str], max_iter: usize) -> Option<String> {
     (!lines.is_empty()).then(|| {
         format!(
             "warning: {file}: robust IRLS of the {} line(s) did not converge in {max_iter} iterations; \
-             the estimates are its last iterate (converged: false): raise --max-iter or use \
+             the estimates are its last iterate (converged: false): raise {} or use \
              another outlier policy",
             lines.join(", "),
+            Flags.option(Opt::MaxIter)
         )
     })
 }

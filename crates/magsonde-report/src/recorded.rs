@@ -250,12 +250,12 @@ fn rate_table(a: &RecordedAnalysis) -> Table {
             ]
         })
         .collect();
-    let mut notes = vec![
+    let mut notes = vec![format!(
         "R = Sf_amp/|Sf_avg|; lag: the output behind the roll reference; U: expanded \
          uncertainty, k = 2; out: the data's output unit (ADC bits for a MAGSONDE); \
-         field: the unit of --field (gauss in ARL-MR-524)."
-            .to_owned(),
-    ];
+         field: the unit of {} (gauss in ARL-MR-524).",
+        Flags.option(Opt::Field)
+    )];
     notes.extend(clipped_notes(a));
     Table {
         headers: headers.into(),
