@@ -5,8 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use magsonde_mc::budget::check_simulate;
+use magsonde_study::options::Flags;
 use magsonde_workflow::calibrate::PlotsConfig;
-use magsonde_workflow::run::read_scenario;
+use magsonde_workflow::run::{budget_message, read_scenario};
 use magsonde_workflow::simulate::{SimulateJob, simulate};
 
 use crate::console::{Console, ConsoleConfig};
@@ -47,7 +48,8 @@ pub struct SimulateArgs {
 pub fn run(args: &SimulateArgs) -> CliResult {
     let (file, scenario) = read_scenario(&Disk, &args.scenario)?;
     if !args.force {
-        check_simulate(&file, &scenario).map_err(CliError::input)?;
+        check_simulate(&file, &scenario)
+            .map_err(|e| CliError::input(anyhow::Error::msg(budget_message(&e).spelled(&Flags))))?;
     }
     let out = args
         .out

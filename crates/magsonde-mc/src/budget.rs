@@ -1,6 +1,8 @@
 //! Up-front work limits of the `magsonde` binary: a scenario whose run would simulate an absurd number
 //! of samples, or whose `records.csv` would fill a disk, is refused before any
-//! work starts (bad input, exit 2), with the estimate, unless `--force`.
+//! work starts (bad input, exit 2), with the estimate, unless `--force`. The
+//! options a refusal names to go on are typed ([`Remedy`]) and spelled by the caller
+//! (`--force` in the CLI, `force=True` in Python).
 //!
 //! The estimate of `magsonde run` is
 //!
@@ -20,11 +22,59 @@
 use crate::scenario::Scenario;
 use crate::sweep::SweepPoint;
 
+/// An option a [`BudgetError`] names to go on, spelled by the caller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Remedy {
+    /// Fewer trials: `--trials N`, `trials=N`.
+    Trials,
+    /// Run it anyway: `--force`, `force=True`.
+    Force,
+}
+
+/// A piece of a [`BudgetError`]'s sentence.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Piece {
+    /// Text as it is.
+    Text(String),
+    /// An option to go on.
+    Option(Remedy),
+}
+
 /// A run or simulation over the limits: the estimate, the limit and how to
-/// go on.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct BudgetError(pub String);
+/// go on, as text and the options it names ([`BudgetError::pieces`]).
+/// `Display` spells the options as keyword arguments (`trials=N`, `force=True`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BudgetError {
+    /// The sentence.
+    pub pieces: Vec<Piece>,
+}
+
+impl BudgetError {
+    /// `head`, then each option and the text after it.
+    fn new(head: String, rest: &[(Remedy, &str)]) -> Self {
+        let mut pieces = vec![Piece::Text(head)];
+        for (r, t) in rest {
+            pieces.push(Piece::Option(*r));
+            pieces.push(Piece::Text((*t).to_owned()));
+        }
+        Self { pieces }
+    }
+}
+
+impl std::fmt::Display for BudgetError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for p in &self.pieces {
+            match p {
+                Piece::Text(t) => f.write_str(t)?,
+                Piece::Option(Remedy::Trials) => f.write_str("trials=N")?,
+                Piece::Option(Remedy::Force) => f.write_str("force=True")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for BudgetError {}
 
 /// Most simulated samples (internal filter steps) a run may take without
 /// `--force`: 10¹², several hours on a fast machine.
@@ -78,11 +128,20 @@ pub fn check_run(file: &str, points: &[(SweepPoint, Scenario)]) -> Result<(), Bu
                 rec.oversampling()
             )
         });
-        return Err(BudgetError(format!(
+        let head = format!(
             "{file}: the run would simulate about {total:.3e} samples{detail}, more than the limit of \
-             {MAX_SIMULATED_SAMPLES:.0e}; expected fewer trials (`--trials N` or `monte_carlo.trials`), \
-             shorter records or fewer sweep points, or pass --force to run it anyway"
-        )));
+             {MAX_SIMULATED_SAMPLES:.0e}; expected fewer trials (`"
+        );
+        return Err(BudgetError::new(
+            head,
+            &[
+                (
+                    Remedy::Trials,
+                    "` or `monte_carlo.trials`), shorter records or fewer sweep points, or pass ",
+                ),
+                (Remedy::Force, " to run it anyway"),
+            ],
+        ));
     }
     Ok(())
 }
@@ -96,21 +155,23 @@ pub fn check_run(file: &str, points: &[(SweepPoint, Scenario)]) -> Result<(), Bu
 pub fn check_simulate(file: &str, sc: &Scenario) -> Result<(), BudgetError> {
     let total = samples_per_trial(sc);
     if total > MAX_SIMULATED_SAMPLES {
-        return Err(BudgetError(format!(
+        let head = format!(
             "{file}: simulating the records would take about {total:.3e} samples, more than the limit of \
-             {MAX_SIMULATED_SAMPLES:.0e}; expected shorter records or fewer angles, or pass --force"
-        )));
+             {MAX_SIMULATED_SAMPLES:.0e}; expected shorter records or fewer angles, or pass "
+        );
+        return Err(BudgetError::new(head, &[(Remedy::Force, "")]));
     }
     let records =
         sc.experiment.angles_deg.len() as f64 * f64::from(sc.experiment.records_per_angle);
     let bytes = records * sc.experiment.record.kept_samples() as f64 * BYTES_PER_CSV_ROW;
     if bytes > MAX_RECORDS_CSV_BYTES {
-        return Err(BudgetError(format!(
+        let head = format!(
             "{file}: records.csv would be about {bytes:.3e} bytes ({records} records × {} samples × ~{BYTES_PER_CSV_ROW} bytes a row), \
              more than the limit of {MAX_RECORDS_CSV_BYTES:.0e} bytes; expected shorter records (`experiment.cycles` or \
-             `experiment.samples`) or fewer angles, or pass --force",
+             `experiment.samples`) or fewer angles, or pass ",
             sc.experiment.record.kept_samples()
-        )));
+        );
+        return Err(BudgetError::new(head, &[(Remedy::Force, "")]));
     }
     Ok(())
 }

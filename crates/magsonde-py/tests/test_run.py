@@ -55,8 +55,12 @@ def test_run_errors():
 
 
 def test_run_budget_refuses_a_huge_run():
-    with pytest.raises(magsonde.InputError):
+    with pytest.raises(magsonde.InputError) as e:
         magsonde.run(BENCH, trials=10**12)
+    message = str(e.value)
+    assert "(`trials=N` or `monte_carlo.trials`)" in message, message
+    assert message.endswith("or pass force=True to run it anyway"), message
+    assert "--" not in message, message
 
 
 def test_run_figures():

@@ -107,6 +107,8 @@ pub enum Opt {
     Pool,
     /// The study's full trial counts (a switch).
     Full,
+    /// Run a work over the limits anyway (a switch).
+    Force,
 }
 
 impl Opt {
@@ -157,6 +159,7 @@ impl Opt {
             Self::SampleRateHz => "sample_rate_hz",
             Self::Pool => "pool",
             Self::Full => "full",
+            Self::Force => "force",
         }
     }
 }

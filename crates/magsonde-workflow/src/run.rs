@@ -69,7 +69,7 @@ use crate::figures::{Album, link};
 use crate::monitor::Monitor;
 use crate::store::{Store, Stream, remove_if_present, write_text};
 
-pub use prepare::{RunOverrides, prepare, read_scenario};
+pub use prepare::{RunOverrides, budget_message, prepare, read_scenario};
 
 /// How a run runs and which figures it draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,9 +2,9 @@
 //! sweep points and the size of the work checked before anything is
 //! written, and the scenario's warnings told.
 
-use magsonde_mc::budget::check_run;
+use magsonde_mc::budget::{BudgetError, Piece, Remedy, check_run};
 use magsonde_mc::scenario::Scenario;
-use magsonde_study::options::{Opt, OptionError};
+use magsonde_study::options::{Message, Opt, OptionError};
 
 use crate::error::{Error, Result};
 use crate::monitor::Monitor;
@@ -69,11 +69,22 @@ pub fn prepare(
     }
     let points = sc.points().map_err(Error::input)?;
     if !o.force {
-        check_run(file, &points).map_err(Error::input)?;
+        check_run(file, &points).map_err(|e| Error::input_message(budget_message(&e)))?;
     }
     drop(points);
     for w in &sc.warnings {
         monitor.warning(&format!("{file}: {w}").into());
     }
     Ok(sc)
+}
+
+/// A work limit's refusal ([`magsonde_mc::budget`]) with the options it names to go on
+/// as [`Opt`]s: `--trials N`, `--force` in the CLI, `trials=N`, `force=True` in Python.
+#[must_use]
+pub fn budget_message(e: &BudgetError) -> Message {
+    e.pieces.iter().fold(Message::default(), |m, p| match p {
+        Piece::Text(t) => m.text(t),
+        Piece::Option(Remedy::Trials) => m.setting(Opt::Trials, "N"),
+        Piece::Option(Remedy::Force) => m.switch(Opt::Force),
+    })
 }

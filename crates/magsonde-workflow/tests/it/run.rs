@@ -200,6 +200,42 @@ fn prepare_checks_the_overrides_before_parsing_and_the_scenario_after() {
 }
 
 #[test]
+fn an_absurd_run_names_the_options_that_go_on_as_the_caller_spells_them() {
+    use magsonde_study::options::{Flags, Names};
+    use magsonde_workflow::run::{RunOverrides, prepare};
+    let huge = RunOverrides {
+        trials: Some(100_000_000_000),
+        ..RunOverrides::default()
+    };
+    let e = prepare(&Silent, "wf.toml", || Ok(scenario()), &huge).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Input);
+    let (flags, names) = (e.spelled(&Flags), e.spelled(&Names));
+    assert!(
+        flags.starts_with("wf.toml: the run would simulate about "),
+        "{flags}"
+    );
+    assert!(
+        flags.ends_with(
+            "expected fewer trials (`--trials N` or `monte_carlo.trials`), shorter records or \
+             fewer sweep points, or pass --force to run it anyway"
+        ),
+        "{flags}"
+    );
+    assert_eq!(
+        names,
+        flags
+            .replace("--trials N", "trials=N")
+            .replace("--force", "force=True")
+    );
+    assert_eq!(e.to_string(), names);
+    let forced = RunOverrides {
+        force: true,
+        ..huge
+    };
+    assert!(prepare(&Silent, "wf.toml", || Ok(scenario()), &forced).is_ok());
+}
+
+#[test]
 fn an_adaptive_run_cannot_be_sharded() {
     use magsonde_mc::scenario::Scenario;
     use magsonde_study::options::Names;
