@@ -21,6 +21,7 @@
 use magsonde_est::rate_models::{
     Explanation, ModelFit, ModelName, Param, ParamName, RateAnalysis, Verdict,
 };
+use magsonde_study::options::{Flags, Opt, Spell};
 use magsonde_study::recorded::RecordedAnalysis;
 
 use crate::doc::{Block, Document, Table};
@@ -249,12 +250,12 @@ fn rate_table(a: &RecordedAnalysis) -> Table {
             ]
         })
         .collect();
-    let mut notes = vec![
+    let mut notes = vec![format!(
         "R = Sf_amp/|Sf_avg|; lag: the output behind the roll reference; U: expanded \
          uncertainty, k = 2; out: the data's output unit (ADC bits for a MAGSONDE); \
-         field: the unit of --field (gauss in ARL-MR-524)."
-            .to_owned(),
-    ];
+         field: the unit of {} (gauss in ARL-MR-524).",
+        Flags.option(Opt::Field)
+    )];
     notes.extend(clipped_notes(a));
     Table {
         headers: headers.into(),
@@ -430,7 +431,7 @@ pub fn document(name: &str, a: &RecordedAnalysis) -> Document {
     if let Some(p) = &a.pooled {
         blocks.push(Block::Heading(
             2,
-            "Pooled over every rate (--pool)".to_owned(),
+            format!("Pooled over every rate ({})", Flags.switch(Opt::Pool)),
         ));
         let mut text = format!(
             "Sf_amp {}  Sf_avg {}  R {}",

@@ -89,7 +89,8 @@ impl<'r> Lines<'r> {
                             self.file,
                             self.line + 1,
                             MAX_LINE >> 20
-                        ),
+                        )
+                        .into(),
                     });
                 }
                 self.raw.resize(2 * n, 0);
@@ -113,7 +114,8 @@ impl<'r> Lines<'r> {
                             "{}:{}: cannot read the file: {e}",
                             self.file,
                             self.line + 1
-                        ),
+                        )
+                        .into(),
                     });
                 }
             }
@@ -147,7 +149,8 @@ impl<'r> Lines<'r> {
                     self.file,
                     self.line + lines + 1,
                     piece[at]
-                ),
+                )
+                .into(),
             }
         })?;
         self.text_end = cut;
@@ -199,7 +202,7 @@ impl<'r> Lines<'r> {
         }
         // Checked as UTF-8 with its piece, and cut at ASCII bytes or after the mark.
         let text = std::str::from_utf8(&self.raw[from..to]).map_err(|e| InputError {
-            message: format!("{}:{}: {e}", self.file, self.line),
+            message: format!("{}:{}: {e}", self.file, self.line).into(),
         })?;
         Ok(Some((self.line, text, self.quote_at >= to)))
     }
@@ -383,7 +386,7 @@ impl<'r> Rows<'r> {
                 text
             } else {
                 let owned = split_quoted(text, delimiter).map_err(|e| InputError {
-                    message: format!("{}:{line}: {e}", self.file),
+                    message: format!("{}:{line}: {e}", self.file).into(),
                 })?;
                 self.quoted.clear();
                 self.spans.clear();
@@ -396,7 +399,7 @@ impl<'r> Rows<'r> {
             };
             if self.spans.len() != width {
                 return Err(InputError {
-                    message: unequal(&self.file, line, self.spans.len(), width, delimiter),
+                    message: unequal(&self.file, line, self.spans.len(), width, delimiter).into(),
                 });
             }
             sink.fields(
