@@ -1,7 +1,7 @@
 //! The terminal side of a workflow: its [`Monitor`] prints warnings and
 //! notes to stderr, the study's timed steps unless `--quiet`, and a run's
-//! progress bar with ETA only when stderr is a terminal; [`print_json_or`]
-//! prints a command's result on stdout.
+//! progress bar with ETA only when stderr is a terminal; [`out`] and
+//! [`print_json_or`] print a command's result on stdout.
 
 use std::io::{IsTerminal, Write};
 use std::sync::OnceLock;
@@ -16,12 +16,20 @@ use crate::error::{CliError, CliResult};
 
 /// Print `value` on stdout as pretty JSON and a newline with `json`, else `text`.
 pub fn print_json_or(json: bool, value: &impl serde::Serialize, text: &str) -> CliResult {
-    let mut out = std::io::stdout().lock();
     if json {
-        serde_json::to_writer_pretty(&mut out, value).map_err(CliError::runtime)?;
-        writeln!(out).map_err(CliError::runtime)
+        let doc = serde_json::to_string_pretty(value).map_err(CliError::runtime)?;
+        out(format_args!("{doc}\n"))
     } else {
-        write!(out, "{text}").map_err(CliError::runtime)
+        out(format_args!("{text}"))
+    }
+}
+
+/// Writes to stdout; a reader that has closed the pipe (`| head`) ends the command
+/// quietly ([`CliError::Closed`]).
+pub fn out(args: std::fmt::Arguments<'_>) -> CliResult {
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(CliError::Closed),
+        r => r.map_err(CliError::runtime),
     }
 }
 

@@ -16,6 +16,8 @@ pub enum CliError {
     Input(anyhow::Error),
     /// A failure while running valid input.
     Runtime(anyhow::Error),
+    /// Standard output was closed (`| head`): the command ends quietly, exit code 0.
+    Closed,
 }
 
 impl CliError {
@@ -24,6 +26,7 @@ impl CliError {
         match self {
             CliError::Input(_) => 2,
             CliError::Runtime(_) => 1,
+            CliError::Closed => 0,
         }
     }
 
@@ -42,6 +45,7 @@ impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let inner = match self {
             CliError::Input(e) | CliError::Runtime(e) => e,
+            CliError::Closed => return f.write_str("standard output was closed"),
         };
         // `{:#}` prints the whole anyhow context chain on one line.
         write!(f, "{inner:#}")

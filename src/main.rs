@@ -67,8 +67,9 @@ fn main() {
         Some(Command::Bench(args)) => cmd::bench::run(&args),
         None => cmd::default_job(),
     };
-    if let Err(err) = result {
-        std::process::exit(report(&err));
+    match result {
+        Ok(()) | Err(CliError::Closed) => {}
+        Err(err) => std::process::exit(report(&err)),
     }
 }
 

@@ -26,7 +26,7 @@ use magsonde_study::recorded::{ClippedAmplitudes, LevelChange, Pooling};
 use magsonde_workflow::calibrate::{CalibrateJob, PlotsConfig, calibrate};
 use magsonde_workflow::certificate::BudgetJob;
 
-use crate::console::{Console, ConsoleConfig};
+use crate::console::{self, Console, ConsoleConfig};
 use crate::error::CliResult;
 use crate::io::Disk;
 use crate::plots::FigureFormat;
@@ -226,22 +226,19 @@ pub fn run(args: &CalibrateArgs) -> CliResult {
     let console = Console::new(ConsoleConfig { chatty: true });
     let outcome = calibrate(&Disk, &console, &job)?;
     if args.json {
-        println!("{}", outcome.json);
-    } else {
-        print!("{}", outcome.text);
-        if let Some(dir) = &args.plots {
-            println!(
-                "\n{} figures written to {}",
-                outcome.figures.len(),
-                dir.display()
-            );
-        }
-        if let Some(dir) = &args.certificate {
-            println!(
-                "\ncertificate written to {}",
-                dir.join("certificate.html").display()
-            );
-        }
+        return console::out(format_args!("{}\n", outcome.json));
+    }
+    console::out(format_args!("{}", outcome.text))?;
+    if let Some(dir) = &args.plots {
+        let n = outcome.figures.len();
+        console::out(format_args!("\n{n} figures written to {}\n", dir.display()))?;
+    }
+    if let Some(dir) = &args.certificate {
+        let file = dir.join("certificate.html");
+        console::out(format_args!(
+            "\ncertificate written to {}\n",
+            file.display()
+        ))?;
     }
     Ok(())
 }

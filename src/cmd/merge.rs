@@ -37,6 +37,5 @@ pub fn run(args: &MergeArgs) -> CliResult {
         figures: (!args.no_plots).then_some(args.format.into()),
     };
     let outcome = merge(&Disk, &cfg)?;
-    print_report(&outcome.result, &outcome.out);
-    Ok(())
+    print_report(&outcome.result, &outcome.out)
 }

@@ -8,7 +8,7 @@ use magsonde_mc::files::FIGURES_DIR;
 use magsonde_report::figures::McFigureConfig;
 use magsonde_workflow::plot::draw;
 
-use crate::console::{Console, ConsoleConfig};
+use crate::console::{self, Console, ConsoleConfig};
 use crate::error::CliResult;
 use crate::io::Disk;
 use crate::plots::FigureFormat;
@@ -51,6 +51,9 @@ pub fn run(args: &PlotArgs) -> CliResult {
     };
     let console = Console::new(ConsoleConfig { chatty: true });
     let paths = draw(&Disk, &console, &args.run_dir, &out, &cfg)?;
-    println!("wrote {} figures to {}", paths.len(), out.display());
-    Ok(())
+    console::out(format_args!(
+        "wrote {} figures to {}\n",
+        paths.len(),
+        out.display()
+    ))
 }

@@ -19,7 +19,7 @@ use magsonde_workflow::run::{
 };
 use magsonde_workflow::{Error, Store};
 
-use crate::console::{Console, ConsoleConfig};
+use crate::console::{self, Console, ConsoleConfig};
 use crate::error::{CliError, CliResult};
 use crate::io::Disk;
 use crate::plots::FigureFormat;
@@ -81,9 +81,9 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 }
 
 /// The stdout report of a finished run (or merge).
-pub fn print_report(result: &RunResult, out: &Path) {
-    print!("{}", magsonde_report::run::terminal_report(result));
-    println!("wrote {}", out.display());
+pub fn print_report(result: &RunResult, out: &Path) -> CliResult {
+    let report = magsonde_report::run::terminal_report(result);
+    console::out(format_args!("{report}wrote {}\n", out.display()))
 }
 
 /// Run `magsonde run`.
@@ -97,8 +97,7 @@ pub fn run(args: &RunArgs) -> CliResult {
             progress: !args.quiet,
         };
         let outcome = workflow::resume(&Disk, &console, dir, &how)?;
-        print_report(&outcome.result, dir);
-        return Ok(());
+        return print_report(&outcome.result, dir);
     }
     let Some(scenario) = &args.scenario else {
         return Err(CliError::input(anyhow!(
@@ -127,14 +126,14 @@ pub fn run(args: &RunArgs) -> CliResult {
     };
     if let Some(shard) = args.shard {
         let done = workflow::run_shard(&Disk, &console, &sc, shard, &out, &settings)?;
-        println!(
-            "shard {shard}: {} chunks, {} trials over {} sweep points",
-            done.chunks, done.trials, done.points
-        );
-        println!("wrote {}", done.file.display());
-        return Ok(());
+        return console::out(format_args!(
+            "shard {shard}: {} chunks, {} trials over {} sweep points\nwrote {}\n",
+            done.chunks,
+            done.trials,
+            done.points,
+            done.file.display()
+        ));
     }
     let outcome = workflow::run_scenario(&Disk, &console, &sc, &out, &settings)?;
-    print_report(&outcome.result, &out);
-    Ok(())
+    print_report(&outcome.result, &out)
 }

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use magsonde_study::discrepancy::TrialPolicy;
 use magsonde_workflow::study::{self, StudyConfig};
 
-use crate::console::{Console, ConsoleConfig};
+use crate::console::{self, Console, ConsoleConfig};
 use crate::error::CliResult;
 use crate::io::Disk;
 use crate::plots::FigureFormat;
@@ -73,6 +73,5 @@ pub fn run(args: &StudyArgs) -> CliResult {
         threads: args.threads,
     };
     let outcome = study::run(&Disk, &console, &cfg)?;
-    println!("{}", outcome.report.display());
-    Ok(())
+    console::out(format_args!("{}\n", outcome.report.display()))
 }

@@ -680,3 +680,27 @@ fn a_budget_file_is_checked_and_a_certificate_written() {
         "{text}"
     );
 }
+
+/// A reader that closes the pipe before the report is written (`| head -0`) ends the
+/// command quietly: exit code 0, nothing on stderr, no panic.
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    for json in [true, false] {
+        let table = repo("scenarios/data/arl-mr-524-table-2.csv");
+        let mut args = vec!["calibrate", table.as_str(), "--sensor", "inclined"];
+        if json {
+            args.push("--json");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_magsonde"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("run magsonde");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait for magsonde");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+}
