@@ -18,7 +18,7 @@ use crate::error::{bad_option, figure_format, input, to_py};
 use crate::figure::Figure;
 use crate::monitor::PyMonitor;
 use crate::recording::{Record, Recording};
-use crate::results::{Doc, doc_methods, esc, estimate_row, html_table};
+use crate::results::{Doc, doc_methods, notebook};
 use crate::store::Files;
 
 /// A calibration: `magsonde calibrate --json`'s document, its report and
@@ -40,59 +40,7 @@ pub struct Calibration {
     doc: Doc,
 }
 
-fn calibration_html(v: &serde_json::Value) -> String {
-    if let Some(c) = v.get("calibration") {
-        let rows: Vec<Vec<String>> = [
-            ("bias", c.get("bias")),
-            ("Sf_avg", c.get("sf_average")),
-            ("Sf_amp", c.get("sf_amplitude")),
-            (
-                "R = Sf_amp/Sf_avg",
-                c.get("ratio").and_then(|r| r.get("ratio")),
-            ),
-        ]
-        .iter()
-        .map(|(n, e)| estimate_row(n, *e))
-        .collect();
-        return html_table(
-            "magsonde calibration",
-            &["quantity", "value", "std. error", "CI low", "CI high"],
-            &rows,
-        );
-    }
-    let mut rows = Vec::new();
-    for r in v
-        .get("rates")
-        .and_then(|r| r.as_array())
-        .into_iter()
-        .flatten()
-    {
-        let row = r.get("row");
-        let g = |k: &str| row.and_then(|x| x.get(k));
-        let mut cells = estimate_row(
-            &format!(
-                "{} Hz",
-                r.get("spin_hz").map_or_else(String::new, |s| s.to_string())
-            ),
-            g("ratio"),
-        );
-        cells.truncate(3);
-        cells.push(estimate_row("", g("sf_avg"))[1].clone());
-        cells.push(estimate_row("", g("sf_amp"))[1].clone());
-        rows.push(cells);
-    }
-    let verdict = v
-        .pointer("/frequency/verdict/explanation")
-        .and_then(|x| x.as_str())
-        .unwrap_or("withheld");
-    html_table(
-        &format!("magsonde recorded calibration: verdict {}", esc(verdict)),
-        &["rate", "R", "std. error", "Sf_avg", "Sf_amp"],
-        &rows,
-    )
-}
-
-doc_methods!(Calibration, calibration_html);
+doc_methods!(Calibration);
 
 /// The options of `calibrate`, as the CLI's flags.
 #[derive(Debug)]
@@ -372,6 +320,7 @@ pub fn calibrate(
     let outcome = run_job(py, &files, &monitor, job, what)?;
     monitor.finish(py)?;
     let mut doc = Doc::new(outcome.json + "\n", outcome.text)?;
+    doc.notebook = notebook(&outcome.notebook)?;
     doc.nested = &["calibration", "frequency"];
     collect_figures(&files, &outcome.figures, &fig_dir, &mut doc);
     Ok(Calibration { doc })

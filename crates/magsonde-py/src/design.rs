@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 
 use crate::calibrate::collect_figures;
 use crate::error::{bad_option, figure_format, to_py};
-use crate::results::{Doc, doc_methods, keys_html};
+use crate::results::{Doc, doc_methods, keys_document, notebook};
 use crate::store::Files;
 
 /// An experiment design: `magsonde design --json`'s document (the optimal
@@ -24,11 +24,7 @@ pub struct Design {
     doc: Doc,
 }
 
-fn design_html(v: &serde_json::Value) -> String {
-    keys_html("magsonde design (print() shows the table)", v)
-}
-
-doc_methods!(Design, design_html);
+doc_methods!(Design);
 
 /// Compute an experiment design, as `magsonde design` with the same options.
 ///
@@ -116,6 +112,10 @@ pub fn design(
         .map_err(|e| crate::error::RuntimeFailure::new_err(e.to_string()))?;
     json.push('\n');
     let mut doc = Doc::new(json, outcome.text)?;
+    doc.notebook = notebook(&keys_document(
+        "magsonde design (print() shows the table)",
+        &doc.value,
+    ))?;
     if figures {
         let dir = std::path::PathBuf::from("design");
         let paths: Vec<std::path::PathBuf> = files

@@ -2,7 +2,7 @@
 //! byte for byte), its readable report and its figures. The document's
 //! top-level keys are attributes (`cal.calibration`, `summary.points`).
 
-use std::fmt::Write as _;
+use magsonde_report::doc::{Block, Document, Table};
 
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
@@ -15,8 +15,10 @@ use crate::figure::Figure;
 pub struct Doc {
     /// The JSON document, as the CLI writes it.
     pub json: String,
-    /// The same, parsed (for attributes and the HTML table).
+    /// The same, parsed (for attributes).
     pub value: serde_json::Value,
+    /// The notebook's view (`_repr_html_`): an HTML fragment report renders.
+    pub notebook: String,
     /// The readable report.
     pub text: String,
     /// The figures drawn.
@@ -29,13 +31,14 @@ pub struct Doc {
 }
 
 impl Doc {
-    /// A result of `json` with `text`.
+    /// A result of `json` with `text` (its notebook view still to be set).
     pub fn new(json: String, text: String) -> PyResult<Self> {
         let value = serde_json::from_str(&json)
             .map_err(|e| crate::error::RuntimeFailure::new_err(e.to_string()))?;
         Ok(Doc {
             json,
             value,
+            notebook: String::new(),
             text,
             figures: Vec::new(),
             html: None,
@@ -66,53 +69,15 @@ impl Doc {
     }
 }
 
-/// An HTML-escaped text.
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// A number of the document as the notebook tables show it: report's number format
-/// ([`magsonde_report::format::num`]) to 6 decimals; empty where there is none.
-pub fn num(v: Option<&serde_json::Value>) -> String {
-    v.and_then(serde_json::Value::as_f64)
-        .map_or_else(String::new, |x| magsonde_report::format::num(x, 6))
-}
-
-/// An HTML table of `rows` (cells already escaped).
-pub fn html_table(caption: &str, header: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = format!("<table><caption>{}</caption><thead><tr>", esc(caption));
-    for h in header {
-        let _ = write!(s, "<th>{}</th>", esc(h));
-    }
-    s.push_str("</tr></thead><tbody>");
-    for r in rows {
-        s.push_str("<tr>");
-        for c in r {
-            let _ = write!(s, "<td>{c}</td>");
-        }
-        s.push_str("</tr>");
-    }
-    s.push_str("</tbody></table>");
-    s
-}
-
-/// A row of an estimate `{value, std_error, ci_low, ci_high}`.
-pub fn estimate_row(name: &str, e: Option<&serde_json::Value>) -> Vec<String> {
-    let f = |k: &str| num(e.and_then(|e| e.get(k)));
-    vec![
-        esc(name),
-        f("value"),
-        f("std_error"),
-        f("ci_low"),
-        f("ci_high"),
-    ]
+/// `doc` as a notebook shows it: report's HTML fragment of its Markdown.
+pub fn notebook(doc: &Document) -> PyResult<String> {
+    magsonde_report::html::fragment(&doc.to_markdown())
+        .map_err(|e| crate::error::RuntimeFailure::new_err(e.to_string()))
 }
 
 /// The common methods of a result class around a [`Doc`] field `doc`.
 macro_rules! doc_methods {
-    ($ty:ident, $html:path $(, { $($extra:tt)* })?) => {
+    ($ty:ident $(, { $($extra:tt)* })?) => {
         #[pymethods]
         impl $ty {
             $($($extra)*)?
@@ -169,16 +134,16 @@ macro_rules! doc_methods {
             }
 
             fn _repr_html_(&self) -> String {
-                $html(&self.doc.value)
+                self.doc.notebook.clone()
             }
         }
     };
 }
 pub(crate) use doc_methods;
 
-/// A notebook's table of a document's top-level keys: each key with its value, or
-/// with its size for a list or an object.
-pub fn keys_html(title: &str, v: &serde_json::Value) -> String {
+/// A notebook's table of a document's top-level keys under `title`: each key with
+/// its value, or with its size for a list or an object.
+pub fn keys_document(title: &str, v: &serde_json::Value) -> Document {
     let rows: Vec<Vec<String>> = v
         .as_object()
         .into_iter()
@@ -187,10 +152,18 @@ pub fn keys_html(title: &str, v: &serde_json::Value) -> String {
             let kind = match x {
                 serde_json::Value::Array(a) => format!("{} items", a.len()),
                 serde_json::Value::Object(o) => format!("{} keys", o.len()),
-                other => esc(&other.to_string()),
+                other => other.to_string(),
             };
-            vec![esc(k), kind]
+            vec![k.clone(), kind]
         })
         .collect();
-    html_table(title, &["key", "value"], &rows)
+    Document(vec![
+        Block::Para(title.to_owned()),
+        Block::Table(Table {
+            headers: vec!["key".into(), "value".into()],
+            rows,
+            notes: Vec::new(),
+            label_columns: 2,
+        }),
+    ])
 }

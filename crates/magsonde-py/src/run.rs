@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use crate::calibrate::collect_figures;
 use crate::error::{check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
-use crate::results::{Doc, doc_methods, esc, html_table, num};
+use crate::results::{Doc, doc_methods, notebook};
 use crate::store::Files;
 
 /// A Monte Carlo run's summary: summary.json's document (`to_json()` is the
@@ -27,40 +27,7 @@ pub struct Summary {
     csv: String,
 }
 
-fn summary_html(v: &serde_json::Value) -> String {
-    let cols = [
-        "point",
-        "estimator",
-        "quantity",
-        "truth",
-        "mean",
-        "sd",
-        "bias",
-        "rmse",
-        "coverage",
-    ];
-    let rows: Vec<Vec<String>> = v
-        .get("rows")
-        .and_then(|r| r.as_array())
-        .into_iter()
-        .flatten()
-        .map(|r| {
-            cols.iter()
-                .map(|c| {
-                    let key = if *c == "point" { "sweep_point" } else { c };
-                    r.get(key).map_or_else(String::new, |x| match x {
-                        serde_json::Value::String(s) => esc(s),
-                        serde_json::Value::Number(_) => num(Some(x)),
-                        other => esc(&other.to_string()),
-                    })
-                })
-                .collect()
-        })
-        .collect();
-    html_table("magsonde Monte Carlo summary", &cols, &rows)
-}
-
-doc_methods!(Summary, summary_html, {
+doc_methods!(Summary, {
     /// summary.csv's text.
     fn to_csv(&self) -> String {
         self.csv.clone()
@@ -124,6 +91,7 @@ pub fn run(
         text_of("summary.json"),
         magsonde_report::run::terminal_report(&outcome.result),
     )?;
+    doc.notebook = notebook(&magsonde_report::summary::document(&outcome.result.rows()))?;
     collect_figures(&files, &outcome.figures, out, &mut doc);
     if !figures {
         doc.html = None;

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use crate::calibrate::collect_figures;
 use crate::error::{check_threads, figure_format, to_py};
 use crate::monitor::PyMonitor;
-use crate::results::{Doc, doc_methods, keys_html};
+use crate::results::{Doc, doc_methods, keys_document, notebook};
 use crate::store::Files;
 
 /// The discrepancy study: its results (`to_json()` is the document report.html
@@ -25,11 +25,7 @@ pub struct Study {
     doc: Doc,
 }
 
-fn study_html(v: &serde_json::Value) -> String {
-    keys_html("magsonde study (report_html is the whole report)", v)
-}
-
-doc_methods!(Study, study_html);
+doc_methods!(Study);
 
 /// Run the discrepancy study, as `magsonde study`: the report's four
 /// calibrations reproduced, the inverse fits, every hypothesis scenario and the
@@ -74,6 +70,10 @@ pub fn study(
         .map(|b| String::from_utf8_lossy(&b).into_owned())
         .unwrap_or_default();
     let mut doc = Doc::new(outcome.results_json, text)?;
+    doc.notebook = notebook(&keys_document(
+        "magsonde study (report_html is the whole report)",
+        &doc.value,
+    ))?;
     let figures: Vec<PathBuf> = files
         .mem
         .paths()

@@ -8,6 +8,7 @@ use magsonde_est::outliers::{AfterFit, PolicyOutcome};
 use magsonde_study::calibration::{OneRateCalibration, PreparedData, ReducedRecord};
 use magsonde_study::options::{Flags, Opt, Spell};
 
+use crate::doc::{Block, Document, Table};
 use crate::format::{capitalize, cell, opt_cell, p_relation, p_value};
 use crate::outliers::{downweight_reason, removal_reason, stop_reason};
 
@@ -146,22 +147,65 @@ fn render_scale_factors(s: &mut String, cal: &Calibration) {
         "std err",
         format!("{:.0}% interval", level * 100.0)
     );
-    render_estimate(s, "bias b", &cal.bias, "");
+    for (label, e) in scale_factors(cal) {
+        render_estimate(s, label, e, "");
+    }
+}
+
+/// The scale-factor table's rows: bias, Sf_avg (when fitted) and Sf_amp (Sf for an
+/// orthogonal sensor), each with its label.
+fn scale_factors(cal: &Calibration) -> Vec<(&'static str, &Estimate)> {
+    let mut rows = vec![("bias b", &cal.bias)];
     if let Some(e) = &cal.sf_average {
-        render_estimate(s, "Sf_avg = s_avg/(|M| cos θ2)", e, "");
+        rows.push(("Sf_avg = s_avg/(|M| cos θ2)", e));
     }
     let label = match cal.config.geometry {
         SensorGeometry::Orthogonal => "Sf = s_amp/|M|",
         SensorGeometry::Inclined { .. } => "Sf_amp = s_amp/(|M| sin θ2)",
     };
-    render_estimate(s, label, &cal.sf_amplitude, "");
+    rows.push((label, &cal.sf_amplitude));
+    rows
 }
+
+/// The scale factors and the ratio R as a [`Document`] table (for a notebook's
+/// view of a calibration): each estimate, its standard error and interval, as the
+/// text report writes them.
+#[must_use]
+pub fn estimates_document(cal: &Calibration) -> Document {
+    let mut rows = scale_factors(cal);
+    if let Some(r) = &cal.ratio {
+        rows.push((RATIO_LABEL, &r.ratio));
+    }
+    let level = format!("{:.0}%", cal.config.fit.conf_level * 100.0);
+    Document(vec![Block::Table(Table {
+        headers: vec![
+            "quantity".into(),
+            "estimate".into(),
+            "std err".into(),
+            format!("{level} low"),
+            format!("{level} high"),
+        ],
+        rows: rows
+            .into_iter()
+            .map(|(label, e)| {
+                let mut row = vec![label.to_owned()];
+                row.extend([e.value, e.std_error, e.ci_low, e.ci_high].map(cell));
+                row
+            })
+            .collect(),
+        notes: Vec::new(),
+        label_columns: 1,
+    })])
+}
+
+/// The label of the ratio's estimate.
+const RATIO_LABEL: &str = "R = Sf_amp/|Sf_avg|";
 
 /// The ratio test R = Sf_amp/|Sf_avg| = 1: the delta-method estimate, the Fieller
 /// interval (or its unbounded set) and the Welch t test at `level`.
 fn render_ratio(s: &mut String, r: &RatioTest, level: f64) {
     let _ = writeln!(s, "\nRatio test (Eq 4 says Sf_amp = |Sf_avg|)");
-    render_estimate(s, "R = Sf_amp/|Sf_avg|", &r.ratio, "delta method");
+    render_estimate(s, RATIO_LABEL, &r.ratio, "delta method");
     match r.fieller.bounded() {
         Some((lo, hi)) => {
             let _ = writeln!(

@@ -151,6 +151,24 @@ pub fn render_html(
     Ok(out)
 }
 
+/// A document's Markdown as an HTML fragment for a notebook cell (Jupyter's
+/// `_repr_html_`): the body of [`render_html`] alone, without the page, the
+/// navigation, the results or the footer. Raw HTML in the Markdown is shown as
+/// text, as there.
+///
+/// # Errors
+/// [`ReportError::Invalid`] when the Markdown links an image (a fragment has none
+/// to embed).
+pub fn fragment(markdown: &str) -> Result<String> {
+    let mut b = Body::default();
+    for ev in Parser::new_ext(markdown, Options::ENABLE_TABLES) {
+        b.push(ev, &mut |_| None)?;
+    }
+    let mut out = String::new();
+    pulldown_cmark::html::push_html(&mut out, b.events.into_iter());
+    Ok(out)
+}
+
 /// The navigation list of the level-2 and level-3 headings (nothing without any).
 fn write_nav(out: &mut String, nav: &[(HeadingLevel, String, String)]) {
     if !nav.is_empty() {

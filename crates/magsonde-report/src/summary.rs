@@ -1,11 +1,13 @@
-//! The Monte Carlo summary as a fixed-width text table (summary.txt and the terminal)
-//! and as a Markdown table (report.md and report.html): the same cells from
-//! `table_cells`, numbers by [`format_number`] with 5 significant digits.
+//! The Monte Carlo summary as a fixed-width text table (summary.txt and the terminal),
+//! as a Markdown table (report.md and report.html) and as a [`Document`] table (a
+//! notebook's view): the same cells from `table_cells`, numbers by [`format_number`]
+//! with 5 significant digits.
 
 use std::fmt::Write as _;
 
 use magsonde_mc::summary::SummaryRow;
 
+use crate::doc::{Block, Document, Table};
 use crate::format::format_number;
 
 /// The cells of the human-readable tables ([`format_table`], [`to_markdown`]):
@@ -113,6 +115,20 @@ pub fn format_table(rows: &[SummaryRow]) -> String {
         write_line(r, &mut out);
     }
     out
+}
+
+/// The same table as [`format_table`] as a [`Document`] table (for a notebook's
+/// view of a run): the same cells.
+#[must_use]
+pub fn document(rows: &[SummaryRow]) -> Document {
+    let (headers, rows, _) = table_cells(rows);
+    let label_columns = 0;
+    Document(vec![Block::Table(Table {
+        headers,
+        rows,
+        notes: Vec::new(),
+        label_columns,
+    })])
 }
 
 /// The same table as [`format_table`] in Markdown (GitHub tables), for

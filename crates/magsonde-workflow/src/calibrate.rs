@@ -89,6 +89,9 @@ pub struct CalibrateOutcome {
     pub json: String,
     /// The figure files written.
     pub figures: Vec<PathBuf>,
+    /// A notebook's view (rendered by `report::html::fragment`): the scale factors and
+    /// R of one rate, the whole report of several.
+    pub notebook: Document,
 }
 
 /// The inputs of a calibration, serialized canonically for report.html's
@@ -344,7 +347,9 @@ fn one_rate(
         Block::Heading(2, "Report".to_owned()),
         Block::Pre(text.clone()),
     ]);
-    finish(reader, job, &name, (text, &body), (figures, &album), &out)
+    let notebook = magsonde_report::calibration::estimates_document(cal);
+    let docs = (text, &body, &notebook);
+    finish(reader, job, &name, docs, (figures, &album), &out)
 }
 
 /// The one-rate configuration with the amplitudes of clipped records left out (unless
@@ -451,7 +456,7 @@ fn recorded(
         reader,
         job,
         &name,
-        (body.to_text(), &body),
+        (body.to_text(), &body, &body),
         (figures, &album),
         &out,
     )
@@ -474,12 +479,12 @@ fn figure_stem(job: &CalibrateJob) -> String {
 }
 
 /// Write report.html (with figures) and hand back the report and the JSON. The report
-/// is its terminal text and the document report.html shows.
+/// is its terminal text, the document report.html shows and the notebook's.
 fn finish(
     reader: &Reader<'_>,
     job: &CalibrateJob,
     name: &str,
-    (text, body): (String, &Document),
+    (text, body, notebook): (String, &Document, &Document),
     (figures, album): (Vec<PathBuf>, &Album),
     out: &impl Serialize,
 ) -> Result<CalibrateOutcome> {
@@ -509,5 +514,6 @@ fn finish(
         text,
         json,
         figures,
+        notebook: notebook.clone(),
     })
 }

@@ -91,3 +91,23 @@ fn a_hostile_title_of_a_text_document_is_text() {
         "{body}"
     );
 }
+
+#[test]
+fn a_notebook_fragment_is_the_body_alone_and_shows_raw_html_as_text() {
+    let html =
+        magsonde_report::html::fragment(&format!("## Run\n\n{HOSTILE}\n\n| a |\n|---|\n| 1 |\n"))
+            .unwrap();
+    assert!(
+        !html.contains("<script") && !html.contains("<img"),
+        "{html}"
+    );
+    assert!(
+        html.contains("&lt;script&gt;") && html.contains("<td>1</td>"),
+        "{html}"
+    );
+    assert!(
+        !html.contains("<html") && !html.contains("<footer"),
+        "{html}"
+    );
+    assert!(magsonde_report::html::fragment("![f](fig.png)").is_err());
+}

@@ -85,3 +85,16 @@ fn numbers_have_the_significant_digits_asked_for() {
     assert_eq!(format_number(None, 3), "-");
     assert_eq!(format_number(Some(f64::NAN), 3), "-");
 }
+
+#[test]
+fn the_notebook_table_has_the_text_tables_cells() {
+    let rows = vec![row(0, &[81.9, 82.1, 82.0], Some(82.0))];
+    let html =
+        magsonde_report::html::fragment(&magsonde_report::summary::document(&rows).to_markdown())
+            .unwrap();
+    assert!(html.starts_with("<table>"), "{html}");
+    let text = format_table(&rows);
+    for cell in text.lines().nth(2).unwrap().split_whitespace() {
+        assert!(html.contains(&format!(">{cell}</td>")), "{cell}: {html}");
+    }
+}
