@@ -1,6 +1,6 @@
 //! The error of a workflow: bad input or a runtime failure, with the cause's
 //! message chain. An option named in the chain is typed (an [`OptionError`],
-//! or the [`Message`](magsonde_study::options::Message) of an [`InputError`]
+//! or the [`Message`] of an [`InputError`]
 //! or a [`RecordedError`]), spelled by the caller ([`Error::spelled`]: the
 //! CLI as flags, the Python package as keywords).
 
