@@ -122,12 +122,11 @@ pub fn format_table(rows: &[SummaryRow]) -> String {
 #[must_use]
 pub fn document(rows: &[SummaryRow]) -> Document {
     let (headers, rows, _) = table_cells(rows);
-    let label_columns = 0;
     Document(vec![Block::Table(Table {
         headers,
         rows,
         notes: Vec::new(),
-        label_columns,
+        label_columns: 0,
     })])
 }
 

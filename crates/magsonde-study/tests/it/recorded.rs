@@ -445,28 +445,14 @@ fn two_sensors_at_the_same_rate_withhold_the_verdict() {
         .iter()
         .find(|w| w.code == WarningCode::LevelChange)
         .expect("a level-change warning");
+    let text = w.message.worded().unwrap().spelled(&Flags);
     assert!(
-        w.message
-            .worded()
-            .unwrap()
-            .spelled(&Flags)
-            .starts_with("bias changes between files at one rate"),
-        "{}",
-        w.message.worded().unwrap().spelled(&Flags)
+        text.starts_with("bias changes between files at one rate"),
+        "{text}"
     );
     assert!(
-        w.message
-            .worded()
-            .unwrap()
-            .spelled(&Flags)
-            .contains("rec_rolloff.csv at")
-            && w.message
-                .worded()
-                .unwrap()
-                .spelled(&Flags)
-                .contains("second.csv at"),
-        "{}",
-        w.message.worded().unwrap().spelled(&Flags)
+        text.contains("rec_rolloff.csv at") && text.contains("second.csv at"),
+        "{text}"
     );
     assert_eq!(
         two.frequency.unwrap().verdict.explanation,
@@ -496,37 +482,14 @@ fn a_level_change_between_rates_withholds_the_verdict_unless_accepted() {
         .iter()
         .find(|w| w.code == WarningCode::LevelChange)
         .expect("a level-change warning");
-    assert!(
-        w.message
-            .worded()
-            .unwrap()
-            .spelled(&Flags)
-            .starts_with("bias changes between rates"),
-        "{}",
-        w.message.worded().unwrap().spelled(&Flags)
-    );
-    assert!(
-        w.message
-            .worded()
-            .unwrap()
-            .spelled(&Flags)
-            .contains("rec_rolloff.csv"),
-        "{}",
-        w.message.worded().unwrap().spelled(&Flags)
-    );
-    assert!(
-        w.message
-            .worded()
-            .unwrap()
-            .spelled(&Flags)
-            .contains("--accept-level-change"),
-        "{}",
-        w.message.worded().unwrap().spelled(&Flags)
-    );
+    let text = w.message.worded().unwrap().spelled(&Flags);
+    assert!(text.starts_with("bias changes between rates"), "{text}");
+    assert!(text.contains("rec_rolloff.csv"), "{text}");
+    assert!(text.contains("--accept-level-change"), "{text}");
     let f = a.frequency.as_ref().unwrap();
     assert_eq!(f.verdict.explanation, Explanation::Undecided);
     assert!(
-        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == w.message.worded().unwrap().spelled(&Flags)),
+        matches!(&f.verdict.reason, VerdictReason::Withheld { because } if *because == text),
         "{:?}",
         f.verdict.reason
     );
