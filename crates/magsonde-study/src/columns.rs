@@ -236,10 +236,10 @@ fn series(table: &Table<'_, '_>) -> Result<Vec<SeriesRecord>, InputError> {
             None => {
                 index.insert(row.id.clone(), records.len());
                 records.push(crate::input::new_record(
+                    None,
                     Path::new(label),
                     (&row.id, &row),
-                    line,
-                    records.len(),
+                    (line, records.len()),
                     roll.is_some(),
                 ));
                 records.len() - 1

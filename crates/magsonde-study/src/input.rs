@@ -574,7 +574,7 @@ pub fn parse_manifest(
     let mut out = Vec::with_capacity(rows.len());
     for (i, row) in rows.iter().enumerate() {
         let data = load(&row.path).map_err(|e| cannot_read(manifest, row, &e))?;
-        out.push(read_record_file(&mut data.as_bytes(), cfg, row, i)?);
+        out.push(read_record_file(&mut data.as_bytes(), cfg, (row, i), None)?);
     }
     Ok(out)
 }
@@ -629,8 +629,9 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
         );
     }
     let line = |k: usize| r.lines.get(k).unwrap_or(r.first_line + k as u64);
-    let mut steps: Vec<f64> = r.t_s.windows(2).map(|w| w[1] - w[0]).collect();
-    for (k, &step) in steps.iter().enumerate() {
+    // The steps are made again (the same values) where needed rather than stored twice.
+    let steps = || r.t_s.windows(2).map(|w| w[1] - w[0]);
+    for (k, step) in steps().enumerate() {
         let (a, b) = (r.t_s[k], r.t_s[k + 1]);
         if step == 0.0 {
             bail!(
@@ -651,11 +652,12 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
             );
         }
     }
-    let mut sorted = steps.clone();
+    let mut sorted: Vec<f64> = steps().collect();
     let mid = sorted.len() / 2;
     // The element a full sort would put at `mid`.
     let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
-    for (k, &step) in steps.iter().enumerate() {
+    drop(sorted);
+    for (k, step) in steps().enumerate() {
         let ratio = step / median;
         if !(MIN_STEP_RATIO..=MAX_STEP_RATIO).contains(&ratio) {
             let what = if ratio > 1.0 {
@@ -678,12 +680,9 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
             .into());
         }
     }
-    steps.retain(|s| (s - median).abs() > UNIFORM_TOLERANCE * median + 1e-12);
+    let uniform = !steps().any(|s| (s - median).abs() > UNIFORM_TOLERANCE * median + 1e-12);
     let fs = (n - 1) as f64 / (r.t_s[n - 1] - r.t_s[0]);
-    Ok(Timing {
-        fs,
-        uniform: steps.is_empty(),
-    })
+    Ok(Timing { fs, uniform })
 }
 
 /// The sample rate of a record from its time column ([`timing`]'s `fs`).

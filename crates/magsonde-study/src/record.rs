@@ -104,7 +104,7 @@ impl OutputRange {
             } else if v == r.max {
                 r.at_max += 1;
             }
-            r.integer &= v.fract() == 0.0;
+            r.integer &= is_integer(v);
         }
         if let AdcRails::Known { min, max } = rails {
             r.at_known = [
@@ -164,6 +164,20 @@ pub struct ReadRecord {
     /// The checks and reductions; `None` without a usable spin rate (none, both given, or
     /// not a finite number > 0: the calibrations name it).
     pub checks: Option<RecordChecks>,
+}
+
+/// `v.fract() == 0.0`, without the call to the library `trunc` that `f64::fract` is on
+/// x86-64 without SSE4.1 (once per sample): below 2⁵² the integer conversion truncates,
+/// and from 2⁵² on every finite double is an integer.
+#[inline]
+fn is_integer(v: f64) -> bool {
+    if v.abs() < 4_503_599_627_370_496.0 {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+        let t = v as i64 as f64;
+        t == v
+    } else {
+        v.is_finite()
+    }
 }
 
 impl ReadRecord {
@@ -322,6 +336,26 @@ impl ReadData {
         match self {
             ReadData::Table(t) => t.iter().map(|r| r.angle_deg).collect(),
             ReadData::Series(s) => s.iter().map(|r| r.angle_deg).collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn is_integer_is_fract_equal_to_zero(v in prop_oneof![
+            any::<f64>(),
+            (-1e6f64..1e6).prop_map(f64::round),
+            Just(-0.0),
+            Just(4_503_599_627_370_495.5),
+            Just(9.3e18),
+            Just(f64::NEG_INFINITY),
+            Just(f64::NAN),
+        ]) {
+            prop_assert_eq!(super::is_integer(v), v.fract() == 0.0, "{}", v);
         }
     }
 }

@@ -12,10 +12,13 @@ use std::collections::HashMap;
 use std::collections::hash_map::Entry;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use magsonde_mc::checkpoint::Fnv1a64;
-use magsonde_study::input::{self as table, Contents, InputError, ManifestRow, ReadConfig};
+use magsonde_study::input::{
+    self as table, Contents, InputError, ManifestRow, ReadConfig, SeriesRecord,
+};
 use magsonde_study::record::{ReadData, ReadRecord, ReadSpec};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -83,6 +86,26 @@ impl Read for Tee<'_, '_> {
         let done = c.done.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
         c.monitor.read_progress(done, c.total);
         Ok(n)
+    }
+}
+
+/// Records read and reduced, kept for their buffers: the next file or part read on any
+/// thread reuses one (about one per thread is ever held), so that memory is not asked of
+/// the system, and faulted in, again for every file.
+#[derive(Default)]
+struct Spares(Mutex<Vec<SeriesRecord>>);
+
+impl Spares {
+    /// A record to read into, if one is kept.
+    fn take(&self) -> Option<SeriesRecord> {
+        self.0.lock().ok().and_then(|mut v| v.pop())
+    }
+
+    /// Keeps `r` for its buffers.
+    fn keep(&self, r: SeriesRecord) {
+        if let Ok(mut v) = self.0.lock() {
+            v.push(r);
+        }
     }
 }
 
@@ -199,6 +222,7 @@ impl Reading<'_> {
         let reads: Vec<Option<FileRead<ReadData>>> = pool.install(|| {
             (0..paths.len())
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|i| {
                     (twice[i].is_none()).then(|| self.data_file(&paths[i], hash[i], &counter, pool))
                 })
@@ -244,13 +268,15 @@ impl Reading<'_> {
             monitor: self.monitor,
         };
         let twice = given_twice(&refs);
+        let spares = Spares::default();
         let reads: Vec<Option<FileRead<ReadRecord>>> = pool.install(|| {
             (0..rows.len())
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|i| {
                     twice[i + 1]
                         .is_none()
-                        .then(|| self.record_file(&rows[i], i, hash[i + 1], &counter))
+                        .then(|| self.record_file((&rows[i], i), hash[i + 1], &counter, &spares))
                 })
                 .collect()
         });
@@ -272,14 +298,16 @@ impl Reading<'_> {
     /// The data file of run-sheet row `row` (the `index`-th record), checked and reduced.
     fn record_file(
         &self,
-        row: &ManifestRow,
-        index: usize,
+        (row, index): (&ManifestRow, usize),
         hash: bool,
         counter: &Counter<'_>,
+        spares: &Spares,
     ) -> FileRead<ReadRecord> {
         self.through(&row.path, hash, counter, &|src| {
-            let r = table::read_record_file(src, self.cfg, row, index)?;
-            Ok(ReadRecord::new(&r, &self.spec))
+            let r = table::read_record_file(src, self.cfg, (row, index), spares.take())?;
+            let read = ReadRecord::new(&r, &self.spec);
+            spares.keep(r);
+            Ok(read)
         })
     }
 }

@@ -91,22 +91,71 @@ pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
     if n < 2 {
         return None;
     }
-    let mut unwrapped = Vec::with_capacity(n);
-    let mut prev = roll_rad[0];
-    let mut acc = roll_rad[0];
-    unwrapped.push(acc);
-    for &r in &roll_rad[1..n] {
-        let d = r - prev;
-        acc += d - TAU * (d / TAU).round();
-        prev = r;
-        unwrapped.push(acc);
-    }
+    let roll = &roll_rad[..n];
     let tm = times[..n].iter().sum::<f64>() / n as f64;
-    let rm = unwrapped.iter().sum::<f64>() / n as f64;
+    // The unwrapped angles are made twice (the same values both times), for their mean and
+    // for the sums, rather than stored.
+    let rm = unwrap(roll).sum::<f64>() / n as f64;
     let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (t, r) in times.iter().zip(&unwrapped) {
+    for (t, r) in times.iter().zip(unwrap(roll)) {
         sxy += (t - tm) * (r - rm);
         sxx += (t - tm) * (t - tm);
     }
     (sxx > 0.0).then(|| (sxy / sxx).abs() / TAU)
+}
+
+/// The angles of `roll` (radians) unwrapped: each step moved by whole turns into
+/// [−π, π], added to the first angle.
+fn unwrap(roll: &[f64]) -> impl Iterator<Item = f64> + '_ {
+    let mut prev = roll[0];
+    let mut acc = roll[0];
+    std::iter::once(acc).chain(roll[1..].iter().map(move |&r| {
+        let d = r - prev;
+        acc += d - TAU * round(d / TAU);
+        prev = r;
+        acc
+    }))
+}
+
+/// `x.round()` (half away from zero, the sign of a zero kept), bit for bit, without the
+/// call to the library `round` that `f64::round` is on x86-64 without SSE4.1 (once per
+/// sample in [`rate_from_roll`]). Below 2⁵², `x − trunc(x)` is exact, and the integer
+/// conversion truncates; from 2⁵² on, every double is an integer.
+#[inline]
+fn round(x: f64) -> f64 {
+    let a = x.abs();
+    if !(a < 4_503_599_627_370_496.0) {
+        return x;
+    }
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+    let t = a as u64 as f64;
+    let r = if a - t >= 0.5 { t + 1.0 } else { t };
+    r.copysign(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    /// Halves, their neighbours, zeros, huge values and the non-finite.
+    fn edge() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            any::<f64>(),
+            (-1e6f64..1e6).prop_map(|x| x.round() + 0.5),
+            (-1e6f64..1e6).prop_map(|x| f64::from_bits((x.round() + 0.5).to_bits() - 1)),
+            Just(0.499_999_999_999_999_94),
+            Just(-0.0),
+            Just(4_503_599_627_370_495.5),
+            Just(f64::INFINITY),
+            Just(f64::NAN),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn round_is_the_standard_library_s_bit_for_bit(x in edge()) {
+            let (ours, std) = (super::round(x), x.round());
+            prop_assert!(ours.to_bits() == std.to_bits() || (ours.is_nan() && std.is_nan()), "{x}: {ours} vs {std}");
+        }
+    }
 }

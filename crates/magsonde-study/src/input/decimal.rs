@@ -55,13 +55,16 @@ pub fn parse(cell: &str) -> Result<f64, std::num::ParseFloatError> {
 pub(crate) fn plain(b: &[u8]) -> Option<(f64, usize)> {
     let scanned = scan(b)?;
     let len = scanned.len;
-    let value = match scanned.value() {
-        Some(v) => v,
+    match scanned.value() {
+        // `m / 10ᵏ` with `m < 2⁶⁴` is finite.
+        Some(v) => Some((v, len)),
         // More digits than the fast path takes: the standard library's value of this
         // plain decimal (ASCII, so UTF-8).
-        None => std::str::from_utf8(&b[..len]).ok()?.parse::<f64>().ok()?,
-    };
-    value.is_finite().then_some((value, len))
+        None => {
+            let v = std::str::from_utf8(&b[..len]).ok()?.parse::<f64>().ok()?;
+            v.is_finite().then_some((v, len))
+        }
+    }
 }
 
 /// A plain decimal read from the start of a cell.
@@ -69,7 +72,8 @@ struct Scanned {
     negative: bool,
     /// The digits as one integer (meaningful when `digits ≤ MAX_DIGITS`).
     m: u64,
-    /// How many digits, leaving out the zeros after `0.`.
+    /// How many digits, leaving out the zeros before the first other digit (those after
+    /// `0.` too), where all the digits are more than [`MAX_DIGITS`]; else all of them.
     digits: usize,
     /// How many of them follow the point.
     fraction: usize,
@@ -169,34 +173,33 @@ const POW5: [u64; 23] = {
 /// continue it. `None` when no such number starts `b` (a point needs digits on both sides).
 #[inline(always)]
 fn scan(b: &[u8]) -> Option<Scanned> {
-    let (negative, mut i) = match b.first()? {
+    let (negative, start) = match b.first()? {
         b'-' => (true, 1),
         b'+' => (false, 1),
         _ => (false, 0),
     };
     let mut m = 0u64;
-    let mut digits = 0usize;
-    let whole = read_digits(b, &mut i, &mut m, &mut digits);
-    if whole == 0 {
+    let mut i = read_digits(b, start, &mut m);
+    if i == start {
         return None;
     }
     let mut fraction = 0;
     if b.get(i) == Some(&b'.') {
-        i += 1;
-        let point = i;
-        if m == 0 {
-            // Zeros after `0.` are not significant: `0.00030000000000000003` has the
-            // 17 digits of `30000000000000003`, and 20 after the point.
-            digits = 0;
-            while b.get(i) == Some(&b'0') {
-                i += 1;
-            }
-        }
-        read_digits(b, &mut i, &mut m, &mut digits);
+        let point = i + 1;
+        i = read_digits(b, point, &mut m);
         fraction = i - point;
         if fraction == 0 {
             return None;
         }
+    }
+    // Every digit, less the point.
+    let mut digits = i - start - usize::from(fraction > 0);
+    if digits > MAX_DIGITS {
+        // Zeros before the first other digit are not significant: `0.00030000000000000003`
+        // has the 17 digits of `30000000000000003`. The digits after them are at most
+        // MAX_DIGITS only when `m`, which they alone make, never wrapped.
+        let zeros = b[start..i].iter().take_while(|&&c| c == b'0' || c == b'.').count();
+        digits -= zeros - usize::from(b[start..start + zeros].contains(&b'.'));
     }
     Some(Scanned {
         negative,
@@ -207,39 +210,32 @@ fn scan(b: &[u8]) -> Option<Scanned> {
     })
 }
 
-/// Reads the digits of `b` from `*i` on into `m` (while `*digits` stays within
-/// [`MAX_DIGITS`]; the rest are only counted), a 64-bit word of eight bytes at a time
-/// where eight bytes are left. Returns how many it read.
+/// Reads the digits of `b` from `i` on into `m` (`m·10ⁿ + digits`, wrapping: exact while
+/// the digits that are not leading zeros are at most [`MAX_DIGITS`]), a 64-bit word of
+/// eight bytes at a time where eight bytes are left. Returns the index after them.
 #[inline(always)]
-fn read_digits(b: &[u8], i: &mut usize, m: &mut u64, digits: &mut usize) -> usize {
-    let start = *i;
-    while let Some(word) = b.get(*i..*i + 8).and_then(|w| w.try_into().ok()) {
+fn read_digits(b: &[u8], mut i: usize, m: &mut u64) -> usize {
+    while let Some(word) = b.get(i..i + 8).and_then(|w| w.try_into().ok()) {
         let word = u64::from_le_bytes(word);
         let n = digit_run(word);
-        if n == 0 {
-            return *i - start;
+        if n == 8 {
+            *m = m.wrapping_mul(100_000_000).wrapping_add(leading_digits(word, 8));
+            i += 8;
+            continue;
         }
-        if *digits + n <= MAX_DIGITS {
-            *m = *m * POW10_INT[n] + leading_digits(word, n);
+        if n > 0 {
+            *m = m.wrapping_mul(POW10_INT[n]).wrapping_add(leading_digits(word, n));
         }
-        *digits += n;
-        *i += n;
-        if n < 8 {
-            return *i - start;
-        }
+        return i + n;
     }
-    while let Some(&c) = b.get(*i) {
+    while let Some(&c) = b.get(i) {
         if !c.is_ascii_digit() {
             break;
         }
-        if *digits < MAX_DIGITS {
-            *m = *m * 10 + u64::from(c - b'0');
-        }
-        *digits += 1;
-        *i += 1;
+        *m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+        i += 1;
     }
-    // Digits past MAX_DIGITS leave `m` short of them: `value` then declines.
-    *i - start
+    i
 }
 
 /// Powers of ten up to 10⁸ as integers.

@@ -15,7 +15,7 @@ use std::io::{ErrorKind, Read};
 use super::{InputError, delimiter_name};
 
 /// Bytes read from the source at a time.
-pub const CHUNK: usize = 1 << 20;
+pub const CHUNK: usize = 1 << 18;
 
 /// The longest line read (bytes): a longer one is refused, so that a file without line
 /// ends is not read whole into memory.

@@ -161,7 +161,7 @@ pub fn read_with(
     let is_series = SERIES_COLUMNS.iter().all(|c| header.col(c).is_some());
     let rad = cfg.angle_unit == Some(AngleUnit::Rad);
     let (read, n) = if is_series {
-        let n = read_series(path, &file, &header, &mut rows, rad, sink)?;
+        let n = read_series(path, &file, &header, &mut rows, rad, (sink, &mut None))?;
         (Contents::Series(n), n)
     } else {
         let mut t = read_table(&file, &header, &mut rows)?;
@@ -297,7 +297,7 @@ fn read_series(
     h: &Header,
     rows: &mut Rows<'_>,
     rad: bool,
-    sink: &mut dyn FnMut(&SeriesRecord),
+    (sink, spare): (&mut dyn FnMut(&SeriesRecord), &mut Option<SeriesRecord>),
 ) -> Result<usize, InputError> {
     let must = |name: &str| {
         h.col(name)
@@ -319,6 +319,7 @@ fn read_series(
         time_scale: h.time_scale,
         seen: HashSet::new(),
         current: None,
+        spare: spare.take(),
         id_cell: Repeated::default(),
         angle_cell: Repeated::default(),
         spin_cell: Repeated::default(),
@@ -334,8 +335,9 @@ fn read_series(
         s: &mut s,
         done: &mut finish,
     })?;
-    if let Some(mut done) = s.current {
+    if let Some(mut done) = s.current.take() {
         finish(&mut done);
+        *spare = Some(done);
     }
     Ok(s.count)
 }
@@ -382,6 +384,8 @@ struct SeriesState<'a> {
     time_scale: f64,
     seen: HashSet<String>,
     current: Option<SeriesRecord>,
+    /// A record whose buffers the first record reuses (one of an earlier read).
+    spare: Option<SeriesRecord>,
     id_cell: Repeated<(String, Option<u64>)>,
     angle_cell: Repeated<f64>,
     spin_cell: Repeated<f64>,
@@ -461,13 +465,15 @@ impl SeriesState<'_> {
             }
             self.seen.insert(id.clone());
             // The record that ended is handed on, and its buffers hold the next one.
-            let next = match self.current.take() {
+            let spare = match self.current.take() {
                 Some(mut ended) => {
                     done(&mut ended);
-                    reuse(ended, (id, &row), line, self.count)
+                    Some(ended)
                 }
-                None => new_record(self.path, (id, &row), line, self.count, c.roll.is_some()),
+                None => self.spare.take(),
             };
+            let start = (id.as_str(), &row);
+            let next = new_record(spare, self.path, start, (line, self.count), c.roll.is_some());
             self.current = Some(next);
             self.count += 1;
         }
@@ -478,20 +484,16 @@ impl SeriesState<'_> {
     }
 }
 
-/// The buffers of record `r`, emptied, for record `id` starting with `row` at `line` (the
-/// `index`-th of the file).
-fn reuse(
-    mut r: SeriesRecord,
+/// A new record `id` starting with `row` at `line` (the `index`-th of the file), with a
+/// roll reference if `roll`: in the buffers of `spare` (emptied) where one is given.
+pub(crate) fn new_record(
+    spare: Option<SeriesRecord>,
+    path: &Path,
     (id, row): (&str, &SeriesRow),
-    line: u64,
-    index: usize,
+    (line, index): (u64, usize),
+    roll: bool,
 ) -> SeriesRecord {
-    r.t_s.clear();
-    r.output.clear();
-    r.lines.clear();
-    if let Some(v) = r.roll_rad.as_mut() {
-        v.clear();
-    }
+    let mut r = blank(spare, path, roll);
     r.record = row.number.unwrap_or(index as u64);
     id.clone_into(&mut r.id);
     r.angle_deg = row.angle;
@@ -500,27 +502,34 @@ fn reuse(
     r
 }
 
-/// A new record `id` starting with `row` at `line` (the `index`-th of the file), with a
-/// roll reference if `roll`.
-pub(crate) fn new_record(
-    path: &Path,
-    (id, row): (&str, &SeriesRow),
-    line: u64,
-    index: usize,
-    roll: bool,
-) -> SeriesRecord {
-    SeriesRecord {
-        record: row.number.unwrap_or(index as u64),
-        id: id.to_owned(),
-        angle_deg: row.angle,
-        spin_hz: row.spin,
-        t_s: Vec::new(),
-        output: Vec::new(),
-        first_line: line,
-        lines: SampleLines::default(),
-        roll_rad: roll.then(Vec::new),
-        file: path.to_path_buf(),
-    }
+/// A record of `path` without samples (a roll reference if `roll`), in the buffers of
+/// `spare` where one is given: records read one after another reuse their memory.
+fn blank(spare: Option<SeriesRecord>, path: &Path, roll: bool) -> SeriesRecord {
+    let Some(mut r) = spare else {
+        return SeriesRecord {
+            record: 0,
+            id: String::new(),
+            angle_deg: 0.0,
+            spin_hz: None,
+            t_s: Vec::new(),
+            output: Vec::new(),
+            first_line: 0,
+            lines: SampleLines::default(),
+            roll_rad: roll.then(Vec::new),
+            file: path.to_path_buf(),
+        };
+    };
+    r.t_s.clear();
+    r.output.clear();
+    r.lines.clear();
+    let old = r.roll_rad.take();
+    r.roll_rad = roll.then(|| {
+        let mut v = old.unwrap_or_default();
+        v.clear();
+        v
+    });
+    path.clone_into(&mut r.file);
+    r
 }
 
 /// One row of a run sheet: its line, the data file as written and as joined to the sheet's
@@ -614,15 +623,17 @@ pub fn read_manifest(
 }
 
 /// Read the data file of a run sheet's row (the `index`-th record) from `src`: time, output
-/// and optionally a roll reference; the record's id, angle and rate are the sheet's.
+/// and optionally a roll reference; the record's id, angle and rate are the sheet's. The
+/// record is read into the buffers of `spare` (a record read before: its contents are
+/// replaced) where one is given.
 ///
 /// # Errors
 /// [`InputError`] naming the data file and line.
 pub fn read_record_file(
     src: &mut dyn std::io::Read,
     cfg: &ReadConfig,
-    row: &ManifestRow,
-    index: usize,
+    (row, index): (&ManifestRow, usize),
+    spare: Option<SeriesRecord>,
 ) -> Result<SeriesRecord, InputError> {
     let path = &row.path;
     let file = path.display().to_string();
@@ -654,18 +665,12 @@ pub fn read_record_file(
             .ok_or_else(|| err!("{file}: missing column `{name}`"))
     };
     let (tc, yc) = (must("t_s")?, must("output")?);
-    let mut r = SeriesRecord {
-        record: index as u64,
-        id: row.name.clone(),
-        angle_deg: row.angle_deg,
-        spin_hz: Some(row.spin_hz),
-        t_s: Vec::new(),
-        output: Vec::new(),
-        first_line: 0,
-        lines: SampleLines::default(),
-        roll_rad: roll.map(|_| Vec::new()),
-        file: path.clone(),
-    };
+    let mut r = blank(spare, path, roll.is_some());
+    r.record = index as u64;
+    row.name.clone_into(&mut r.id);
+    r.angle_deg = row.angle_deg;
+    r.spin_hz = Some(row.spin_hz);
+    r.first_line = 0;
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
     read_samples(&file, &h, &mut rows, (tc, yc, roll), &mut r)?;
     if r.lines.is_empty() {
@@ -806,11 +811,19 @@ pub fn find_record_start(
     }
     let mut spans = Vec::new();
     let mut first: Option<String> = None;
+    // The first row's record cell as written: a row with the same text has the same id.
+    let mut first_cell: Option<String> = None;
     loop {
         let at = lines.offset();
         let Some((_, text, quote_free)) = lines.next_line()? else {
             return Ok(None);
         };
+        if quote_free
+            && let Some(c) = &first_cell
+            && raw_cell(text, h.delimiter, rcol) == Some(c.as_str())
+        {
+            continue;
+        }
         spans.clear();
         if !super::lines::split_spans(text, h.delimiter, quote_free, &mut spans) {
             return Ok(None);
@@ -823,11 +836,24 @@ pub fn find_record_start(
             return Ok(None);
         };
         match &first {
-            None => first = Some(id),
+            None => {
+                first = Some(id);
+                first_cell = raw_cell(text, h.delimiter, rcol).map(str::to_owned);
+            }
             Some(f) if *f != id => return Ok(Some(at)),
             Some(_) => {}
         }
     }
+}
+
+/// Cell `col` of a line split at `delimiter`, untrimmed; `None` if it has fewer cells.
+fn raw_cell(text: &str, delimiter: u8, col: usize) -> Option<&str> {
+    let mut from = 0;
+    for _ in 0..col {
+        from += memchr::memchr(delimiter, &text.as_bytes()[from..])? + 1;
+    }
+    let to = memchr::memchr(delimiter, &text.as_bytes()[from..]).map_or(text.len(), |i| from + i);
+    text.get(from..to)
 }
 
 /// What one part of a time series held: its records went to the sink.
@@ -840,21 +866,24 @@ pub struct PartRead {
 /// Read a part of a time series' rows from `src` (which starts at a record's first row,
 /// on line `first_line` of the file, and ends after a record's last): its records go to
 /// `sink` as they end, as [`read_with`] hands them, numbered from 0 within the part.
+/// The first record is read into the buffers of `spare` where it holds a record (of an
+/// earlier part: its contents are replaced), and the last record is left there, so that
+/// parts read one after another reuse their memory.
 ///
 /// # Errors
 /// [`InputError`] naming the file and line, as [`read_with`].
 pub fn read_part(
     path: &Path,
     src: &mut dyn std::io::Read,
-    head: &SeriesHead,
-    first_line: u64,
+    (head, first_line): (&SeriesHead, u64),
     sink: &mut dyn FnMut(&SeriesRecord),
+    spare: &mut Option<SeriesRecord>,
 ) -> Result<PartRead, InputError> {
     let file = path.display().to_string();
     let lines = Lines::starting_at(file.clone(), src, first_line);
     let h = &head.header;
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
-    let records = read_series(path, &file, h, &mut rows, head.rad, sink)?;
+    let records = read_series(path, &file, h, &mut rows, head.rad, (sink, spare))?;
     Ok(PartRead { records })
 }
 

@@ -347,7 +347,7 @@ fn record_file(text: &str) -> Result<SeriesRecord, String> {
         angle_deg: 30.0,
         spin_hz: 2.0,
     };
-    input::read_record_file(&mut text.as_bytes(), &ReadConfig::default(), &row, 0)
+    input::read_record_file(&mut text.as_bytes(), &ReadConfig::default(), (&row, 0), None)
         .map_err(|e| e.spelled(&Flags))
 }
 
@@ -409,5 +409,34 @@ proptest! {
         prop_assert!(again.is_empty());
         pushed.iter().for_each(|&l| again.push(l));
         prop_assert_eq!(again, kept);
+    }
+}
+
+/// The offset `find_record_start` gives of `rows` after the header `head`, read from the
+/// start of `rows` (whose first line it skips as if cut).
+fn record_start(head: &str, rows: &str) -> Option<u64> {
+    let text = format!("{head}\n");
+    let h = input::read_head(Path::new("f.csv"), &mut text.as_bytes(), &ReadConfig::default())
+        .unwrap()
+        .unwrap();
+    input::find_record_start(&mut rows.as_bytes(), &h).unwrap()
+}
+
+#[test]
+fn a_record_starts_where_the_id_changes_however_the_cell_is_written() {
+    let head = "t_s,record,angle_deg,output";
+    // The cut line, then record 1 written four ways, then record 2.
+    let rows = "1,0,5\n0.0,1,0,5\n0.1, 1 ,0,5\n0.2,1.0,0,5\n0.3,1,0,5\n0.0,2,0,5\n0.1,2,0,5\n";
+    let at = record_start(head, rows).unwrap();
+    assert_eq!(&rows[usize::try_from(at).unwrap()..], "0.0,2,0,5\n0.1,2,0,5\n");
+    // An id in the last column, and no second record: none.
+    assert_eq!(
+        record_start("t_s,angle_deg,output,record", "5,a\n0.0,0,5,a\n0.1,0,5,a\n"),
+        None
+    );
+    // A quoted row is not split plainly: none, as before the fast comparison.
+    for quoted in ["0.1,\"1\",0,5", "0.1,1,\"0\",5"] {
+        let rows = format!("x\n0.0,1,0,5\n{quoted}\n0.2,2,0,5\n");
+        assert_eq!(record_start(head, &rows), None, "{rows}");
     }
 }

@@ -14,17 +14,17 @@ use std::collections::HashSet;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
-use magsonde_study::input::{self as table, InputError, PartRead, SeriesHead};
+use magsonde_study::input::{self as table, InputError, PartRead, SeriesHead, SeriesRecord};
 use magsonde_study::record::{ReadData, ReadRecord};
 use rayon::prelude::*;
 
-use super::{Counter, FileDigest, FileRead, Reading, Tee};
+use super::{Counter, FileDigest, FileRead, Reading, Spares, Tee};
 
 /// Files below this many bytes are read in one piece (by default).
 pub const MIN_SPLIT_BYTES: u64 = 32 << 20;
 
 /// Parts per thread (more parts than threads even out records of unequal cost).
-const PARTS_PER_THREAD: u64 = 4;
+const PARTS_PER_THREAD: usize = 8;
 
 /// One part's records and how reading it ended.
 type Part = (Vec<ReadRecord>, Result<PartRead, InputError>);
@@ -49,12 +49,19 @@ impl Reading<'_> {
         };
         let starts = self.cuts(path, &head, len, pool)?;
         let lines = self.first_lines(path, &head, &starts, pool)?;
+        let spares = Spares::default();
         let parts: Vec<Part> = pool.install(|| {
             (0..starts.len())
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|k| {
                     let end = starts.get(k + 1).copied().unwrap_or(len);
-                    self.part(path, &head, (starts[k], end, lines[k]), counter)
+                    let mut spare = spares.take();
+                    let part = self.part(path, &head, (starts[k], end, lines[k]), counter, &mut spare);
+                    if let Some(r) = spare {
+                        spares.keep(r);
+                    }
+                    part
                 })
                 .collect()
         });
@@ -77,13 +84,14 @@ impl Reading<'_> {
         len: u64,
         pool: &rayon::ThreadPool,
     ) -> Option<Vec<u64>> {
-        let n = PARTS_PER_THREAD * pool.current_num_threads() as u64;
-        let step = len.checked_sub(head.data_offset)? / n;
+        let n = PARTS_PER_THREAD * pool.current_num_threads();
+        let step = len.checked_sub(head.data_offset)? / n as u64;
         let found: Vec<Option<Option<u64>>> = pool.install(|| {
             (1..n)
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|k| {
-                    let at = head.data_offset + k * step;
+                    let at = head.data_offset + k as u64 * step;
                     let mut f = self.store.open_read(path).ok()?;
                     f.seek(SeekFrom::Start(at)).ok()?;
                     let found = table::find_record_start(&mut f.take(len - at), head).ok()?;
@@ -112,6 +120,7 @@ impl Reading<'_> {
         let counts: Vec<Option<u64>> = pool.install(|| {
             (0..starts.len() - 1)
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|k| {
                     let mut f = self.store.open_read(path).ok()?;
                     f.seek(SeekFrom::Start(starts[k])).ok()?;
@@ -134,6 +143,7 @@ impl Reading<'_> {
         head: &SeriesHead,
         (start, end, line): (u64, u64, u64),
         counter: &Counter<'_>,
+        spare: &mut Option<SeriesRecord>,
     ) -> Part {
         let mut records = Vec::new();
         let opened = self.store.open_read(path).and_then(|mut f| {
@@ -159,9 +169,8 @@ impl Reading<'_> {
             counter,
         };
         let spec = &self.spec;
-        let read = table::read_part(path, &mut tee, head, line, &mut |r| {
-            records.push(ReadRecord::new(r, spec));
-        });
+        let mut each = |r: &SeriesRecord| records.push(ReadRecord::new(r, spec));
+        let read = table::read_part(path, &mut tee, (head, line), &mut each, spare);
         (records, read)
     }
 }
