@@ -91,30 +91,24 @@ pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
     if n < 2 {
         return None;
     }
-    let roll = &roll_rad[..n];
+    let mut unwrapped = Vec::with_capacity(n);
+    let mut prev = roll_rad[0];
+    let mut acc = roll_rad[0];
+    unwrapped.push(acc);
+    for &r in &roll_rad[1..n] {
+        let d = r - prev;
+        acc += d - TAU * round(d / TAU);
+        prev = r;
+        unwrapped.push(acc);
+    }
     let tm = times[..n].iter().sum::<f64>() / n as f64;
-    // The unwrapped angles are made twice (the same values both times), for their mean and
-    // for the sums, rather than stored.
-    let rm = unwrap(roll).sum::<f64>() / n as f64;
+    let rm = unwrapped.iter().sum::<f64>() / n as f64;
     let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (t, r) in times.iter().zip(unwrap(roll)) {
+    for (t, r) in times.iter().zip(&unwrapped) {
         sxy += (t - tm) * (r - rm);
         sxx += (t - tm) * (t - tm);
     }
     (sxx > 0.0).then(|| (sxy / sxx).abs() / TAU)
-}
-
-/// The angles of `roll` (radians) unwrapped: each step moved by whole turns into
-/// [−π, π], added to the first angle.
-fn unwrap(roll: &[f64]) -> impl Iterator<Item = f64> + '_ {
-    let mut prev = roll[0];
-    let mut acc = roll[0];
-    std::iter::once(acc).chain(roll[1..].iter().map(move |&r| {
-        let d = r - prev;
-        acc += d - TAU * round(d / TAU);
-        prev = r;
-        acc
-    }))
 }
 
 /// `x.round()` (half away from zero, the sign of a zero kept), bit for bit, without the
