@@ -118,10 +118,15 @@ pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
 #[inline]
 fn round(x: f64) -> f64 {
     let a = x.abs();
-    if !(a < 4_503_599_627_370_496.0) {
+    // Also NaN: no comparison holds.
+    if a >= 4_503_599_627_370_496.0 || a.is_nan() {
         return x;
     }
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
     let t = a as u64 as f64;
     let r = if a - t >= 0.5 { t + 1.0 } else { t };
     r.copysign(x)

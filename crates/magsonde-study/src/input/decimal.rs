@@ -198,7 +198,10 @@ fn scan(b: &[u8]) -> Option<Scanned> {
         // Zeros before the first other digit are not significant: `0.00030000000000000003`
         // has the 17 digits of `30000000000000003`. The digits after them are at most
         // MAX_DIGITS only when `m`, which they alone make, never wrapped.
-        let zeros = b[start..i].iter().take_while(|&&c| c == b'0' || c == b'.').count();
+        let zeros = b[start..i]
+            .iter()
+            .take_while(|&&c| c == b'0' || c == b'.')
+            .count();
         digits -= zeros - usize::from(b[start..start + zeros].contains(&b'.'));
     }
     Some(Scanned {
@@ -219,12 +222,16 @@ fn read_digits(b: &[u8], mut i: usize, m: &mut u64) -> usize {
         let word = u64::from_le_bytes(word);
         let n = digit_run(word);
         if n == 8 {
-            *m = m.wrapping_mul(100_000_000).wrapping_add(leading_digits(word, 8));
+            *m = m
+                .wrapping_mul(100_000_000)
+                .wrapping_add(leading_digits(word, 8));
             i += 8;
             continue;
         }
         if n > 0 {
-            *m = m.wrapping_mul(POW10_INT[n]).wrapping_add(leading_digits(word, n));
+            *m = m
+                .wrapping_mul(POW10_INT[n])
+                .wrapping_add(leading_digits(word, n));
         }
         return i + n;
     }

@@ -161,7 +161,7 @@ pub fn read_with(
     let is_series = SERIES_COLUMNS.iter().all(|c| header.col(c).is_some());
     let rad = cfg.angle_unit == Some(AngleUnit::Rad);
     let (read, n) = if is_series {
-        let n = read_series(path, &file, &header, &mut rows, rad, (sink, &mut None))?;
+        let n = read_series(path, &file, &header, &mut rows, rad, sink, &mut None)?;
         (Contents::Series(n), n)
     } else {
         let mut t = read_table(&file, &header, &mut rows)?;
@@ -297,7 +297,8 @@ fn read_series(
     h: &Header,
     rows: &mut Rows<'_>,
     rad: bool,
-    (sink, spare): (&mut dyn FnMut(&SeriesRecord), &mut Option<SeriesRecord>),
+    sink: &mut dyn FnMut(&SeriesRecord),
+    spare: &mut Option<SeriesRecord>,
 ) -> Result<usize, InputError> {
     let must = |name: &str| {
         h.col(name)
@@ -473,7 +474,13 @@ impl SeriesState<'_> {
                 None => self.spare.take(),
             };
             let start = (id.as_str(), &row);
-            let next = new_record(spare, self.path, start, (line, self.count), c.roll.is_some());
+            let next = new_record(
+                spare,
+                self.path,
+                start,
+                (line, self.count),
+                c.roll.is_some(),
+            );
             self.current = Some(next);
             self.count += 1;
         }
@@ -883,7 +890,7 @@ pub fn read_part(
     let lines = Lines::starting_at(file.clone(), src, first_line);
     let h = &head.header;
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
-    let records = read_series(path, &file, h, &mut rows, head.rad, (sink, spare))?;
+    let records = read_series(path, &file, h, &mut rows, head.rad, sink, spare)?;
     Ok(PartRead { records })
 }
 

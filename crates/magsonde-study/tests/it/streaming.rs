@@ -340,15 +340,47 @@ fn record_file_text() -> impl Strategy<Value = (String, String)> {
 }
 
 fn record_file(text: &str) -> Result<SeriesRecord, String> {
+    record_file_into(text, "r.csv", None)
+}
+
+/// [`record_file`] of file `name`, read into the buffers of `spare`.
+fn record_file_into(
+    text: &str,
+    name: &str,
+    spare: Option<SeriesRecord>,
+) -> Result<SeriesRecord, String> {
     let row = input::ManifestRow {
         line: 2,
-        name: "r.csv".into(),
-        path: "r.csv".into(),
+        name: name.into(),
+        path: name.into(),
         angle_deg: 30.0,
         spin_hz: 2.0,
     };
-    input::read_record_file(&mut text.as_bytes(), &ReadConfig::default(), (&row, 0), None)
-        .map_err(|e| e.spelled(&Flags))
+    input::read_record_file(
+        &mut text.as_bytes(),
+        &ReadConfig::default(),
+        (&row, 0),
+        spare,
+    )
+    .map_err(|e| e.spelled(&Flags))
+}
+
+#[test]
+fn a_record_file_read_into_an_earlier_record_reads_as_if_read_alone() {
+    let files = [
+        "t_s,output,roll_deg\n0,1,0\n0.1,2,36\n0.2,3,72\n0.3,4,108\n0.4,5,144\n",
+        "# no roll\n\nt_ms,output\n0,7\n100,8\n",
+        "output,t_s,roll_rad\r\n1,0.0,0.5\r\n2,0.5,1.0\r\n3,1.0,1.5\r\n",
+    ];
+    for (i, a) in files.iter().enumerate() {
+        for (j, b) in files.iter().enumerate() {
+            let (a_name, b_name) = (format!("{i}.csv"), format!("{j}.csv"));
+            let earlier = record_file_into(a, &a_name, None).unwrap();
+            let alone = record_file_into(b, &b_name, None).unwrap();
+            let reused = record_file_into(b, &b_name, Some(earlier));
+            assert_eq!(reused, Ok(alone), "{a:?} then {b:?}");
+        }
+    }
 }
 
 proptest! {
@@ -416,9 +448,13 @@ proptest! {
 /// start of `rows` (whose first line it skips as if cut).
 fn record_start(head: &str, rows: &str) -> Option<u64> {
     let text = format!("{head}\n");
-    let h = input::read_head(Path::new("f.csv"), &mut text.as_bytes(), &ReadConfig::default())
-        .unwrap()
-        .unwrap();
+    let h = input::read_head(
+        Path::new("f.csv"),
+        &mut text.as_bytes(),
+        &ReadConfig::default(),
+    )
+    .unwrap()
+    .unwrap();
     input::find_record_start(&mut rows.as_bytes(), &h).unwrap()
 }
 
@@ -428,7 +464,10 @@ fn a_record_starts_where_the_id_changes_however_the_cell_is_written() {
     // The cut line, then record 1 written four ways, then record 2.
     let rows = "1,0,5\n0.0,1,0,5\n0.1, 1 ,0,5\n0.2,1.0,0,5\n0.3,1,0,5\n0.0,2,0,5\n0.1,2,0,5\n";
     let at = record_start(head, rows).unwrap();
-    assert_eq!(&rows[usize::try_from(at).unwrap()..], "0.0,2,0,5\n0.1,2,0,5\n");
+    assert_eq!(
+        &rows[usize::try_from(at).unwrap()..],
+        "0.0,2,0,5\n0.1,2,0,5\n"
+    );
     // An id in the last column, and no second record: none.
     assert_eq!(
         record_start("t_s,angle_deg,output,record", "5,a\n0.0,0,5,a\n0.1,0,5,a\n"),

@@ -57,7 +57,8 @@ impl Reading<'_> {
                 .map(|k| {
                     let end = starts.get(k + 1).copied().unwrap_or(len);
                     let mut spare = spares.take();
-                    let part = self.part(path, &head, (starts[k], end, lines[k]), counter, &mut spare);
+                    let part =
+                        self.part(path, &head, (starts[k], end, lines[k]), counter, &mut spare);
                     if let Some(r) = spare {
                         spares.keep(r);
                     }
