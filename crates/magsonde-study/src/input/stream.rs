@@ -290,7 +290,8 @@ fn record_id(
 
 /// The rows of a time series gathered into records, each record's samples in one block
 /// with one angle and one spin rate; each record goes to `sink` when the next one starts
-/// (and the last at the end). Returns the number of records.
+/// (and the last at the end). The first record is read into the buffers of `spare` where
+/// it holds one, and the last is left there. Returns the number of records.
 fn read_series(
     path: &Path,
     file: &str,

@@ -1,9 +1,11 @@
 //! A large time series read in parts on several threads.
 //!
-//! The rows after the header are cut into about four parts per thread, each cut moved
+//! The rows after the header are cut into about eight parts per thread, each cut moved
 //! forward to the first row of a record ([`table::find_record_start`]), so that no record
 //! is split. The lines before each part are counted, so that every message names the
-//! file's own line, and the parts are read in parallel ([`table::read_part`]). Their
+//! file's own line, and the parts are read in parallel ([`table::read_part`]), handed to
+//! the threads one at a time (a thread that finishes one takes the next), each into the
+//! buffers of a record an earlier part left ([`super::Spares`]). Their
 //! records are then taken in file order: a record id seen in an earlier part is refused as
 //! a record that continues after another started, at its first line, as reading the file
 //! in one piece refuses it; string ids are numbered 0, 1, 2, … over the whole file; the
