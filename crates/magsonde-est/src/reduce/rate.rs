@@ -91,15 +91,15 @@ pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
     if n < 2 {
         return None;
     }
-    let mut unwrapped = Vec::with_capacity(n);
-    let mut prev = roll_rad[0];
+    // Written in place (no `push`, whose possible reallocation would keep the running sum
+    // in memory rather than in a register).
+    let mut unwrapped = vec![0.0; n];
     let mut acc = roll_rad[0];
-    unwrapped.push(acc);
-    for &r in &roll_rad[1..n] {
-        let d = r - prev;
-        acc += d - TAU * round(d / TAU);
-        prev = r;
-        unwrapped.push(acc);
+    unwrapped[0] = acc;
+    for (u, w) in unwrapped[1..].iter_mut().zip(roll_rad[..n].windows(2)) {
+        let d = w[1] - w[0];
+        acc += d - TAU * turns(d);
+        *u = acc;
     }
     let tm = times[..n].iter().sum::<f64>() / n as f64;
     let rm = unwrapped.iter().sum::<f64>() / n as f64;
@@ -109,6 +109,27 @@ pub fn rate_from_roll(times: &[f64], roll_rad: &[f64]) -> Option<f64> {
         sxx += (t - tm) * (t - tm);
     }
     (sxx > 0.0).then(|| (sxy / sxx).abs() / TAU)
+}
+
+/// `(d / 2π).round()` bit for bit, without the division where it cannot change the
+/// result: `fl(d · fl(1/2π))` and `fl(d / 2π)` are each within about 2⁻⁵² of `d/2π`
+/// (relative), so where the product is farther than 10⁻⁹ (relative, and at least that in
+/// absolute terms) from every half-integer, the two round alike, and the sign of a zero
+/// is `d`'s in both; nearer a half-integer (or not finite), the division is made.
+#[inline]
+fn turns(d: f64) -> f64 {
+    const INV_TAU: f64 = 1.0 / TAU;
+    let q = d * INV_TAU;
+    // Most steps are well under half a turn: a zero of `d`'s sign.
+    if q.abs() < 0.499_999 {
+        return 0f64.copysign(q);
+    }
+    let r = round(q);
+    if ((q - r).abs() - 0.5).abs() > 1e-9 * q.abs().max(1.0) {
+        r
+    } else {
+        round(d / TAU)
+    }
 }
 
 /// `x.round()` (half away from zero, the sign of a zero kept), bit for bit, without the
@@ -122,12 +143,8 @@ fn round(x: f64) -> f64 {
     if a >= 4_503_599_627_370_496.0 || a.is_nan() {
         return x;
     }
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
-    let t = a as u64 as f64;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+    let t = a as i64 as f64;
     let r = if a - t >= 0.5 { t + 1.0 } else { t };
     r.copysign(x)
 }
@@ -150,7 +167,28 @@ mod tests {
         ]
     }
 
+    /// Steps of an angle (radians): any, and those whose turns are nearly a half-integer.
+    fn step() -> impl Strategy<Value = f64> {
+        use std::f64::consts::TAU;
+        prop_oneof![
+            any::<f64>(),
+            -20.0f64..20.0,
+            (-30i32..30, -8i64..8).prop_map(|(n, ulps)| {
+                let d = (f64::from(n) + 0.5) * TAU;
+                f64::from_bits(d.to_bits().wrapping_add_signed(ulps))
+            }),
+            Just(-0.0),
+            Just(0.0),
+        ]
+    }
+
     proptest! {
+        #[test]
+        fn turns_is_the_rounded_quotient_bit_for_bit(d in step()) {
+            let (ours, std) = (super::turns(d), (d / std::f64::consts::TAU).round());
+            prop_assert!(ours.to_bits() == std.to_bits() || (ours.is_nan() && std.is_nan()), "{d}: {ours} vs {std}");
+        }
+
         #[test]
         fn round_is_the_standard_library_s_bit_for_bit(x in edge()) {
             let (ours, std) = (super::round(x), x.round());
