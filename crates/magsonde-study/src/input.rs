@@ -629,60 +629,78 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
         );
     }
     let line = |k: usize| r.lines.get(k).unwrap_or(r.first_line + k as u64);
-    // The steps are made again (the same values) where needed rather than stored twice.
-    let steps = || r.t_s.windows(2).map(|w| w[1] - w[0]);
-    for (k, step) in steps().enumerate() {
-        let (a, b) = (r.t_s[k], r.t_s[k + 1]);
-        if step == 0.0 {
+    // The steps (in order until sorted), the first that is not positive refused.
+    let mut sorted: Vec<f64> = r.t_s.windows(2).map(|w| w[1] - w[0]).collect();
+    if let Some(k) = sorted.iter().position(|&s| s <= 0.0) {
+        let w = &r.t_s[k..k + 2];
+        if sorted[k] == 0.0 {
             bail!(
                 "{file}:{}: record {name}: time {} s is repeated (the same as on line {}); \
                  expected every sample at its own time: remove the duplicated row",
                 line(k + 1),
-                rounded(b),
+                rounded(w[1]),
                 line(k)
             );
-        }
-        if step < 0.0 {
+        } else {
             bail!(
                 "{file}:{}: record {name}: time runs backwards, from {} s to {} s; expected \
                  increasing times: sort the rows, or give each run its own record id",
                 line(k + 1),
-                rounded(a),
-                rounded(b)
+                rounded(w[0]),
+                rounded(w[1])
             );
         }
     }
-    let mut sorted: Vec<f64> = steps().collect();
     let mid = sorted.len() / 2;
     // The element a full sort would put at `mid`.
     let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
     drop(sorted);
-    for (k, step) in steps().enumerate() {
+    // The same steps made again, in order: each within the ratios, and all near the median
+    // for a uniform grid.
+    let mut uniform = true;
+    for (k, w) in r.t_s.windows(2).enumerate() {
+        let step = w[1] - w[0];
         let ratio = step / median;
         if !(MIN_STEP_RATIO..=MAX_STEP_RATIO).contains(&ratio) {
-            let what = if ratio > 1.0 {
-                "a gap (a dropped sample or a pause)"
-            } else {
-                "two samples closer than half a sample period"
-            };
-            return Err(Message::from(format!(
-                "{file}:{}: record {name}: t_s steps by {} s at sample {}, {} median steps \
-                 of {} s: {what}; expected steps within {MIN_STEP_RATIO}–{MAX_STEP_RATIO} \
-                 median steps (jitter is accepted): split the record at the gap, or check \
-                 the time column and ",
-                line(k + 1),
-                rounded(step),
-                k + 1,
-                rounded(ratio),
-                rounded(median)
-            ))
-            .option(Opt::TimeUnit)
-            .into());
+            return Err(step_out_of_range(
+                &line,
+                (&file, &name),
+                (k, step),
+                (ratio, median),
+            ));
         }
+        uniform &= (step - median).abs() <= UNIFORM_TOLERANCE * median + 1e-12;
     }
-    let uniform = !steps().any(|s| (s - median).abs() > UNIFORM_TOLERANCE * median + 1e-12);
     let fs = (n - 1) as f64 / (r.t_s[n - 1] - r.t_s[0]);
     Ok(Timing { fs, uniform })
+}
+
+/// The error of a record's step `k` (of `step` s) outside the ratios to the median step
+/// [`timing`] accepts.
+fn step_out_of_range(
+    line: &dyn Fn(usize) -> u64,
+    (file, name): (&dyn std::fmt::Display, &str),
+    (k, step): (usize, f64),
+    (ratio, median): (f64, f64),
+) -> InputError {
+    let what = if ratio > 1.0 {
+        "a gap (a dropped sample or a pause)"
+    } else {
+        "two samples closer than half a sample period"
+    };
+    Message::from(format!(
+        "{file}:{}: record {name}: t_s steps by {} s at sample {}, {} median steps \
+         of {} s: {what}; expected steps within {MIN_STEP_RATIO}–{MAX_STEP_RATIO} \
+         median steps (jitter is accepted): split the record at the gap, or check \
+         the time column and ",
+        line(k + 1),
+        rounded(step),
+        k + 1,
+        rounded(ratio),
+        rounded(median)
+    ))
+    .option(Opt::TimeUnit)
+    .into()
 }
 
 /// The sample rate of a record from its time column ([`timing`]'s `fs`).
