@@ -134,8 +134,9 @@ fn turns(d: f64) -> f64 {
 
 /// `x.round()` (half away from zero, the sign of a zero kept), bit for bit, without the
 /// call to the library `round` that `f64::round` is on x86-64 without SSE4.1 ([`turns`]
-/// of a step of more than half a turn, in [`rate_from_roll`]). Below 2⁵², `x − trunc(x)` is exact, and the integer
-/// conversion truncates; from 2⁵² on, every double is an integer.
+/// of a step of half a turn or more, in [`rate_from_roll`]). Below 2⁵², `x − trunc(x)`
+/// is exact, and the integer conversion truncates; from 2⁵² on, every double is an
+/// integer.
 #[inline]
 fn round(x: f64) -> f64 {
     let a = x.abs();
