@@ -277,9 +277,16 @@ def read_recording(
     """
 
 def simulate(
-    scenario: _Scenario, *, seed: Optional[int] = None, trial: int = 0
+    scenario: _Scenario,
+    *,
+    seed: Optional[int] = None,
+    trial: int = 0,
+    force: bool = False,
 ) -> Recording:
     """Simulate a scenario's records (records.csv of `magsonde simulate`).
+
+    Refused (ValueError) over `magsonde simulate`'s work or records.csv
+    limits unless `force=True`.
 
     Example::
 

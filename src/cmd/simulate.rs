@@ -4,14 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
-use magsonde_mc::budget::check_simulate;
-use magsonde_study::options::Flags;
 use magsonde_workflow::calibrate::PlotsConfig;
-use magsonde_workflow::run::{budget_message, read_scenario};
+use magsonde_workflow::run::read_scenario;
 use magsonde_workflow::simulate::{SimulateJob, simulate};
 
 use crate::console::{Console, ConsoleConfig};
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 use crate::io::Disk;
 use crate::plots::FigureFormat;
 
@@ -47,10 +45,6 @@ pub struct SimulateArgs {
 /// Run `magsonde simulate`.
 pub fn run(args: &SimulateArgs) -> CliResult {
     let (file, scenario) = read_scenario(&Disk, &args.scenario)?;
-    if !args.force {
-        check_simulate(&file, &scenario)
-            .map_err(|e| CliError::input(anyhow::Error::msg(budget_message(&e).spelled(&Flags))))?;
-    }
     let out = args
         .out
         .clone()
@@ -65,6 +59,7 @@ pub fn run(args: &SimulateArgs) -> CliResult {
             dir,
             format: args.format.into(),
         }),
+        force: args.force,
     };
     let console = Console::new(ConsoleConfig { chatty: true });
     Ok(simulate(&Disk, &console, &job)?)

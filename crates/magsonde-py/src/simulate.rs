@@ -13,19 +13,22 @@ use crate::recording::{Record, Recording, Stages};
 
 /// Simulate a scenario's records (a path, a TOML string or a dict): the
 /// samples records.csv holds for `seed` and Monte Carlo trial `trial`, with
-/// every stage of the signal chain and meta.json as `meta`.
+/// every stage of the signal chain and meta.json as `meta`. A simulation
+/// over the work or records.csv limits of `magsonde simulate` is refused
+/// (ValueError) unless `force=True`.
 ///
 /// Example::
 ///
 ///     rec = magsonde.simulate("scenarios/example.toml", seed=1)
 ///     rec.records[0].filtered
 #[pyfunction]
-#[pyo3(signature = (scenario, *, seed=None, trial=0))]
+#[pyo3(signature = (scenario, *, seed=None, trial=0, force=false))]
 pub fn simulate(
     py: Python<'_>,
     scenario: &Bound<'_, PyAny>,
     seed: Option<u64>,
     trial: u64,
+    force: bool,
 ) -> PyResult<Recording> {
     let (file, sc) = crate::scenario::scenario(py, scenario)?;
     let job = SimulateJob {
@@ -35,6 +38,7 @@ pub fn simulate(
         seed,
         trial,
         plots: None,
+        force,
     };
     let monitor = PyMonitor::new(None);
     let done = py.detach(|| simulate_records(&monitor, &job));

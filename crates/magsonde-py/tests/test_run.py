@@ -164,6 +164,14 @@ def test_simulate_then_calibrate(cli, tmp_path):
     assert mine.calibration == theirs.calibration
 
 
+def test_simulate_refuses_a_huge_record():
+    with pytest.raises(magsonde.InputError) as e:
+        magsonde.simulate("tests/bad_inputs/scn_huge_record.toml")
+    message = str(e.value)
+    assert "records.csv would be about 2.250e13 bytes" in message, message
+    assert "force=True" in message and "--" not in message, message
+
+
 def test_simulate_errors():
     with pytest.raises(magsonde.InputError):
         magsonde.simulate("no/such.toml")

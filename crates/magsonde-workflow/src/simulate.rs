@@ -24,6 +24,7 @@
 
 use std::path::PathBuf;
 
+use magsonde_mc::budget::check_simulate;
 use magsonde_mc::files::simulate::{SimulateMeta, record_key, write_records};
 use magsonde_mc::scenario::Scenario;
 use magsonde_report::figures::{RecordFigureConfig, record_figure};
@@ -54,15 +55,24 @@ pub struct SimulateJob {
     pub trial: u64,
     /// Record figures.
     pub plots: Option<PlotsConfig>,
+    /// Simulate even when the work or records.csv exceeds the limits of
+    /// [`magsonde_mc::budget::check_simulate`] (the CLI's `--force`).
+    pub force: bool,
 }
 
-/// Simulate `job`'s records and write them.
+/// Simulate `job`'s records and write them, unless the work or records.csv
+/// would exceed the limits and `job.force` is not set.
 ///
 /// # Errors
-/// Bad input for a sensor and experiment that cannot be simulated; runtime
-/// errors for simulation, drawing and storage failures.
+/// Bad input for a sensor and experiment that cannot be simulated or for work
+/// over the limits (naming the option that forces it); runtime errors for
+/// simulation, drawing and storage failures.
 pub fn simulate(store: &dyn Store, monitor: &dyn Monitor, job: &SimulateJob) -> Result {
     let (scenario, file, out) = (&job.scenario, job.file.as_str(), &job.out);
+    if !job.force {
+        check_simulate(file, scenario)
+            .map_err(|e| Error::input_message(crate::run::budget_message(&e)))?;
+    }
     for w in &scenario.warnings {
         monitor.warning(&format!("{file}: {w}").into());
     }

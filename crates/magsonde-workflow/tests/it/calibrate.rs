@@ -110,6 +110,7 @@ fn a_simulated_recording_calibrates_to_its_truth() {
         seed: None,
         trial: 0,
         plots: None,
+        force: false,
     };
     simulate(&store, &Silent, &job_sim).unwrap();
     assert!(store.is_file_at("sim/meta.json"));

@@ -97,6 +97,7 @@ fn simulated_records_are_the_rows_of_records_csv() {
         seed: Some(9),
         trial: 1,
         plots: None,
+        force: false,
     };
     let store = MemoryStore::new();
     simulate(&store, &Silent, &job).unwrap();
