@@ -56,9 +56,16 @@ status=0
 for page in run study hostile-run hostile-cal recorded cert; do
   html="$out/$page/report.html"
   [ "$page" = cert ] && html="$out/cert/certificate.html"
-  profile=$(mktemp -d)
-  timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --window-size=1280,2000 \
-    --screenshot="$out/$page.png" "file://$html" 2>"$out/$page.log" >/dev/null || true
+  # Chromium itself sometimes crashes here (a segmentation fault, exit 139):
+  # then the screenshot is taken once more; any other outcome is judged as is.
+  for try in 1 2; do
+    profile=$(mktemp -d)
+    code=0
+    timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --window-size=1280,2000 \
+      --screenshot="$out/$page.png" "file://$html" 2>"$out/$page.log" >/dev/null || code=$?
+    if [ "$code" -le 128 ] || [ "$try" = 2 ]; then break; fi
+    echo "== $page: the browser crashed (exit $code); taking the screenshot again"
+  done
   profile=$(mktemp -d)
   timeout 120 "$browser" "${flags[@]}" --user-data-dir="$profile" --dump-dom "file://$html" \
     >"$out/$page.dom.html" 2>>"$out/$page.log" || true
