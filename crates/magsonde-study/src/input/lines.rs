@@ -138,12 +138,16 @@ impl<'r> Lines<'r> {
             memchr::memrchr(b'\n', &self.raw[..self.raw_len]).map_or(self.raw_len, |i| i + 1)
         };
         let piece = &self.raw[..cut];
-        std::str::from_utf8(piece).map_err(|e| {
+        // The `simdutf8` crate checks the piece many bytes at a time; only a piece it
+        // refuses is checked again by the standard library, which says where.
+        if simdutf8::basic::from_utf8(piece).is_err()
+            && let Err(e) = std::str::from_utf8(piece)
+        {
             let at = e.valid_up_to();
             let before = &piece[..at];
             let lines = memchr::memchr_iter(b'\n', before).count() as u64;
             let column = at - memchr::memrchr(b'\n', before).map_or(0, |i| i + 1) + 1;
-            InputError {
+            return Err(InputError {
                 message: format!(
                     "{}:{}:{column}: byte 0x{:02x} is not valid UTF-8; expected a UTF-8 text file",
                     self.file,
@@ -151,8 +155,8 @@ impl<'r> Lines<'r> {
                     piece[at]
                 )
                 .into(),
-            }
-        })?;
+            });
+        }
         self.text_end = cut;
         Ok(cut > 0)
     }
