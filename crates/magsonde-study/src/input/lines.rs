@@ -432,6 +432,51 @@ pub(crate) trait RowSink {
     fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError>;
 }
 
+/// The text a [`Cell::Same`] cell repeats, with its bytes as one little-endian word when
+/// there are at most eight, so that [`FastRow::read`] compares a short cell at once.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Spelled {
+    text: String,
+    /// The text's bytes, the first the lowest (zero where the text is longer than eight).
+    word: u64,
+    /// The bytes of `word` that are the text's (zero where the text is longer than eight).
+    mask: u64,
+}
+
+impl Spelled {
+    /// The text.
+    pub(crate) fn as_str(&self) -> &str {
+        &self.text
+    }
+
+    /// Makes `text` the text.
+    pub(crate) fn set(&mut self, text: &str) {
+        self.text.clear();
+        self.text.push_str(text);
+        let b = text.as_bytes();
+        (self.word, self.mask) = if b.len() <= 8 {
+            let mut w = [0u8; 8];
+            w[..b.len()].copy_from_slice(b);
+            let mask = u64::MAX.checked_shr(8 * (8 - b.len()) as u32).unwrap_or(0);
+            (u64::from_le_bytes(w), mask)
+        } else {
+            (0, 0)
+        };
+    }
+
+    /// Whether `text` starts with the text.
+    #[inline(always)]
+    fn starts(&self, text: &[u8]) -> bool {
+        let p = self.text.as_bytes();
+        if self.mask != 0
+            && let Some(w) = text.get(..8).and_then(|w| <[u8; 8]>::try_from(w).ok())
+        {
+            return (u64::from_le_bytes(w) ^ self.word) & self.mask == 0;
+        }
+        text.get(..p.len()).is_some_and(|head| head == p)
+    }
+}
+
 /// What [`FastRow::read`] expects of one column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Cell {
@@ -473,7 +518,7 @@ impl FastRow {
         &self,
         text: &[u8],
         ends: bool,
-        prev: &[&str],
+        prev: &[&Spelled],
         out: &mut [f64],
     ) -> Option<usize> {
         let d = self.delimiter;
@@ -488,13 +533,11 @@ impl FastRow {
                 // A cell that is not used ends at the delimiter or the line end.
                 Cell::Skip => memchr::memchr2(d, b'\n', rest).unwrap_or(rest.len()),
                 Cell::Same(i) => {
-                    let p = prev[i].as_bytes();
-                    // Short cells: compared in line rather than by a call.
-                    let head = rest.get(..p.len())?;
-                    if !head.iter().zip(p).all(|(x, y)| x == y) {
+                    let p = &prev[i];
+                    if !p.starts(rest) {
                         return None;
                     }
-                    p.len()
+                    p.text.len()
                 }
                 Cell::Number(i) => {
                     let (v, len) = super::decimal::plain(rest)?;

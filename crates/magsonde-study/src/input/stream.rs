@@ -12,7 +12,7 @@ use magsonde_est::calib::CalRecord;
 
 use crate::options::{Message, Opt};
 
-use super::lines::{Cell, FastRow, Fields, Lines, RowSink, Rows, split_quoted};
+use super::lines::{Cell, FastRow, Fields, Lines, RowSink, Rows, Spelled, split_quoted};
 use super::{
     AngleUnit, InputError, MANIFEST_COLUMNS, ReadConfig, SERIES_COLUMNS, SampleLines, SeriesRecord,
     SeriesRow, TABLE_COLUMNS, check_data_header, detect_delimiter, push_sample, rename_columns,
@@ -217,7 +217,7 @@ struct SeriesColumns {
 /// spin rate are the same on all its rows): parsed only when its text changes.
 #[derive(Default)]
 struct Repeated<T> {
-    text: String,
+    text: Spelled,
     value: Option<T>,
 }
 
@@ -228,13 +228,12 @@ impl<T: Clone> Repeated<T> {
         parse: impl FnOnce(&str) -> Result<T, InputError>,
     ) -> Result<T, InputError> {
         if let Some(v) = &self.value
-            && same(&self.text, cell)
+            && same(self.text.as_str(), cell)
         {
             return Ok(v.clone());
         }
         let v = parse(cell)?;
-        self.text.clear();
-        self.text.push_str(cell);
+        self.text.set(cell);
         self.value = Some(v.clone());
         Ok(v)
     }
@@ -245,10 +244,9 @@ impl<T: Clone> Repeated<T> {
         cell: &str,
         parse: impl FnOnce(&str) -> Result<T, InputError>,
     ) -> Result<&T, InputError> {
-        if self.value.is_none() || !same(&self.text, cell) {
+        if self.value.is_none() || !same(self.text.as_str(), cell) {
             let v = parse(cell)?;
-            self.text.clear();
-            self.text.push_str(cell);
+            self.text.set(cell);
             self.value = Some(v);
         }
         self.value
@@ -410,9 +408,9 @@ impl SeriesState<'_> {
             return None;
         }
         let prev = [
-            self.id_cell.text.as_str(),
-            self.angle_cell.text.as_str(),
-            self.spin_cell.text.as_str(),
+            &self.id_cell.text,
+            &self.angle_cell.text,
+            &self.spin_cell.text,
         ];
         let mut v = [0.0; 3];
         let taken = self.fast.read(text, ends, &prev, &mut v)?;
@@ -435,7 +433,8 @@ impl SeriesState<'_> {
     ) -> Result<(), InputError> {
         let (c, file) = (&self.c, self.file);
         // The same id text as the row before: the same record.
-        let same_cell = self.id_cell.value.is_some() && same(&self.id_cell.text, &f[c.record]);
+        let same_cell =
+            self.id_cell.value.is_some() && same(self.id_cell.text.as_str(), &f[c.record]);
         let (id, rec_no) = self
             .id_cell
             .get_ref(&f[c.record], |s| record_id(file, line, s, c.record))?;
