@@ -628,6 +628,9 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
             r.first_line
         );
     }
+    if let Some(t) = surely_uniform(&r.t_s) {
+        return Ok(t);
+    }
     let line = |k: usize| r.lines.get(k).unwrap_or(r.first_line + k as u64);
     // The steps (in order until sorted), the first that is not positive refused.
     let mut sorted: Vec<f64> = r.t_s.windows(2).map(|w| w[1] - w[0]).collect();
@@ -673,6 +676,35 @@ pub fn timing(file: &Path, r: &SeriesRecord) -> Result<Timing, InputError> {
     }
     let fs = (n - 1) as f64 / (r.t_s[n - 1] - r.t_s[0]);
     Ok(Timing { fs, uniform })
+}
+
+/// The [`timing`] of times `t` (at least two) whose steps pass every check of it and are
+/// uniform whatever their median, found in one pass without the median; `None` where
+/// [`timing`] needs the median to tell.
+///
+/// All steps positive, with `lo` the shortest and `hi` the longest: the median `m` lies in
+/// `[lo, hi]`, so every ratio `s/m` lies in `[lo/hi, hi/lo]` and every `|s − m|` is at
+/// most `hi − lo`. Rounding is monotonic, so `fl(hi/lo) ≤` [`MAX_STEP_RATIO`] and
+/// `fl(lo/hi) ≥` [`MIN_STEP_RATIO`] bound every `fl(s/m)` as [`timing`] computes it, and
+/// `fl(hi − lo) ≤ fl(fl(τ·lo) + 10⁻¹²)` (τ = [`UNIFORM_TOLERANCE`]) makes every step
+/// uniform. A step that is not a positive number (`NaN` too) leaves it to [`timing`].
+fn surely_uniform(t: &[f64]) -> Option<Timing> {
+    let (mut lo, mut hi, mut positive) = (f64::INFINITY, 0.0_f64, true);
+    for w in t.windows(2) {
+        let s = w[1] - w[0];
+        positive &= s > 0.0;
+        lo = if s < lo { s } else { lo };
+        hi = if s > hi { s } else { hi };
+    }
+    let sure = positive
+        && hi / lo <= MAX_STEP_RATIO
+        && lo / hi >= MIN_STEP_RATIO
+        && hi - lo <= UNIFORM_TOLERANCE * lo + 1e-12;
+    let n = t.len();
+    sure.then(|| Timing {
+        fs: (n - 1) as f64 / (t[n - 1] - t[0]),
+        uniform: true,
+    })
 }
 
 /// The error of a record's step `k` (of `step` s) outside the ratios to the median step

@@ -16,3 +16,4 @@ mod parser_props;
 mod recorded;
 mod simulated_coverage;
 mod streaming;
+mod timing_props;
