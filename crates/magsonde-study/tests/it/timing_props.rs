@@ -15,7 +15,7 @@ use proptest::prelude::*;
 /// The rule, with a full sort for the median.
 fn by_rule(t: &[f64]) -> Option<Timing> {
     let steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    if steps.iter().any(|s| !(*s > 0.0)) {
+    if steps.iter().any(|s| s.is_nan() || *s <= 0.0) {
         return None;
     }
     let mut sorted = steps.clone();
