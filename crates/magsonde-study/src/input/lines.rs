@@ -71,6 +71,11 @@ impl<'r> Lines<'r> {
         lines
     }
 
+    /// The number of the line last read (the one before the first, before any).
+    pub(crate) fn line(&self) -> u64 {
+        self.line
+    }
+
     /// The offset, from where reading started, of the next line.
     pub(crate) fn offset(&self) -> u64 {
         self.text_base + self.pos as u64
@@ -350,6 +355,11 @@ impl<'r> Rows<'r> {
             spans: Vec::with_capacity(width),
             quoted: String::new(),
         }
+    }
+
+    /// The number of the line last read ([`Lines::line`]).
+    pub(crate) fn line(&self) -> u64 {
+        self.lines.line()
     }
 
     /// Calls `each` with every row's line and fields, until the file ends or `each` fails.

@@ -868,6 +868,8 @@ fn raw_cell(text: &str, delimiter: u8, col: usize) -> Option<&str> {
 pub struct PartRead {
     /// Records in the part.
     pub records: usize,
+    /// Lines in the part (its line ends: the part before another ends with one).
+    pub lines: u64,
 }
 
 /// Read a part of a time series' rows from `src` (which starts at a record's first row,
@@ -891,22 +893,8 @@ pub fn read_part(
     let h = &head.header;
     let mut rows = Rows::new(lines, h.delimiter, h.names.len());
     let records = read_series(path, &file, h, &mut rows, head.rad, sink, spare)?;
-    Ok(PartRead { records })
-}
-
-/// Newlines in `src` (to number the lines of the parts after it).
-///
-/// # Errors
-/// A read error.
-pub fn count_lines(src: &mut dyn std::io::Read) -> std::io::Result<u64> {
-    let mut buf = vec![0u8; super::lines::CHUNK];
-    let mut n = 0u64;
-    loop {
-        match src.read(&mut buf) {
-            Ok(0) => return Ok(n),
-            Ok(k) => n += memchr::memchr_iter(b'\n', &buf[..k]).count() as u64,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
+    Ok(PartRead {
+        records,
+        lines: rows.line() + 1 - first_line,
+    })
 }

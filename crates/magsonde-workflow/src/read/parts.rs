@@ -2,10 +2,13 @@
 //!
 //! The rows after the header are cut into about eight parts per thread, each cut moved
 //! forward to the first row of a record ([`table::find_record_start`]), so that no record
-//! is split. The lines before each part are counted, so that every message names the
-//! file's own line, and the parts are read in parallel ([`table::read_part`]), handed to
-//! the threads one at a time (a thread that finishes one takes the next), each into the
-//! buffers of a record an earlier part left ([`super::Spares`]). Their
+//! is split. The parts are read in parallel ([`table::read_part`]), handed to the threads
+//! one at a time (a thread that finishes one takes the next), each into the buffers of a
+//! record an earlier part left ([`super::Spares`]), and each as if it began on the rows'
+//! first line, since the lines before it are not known yet. Each part counts its lines,
+//! so that each is then moved to its own first line: its records' lines shifted, or, where
+//! a message names a line (a read error, a record's failed check), the part read again
+//! from that line, so that every message names the file's own line. Their
 //! records are then taken in file order: a record id seen in an earlier part is refused as
 //! a record that continues after another started, at its first line, as reading the file
 //! in one piece refuses it; string ids are numbered 0, 1, 2, … over the whole file; the
@@ -49,18 +52,19 @@ impl Reading<'_> {
             let mut src = self.store.open_read(path).ok()?;
             table::read_head(path, &mut src, self.cfg).ok()??
         };
-        let starts = self.cuts(path, &head, len, pool)?;
-        let lines = self.first_lines(path, &head, &starts, pool)?;
+        let mut starts = self.cuts(path, &head, len, pool)?;
+        starts.push(len);
         let spares = Spares::default();
+        // Every part is read as if it started on the rows' first line; `renumber` then
+        // moves each to its own.
         let parts: Vec<Part> = pool.install(|| {
-            (0..starts.len())
+            (0..starts.len() - 1)
                 .into_par_iter()
                 .with_max_len(1)
                 .map(|k| {
-                    let end = starts.get(k + 1).copied().unwrap_or(len);
+                    let range = (starts[k], starts[k + 1], head.data_line());
                     let mut spare = spares.take();
-                    let part =
-                        self.part(path, &head, (starts[k], end, lines[k]), counter, &mut spare);
+                    let part = self.part(path, &head, range, counter, &mut spare);
                     if let Some(r) = spare {
                         spares.keep(r);
                     }
@@ -68,6 +72,7 @@ impl Reading<'_> {
                 })
                 .collect()
         });
+        let parts = self.renumber(path, &head, &starts, parts);
         Some(FileRead {
             digest: Some(FileDigest {
                 file: path.display().to_string(),
@@ -112,31 +117,46 @@ impl Reading<'_> {
         (starts.len() > 1).then_some(starts)
     }
 
-    /// The file line at each part's start: the newlines before it counted, part by part.
-    fn first_lines(
+    /// The parts read from the rows' first line, `read`, numbered from their own: each
+    /// part's first line is the one after the lines of the parts before it. A part whose
+    /// messages hold line numbers (a read error, a record's failed check) is read again
+    /// from its own line; the others' records are moved there. The parts after one that
+    /// failed are dropped ([`merge`] stops at its error).
+    fn renumber(
         &self,
         path: &Path,
         head: &SeriesHead,
         starts: &[u64],
-        pool: &rayon::ThreadPool,
-    ) -> Option<Vec<u64>> {
-        let counts: Vec<Option<u64>> = pool.install(|| {
-            (0..starts.len() - 1)
-                .into_par_iter()
-                .with_max_len(1)
-                .map(|k| {
-                    let mut f = self.store.open_read(path).ok()?;
-                    f.seek(SeekFrom::Start(starts[k])).ok()?;
-                    table::count_lines(&mut f.take(starts[k + 1] - starts[k])).ok()
-                })
-                .collect()
-        });
-        let mut lines = vec![head.data_line()];
-        for c in counts {
-            let last = *lines.last()?;
-            lines.push(last + c?);
+        mut read: Vec<Part>,
+    ) -> Vec<Part> {
+        let none = Counter {
+            done: std::sync::atomic::AtomicU64::new(0),
+            total: 0,
+            monitor: &crate::monitor::Silent,
+        };
+        let mut line = head.data_line();
+        for k in 0..read.len() {
+            let shift = line - head.data_line();
+            if shift > 0 {
+                let (records, result) = &mut read[k];
+                if result.is_ok() && records.iter().all(no_line_in_messages) {
+                    for r in records.iter_mut() {
+                        r.first_line += shift;
+                    }
+                } else {
+                    let range = (starts[k], starts[k + 1], line);
+                    read[k] = self.part(path, head, range, &none, &mut None);
+                }
+            }
+            match &read[k].1 {
+                Ok(p) => line += p.lines,
+                Err(_) => {
+                    read.truncate(k + 1);
+                    break;
+                }
+            }
         }
-        Some(lines)
+        read
     }
 
     /// The part `(start, end, first line)` of `path`, its records checked and reduced.
@@ -176,6 +196,13 @@ impl Reading<'_> {
         let read = table::read_part(path, &mut tee, (head, line), &mut each, spare);
         (records, read)
     }
+}
+
+/// Whether no message of `r` names a line (its checks passed, or it had none).
+fn no_line_in_messages(r: &ReadRecord) -> bool {
+    r.checks
+        .as_ref()
+        .is_none_or(|c| c.rate.is_ok() && c.length.is_ok())
 }
 
 /// The parts' records in file order, as one piece gives them (module docs).

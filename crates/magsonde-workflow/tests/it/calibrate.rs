@@ -367,6 +367,57 @@ fn a_file_read_in_parts_names_the_first_error_in_file_order() {
     assert_eq!(in_parts(&bad, 2).unwrap_err(), one);
 }
 
+#[test]
+fn a_file_read_in_parts_names_the_lines_of_late_records() {
+    let text = one_recording();
+    let rows: Vec<&str> = text.lines().collect();
+    let n = rows.len();
+    // Comment and blank lines in early records, and a sample missing from a late one
+    // (a gap, refused at its line): every part after them starts later in the file.
+    let mut edited = String::new();
+    for (i, l) in rows.iter().enumerate() {
+        if i == n - 40 {
+            continue;
+        }
+        edited.push_str(l);
+        edited.push('\n');
+        if i == 10 || i == n / 3 {
+            edited.push_str("# a note\n\n");
+        }
+    }
+    let one = in_parts(&edited, 1);
+    let line = n - 40 + 4 + 1;
+    let shown = format!("{one:?}");
+    assert!(shown.contains(&format!("all.csv:{line}:")), "{shown}");
+    assert_eq!(in_parts(&edited, 2), one);
+    assert_eq!(in_parts(&edited, 3), one);
+    // Without the gap the lines are only in the records; the JSON is the same too.
+    let mut clean = String::new();
+    for (i, l) in rows.iter().enumerate() {
+        clean.push_str(l);
+        clean.push('\n');
+        if i == 10 || i == n / 3 {
+            clean.push_str("# a note\n\n");
+        }
+    }
+    let one = in_parts(&clean, 1).unwrap();
+    assert_eq!(in_parts(&clean, 2).unwrap(), one);
+    assert_eq!(in_parts(&clean, 3).unwrap(), one);
+    // The whole first record again at the end (every check of it passes): refused at its
+    // first line, which only its record carries.
+    let first: Vec<&str> = rows[1..]
+        .iter()
+        .copied()
+        .take_while(|l| l.starts_with("f2-0,"))
+        .collect();
+    let again = format!("{clean}{}\n", first.join("\n"));
+    let one = in_parts(&again, 1).unwrap_err();
+    let line = clean.lines().count() + 1;
+    assert!(one.contains(&format!("all.csv:{line}:")), "{one}");
+    assert_eq!(in_parts(&again, 2).unwrap_err(), one);
+    assert_eq!(in_parts(&again, 3).unwrap_err(), one);
+}
+
 /// The options as the CLI spells them, written here from the CLI's rule.
 struct Flags;
 
