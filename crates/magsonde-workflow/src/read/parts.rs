@@ -1,23 +1,26 @@
 //! A large time series read in parts on several threads.
 //!
-//! The rows after the header are cut into about eight parts per thread, each cut moved
-//! forward to the first row of a record ([`table::find_record_start`]), so that no record
-//! is split. The parts are read in parallel ([`table::read_part`]), handed to the threads
-//! one at a time (a thread that finishes one takes the next), each into the buffers of a
+//! The rows after the header are cut into about eight parts per thread, smaller toward
+//! the end of the file ([`cut_at`]), each cut moved forward to the first row of a record
+//! ([`table::find_record_start`]), so that no record is split. The parts are read in
+//! parallel ([`table::read_part`]), handed to the threads one at a time and in order (a
+//! thread that finishes one takes the next: [`in_order`]), each into the buffers of a
 //! record an earlier part left ([`super::Spares`]), and each as if it began on the rows'
 //! first line, since the lines before it are not known yet. Each part counts its lines,
-//! so that each is then moved to its own first line: its records' lines shifted, or, where
-//! a message names a line (a read error, a record's failed check), the part read again
-//! from that line, so that every message names the file's own line. Their
-//! records are then taken in file order: a record id seen in an earlier part is refused as
-//! a record that continues after another started, at its first line, as reading the file
-//! in one piece refuses it; string ids are numbered 0, 1, 2, … over the whole file; the
-//! first error in file order is the one reported. The outcome is the one-piece reading's
-//! for any number of threads.
+//! and is then moved to its own first line: its records' lines shifted, or, where a
+//! message names a line (a read error, a record's failed check), the part read again from
+//! that line, so that every message names the file's own line. Their records are then
+//! taken in file order: a record id seen in an earlier part is refused as a record that
+//! continues after another started, at its first line, as reading the file in one piece
+//! refuses it; string ids are numbered 0, 1, 2, … over the whole file; the first error in
+//! file order is the one reported. The outcome is the one-piece reading's for any number
+//! of threads.
 
 use std::collections::HashSet;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use magsonde_study::input::{self as table, InputError, PartRead, SeriesHead, SeriesRecord};
 use magsonde_study::record::{ReadData, ReadRecord};
@@ -57,21 +60,15 @@ impl Reading<'_> {
         let spares = Spares::default();
         // Every part is read as if it started on the rows' first line; `renumber` then
         // moves each to its own.
-        let parts: Vec<Part> = pool.install(|| {
-            (0..starts.len() - 1)
-                .into_par_iter()
-                .with_max_len(1)
-                .map(|k| {
-                    let range = (starts[k], starts[k + 1], head.data_line());
-                    let mut spare = spares.take();
-                    let part = self.part(path, &head, range, counter, &mut spare);
-                    if let Some(r) = spare {
-                        spares.keep(r);
-                    }
-                    part
-                })
-                .collect()
-        });
+        let parts: Vec<Part> = in_order(pool, starts.len() - 1, &|k| {
+            let range = (starts[k], starts[k + 1], head.data_line());
+            let mut spare = spares.take();
+            let part = self.part(path, &head, range, counter, &mut spare);
+            if let Some(r) = spare {
+                spares.keep(r);
+            }
+            part
+        })?;
         let parts = self.renumber(path, &head, &starts, parts);
         Some(FileRead {
             digest: Some(FileDigest {
@@ -93,13 +90,13 @@ impl Reading<'_> {
         pool: &rayon::ThreadPool,
     ) -> Option<Vec<u64>> {
         let n = PARTS_PER_THREAD * pool.current_num_threads();
-        let step = len.checked_sub(head.data_offset)? / n as u64;
+        let span = len.checked_sub(head.data_offset)?;
         let found: Vec<Option<Option<u64>>> = pool.install(|| {
             (1..n)
                 .into_par_iter()
                 .with_max_len(1)
                 .map(|k| {
-                    let at = head.data_offset + k as u64 * step;
+                    let at = head.data_offset + cut_at(span, k, n);
                     let mut f = self.store.open_read(path).ok()?;
                     f.seek(SeekFrom::Start(at)).ok()?;
                     let found = table::find_record_start(&mut f.take(len - at), head).ok()?;
@@ -196,6 +193,43 @@ impl Reading<'_> {
         let read = table::read_part(path, &mut tee, (head, line), &mut each, spare);
         (records, read)
     }
+}
+
+/// `f(0)`, …, `f(n − 1)` on `pool`'s threads, each taking the next `k` not yet taken when
+/// it is free, so that they are started in order (rayon's own split would hand a thread
+/// the second half of the range at once, and the parts, which shrink toward the end,
+/// would finish out of step). `None` if a result is missing, which only a panic in `f`
+/// could cause (and rayon passes the panic on).
+fn in_order<T: Send>(
+    pool: &rayon::ThreadPool,
+    n: usize,
+    f: &(dyn Fn(usize) -> T + Sync),
+) -> Option<Vec<T>> {
+    let next = AtomicUsize::new(0);
+    let done: Vec<Mutex<Option<T>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    pool.broadcast(|_| {
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let Some(slot) = done.get(k) else { break };
+            let out = f(k);
+            if let Ok(mut s) = slot.lock() {
+                *s = Some(out);
+            }
+        }
+    });
+    done.into_iter()
+        .map(|m| m.into_inner().ok().flatten())
+        .collect()
+}
+
+/// Where cut `k` of `n` falls in rows of `span` bytes: at `span·(1 − ((n − k)/n)²)`, so
+/// that the parts shrink toward the end of the file (the first is about `2/n` of it, the
+/// last `1/n²`) and the threads, which take them in order, finish close together.
+fn cut_at(span: u64, k: usize, n: usize) -> u64 {
+    let left = (n - k) as u128;
+    let n = n as u128;
+    let rest = u128::from(span) * left * left / (n * n);
+    span - u64::try_from(rest).unwrap_or(span)
 }
 
 /// Whether no message of `r` names a line (its checks passed, or it had none).
