@@ -37,8 +37,8 @@ mod stream;
 pub use decimal::parse as parse_number;
 pub(crate) use stream::new_record;
 pub use stream::{
-    Contents, ManifestRow, PartRead, SeriesHead, find_record_start, read_head, read_manifest,
-    read_part, read_record_file, read_with,
+    Contents, ManifestRow, PartRead, SeriesHead, find_record_start, find_record_start_from,
+    read_head, read_manifest, read_part, read_record_file, read_with,
 };
 
 /// A data file that cannot be read as calibration data. The message names the

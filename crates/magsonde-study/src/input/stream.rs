@@ -853,6 +853,114 @@ pub fn find_record_start(
     }
 }
 
+/// Bytes a probe of [`find_record_start_from`] reads, and the span below which it scans.
+const PROBE: usize = 16 << 10;
+
+/// A record start in `src` after offset `at` (`end` its length), found without reading
+/// every row where records lie in blocks: the record of the first whole row after `at`,
+/// `A`, is followed forward in doubling steps to a row of another record; the span
+/// between is halved while it is longer than a probe, keeping a row of `A` at its start
+/// and another record's row at its end; and [`find_record_start`] scans the rest row by
+/// row from the last row of `A` found. So the row found starts a record (the row before
+/// it is of another), and where records lie in blocks it is the one the plain scan finds
+/// from `at`. A probe that meets a row it cannot read plainly (a quote, a line longer than
+/// a probe) ends the search there, and the scan goes on from the last row of `A`. Returns
+/// the offset from the start of `src`.
+///
+/// # Errors
+/// A read error or text that is not UTF-8.
+pub fn find_record_start_from<R: std::io::Read + std::io::Seek + ?Sized>(
+    src: &mut R,
+    (at, end): (u64, u64),
+    head: &SeriesHead,
+) -> Result<Option<u64>, InputError> {
+    let mut buf = vec![0u8; PROBE];
+    let Some(rcol) = head.header.col("record") else {
+        return Ok(None);
+    };
+    let mut probe = |x: u64| probe_row(src, x, &mut buf, head.header.delimiter, rcol);
+    let mut lo = at;
+    if let Some((_, a)) = probe(at)? {
+        // Doubling steps from the last row of `A` to another record's row.
+        let (mut step, mut hi) = (PROBE as u64, None);
+        while hi.is_none() && lo + step < end {
+            match probe(lo + step)? {
+                Some((_, id)) if id == a => lo += step,
+                Some(_) => hi = Some(lo + step),
+                None => break,
+            }
+            step *= 2;
+        }
+        // Halving the span between.
+        while let Some(h) = hi
+            && h - lo > PROBE as u64
+        {
+            let mid = lo + (h - lo) / 2;
+            match probe(mid)? {
+                Some((_, id)) if id == a => lo = mid,
+                Some(_) => hi = Some(mid),
+                None => break,
+            }
+        }
+    }
+    src.seek(std::io::SeekFrom::Start(lo))
+        .map_err(|e| InputError {
+            message: format!("cannot read the file: {e}").into(),
+        })?;
+    let found = find_record_start(&mut std::io::Read::take(&mut *src, end - lo), head)?;
+    Ok(found.map(|rel| lo + rel))
+}
+
+/// The first whole row after offset `x` of `src` (the line after the one `x` falls in,
+/// past comment and blank lines), read from `buf.len()` bytes at `x`: its offset and
+/// record id. `None` where there is no such row in those bytes or it cannot be read
+/// plainly (a quote, text that is not UTF-8, a cell that is not a record id).
+fn probe_row<R: std::io::Read + std::io::Seek + ?Sized>(
+    src: &mut R,
+    x: u64,
+    buf: &mut [u8],
+    delimiter: u8,
+    rcol: usize,
+) -> Result<Option<(u64, String)>, InputError> {
+    let fail = |e: std::io::Error| InputError {
+        message: format!("cannot read the file: {e}").into(),
+    };
+    src.seek(std::io::SeekFrom::Start(x)).map_err(fail)?;
+    let mut got = 0;
+    while got < buf.len() {
+        match src.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(fail(e)),
+        }
+    }
+    let bytes = &buf[..got];
+    let Some(mut from) = memchr::memchr(b'\n', bytes).map(|i| i + 1) else {
+        return Ok(None);
+    };
+    while let Some(len) = memchr::memchr(b'\n', &bytes[from..]) {
+        let line = &bytes[from..from + len];
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        if line.is_empty() || line[0] == b'#' {
+            from += len + 1;
+            continue;
+        }
+        let Ok(text) = std::str::from_utf8(line) else {
+            return Ok(None);
+        };
+        let mut spans = Vec::new();
+        if !super::lines::split_spans(text, delimiter, false, &mut spans) {
+            return Ok(None);
+        }
+        return Ok(spans
+            .get(rcol)
+            .and_then(|&(a, b)| record_id("", 0, &text[a..b], rcol).ok())
+            .map(|(id, _)| (x + from as u64, id)));
+    }
+    Ok(None)
+}
+
 /// Cell `col` of a line split at `delimiter`, untrimmed; `None` if it has fewer cells.
 fn raw_cell(text: &str, delimiter: u8, col: usize) -> Option<&str> {
     let mut from = 0;

@@ -479,3 +479,94 @@ fn a_record_starts_where_the_id_changes_however_the_cell_is_written() {
         assert_eq!(record_start(head, &rows), None, "{rows}");
     }
 }
+
+/// Rows `t_s,record,angle_deg,output` of records `ids` in turn, `rows` rows each, the
+/// record cell spelled `k`, ` k ` or `k.0` from `spell`; now and then a comment or blank
+/// line (from `notes`) and CRLF (from `crlf`).
+fn searched_rows(records: &[(u64, usize)], spell: &[u8], notes: &[u8], crlf: bool) -> String {
+    let end = if crlf { "\r\n" } else { "\n" };
+    let mut out = String::new();
+    let mut k = 0;
+    for &(id, rows) in records {
+        for r in 0..rows {
+            let cell = match spell[k % spell.len()] % 3 {
+                0 => id.to_string(),
+                1 => format!(" {id} "),
+                _ => format!("{id}.0"),
+            };
+            out.push_str(&format!("{r}.5,{cell},0,{}{end}", r % 7));
+            match notes[k % notes.len()] {
+                0 => out.push_str(&format!("# note{end}")),
+                1 => out.push_str(end),
+                _ => {}
+            }
+            k += 1;
+        }
+    }
+    out
+}
+
+/// The record id of the first data row from `at` on in `rows` (a cut may fall on a
+/// comment or blank line before it) and of the data row before it.
+fn ids_around(rows: &str, at: usize) -> (Option<u64>, Option<u64>) {
+    let id = |line: &str| -> Option<u64> {
+        let line = line.trim_end_matches('\r');
+        if line.is_empty() || line.starts_with('#') {
+            return None;
+        }
+        line.split(',')
+            .nth(1)?
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .map(|v| v as u64)
+    };
+    let here = rows[at..].lines().find_map(id);
+    let before = rows[..at].lines().rev().find_map(id);
+    (here, before)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Where records lie in blocks, the search finds the record start the plain scan
+    /// finds from the same offset; in any order, a row whose record differs from the row
+    /// before it.
+    #[test]
+    fn a_record_start_searched_for_is_the_one_scanned_for(
+        lens in prop::collection::vec(prop_oneof![1usize..20, 500usize..6000], 1..12),
+        repeat in any::<bool>(),
+        spell in prop::collection::vec(any::<u8>(), 1..40),
+        notes in prop::collection::vec(prop_oneof![30 => Just(9u8), 1 => Just(0u8), 1 => Just(1u8)], 1..200),
+        crlf in any::<bool>(),
+        at in any::<prop::sample::Index>(),
+    ) {
+        let mut records: Vec<(u64, usize)> =
+            lens.iter().enumerate().map(|(i, &n)| (i as u64, n)).collect();
+        if repeat && records.len() > 2 {
+            // Record 0 again after others: not in blocks.
+            records.push((0, lens[0]));
+        }
+        let rows = searched_rows(&records, &spell, &notes, crlf);
+        let head = "t_s,record,angle_deg,output\n";
+        let h = input::read_head(Path::new("f.csv"), &mut head.as_bytes(), &ReadConfig::default())
+            .unwrap()
+            .unwrap();
+        let at = at.index(rows.len());
+        let scanned = input::find_record_start(&mut &rows.as_bytes()[at..], &h)
+            .unwrap()
+            .map(|r| at as u64 + r);
+        let mut src = std::io::Cursor::new(rows.as_bytes());
+        let searched =
+            input::find_record_start_from(&mut src, (at as u64, rows.len() as u64), &h).unwrap();
+        if !(repeat && records.len() > 3) {
+            prop_assert_eq!(searched, scanned);
+        } else if let Some(s) = searched {
+            let s = usize::try_from(s).unwrap();
+            prop_assert!(s > at && rows.as_bytes()[s - 1] == b'\n');
+            let (here, before) = ids_around(&rows, s);
+            prop_assert!(here.is_some() && here != before, "{:?} {:?} at {}", here, before, s);
+            prop_assert!(scanned.is_some_and(|c| c <= s as u64));
+        }
+    }
+}

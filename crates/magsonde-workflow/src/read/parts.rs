@@ -2,7 +2,7 @@
 //!
 //! The rows after the header are cut into about eight parts per thread, smaller toward
 //! the end of the file ([`cut_at`]), each cut moved forward to the first row of a record
-//! ([`table::find_record_start`]), so that no record is split. The parts are read in
+//! ([`table::find_record_start_from`]), so that no record is split. The parts are read in
 //! parallel ([`table::read_part`]), handed to the threads one at a time and in order (a
 //! thread that finishes one takes the next: [`in_order`]), each into the buffers of a
 //! record an earlier part left ([`super::Spares`]), and each as if it began on the rows'
@@ -98,9 +98,7 @@ impl Reading<'_> {
                 .map(|k| {
                     let at = head.data_offset + cut_at(span, k, n);
                     let mut f = self.store.open_read(path).ok()?;
-                    f.seek(SeekFrom::Start(at)).ok()?;
-                    let found = table::find_record_start(&mut f.take(len - at), head).ok()?;
-                    Some(found.map(|rel| at + rel))
+                    table::find_record_start_from(&mut f, (at, len), head).ok()
                 })
                 .collect()
         });
