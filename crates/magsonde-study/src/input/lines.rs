@@ -535,42 +535,43 @@ impl FastRow {
         if text.first() == Some(&b'#') {
             return None;
         }
+        let (last, init) = self.cells.split_last()?;
         let mut at = 0;
-        let last = self.cells.len().checked_sub(1)?;
-        for (k, cell) in self.cells.iter().enumerate() {
-            let rest = &text[at..];
-            let len = match *cell {
-                // A cell that is not used ends at the delimiter or the line end.
-                Cell::Skip => memchr::memchr2(d, b'\n', rest).unwrap_or(rest.len()),
-                Cell::Same(i) => {
-                    let p = &prev[i];
-                    if !p.starts(rest) {
-                        return None;
-                    }
-                    p.text.len()
-                }
-                Cell::Number(i) => {
-                    let (v, len) = super::decimal::plain(rest)?;
-                    out[i] = v;
-                    len
-                }
-            };
-            at += len;
-            // Each cell but the last ends at a delimiter, and the last at the line's end.
-            if k != last {
-                if text.get(at) != Some(&d) {
+        // Each cell but the last ends at a delimiter, and the last at the line's end.
+        for cell in init {
+            at += Self::cell(*cell, text.get(at..)?, d, prev, out)?;
+            if text.get(at) != Some(&d) {
+                return None;
+            }
+            at += 1;
+        }
+        at += Self::cell(*last, text.get(at..)?, d, prev, out)?;
+        match (text.get(at), text.get(at + 1)) {
+            (Some(b'\n'), _) => Some(at + 1),
+            (Some(b'\r'), Some(b'\n')) => Some(at + 2),
+            (None, _) if ends => Some(at),
+            _ => None,
+        }
+    }
+
+    /// Reads the cell at the start of `rest` as `cell` says, and returns its length.
+    #[inline(always)]
+    fn cell(cell: Cell, rest: &[u8], d: u8, prev: &[&Spelled], out: &mut [f64]) -> Option<usize> {
+        Some(match cell {
+            // A cell that is not used ends at the delimiter or the line end.
+            Cell::Skip => memchr::memchr2(d, b'\n', rest).unwrap_or(rest.len()),
+            Cell::Same(i) => {
+                let p = prev.get(i)?;
+                if !p.starts(rest) {
                     return None;
                 }
-                at += 1;
-                continue;
+                p.text.len()
             }
-            return match (text.get(at), text.get(at + 1)) {
-                (Some(b'\n'), _) => Some(at + 1),
-                (Some(b'\r'), Some(b'\n')) => Some(at + 2),
-                (None, _) if ends => Some(at),
-                _ => None,
-            };
-        }
-        None
+            Cell::Number(i) => {
+                let (v, len) = super::decimal::plain(rest)?;
+                *out.get_mut(i)? = v;
+                len
+            }
+        })
     }
 }
