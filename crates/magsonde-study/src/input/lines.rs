@@ -234,12 +234,12 @@ impl<'r> Lines<'r> {
             // Text that ends where the checked text does ends at a line end: `refill`
             // cuts after a `\n`, or at the end of the file.
             let text = &self.raw[self.pos..self.quote_at];
-            match sink.fast(self.line + 1, text, self.quote_at == len) {
-                Some(taken) => {
-                    self.pos += taken;
-                    self.line += 1;
-                }
-                None => return,
+            let (taken, rows) = sink.fast(self.line + 1, text, self.quote_at == len);
+            self.pos += taken;
+            self.line += rows;
+            // Declined a row (or took none): it is read next by `next_line`.
+            if rows == 0 || self.pos < self.quote_at {
+                return;
             }
         }
     }
@@ -373,8 +373,8 @@ impl<'r> Rows<'r> {
         /// Every row read from its fields.
         struct Slow<'e>(&'e mut dyn FnMut(u64, &Fields<'_>) -> Result<(), InputError>);
         impl RowSink for Slow<'_> {
-            fn fast(&mut self, _: u64, _: &[u8], _: bool) -> Option<usize> {
-                None
+            fn fast(&mut self, _: u64, _: &[u8], _: bool) -> (usize, u64) {
+                (0, 0)
             }
             fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
                 (self.0)(line, f)
@@ -429,11 +429,12 @@ impl<'r> Rows<'r> {
 
 /// What reads the rows of [`Rows::read`].
 pub(crate) trait RowSink {
-    /// Reads the row of line `line` at the start of `text` in one pass (a [`FastRow`]),
-    /// returning the bytes it took with the line end; `None` leaves the row, untouched,
-    /// to [`RowSink::fields`]. `text` holds no `"`, and `ends` says whether its end is the
-    /// end of a line (of the file's last); it may hold the lines after the row too.
-    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize>;
+    /// Reads the rows at the start of `text`, the first on line `line`, each in one pass
+    /// (a [`FastRow`]), up to the first it does not read or the end of `text`; returns the
+    /// bytes it took, line ends included, and the rows. The row it stops at is left,
+    /// untouched, to [`RowSink::fields`]. `text` holds no `"`, and `ends` says whether its
+    /// end is the end of a line (of the file's last).
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> (usize, u64);
 
     /// Reads a row from its fields.
     ///

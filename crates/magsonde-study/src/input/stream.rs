@@ -351,8 +351,8 @@ struct SeriesSink<'s, 'a> {
 
 impl RowSink for SeriesSink<'_, '_> {
     #[inline]
-    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
-        self.s.fast_row(line, text, ends)
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> (usize, u64) {
+        self.s.fast_rows(line, text, ends)
     }
 
     fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
@@ -393,34 +393,43 @@ struct SeriesState<'a> {
 }
 
 impl SeriesState<'_> {
-    /// Reads a row that continues the current record with the same id, angle and rate
-    /// texts as the row before, and plain numbers ([`FastRow`]), and returns the bytes it
-    /// took; `None` for any other row. Such a row passes every check of
-    /// [`SeriesState::row`] (the row before did, with the same cells), so its sample is
-    /// pushed as that would push it.
+    /// Reads the rows that continue the current record with the same id, angle and rate
+    /// texts as the row before, and plain numbers ([`FastRow`]), from the start of `text`
+    /// up to the first other row; returns the bytes and rows it took ([`RowSink::fast`]).
+    /// Such a row passes every check of [`SeriesState::row`] (the row before did, with the
+    /// same cells), so its sample is pushed as that would push it.
     #[inline]
-    fn fast_row(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
-        let r = self.current.as_mut()?;
+    fn fast_rows(&mut self, line: u64, text: &[u8], ends: bool) -> (usize, u64) {
+        let Some(r) = self.current.as_mut() else {
+            return (0, 0);
+        };
         if self.id_cell.value.is_none()
             || self.angle_cell.value.is_none()
             || (self.c.spin.is_some() && self.spin_cell.value.is_none())
         {
-            return None;
+            return (0, 0);
         }
         let prev = [
             &self.id_cell.text,
             &self.angle_cell.text,
             &self.spin_cell.text,
         ];
+        let roll = self.c.roll.map(|(_, _, k)| k);
+        let (mut at, mut rows) = (0, 0);
         let mut v = [0.0; 3];
-        let taken = self.fast.read(text, ends, &prev, &mut v)?;
-        r.t_s.push(v[0] * self.time_scale);
-        r.output.push(v[1]);
-        r.lines.push(line);
-        if let (Some((_, _, k)), Some(roll)) = (self.c.roll, r.roll_rad.as_mut()) {
-            roll.push(v[2] * k);
+        while at < text.len()
+            && let Some(taken) = self.fast.read(&text[at..], ends, &prev, &mut v)
+        {
+            r.t_s.push(v[0] * self.time_scale);
+            r.output.push(v[1]);
+            r.lines.push(line + rows);
+            if let (Some(k), Some(rr)) = (roll, r.roll_rad.as_mut()) {
+                rr.push(v[2] * k);
+            }
+            at += taken;
+            rows += 1;
         }
-        Some(taken)
+        (at, rows)
     }
 
     /// Reads a row's fields: a sample of the current record, or the first of the next
@@ -735,11 +744,17 @@ impl SampleSink<'_> {
 
 impl RowSink for SampleSink<'_> {
     #[inline]
-    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> Option<usize> {
+    fn fast(&mut self, line: u64, text: &[u8], ends: bool) -> (usize, u64) {
+        let (mut at, mut rows) = (0, 0);
         let mut v = [0.0; 3];
-        let taken = self.fast.read(text, ends, &[], &mut v)?;
-        self.push(line, v);
-        Some(taken)
+        while at < text.len()
+            && let Some(taken) = self.fast.read(&text[at..], ends, &[], &mut v)
+        {
+            self.push(line + rows, v);
+            at += taken;
+            rows += 1;
+        }
+        (at, rows)
     }
 
     fn fields(&mut self, line: u64, f: &Fields<'_>) -> Result<(), InputError> {
