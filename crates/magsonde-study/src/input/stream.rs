@@ -919,9 +919,7 @@ pub fn find_record_start_from<R: std::io::Read + std::io::Seek + ?Sized>(
         }
     }
     src.seek(std::io::SeekFrom::Start(lo))
-        .map_err(|e| InputError {
-            message: format!("cannot read the file: {e}").into(),
-        })?;
+        .map_err(read_failed)?;
     let found = find_record_start(&mut std::io::Read::take(&mut *src, end - lo), head)?;
     Ok(found.map(|rel| lo + rel))
 }
@@ -937,17 +935,14 @@ fn probe_row<R: std::io::Read + std::io::Seek + ?Sized>(
     delimiter: u8,
     rcol: usize,
 ) -> Result<Option<(u64, String)>, InputError> {
-    let fail = |e: std::io::Error| InputError {
-        message: format!("cannot read the file: {e}").into(),
-    };
-    src.seek(std::io::SeekFrom::Start(x)).map_err(fail)?;
+    src.seek(std::io::SeekFrom::Start(x)).map_err(read_failed)?;
     let mut got = 0;
     while got < buf.len() {
         match src.read(&mut buf[got..]) {
             Ok(0) => break,
             Ok(n) => got += n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(fail(e)),
+            Err(e) => return Err(read_failed(e)),
         }
     }
     let bytes = &buf[..got];
@@ -974,6 +969,13 @@ fn probe_row<R: std::io::Read + std::io::Seek + ?Sized>(
             .map(|(id, _)| (x + from as u64, id)));
     }
     Ok(None)
+}
+
+/// A read or seek error of [`find_record_start_from`].
+fn read_failed(e: std::io::Error) -> InputError {
+    InputError {
+        message: format!("cannot read the file: {e}").into(),
+    }
 }
 
 /// Cell `col` of a line split at `delimiter`, untrimmed; `None` if it has fewer cells.

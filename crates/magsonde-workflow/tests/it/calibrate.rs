@@ -372,19 +372,23 @@ fn a_file_read_in_parts_names_the_lines_of_late_records() {
     let text = one_recording();
     let rows: Vec<&str> = text.lines().collect();
     let n = rows.len();
-    // Comment and blank lines in early records, and a sample missing from a late one
-    // (a gap, refused at its line): every part after them starts later in the file.
-    let mut edited = String::new();
-    for (i, l) in rows.iter().enumerate() {
-        if i == n - 40 {
-            continue;
+    // Comment and blank lines in early records, and (`drop`) a sample missing from a late
+    // one (a gap, refused at its line): every part after them starts later in the file.
+    let noted = |drop: Option<usize>| {
+        let mut out = String::new();
+        for (i, l) in rows.iter().enumerate() {
+            if Some(i) == drop {
+                continue;
+            }
+            out.push_str(l);
+            out.push('\n');
+            if i == 10 || i == n / 3 {
+                out.push_str("# a note\n\n");
+            }
         }
-        edited.push_str(l);
-        edited.push('\n');
-        if i == 10 || i == n / 3 {
-            edited.push_str("# a note\n\n");
-        }
-    }
+        out
+    };
+    let edited = noted(Some(n - 40));
     let one = in_parts(&edited, 1);
     let line = n - 40 + 4 + 1;
     let shown = format!("{one:?}");
@@ -392,14 +396,7 @@ fn a_file_read_in_parts_names_the_lines_of_late_records() {
     assert_eq!(in_parts(&edited, 2), one);
     assert_eq!(in_parts(&edited, 3), one);
     // Without the gap the lines are only in the records; the JSON is the same too.
-    let mut clean = String::new();
-    for (i, l) in rows.iter().enumerate() {
-        clean.push_str(l);
-        clean.push('\n');
-        if i == 10 || i == n / 3 {
-            clean.push_str("# a note\n\n");
-        }
-    }
+    let clean = noted(None);
     let one = in_parts(&clean, 1).unwrap();
     assert_eq!(in_parts(&clean, 2).unwrap(), one);
     assert_eq!(in_parts(&clean, 3).unwrap(), one);
