@@ -6,21 +6,23 @@
 //! doubles, so the one IEEE division is the correctly rounded value of the decimal, which
 //! is what `str::parse` returns (it is correctly rounded too, and takes this same path
 //! first: Clinger's fast path). A larger `m` of at most 19 digits (the 17 digits of a
-//! double printed in full) is divided in doubles and the result moved to the neighbour an
-//! exact 128-bit comparison with the midpoints picks (to nearest, ties to even), which is
-//! again the correctly rounded value. Every other cell (exponents, more digits, `inf`,
-//! `nan`, text) goes to `str::parse` itself, so the accepted syntax and every value are
-//! the standard library's. Digits are read a 64-bit word of eight bytes at a time (SWAR,
-//! as in Lemire's fast_float). Hand-written because a crate's parser has its own syntax
-//! (what it accepts and rejects), which would change what a data file may hold, and
-//! because [`plain`] reads a number in place in a line, where the caller checks what
-//! ends it.
+//! double printed in full) is multiplied by a 128-bit `5⁻ᵏ` and rounded (to nearest, ties
+//! to even) as Eisel and Lemire's method does ([`quotient`]), which is again the correctly
+//! rounded value. Every other cell (exponents, more digits, `inf`, `nan`, text) goes to
+//! `str::parse` itself, so the accepted syntax and every value are the standard library's.
+//! Digits are read a 64-bit word of eight bytes at a time (SWAR, as in Lemire's
+//! fast_float). Hand-written because a crate's parser has its own syntax (what it accepts
+//! and rejects), which would change what a data file may hold, and because [`plain`]
+//! reads a number in place in a line, where the caller checks what ends it.
 //!
 //! # References
 //! - W. D. Clinger (1990), "How to read floating point numbers accurately", *PLDI '90*,
 //!   92–101.
 //! - D. Lemire (2021), "Number parsing at a gigabyte per second", *Software: Practice and
-//!   Experience* 51(8), 1700–1727 (eight digits in one 64-bit word).
+//!   Experience* 51(8), 1700–1727 (eight digits in one 64-bit word; the product with a
+//!   128-bit power of five).
+//! - N. Mushtak and D. Lemire (2023), "Fast number parsing without fallback", *Software:
+//!   Practice and Experience* (the product is always enough).
 
 /// Powers of ten that are exact doubles.
 const POW10: [f64; 23] = [
@@ -102,71 +104,86 @@ impl Scanned {
 }
 
 /// `m / 10ᵏ` correctly rounded (to nearest, ties to even), for `2⁵³ < m < 2⁶⁴` and
-/// `k ≤ 22`: the double division's value, moved to its neighbour while an exact
-/// comparison finds the decimal beyond the midpoint between them.
+/// `k ≤ 22`, by Eisel and Lemire's method: one 64 × 64-bit product, rarely two, and no
+/// division.
 ///
-/// The division `c = fl(fl(m) / 10ᵏ)` has two roundings, so `c` is within two ulps of the
-/// decimal `x = m / 10ᵏ`. With `c = C·2ᵉ`, the midpoint above `c` is `(2C+1)·2ᵉ⁻¹` and the
-/// one below `(2C−1)·2ᵉ⁻¹` (`(4C−1)·2ᵉ⁻²` where `C = 2⁵²`, at a power of two). As
-/// `10ᵏ = 5ᵏ·2ᵏ`, `x` against `n·2ᶠ` is `m` against `n·5ᵏ·2ᶠ⁺ᵏ`: integers of at most 117
-/// bits, compared exactly in 128-bit arithmetic with one multiplication (no division).
-/// The value is a normal double, between 2⁻²¹ and 2⁶⁴.
-#[inline]
-fn quotient(m: u64, k: usize) -> f64 {
-    #[allow(clippy::cast_precision_loss)]
-    let mut c = m as f64 / POW10[k];
-    loop {
-        let bits = c.to_bits();
-        let fraction = bits & ((1 << 52) - 1);
-        let mantissa = fraction | (1 << 52);
-        let e = i32::try_from(bits >> 52).unwrap_or(0) - 1075;
-        let odd = mantissa & 1 == 1;
-        match beside(m, k, 2 * mantissa + 1, e - 1) {
-            std::cmp::Ordering::Greater => {
-                c = f64::from_bits(bits + 1);
-                continue;
-            }
-            std::cmp::Ordering::Equal => return f64::from_bits(bits + u64::from(odd)),
-            std::cmp::Ordering::Less => {}
-        }
-        let below = if fraction == 0 {
-            beside(m, k, 4 * mantissa - 1, e - 2)
-        } else {
-            beside(m, k, 2 * mantissa - 1, e - 1)
-        };
-        return match below {
-            std::cmp::Ordering::Less => {
-                c = f64::from_bits(bits - 1);
-                continue;
-            }
-            std::cmp::Ordering::Equal => f64::from_bits(bits - u64::from(odd)),
-            std::cmp::Ordering::Greater => c,
-        };
-    }
-}
-
-/// `m / 10ᵏ` against `n·2ᶠ` (`n < 2⁵⁵`), exactly: `m` against `n·5ᵏ·2ᶠ⁺ᵏ`, whichever side
-/// the power of two is on ([`quotient`]).
+/// With `w = m·2ˡ` shifted so that its top bit is set (`l` leading zeros) and the 128-bit
+/// `cₖ ≈ 2^(zₖ+127) / 5ᵏ` of [`FIVE_INV`], `m / 10ᵏ ≈ w·cₖ·2^(−l−k−zₖ−127)`. The high 64 bits
+/// of `w·cₖ` hold the 54 leading bits of the value (53 and the rounding bit); the low 64
+/// bits of `w` times the low half of `cₖ` are added only where the bits below those 54
+/// are all ones, so that a carry could reach them. Ties are possible only for `k ≤ 4`
+/// (a tie is `(2C+1)·2ʲ·5ᵏ` with `2C+1 ≥ 2⁵³`, so `5ᵏ < 2¹¹`), and there an exact product
+/// (the low bits at most 1) on an odd rounding bit rounds to even. Mushtak and Lemire
+/// (2023) prove the product is always enough; the tests check the values against
+/// `str::parse`, at and beside the midpoints too. The value is a normal double, between
+/// 2⁻²¹ and 2⁶⁴.
 #[inline(always)]
-fn beside(m: u64, k: usize, n: u64, f: i32) -> std::cmp::Ordering {
-    let rhs = u128::from(n) * u128::from(POW5[k]);
-    let g = f + i32::try_from(k).unwrap_or(0);
-    if g >= 0 {
-        u128::from(m).cmp(&(rhs << g))
-    } else {
-        (u128::from(m) << -g).cmp(&rhs)
+fn quotient(m: u64, k: usize) -> f64 {
+    let lz = m.leading_zeros();
+    let w = u128::from(m << lz);
+    let c = FIVE_INV[k];
+    let mut p = w * (c >> 64);
+    // The bits below the 54 kept are all ones: the low half's product may carry into them.
+    if (p >> 64) as u64 & 0x1FF == 0x1FF {
+        p += (w * (c & u128::from(u64::MAX))) >> 64;
     }
+    let (high, low) = ((p >> 64) as u64, p as u64);
+    let upper = (high >> 63) as u32;
+    let shift = upper + 9;
+    let mut mantissa = high >> shift;
+    // Exactly halfway (nothing below the rounding bit): round to even, not up.
+    if low <= 1 && k <= 4 && mantissa & 3 == 1 && mantissa << shift == high {
+        mantissa &= !1;
+    }
+    mantissa = (mantissa + (mantissa & 1)) >> 1;
+    let (k, z) = (k as i64, i64::from(FIVE_BITS[k]));
+    let mut e = i64::from(upper) + 11 - i64::from(lz) - k - z;
+    if mantissa >= 1 << 53 {
+        // Rounded up to the next power of two.
+        mantissa = 1 << 52;
+        e += 1;
+    }
+    let biased = u64::try_from(e + 52 + 1023).unwrap_or(0);
+    f64::from_bits((biased << 52) | (mantissa & ((1 << 52) - 1)))
 }
 
-/// Powers of five up to 5²² (all below 2⁵²).
-const POW5: [u64; 23] = {
-    let mut p = [1u64; 23];
-    let mut i = 1;
-    while i < 23 {
-        p[i] = p[i - 1] * 5;
-        i += 1;
+/// `zₖ`, the bits of `5ᵏ`: the least `z` with `2ᶻ ≥ 5ᵏ`, for `k ≤ 22`.
+const FIVE_BITS: [u32; 23] = {
+    let mut z = [0u32; 23];
+    let mut k = 0;
+    while k < 23 {
+        let p = 5u64.pow(k as u32);
+        // 2^bits ≥ p: the bits of p − 1 (none for p = 1).
+        z[k] = 64 - (p - 1).leading_zeros();
+        k += 1;
     }
-    p
+    z
+};
+
+/// `5⁻ᵏ` to 128 bits, its top bit set, for `k ≤ 22` ([`FIVE_BITS`]): `2¹²⁷` (exact) for
+/// `k = 0`, else `⌊2^(zₖ+127) / 5ᵏ⌋ + 1` (rounded up, as in Lemire's fast_float tables), by
+/// long division at compile time.
+const FIVE_INV: [u128; 23] = {
+    let mut c = [1u128 << 127; 23];
+    let mut k = 1;
+    while k < 23 {
+        let d = 5u64.pow(k as u32);
+        // 2⁰ divided by d > 1: quotient 0, remainder 1; then a bit at a time.
+        let (mut q, mut rem) = (0u128, 1u64);
+        let mut bit = 0;
+        while bit < FIVE_BITS[k] + 127 {
+            rem <<= 1;
+            q <<= 1;
+            if rem >= d {
+                rem -= d;
+                q |= 1;
+            }
+            bit += 1;
+        }
+        c[k] = q + 1;
+        k += 1;
+    }
+    c
 };
 
 /// `[+-]digits[.digits]` from the start of `b`, up to the first byte that does not

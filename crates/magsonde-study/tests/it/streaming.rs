@@ -426,6 +426,60 @@ fn a_decimal_halfway_between_two_doubles_is_the_standard_library_s() {
     assert!(checked > 200, "{checked}");
 }
 
+/// Decimals of 17–19 digits at and around the midpoints between two doubles (above each
+/// double and, at a power of two, below it), for every count of fraction digits up to 22,
+/// and with the integers two units either side: the standard library's value, bit for bit.
+/// These are the decimals whose rounding the product with a truncated power of five could
+/// get wrong.
+#[test]
+fn a_decimal_near_a_midpoint_is_the_standard_library_s() {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut checked = 0;
+    for k in 0..=22usize {
+        let ten_k = 10u128.pow(u32::try_from(k).unwrap());
+        for _ in 0..600 {
+            let m0 = (1u64 << 53) + next() % (10_000_000_000_000_000_000 - (1 << 53));
+            let d: f64 = with_point(m0, k).parse().unwrap();
+            let bits = d.to_bits();
+            let c = u128::from((bits & ((1 << 52) - 1)) | (1 << 52));
+            let e = i32::try_from(bits >> 52).unwrap() - 1075;
+            // Midpoints as n·2ᶠ: above d, and below it.
+            let below = if c == 1 << 52 {
+                (4 * c - 1, e - 2)
+            } else {
+                (2 * c - 1, e - 1)
+            };
+            for (n, f) in [(2 * c + 1, e - 1), below] {
+                // n·2ᶠ·10ᵏ, rounded down to an integer (n < 2⁵⁵ and 10ᵏ < 2⁷⁴).
+                let scaled = n * ten_k;
+                let m = if f >= 0 {
+                    scaled
+                        .checked_shl(f.unsigned_abs())
+                        .filter(|v| v >> f >= scaled)
+                } else {
+                    Some(scaled >> f.unsigned_abs())
+                };
+                let Some(m) = m.and_then(|m| u64::try_from(m).ok()) else {
+                    continue;
+                };
+                for m in m.saturating_sub(2)..=m.saturating_add(2) {
+                    let cell = with_point(m, k);
+                    let ours = input::parse_number(&cell).map(f64::to_bits);
+                    assert_eq!(ours, cell.parse::<f64>().map(f64::to_bits), "{cell}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 100_000, "{checked}");
+}
+
 proptest! {
     /// A record's sample lines, kept as runs, give back every line pushed, in order.
     #[test]
