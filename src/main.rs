@@ -5,6 +5,10 @@
 //! terminal and exit codes. Exit codes: 0 success, 2 bad input (file, key,
 //! argument), 1 runtime failure.
 
+// The doc comments of the argument structs are clap's `--help` texts, written for a
+// terminal: `bonferroni[:ALPHA]` and `<run-dir>` there are neither links nor HTML.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
+
 mod cmd;
 mod console;
 mod error;
