@@ -5,9 +5,9 @@
 
 use std::io::{IsTerminal, Write};
 use std::sync::OnceLock;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{FormattedDuration, ProgressBar, ProgressState, ProgressStyle};
 use magsonde_mc::engine::Progress;
 use magsonde_study::options::{Flags, Message};
 use magsonde_workflow::Monitor;
@@ -61,19 +61,43 @@ impl Console {
     }
 
     /// The progress bar, made at the first progress (none off a terminal).
-    fn bar(&self) -> Option<&ProgressBar> {
+    fn bar(&self, p: &Progress) -> Option<&ProgressBar> {
         self.bar
-            .get_or_init(|| self.new_bar("{pos}/{len} trials"))
+            .get_or_init(|| {
+                self.new_bar(
+                    "{pos}/{len} trials",
+                    Eta::Recent,
+                    p.trials_total,
+                    p.trials_done,
+                )
+            })
             .as_ref()
     }
 
-    /// A bar counting `what` (none off a terminal or when not chatty).
-    fn new_bar(&self, what: &str) -> Option<ProgressBar> {
+    /// A bar counting `what` (none off a terminal or when not chatty), at `pos` of `len`,
+    /// its elapsed time counted from the console's start.
+    fn new_bar(&self, what: &str, eta: Eta, len: u64, pos: u64) -> Option<ProgressBar> {
         (self.cfg.chatty && std::io::stderr().is_terminal()).then(|| {
-            let bar = ProgressBar::new(0);
+            let bar = ProgressBar::new(len)
+                .with_position(pos)
+                .with_elapsed(self.start.elapsed());
+            let key = match eta {
+                Eta::Recent => "eta_precise",
+                Eta::Mean => "mean_eta",
+            };
             if let Ok(style) = ProgressStyle::with_template(&format!(
-                "{{msg}} [{{bar:40}}] {what}, {{elapsed_precise}} elapsed, ETA {{eta_precise}}"
+                "{{msg}} [{{bar:40}}] {what}, {{elapsed_precise}} elapsed, ETA {{{key}}}"
             )) {
+                let style = style.with_key(
+                    "mean_eta",
+                    |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let eta = mean_rate_eta(s.elapsed(), s.pos(), s.len());
+                        let _ = match eta {
+                            Some(eta) => write!(w, "{}", FormattedDuration(eta)),
+                            None => write!(w, "-"),
+                        };
+                    },
+                );
                 bar.set_style(style.progress_chars("=> "));
             }
             bar
@@ -81,9 +105,31 @@ impl Console {
     }
 }
 
+/// How a bar estimates the time left.
+#[derive(Debug, Clone, Copy)]
+enum Eta {
+    /// indicatif's estimate from the recent rate: for a bar that counts from zero.
+    Recent,
+    /// [`mean_rate_eta`]: for a bar made late, whose first position is work done before
+    /// it (indicatif would read that as a jump in rate, and show 0 for many seconds).
+    Mean,
+}
+
+/// The time left at the mean rate so far: `elapsed · (len − pos) / pos`; `None` before any
+/// progress or without a length.
+fn mean_rate_eta(elapsed: Duration, pos: u64, len: Option<u64>) -> Option<Duration> {
+    let len = len?;
+    if pos == 0 {
+        return None;
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let left = len.saturating_sub(pos) as f64 / pos as f64;
+    Some(elapsed.mul_f64(left))
+}
+
 impl Monitor for Console {
     fn progress(&self, p: &Progress) {
-        if let Some(bar) = self.bar() {
+        if let Some(bar) = self.bar(p) {
             bar.set_length(p.trials_total);
             bar.set_position(p.trials_done);
             bar.set_message(format!("point {}/{}", p.point + 1, p.points));
@@ -109,7 +155,7 @@ impl Monitor for Console {
         }
         if let Some(bar) = self
             .read_bar
-            .get_or_init(|| self.new_bar("{bytes}/{total_bytes} read"))
+            .get_or_init(|| self.new_bar("{bytes}/{total_bytes} read", Eta::Mean, total, done))
         {
             bar.set_length(total);
             bar.set_position(done);
@@ -128,5 +174,21 @@ impl Monitor for Console {
 
     fn note(&self, text: &str) {
         eprintln!("{text}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_time_left_is_at_the_mean_rate_so_far() {
+        let second = Duration::from_secs(1);
+        // A third read in one second: two seconds left, however fast the bar was made.
+        assert_eq!(mean_rate_eta(second, 328, Some(984)), Some(2 * second));
+        assert_eq!(mean_rate_eta(second, 984, Some(984)), Some(Duration::ZERO));
+        assert_eq!(mean_rate_eta(second, 990, Some(984)), Some(Duration::ZERO));
+        assert_eq!(mean_rate_eta(second, 0, Some(984)), None);
+        assert_eq!(mean_rate_eta(second, 5, None), None);
     }
 }
