@@ -60,38 +60,42 @@ impl Console {
         }
     }
 
-    /// The progress bar, made at the first progress (none off a terminal).
+    /// The progress bar, made at the first progress (none off a terminal). A resumed run
+    /// starts at the trials done before: its ETA counts from there.
     fn bar(&self, p: &Progress) -> Option<&ProgressBar> {
         self.bar
             .get_or_init(|| {
-                self.new_bar(
-                    "{pos}/{len} trials",
-                    Eta::Recent,
-                    p.trials_total,
-                    p.trials_done,
-                )
+                let since = (Instant::now(), p.trials_done);
+                self.new_bar("{pos}/{len} trials", p.trials_total, p.trials_done, since)
             })
             .as_ref()
     }
 
     /// A bar counting `what` (none off a terminal or when not chatty), at `pos` of `len`,
-    /// its elapsed time counted from the console's start.
-    fn new_bar(&self, what: &str, eta: Eta, len: u64, pos: u64) -> Option<ProgressBar> {
+    /// its elapsed time counted from the console's start and its ETA at the mean rate
+    /// since the instant and position `since` ([`mean_rate_eta`]). indicatif's own ETA,
+    /// from the recent rate, would read a first position above zero (the bytes read before
+    /// a late bar, the trials of a resumed run) as a jump in rate, and show 0 for seconds.
+    fn new_bar(
+        &self,
+        what: &str,
+        len: u64,
+        pos: u64,
+        since: (Instant, u64),
+    ) -> Option<ProgressBar> {
         (self.cfg.chatty && std::io::stderr().is_terminal()).then(|| {
             let bar = ProgressBar::new(len)
                 .with_position(pos)
                 .with_elapsed(self.start.elapsed());
-            let key = match eta {
-                Eta::Recent => "eta_precise",
-                Eta::Mean => "mean_eta",
-            };
             if let Ok(style) = ProgressStyle::with_template(&format!(
-                "{{msg}} [{{bar:40}}] {what}, {{elapsed_precise}} elapsed, ETA {{{key}}}"
+                "{{msg}} [{{bar:40}}] {what}, {{elapsed_precise}} elapsed, ETA {{mean_eta}}"
             )) {
+                let (t0, p0) = since;
                 let style = style.with_key(
                     "mean_eta",
-                    |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                        let eta = mean_rate_eta(s.elapsed(), s.pos(), s.len());
+                    move |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let len = s.len().map(|l| l.saturating_sub(p0));
+                        let eta = mean_rate_eta(t0.elapsed(), s.pos().saturating_sub(p0), len);
                         let _ = match eta {
                             Some(eta) => write!(w, "{}", FormattedDuration(eta)),
                             None => write!(w, "-"),
@@ -105,26 +109,17 @@ impl Console {
     }
 }
 
-/// How a bar estimates the time left.
-#[derive(Debug, Clone, Copy)]
-enum Eta {
-    /// indicatif's estimate from the recent rate: for a bar that counts from zero.
-    Recent,
-    /// [`mean_rate_eta`]: for a bar made late, whose first position is work done before
-    /// it (indicatif would read that as a jump in rate, and show 0 for many seconds).
-    Mean,
-}
-
-/// The time left at the mean rate so far: `elapsed · (len − pos) / pos`; `None` before any
-/// progress or without a length.
-fn mean_rate_eta(elapsed: Duration, pos: u64, len: Option<u64>) -> Option<Duration> {
+/// The time left at the mean rate so far: `elapsed · (len − done) / done`, for `done` of
+/// `len` in `elapsed`; `None` before any progress, without a length, or past what a
+/// `Duration` holds.
+fn mean_rate_eta(elapsed: Duration, done: u64, len: Option<u64>) -> Option<Duration> {
     let len = len?;
-    if pos == 0 {
+    if done == 0 {
         return None;
     }
     #[allow(clippy::cast_precision_loss)]
-    let left = len.saturating_sub(pos) as f64 / pos as f64;
-    Some(elapsed.mul_f64(left))
+    let left = len.saturating_sub(done) as f64 / done as f64;
+    Duration::try_from_secs_f64(elapsed.as_secs_f64() * left).ok()
 }
 
 impl Monitor for Console {
@@ -153,10 +148,9 @@ impl Monitor for Console {
         if self.read_bar.get().is_none() && self.start.elapsed().as_secs_f64() < 1.0 {
             return;
         }
-        if let Some(bar) = self
-            .read_bar
-            .get_or_init(|| self.new_bar("{bytes}/{total_bytes} read", Eta::Mean, total, done))
-        {
+        if let Some(bar) = self.read_bar.get_or_init(|| {
+            self.new_bar("{bytes}/{total_bytes} read", total, done, (self.start, 0))
+        }) {
             bar.set_length(total);
             bar.set_position(done);
         }
@@ -190,5 +184,6 @@ mod tests {
         assert_eq!(mean_rate_eta(second, 990, Some(984)), Some(Duration::ZERO));
         assert_eq!(mean_rate_eta(second, 0, Some(984)), None);
         assert_eq!(mean_rate_eta(second, 5, None), None);
+        assert_eq!(mean_rate_eta(second, 1, Some(u64::MAX)), None);
     }
 }
